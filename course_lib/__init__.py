@@ -1,0 +1,25 @@
+"""course_lib: the helper package of the robot force control course.
+
+    import course_lib as cl
+    plant = cl.planar_arm(environment="wall", wall_x=0.6)
+    traj = cl.simulate(plant, controller, duration=2.0)
+    cl.plot_contact_force(traj)
+
+Modules: `arm` and `leg` (the two MuJoCo models and their equations), `robot`
+(model access named like the lesson), `sim` (the simulation loop), `plotting`,
+`animation`.
+"""
+
+from .arm import ArmParameters, planar_arm, planar_jacobian, planar_mass_matrix, planar_gravity_torques
+from .arm import forward_kinematics, inverse_kinematics
+from .leg import LegParameters, boom_leg
+from .robot import Plant, RobotModel
+from .sim import ControllerError, SimulationError, Trajectory, UnstableSimulationError, simulate
+
+__all__ = [
+    "ArmParameters", "LegParameters", "Plant", "RobotModel", "Trajectory",
+    "planar_arm", "boom_leg", "simulate",
+    "planar_jacobian", "planar_mass_matrix", "planar_gravity_torques",
+    "forward_kinematics", "inverse_kinematics",
+    "SimulationError", "ControllerError", "UnstableSimulationError",
+]
