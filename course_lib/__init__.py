@@ -23,3 +23,8 @@ __all__ = [
     "forward_kinematics", "inverse_kinematics",
     "SimulationError", "ControllerError", "UnstableSimulationError",
 ]
+
+from .plotting import plot_contact_force, plot_hopping, plot_trajectory  # noqa: E402
+from .animation import animate, render  # noqa: E402
+
+__all__ += ["plot_contact_force", "plot_hopping", "plot_trajectory", "animate", "render"]

@@ -154,7 +154,7 @@ def planar_arm(**parameters) -> Plant:
     return Plant("planar arm", mujoco.MjModel.from_xml_string(arm_xml(p)), p,
                  site="tip", task_axes=[0, 2], robot_joints=["q1", "q2"], tip_geom="tip",
                  environment_bodies=env_bodies, build_model=_arm_model, max_speed=60.0,
-                 home=inverse_kinematics([0.5, -0.3], p.l1, p.l2))
+                 home=[-np.pi / 4, np.pi / 2])  # elbow bent, tip level with the base
 
 
 # -- the lesson's equations, written out ---------------------------------------------
@@ -201,7 +201,7 @@ def inverse_kinematics(x, l1=0.5, l2=0.5, elbow="up"):
     r2 = px * px + pz * pz
     c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     if not -1.0 <= c2 <= 1.0:
-        raise ValueError(f"the point {[px, pz]} is out of reach: the tip reaches between "
+        raise ValueError(f"the point [{px:g}, {pz:g}] is out of reach: the tip reaches between "
                          f"{abs(l1 - l2):.3f} m and {l1 + l2:.3f} m from the base, this is {math.sqrt(r2):.3f} m")
     if elbow not in ("up", "down"):
         raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")

@@ -157,7 +157,7 @@ class Plant:
         if self._sensor is None:
             return self._no_force.copy(), False
         values = (self.mj_data if data is None else data).sensordata
-        return values.take(self._force_index), values[self._sensor] > 0
+        return values.take(self._force_index), bool(values[self._sensor] > 0)
 
     def contact_force_from_contacts(self, data=None):
         """The tip's force on the environment summed over MuJoCo's contacts one by one."""

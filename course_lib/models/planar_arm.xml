@@ -21,6 +21,9 @@
   <visual>
     <global offwidth="640" offheight="480"/>
   </visual>
+  <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.95 0.95 1" rgb2="0.65 0.72 0.8" width="64" height="64"/>
+  </asset>
   <worldbody>
     <light pos="0 -2 2" dir="0 1 -1"/>
     <geom name="base" type="cylinder" size="0.04 0.03" zaxis="0 1 0" rgba="0.3 0.3 0.3 1"/>

@@ -1,0 +1,379 @@
+"""Grading checks: the visible self-checks and the hidden tests of the notebooks.
+
+Both kinds of test cell call these helpers, so a student sees the same kind of
+message before submitting and in the feedback afterwards: what was expected, what
+came back, a hint. A check that fails raises AssertionError with that message; a
+check that scores (`check_labels`, `check_choice`) prints a short report and
+returns the points earned, which nbgrader reads as the cell's partial credit when
+it is the cell's last expression.
+
+    check_label_format(answers, items, vocabulary)     visible: every item has a valid label
+    check_labels(answers, key, vocabulary, points)     hidden: points for the share of right labels
+    check_choice_format(answer, options)               visible: one of the offered letters
+    check_choice(answer, correct, options, points)     hidden: all or nothing
+    check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
+    call(function, *args)                              run a student function, report its errors
+    random_generator()                                 fresh random inputs for hidden tests
+
+Why some code here looks defensive: a student's cells run in the same Python
+process as the tests. So these checks
+
+- use builtins, `math` and `numpy` functions captured when this module is imported
+  (`course_lib.notebook.setup()` imports it in the first cell, before any student
+  cell), not whatever `np.allclose` or `float` are by the time a test runs;
+- turn answers into plain `str` and `float` values before comparing them, so an
+  object whose `__eq__` always says True gains nothing;
+- take the student's *function*, call it themselves and report any exception as a
+  failed check, so that an exception cannot be swallowed by a custom IPython
+  exception handler;
+- put IPython's exception and display machinery back before they return, and fail
+  with a "flagged for review" message when they find it, the captured libraries or
+  this module modified.
+
+That stops the usual tricks, not a determined attacker with full control of the
+kernel; `instructor/autograde.py` also lists submissions whose code touches the
+grading machinery, for a person to look at.
+"""
+
+import builtins as _builtins
+import math as _math
+import sys as _sys
+
+import numpy as _np
+
+__all__ = [
+    "check_label_format", "check_labels", "check_choice_format", "check_choice",
+    "check_array", "call", "random_generator", "normalize",
+]
+
+# --- trusted references, captured at import time ---------------------------------
+_float, _str, _dict, _list, _tuple, _set = float, str, dict, list, tuple, set
+_len, _isinstance, _type, _abs, _round, _sorted = len, isinstance, type, abs, round, sorted
+_enumerate, _zip, _range, _callable, _print, _max, _any, _getattr, _setattr = (
+    enumerate, zip, range, callable, print, max, any, getattr, setattr)
+_Exception, _AssertionError, _NotImplementedError = Exception, AssertionError, NotImplementedError
+_str_copy = str.__str__          # an exact str copy of any str, even of a str subclass
+_str_join, _str_split, _str_strip, _str_lower = str.join, str.split, str.strip, str.lower
+_dict_items = dict.items
+_isfinite = _math.isfinite
+_np_array = _np.array
+_np_tolist = _np.ndarray.tolist
+_np_ravel = _np.ravel
+_np_array2string = _np.array2string
+_np_unravel_index = _np.unravel_index
+_np_default_rng = _np.random.default_rng
+
+_WATCHED = {  # what the checks rely on, with the objects it must still be
+    "numpy.allclose": (_np, "allclose"), "numpy.isclose": (_np, "isclose"),
+    "numpy.array_equal": (_np, "array_equal"), "numpy.array": (_np, "array"),
+    "numpy.asarray": (_np, "asarray"), "numpy.testing.assert_allclose": (_np.testing, "assert_allclose"),
+    "numpy.random.default_rng": (_np.random, "default_rng"), "math.isclose": (_math, "isclose"),
+    **{f"builtins.{n}": (_builtins, n) for n in (
+        "float", "str", "dict", "isinstance", "len", "abs", "round", "print", "sorted",
+        "type", "repr", "callable", "AssertionError", "Exception", "NotImplementedError")},
+}
+_WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr) in _WATCHED.items()}
+
+try:
+    from IPython import get_ipython as _get_ipython
+    _IP = _get_ipython()
+except ImportError:  # plain Python without IPython
+    _IP = None
+_IP_DISPLAYHOOK = _getattr(_IP, "displayhook", None)
+
+
+# --- visible self-checks ------------------------------------------------------------
+def check_label_format(answers, items, vocabulary, *, what="item"):
+    """Visible self-check: every item of `items` has one label from `vocabulary`.
+
+    Passes silently apart from a one-line note; says nothing about which labels are
+    right. `answers` is a dict {item: label} or a function returning one.
+    """
+    labels = _plain_labels(_value(answers), what)
+    vocab = _tuple(normalize(v) for v in vocabulary)
+    wanted = {normalize(i): i for i in items}
+    problems = []
+    missing = [wanted[i] for i in wanted if i not in labels]
+    if missing:
+        problems.append(f"no label for {_len(missing)} {what}(s): {_quoted(missing)}")
+    unknown = [i for i in labels if i not in wanted]
+    if unknown:
+        problems.append(f"not in the list of {what}s (a typo?): {_quoted(unknown)}")
+    bad = [f"{wanted[i]!r} -> {_shown(labels[i])}" for i in wanted
+           if i in labels and labels[i] not in vocab]
+    if bad:
+        problems.append("labels must be one of " + _quoted(vocab) + "; got " + "; ".join(bad))
+    _finish()
+    if problems:
+        raise _AssertionError("\n".join(
+            [f"Your answer does not have the expected format ({_len(wanted)} {what}s, "
+             f"each labelled {_quoted(vocab, ' or ')}):"] + ["  - " + p for p in problems]
+            + ["Hint: copy the template from the function's docstring and replace every `...`."]))
+    _print(f"Format OK: all {_len(wanted)} {what}s carry a label from {_quoted(vocab, ' / ')}. "
+           "Whether they are right is checked by the hidden tests.")
+
+
+def check_choice_format(answer, options):
+    """Visible self-check: `answer` is one of the option letters in `options`."""
+    letters = _tuple(normalize(o) for o in options)
+    got = _plain_choice(_value(answer))
+    _finish()
+    if got not in letters:
+        raise _AssertionError(
+            f"Expected one of the letters {_quoted(letters, ', ')}, got {_shown(got)}. "
+            "Hint: return just the letter as a string, e.g. \"a\".")
+    _print(f"Format OK: you chose {got!r}. Whether it is right is checked by the hidden tests.")
+
+
+# --- hidden tests: scores --------------------------------------------------------------
+def check_labels(answers, key, vocabulary, points=1.0, *, what="item"):
+    """Score a labelling: `points` times the share of items labelled as in `key`.
+
+    Prints which items are wrong (not what their label should be) and returns the
+    points earned as a float. `answers` is a dict or, better in hidden tests, the
+    student's function returning it.
+    """
+    labels = _plain_labels(_value(answers), what)
+    vocab = _tuple(normalize(v) for v in vocabulary)
+    key = {normalize(i): normalize(label) for i, label in _dict_items(_dict(key))}
+    _finish(scoring=True)
+    names = {normalize(i): i for i in _dict(key)}  # the key's own spelling, for messages
+    wrong, invalid, missing = [], [], []
+    for item, label in _dict_items(key):
+        if item not in labels:
+            missing.append(names[item])
+        elif labels[item] not in vocab:
+            invalid.append(f"{names[item]!r} ({_shown(labels[item])} is not one of {_quoted(vocab, ' / ')})")
+        elif labels[item] != label:
+            wrong.append(names[item])
+    right = _len(key) - _len(wrong) - _len(invalid) - _len(missing)
+    score = _round(_float(points) * right / _len(key), 3)
+    lines = [f"{right} of {_len(key)} {what}s labelled right: {score:g} of {_float(points):g} points."]
+    if wrong:
+        lines.append(f"Look again at: {_quoted(wrong)}.")
+    if invalid:
+        lines.append("Not a valid label: " + "; ".join(invalid) + ".")
+    if missing:
+        lines.append(f"No label for: {_quoted(missing)}.")
+    _print("\n".join(lines))
+    return _float(score)
+
+
+def check_choice(answer, correct, options, points=1.0, *, hint=""):
+    """Score a multiple-choice answer: all `points` or none. Never prints the right letter."""
+    letters = _tuple(normalize(o) for o in options)
+    got = _plain_choice(_value(answer))
+    _finish(scoring=True)
+    if got == normalize(correct):
+        _print(f"Right: {got!r}. {_float(points):g} of {_float(points):g} points.")
+        return _float(points)
+    if got not in letters:
+        _print(f"Expected one of the letters {_quoted(letters, ', ')}, got {_shown(got)}: 0 points.")
+    else:
+        _print(f"{got!r} is not the right statement: 0 of {_float(points):g} points."
+               + (f" Hint: {hint}" if hint else ""))
+    return 0.0
+
+
+# --- numbers ---------------------------------------------------------------------------
+def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
+    """Check numbers: same shape as `expected`, all finite, equal within tolerance.
+
+    Both are turned into plain float arrays first (lists, tuples, NumPy arrays and
+    scalars are fine). Passes silently; otherwise raises AssertionError with
+    "expected ..., got ..., hint ...".
+    """
+    hint = f" Hint: {hint}" if hint else ""
+    if got is None:
+        _finish()
+        raise _AssertionError(f"{name}: expected numbers, got None. Hint: did you forget `return`?")
+    try:
+        g = _np_array(got, dtype=_float)
+    except _Exception:
+        _finish()
+        raise _AssertionError(
+            f"{name}: expected numbers (shape {_np_array(expected, dtype=_float).shape}), "
+            f"got a {_type(got).__name__} that cannot be read as an array of floats.{hint}") from None
+    e = _np_array(expected, dtype=_float)
+    _finish()
+    if g.shape != e.shape:
+        extra = (" Same number of values: flatten it (np.ravel) or check for a transpose."
+                 if g.size == e.size else "")
+        raise _AssertionError(f"{name}: expected shape {e.shape}, got shape {g.shape}.{extra}{hint}")
+    gl, el = _flat(g), _flat(e)
+    if not all(_isfinite(x) for x in gl):
+        raise _AssertionError(f"{name}: expected finite numbers, got {_fmt(g)}.{hint}")
+    worst, worst_excess = -1, 0.0
+    for k, (x, y) in _enumerate(_zip(gl, el)):
+        excess = _abs(x - y) - (atol + rtol * _abs(y))
+        if excess > worst_excess:
+            worst, worst_excess = k, excess
+    if worst >= 0:
+        where = "" if e.ndim == 0 else f" at index {_tuple(int(i) for i in _np_unravel_index(worst, e.shape))}"
+        raise _AssertionError(
+            f"{name}: expected {_fmt(e)}, got {_fmt(g)} "
+            f"(largest difference {_abs(gl[worst] - el[worst]):.3g}{where}).{hint}")
+
+
+def call(function, *args, name=None, **kwargs):
+    """Call a student's function; an exception becomes a failed check that says so."""
+    name = name or _getattr(function, "__name__", "your function")
+    if not _callable(function):
+        _finish()
+        raise _AssertionError(f"{name} should be a function, got a {_type(function).__name__}.")
+    try:
+        return function(*args, **kwargs)
+    except _Exception as exc:
+        _finish()
+        raise _AssertionError(_describe_exception(name, exc)) from None
+
+
+def random_generator():
+    """A fresh NumPy random generator for hidden tests (new inputs on every run)."""
+    return _np_default_rng()
+
+
+def normalize(text):
+    """Labels and item names compare case- and whitespace-insensitively."""
+    return _str_join(" ", _str_split(_str_lower(_str_strip(_str_copy(text)))))
+
+
+# --- helpers ----------------------------------------------------------------------------
+def _value(answer):
+    """The student's answer: the value itself, or what their function returns."""
+    if _callable(answer) and not _isinstance(answer, (_dict, _str, _type)):
+        return call(answer)
+    return answer
+
+
+def _plain_labels(value, what):
+    """{normalized item: normalized label} built from plain str copies only."""
+    if not _isinstance(value, _dict):
+        _finish()
+        raise _AssertionError(
+            f"Expected a dict {{{what}: label}}, got a {_type(value).__name__}. "
+            "Hint: return the dict (copy the template in the docstring).")
+    out = {}
+    for item, label in _dict_items(value):
+        if _isinstance(item, _str):
+            out[normalize(item)] = normalize(label) if _isinstance(label, _str) else _NotText(label)
+    return out
+
+
+def _plain_choice(value):
+    if not _isinstance(value, _str):
+        return _NotText(value)
+    got = normalize(value)
+    if _len(got) == 3 and got[0] == "(" and got[2] == ")":   # "(c)" means "c"
+        got = got[1]
+    elif _len(got) == 2 and got[1] in ").":                  # "c)" or "c."
+        got = got[0]
+    return got
+
+
+class _NotText:
+    """Stands in for an answer that is not a string; equal to nothing."""
+    __slots__ = ("type_name",)
+
+    def __init__(self, value):
+        self.type_name = _type(value).__name__
+
+    def __eq__(self, other):
+        return False
+
+    __hash__ = None
+
+
+def _shown(value):
+    return f"a {value.type_name}" if _isinstance(value, _NotText) else f"{value!r}"
+
+
+def _quoted(items, sep=", "):
+    return sep.join(f"{i!r}" for i in items)
+
+
+def _flat(a):
+    return [_float(x) for x in _np_tolist(_np_ravel(a))]
+
+
+def _fmt(a):
+    if a.ndim == 0:
+        return f"{_float(a):.6g}"
+    return _np_array2string(a, precision=4, suppress_small=True, separator=", ")
+
+
+def _describe_exception(name, exc):
+    kind = _type(exc).__name__
+    if _isinstance(exc, _NotImplementedError):
+        return (f"{name}() still raises NotImplementedError. Hint: replace the line "
+                "`raise NotImplementedError()` with your answer.")
+    try:
+        text = _str_copy(_builtins.str(exc)) if _type(exc).__str__ is BaseException.__str__ else ""
+    except _Exception:
+        text = ""
+    return f"{name} raised {kind}{': ' + text if text else ''}. Hint: run it in a cell of its own to see the traceback."
+
+
+_ORIGINALS = None  # this module's public functions, filled in at the end of the file
+
+
+def _finish(scoring=False):
+    """Put back what student code may have changed; fail if grading was tampered with.
+
+    Called by every check after the student's code has run and before the check
+    decides. Restores the captured library functions and IPython's exception and
+    display hooks; with `scoring`, also the display of floats, so the score a
+    check returns is what nbgrader reads. Raises AssertionError ("flagged for
+    review") if any of the watched objects had been replaced.
+    """
+    found = []
+    for label, (owner, attr, original) in _dict_items(_WATCHED):
+        if _getattr(owner, attr, None) is not original:
+            found.append(label)
+            _setattr(owner, attr, original)
+    module = _sys.modules.get(__name__)
+    if _ORIGINALS is not None and module is not None:
+        for attr, original in _dict_items(_ORIGINALS):
+            if _getattr(module, attr, None) is not original:
+                found.append(f"course_lib.checks.{attr}")
+                _setattr(module, attr, original)
+    ip = _IP
+    if ip is not None:
+        if _len(_getattr(ip, "custom_exceptions", ())) != 0:
+            found.append("IPython's exception handling (set_custom_exc)")
+            ip.set_custom_exc((), None)
+        if _IP_DISPLAYHOOK is not None:
+            if ip.displayhook is not _IP_DISPLAYHOOK:
+                found.append("IPython's display hook")
+                ip.displayhook = _IP_DISPLAYHOOK
+            trap = _getattr(ip, "display_trap", None)
+            if trap is not None and trap.hook is not _IP_DISPLAYHOOK:
+                found.append("IPython's display trap")
+                trap.hook = _IP_DISPLAYHOOK
+            if _sys.displayhook is not _IP_DISPLAYHOOK and _sys.displayhook is not _sys.__displayhook__:
+                found.append("sys.displayhook")
+                _sys.displayhook = _IP_DISPLAYHOOK
+        if scoring:
+            _plain_float_display(ip)
+    if found:
+        raise _AssertionError(
+            "Flagged for review: code in this notebook replaced " + ", ".join(found)
+            + ", which the grading relies on. This check gives no points; "
+            "talk to your instructor if you think this is a mistake.")
+
+
+def _plain_float_display(ip):
+    """Floats display as repr(x) again (a `%precision` or a custom printer is undone)."""
+    try:
+        formatter = ip.display_formatter.formatters["text/plain"]
+        formatter.enabled = True
+        formatter.float_precision = ""
+        formatter.type_printers[_float] = formatter._type_printers_default()[_float]
+        active = ip.display_formatter.active_types
+        if "text/plain" not in active:
+            ip.display_formatter.active_types = _list(active) + ["text/plain"]
+    except _Exception:
+        pass
+
+
+_ORIGINALS = {name: globals()[name] for name in __all__}

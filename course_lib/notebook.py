@@ -1,0 +1,103 @@
+"""Notebook set-up: the first code cell of every course notebook calls `setup()`.
+
+    from course_lib.notebook import setup
+    setup()
+
+It makes the same notebook behave well in JupyterLab (interactive ipympl figures)
+and headless (CI, nbval, nbgrader: static inline figures rendered by Agg), keeps
+library warnings out of the output, and makes NumPy print short, readable numbers.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import warnings
+
+import numpy as np
+
+#: Set to "0" or "1" to force static or interactive figures (default: detect).
+INTERACTIVE_ENV = "COURSE_INTERACTIVE"
+
+
+def setup(interactive: bool | None = None) -> None:
+    """Prepare this notebook for the course; returns None, prints nothing.
+
+    interactive: True for live ipympl figures, False for static PNGs, None to
+    decide from where the notebook runs (live only in a JupyterLab session, never
+    under nbgrader, nbval or nbconvert).
+    """
+    quiet_warnings()
+    np.set_printoptions(precision=4, suppress=True, linewidth=100,
+                        **({"legacy": "1.25"} if np.lib.NumpyVersion(np.__version__) >= "2.0.0" else {}))
+    _choose_matplotlib_backend(interactive)
+    # Import the grading checks now, before any student cell runs, so they hold
+    # trusted references to numpy and the builtins (see course_lib.checks).
+    from . import checks  # noqa: F401
+
+
+def quiet_warnings() -> None:
+    """Hide the library warnings that would clutter cells (and zero graded ones).
+
+    nbgrader gives a test cell 0 points when anything reaches its stderr. Library
+    deprecation and style warnings say nothing useful to a student, so they are
+    ignored; a RuntimeWarning (e.g. a division by zero in your own code) is still
+    shown, once per place.
+    """
+    warnings.simplefilter("ignore")
+    warnings.simplefilter("once", RuntimeWarning)
+    for name in ("matplotlib", "mujoco", "PIL", "traitlets", "asyncio"):
+        logging.getLogger(name).setLevel(logging.ERROR)
+
+
+def is_interactive_session() -> bool:
+    """True when a person is looking at the notebook in Jupyter (not a test run)."""
+    forced = os.environ.get(INTERACTIVE_ENV, "").strip().lower()
+    if forced in ("0", "1", "false", "true", "no", "yes"):
+        return forced in ("1", "true", "yes")
+    if os.environ.get("NBGRADER_EXECUTION"):         # nbgrader autograde / validate
+        return False
+    # jupyter_server names the session of every kernel it starts for a notebook;
+    # nbclient, nbval and nbconvert do not.
+    return bool(os.environ.get("JPY_SESSION_NAME"))
+
+
+def _ipython_kernel():
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return None
+    ip = get_ipython()
+    return ip if ip is not None and getattr(ip, "kernel", None) is not None else None
+
+
+def _choose_matplotlib_backend(interactive: bool | None) -> None:
+    import matplotlib
+
+    ip = _ipython_kernel()
+    if ip is None:
+        # a plain Python process (a test, a script): draw off-screen
+        matplotlib.use("Agg")
+    else:
+        if interactive is None:
+            interactive = is_interactive_session()
+        if interactive and _has_ipympl():
+            ip.run_line_magic("matplotlib", "widget")
+        else:
+            ip.run_line_magic("matplotlib", "inline")
+    import matplotlib.pyplot as plt
+    plt.rcParams.update({
+        "figure.figsize": (7.0, 3.5),
+        "figure.dpi": 100,
+        "axes.grid": True,
+        "grid.alpha": 0.3,
+        "legend.frameon": False,
+    })
+
+
+def _has_ipympl() -> bool:
+    try:
+        import ipympl  # noqa: F401
+    except ImportError:
+        return False
+    return True
