@@ -26,5 +26,6 @@ __all__ = [
 
 from .plotting import plot_contact_force, plot_hopping, plot_trajectory  # noqa: E402
 from .animation import animate, render  # noqa: E402
+from .widgets import LivePlot  # noqa: E402
 
-__all__ += ["plot_contact_force", "plot_hopping", "plot_trajectory", "animate", "render"]
+__all__ += ["plot_contact_force", "plot_hopping", "plot_trajectory", "animate", "render", "LivePlot"]

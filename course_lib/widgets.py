@@ -1,0 +1,159 @@
+"""Sliders that re-compute and redraw a plot: the course's one widget pattern.
+
+    def compute(K_p, K_i):
+        traj = cl.simulate(...)
+        return {"force": {"F_x": (traj.t, traj.F[:, 0])}}
+
+    live = LivePlot(compute, sliders={"K_p": (0, 5, 0.1, 1.0), "K_i": (0, 50, 1, 10)},
+                    panels={"force": dict(xlabel="time (s)", ylabel="contact force (N)")})
+    live.widget        # display this in the notebook
+
+`compute(**values)` returns, for each panel, a dict of labelled `(x, y)` lines
+(and optionally `"hlines": {label: y}` for reference levels). The figure is drawn
+once; a slider change only replaces the lines' data and redraws, which keeps the
+response within about a tenth of a second when `compute` is fast. With the ipympl
+backend (`course_lib.notebook.setup()` picks it in JupyterLab) the figure itself is
+the widget; elsewhere it is re-rendered into an output area.
+"""
+
+from __future__ import annotations
+
+import time
+
+import ipywidgets
+import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+
+
+def _slider(name, spec):
+    if isinstance(spec, ipywidgets.Widget):
+        return spec
+    try:
+        low, high, step, value = spec[:4]
+    except (TypeError, ValueError):
+        raise ValueError(f"slider {name!r}: give (min, max, step, value) or an ipywidgets slider, "
+                         f"got {spec!r}") from None
+    if not low <= value <= high:
+        raise ValueError(f"slider {name!r}: its value {value} lies outside [{low}, {high}]")
+    kind = spec[4] if len(spec) > 4 else "linear"
+    style = {"description_width": "initial"}
+    if kind == "log":  # min and max are the values at the ends, not exponents
+        return ipywidgets.FloatLogSlider(value=value, base=10, min=np.log10(low), max=np.log10(high),
+                                         step=step, description=name, continuous_update=False, style=style)
+    return ipywidgets.FloatSlider(value=value, min=low, max=high, step=step, description=name,
+                                  continuous_update=False, readout_format=".3g", style=style)
+
+
+def _uses_ipympl():
+    return "ipympl" in matplotlib.get_backend() or "widget" in matplotlib.get_backend()
+
+
+class LivePlot:
+    """A figure of one or more panels whose lines follow a set of sliders."""
+
+    def __init__(self, compute, sliders, panels, title=None, figsize=None):
+        self.compute = compute
+        self.sliders = {name: _slider(name, spec) for name, spec in sliders.items()}
+        self.panels = dict(panels)
+        self.last_update_seconds = None
+        self.error = ipywidgets.HTML()
+        interactive = plt.isinteractive()
+        plt.ioff()  # the figure is shown by the widget, not by the cell's output
+        try:
+            self.figure, axes = plt.subplots(len(self.panels), 1, squeeze=False,
+                                             figsize=figsize or (7, 2.8 * len(self.panels)),
+                                             layout="constrained")
+        finally:
+            if interactive:
+                plt.ion()
+        self.axes = dict(zip(self.panels, axes[:, 0]))
+        for name, ax in self.axes.items():
+            options = self.panels[name]
+            ax.set_xlabel(options.get("xlabel", ""))
+            ax.set_ylabel(options.get("ylabel", ""))
+            ax.set_xscale(options.get("xscale", "linear"))
+            ax.set_yscale(options.get("yscale", "linear"))
+            ax.grid(True, alpha=0.3, which="both")
+        if title:
+            self.figure.suptitle(title)
+        self._lines = {}
+        self._output = None if _uses_ipympl() else ipywidgets.Output()
+        self._holding = False
+        for slider in self.sliders.values():
+            slider.observe(self._moved, names="value")
+        self.update()
+        view = self.figure.canvas if self._output is None else self._output
+        self.widget = ipywidgets.VBox([ipywidgets.VBox(list(self.sliders.values())), self.error, view])
+
+    @property
+    def values(self):
+        return {name: slider.value for name, slider in self.sliders.items()}
+
+    def set(self, **values):
+        """Move sliders from code (tests, worked examples) and redraw once."""
+        unknown = set(values) - set(self.sliders)
+        if unknown:
+            raise ValueError(f"no slider named {sorted(unknown)}; the sliders are {sorted(self.sliders)}")
+        self._holding = True  # one redraw for all the moves, not one per slider
+        try:
+            for name, value in values.items():
+                self.sliders[name].value = value
+        finally:
+            self._holding = False
+        self.update()
+
+    def _moved(self, change):
+        if not self._holding:
+            self.update()
+
+    def update(self):
+        """Re-compute with the sliders' values and replace the drawn data."""
+        started = time.perf_counter()
+        try:
+            result = self.compute(**self.values)
+        except Exception as error:  # show it next to the sliders; the plot keeps its last state
+            self.error.value = (f"<span style='color:#b00'>These values could not be simulated: "
+                                f"{type(error).__name__}: {error}</span>")
+            return
+        self.error.value = ""
+        for panel, lines in result.items():
+            ax = self.axes[panel]
+            for label, data in lines.items():
+                if label == "hlines":
+                    for ref_label, level in data.items():
+                        self._hline(ax, panel, ref_label, level)
+                    continue
+                x, y = data
+                key = (panel, label)
+                if key not in self._lines:
+                    self._lines[key], = ax.plot(x, y, label=label)
+                    ax.legend(loc="best", fontsize="small")
+                else:
+                    self._lines[key].set_data(x, y)
+            ax.relim()
+            ax.autoscale_view()
+        self._draw()
+        self.last_update_seconds = time.perf_counter() - started
+
+    def _hline(self, ax, panel, label, level):
+        key = (panel, "hline", label)
+        if key not in self._lines:
+            self._lines[key] = ax.axhline(level, ls="--", color="0.4", lw=1, label=label)
+            ax.legend(loc="best", fontsize="small")
+        else:
+            self._lines[key].set_ydata([level, level])
+
+    def _draw(self):
+        if self._output is None:
+            self.figure.canvas.draw_idle()
+            return
+        from IPython.display import display
+        with self._output:
+            self._output.clear_output(wait=True)
+            display(self.figure)
+
+    def line_data(self, panel, label):
+        """The `(x, y)` data currently drawn for a line (for tests and self-checks)."""
+        line = self._lines[(panel, label)]
+        return np.asarray(line.get_xdata()), np.asarray(line.get_ydata())

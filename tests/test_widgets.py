@@ -1,0 +1,61 @@
+"""LivePlot: sliders change what is drawn, quickly, and bad values show an error instead of crashing."""
+
+import matplotlib
+matplotlib.use("Agg")
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+import course_lib as cl  # noqa: E402
+from course_lib.widgets import LivePlot  # noqa: E402
+
+
+def sine(amplitude, frequency):
+    t = np.linspace(0, 1, 200)
+    if frequency > 9:
+        raise ValueError("too fast")
+    return {"signal": {"y": (t, amplitude * np.sin(2 * np.pi * frequency * t)), "hlines": {"limit": amplitude}}}
+
+
+def make():
+    return LivePlot(sine, sliders={"amplitude": (0.1, 10, 0.1, 1.0), "frequency": (1, 10, 1, 2)},
+                    panels={"signal": dict(xlabel="time (s)", ylabel="y (m)")})
+
+
+def test_moving_a_slider_changes_the_drawn_data():
+    live = make()
+    _, before = live.line_data("signal", "y")
+    live.sliders["amplitude"].value = 3.0  # as a drag would
+    _, after = live.line_data("signal", "y")
+    np.testing.assert_allclose(after, 3.0 * before)
+    assert live.axes["signal"].get_ylabel() == "y (m)"
+
+
+def test_an_error_is_shown_not_raised():
+    live = make()
+    live.set(frequency=10)
+    assert "too fast" in live.error.value
+    live.set(frequency=3)
+    assert live.error.value == ""
+
+
+def test_bad_slider_specs_are_refused():
+    with pytest.raises(ValueError, match="outside"):
+        LivePlot(sine, sliders={"amplitude": (0, 1, 0.1, 5)}, panels={"signal": {}})
+    with pytest.raises(ValueError, match=r"no slider named \['gain'\]"):
+        make().set(gain=1)
+
+
+def test_a_simulation_slider_redraws_fast():
+    """Re-simulating 1 s of the arm and redrawing stays near a tenth of a second (the figure is
+    not rebuilt); the exact time is the benchmark's business, this only guards gross regressions."""
+    plant = cl.planar_arm(environment="wall", wall_x=0.6)
+    q0 = plant.inverse_kinematics([0.57, 0.0])
+
+    def compute(F):
+        push = lambda s, m: m.gravity_torques(s.q) + m.jacobian(s.q).T @ np.array([F, 0.0])  # noqa: E731
+        traj = cl.simulate(plant, push, 1.0, q0=q0)
+        return {"force": {"F_x": (traj.t, traj.F[:, 0])}}
+    live = LivePlot(compute, sliders={"F": (1, 20, 1, 5)}, panels={"force": dict(ylabel="force (N)")})
+    live.set(F=12)
+    assert live.line_data("force", "F_x")[1][-1] == pytest.approx(12, rel=0.02)
+    assert live.last_update_seconds < 1.0
