@@ -5,12 +5,12 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: course test setup
+.PHONY: course test setup browser
 
 course: setup
 	$(BIN)/jupyter lab notebooks/
 
-test: setup
+test: setup browser
 	$(BIN)/python -m pytest
 
 setup: $(VENV)/.installed
@@ -21,3 +21,15 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
+
+# The browser tests drive Debian's Chromium (Playwright cannot download browsers here).
+# Installed when missing and possible (root on Debian); otherwise those tests fail and say why.
+browser:
+	@if [ -z "$$CHROMIUM" ] && ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "Installing Debian's chromium for the browser tests..."; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
+	  else \
+	    echo "Chromium not found: the browser tests will fail. Install it (Debian: apt-get install chromium) or set CHROMIUM=/path/to/chromium."; \
+	  fi; \
+	fi

@@ -79,6 +79,8 @@ class LivePlot:
             self.figure.suptitle(title)
         self._lines = {}
         self._output = None if _uses_ipympl() else ipywidgets.Output()
+        if self._output is None:
+            self.figure.canvas.header_visible = False  # ipympl's "Figure 1" title bar
         self._holding = False
         for slider in self.sliders.values():
             slider.observe(self._moved, names="value")
