@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 .PHONY: course test setup browser
 
 course: setup
-	$(BIN)/jupyter lab notebooks/
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
 
 test: setup browser
 	$(BIN)/python -m pytest
