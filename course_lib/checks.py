@@ -7,6 +7,11 @@ check that scores (`check_labels`, `check_choice`) prints a short report and
 returns the points earned, which nbgrader reads as the cell's partial credit when
 it is the cell's last expression.
 
+A graded cell holds the visible self-check first and the hidden test after it, so
+that *Validate* shows students a failing self-check. The format checks
+(`check_label_format`, `check_choice_format`) therefore only *print* what is wrong
+while nbgrader autogrades: one misspelt label must cost that item, not the cell.
+
     check_label_format(answers, items, vocabulary)     visible: every item has a valid label
     check_labels(answers, key, vocabulary, points)     hidden: points for the share of right labels
     check_choice_format(answer, options)               visible: one of the offered letters
@@ -14,13 +19,16 @@ it is the cell's last expression.
     check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
     call(function, *args)                              run a student function, report its errors
     random_generator()                                 fresh random inputs for hidden tests
+    protect_libraries()                                called by setup(): watch numpy, course_lib, ...
 
 Why some code here looks defensive: a student's cells run in the same Python
 process as the tests. So these checks
 
 - use builtins, `math` and `numpy` functions captured when this module is imported
   (`course_lib.notebook.setup()` imports it in the first cell, before any student
-  cell), not whatever `np.allclose` or `float` are by the time a test runs;
+  cell), not whatever `np.allclose` or `float` are by the time a test runs, and
+  notice when a public function of NumPy, MuJoCo or course_lib was replaced
+  (`cl.simulate = fake`);
 - turn answers into plain `str` and `float` values before comparing them, so an
   object whose `__eq__` always says True gains nothing;
 - take the student's *function*, call it themselves and report any exception as a
@@ -37,21 +45,25 @@ grading machinery, for a person to look at.
 
 import builtins as _builtins
 import math as _math
+import os as _os
 import sys as _sys
+
+from types import FunctionType as _FunctionType
 
 import numpy as _np
 
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
-    "check_array", "call", "random_generator", "normalize",
+    "check_array", "call", "random_generator", "normalize", "protect_libraries",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
-_float, _str, _dict, _list, _tuple, _set = float, str, dict, list, tuple, set
+_float, _int, _str, _dict, _list, _tuple = float, int, str, dict, list, tuple
 _len, _isinstance, _type, _abs, _round, _sorted = len, isinstance, type, abs, round, sorted
 _enumerate, _zip, _range, _callable, _print, _max, _any, _getattr, _setattr = (
     enumerate, zip, range, callable, print, max, any, getattr, setattr)
 _Exception, _AssertionError, _NotImplementedError = Exception, AssertionError, NotImplementedError
+_exception_text = BaseException.__str__
 _str_copy = str.__str__          # an exact str copy of any str, even of a str subclass
 _str_join, _str_split, _str_strip, _str_lower = str.join, str.split, str.strip, str.lower
 _dict_items = dict.items
@@ -73,6 +85,29 @@ _WATCHED = {  # what the checks rely on, with the objects it must still be
         "type", "repr", "callable", "AssertionError", "Exception", "NotImplementedError")},
 }
 _WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr) in _WATCHED.items()}
+_WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see protect_libraries()
+
+
+def protect_libraries():
+    """Remember the public functions of NumPy, math, MuJoCo and the loaded course_lib
+    modules (and the methods of course_lib's classes), so that the checks notice when
+    a student's cell replaces one (e.g. `cl.simulate = fake`) and put it back.
+
+    `course_lib.notebook.setup()` calls this once everything is imported.
+    """
+    namespaces = [_np, _np.linalg, _np.random, _np.testing, _math]
+    namespaces += [m for name, m in _sorted(_dict_items(_sys.modules))
+                   if m is not None and (name == "mujoco" or (name.startswith("course_lib")
+                                                              and name != __name__))]
+    for space in _list(namespaces):
+        for obj in _list(vars(space).values()):
+            if _isinstance(obj, _type) and _getattr(obj, "__module__", "").startswith("course_lib"):
+                namespaces.append(obj)
+    for space in namespaces:
+        label = _getattr(space, "__module__", "") + "." + space.__name__ if _isinstance(space, _type) \
+            else space.__name__
+        _WATCHED_NAMESPACES[label] = (space, {name: value for name, value in _list(vars(space).items())
+                                              if not name.startswith("_") and _callable(value)})
 
 try:
     from IPython import get_ipython as _get_ipython
@@ -86,8 +121,10 @@ _IP_DISPLAYHOOK = _getattr(_IP, "displayhook", None)
 def check_label_format(answers, items, vocabulary, *, what="item"):
     """Visible self-check: every item of `items` has one label from `vocabulary`.
 
-    Passes silently apart from a one-line note; says nothing about which labels are
-    right. `answers` is a dict {item: label} or a function returning one.
+    Prints a one-line note when the format is right; says nothing about which labels
+    are right. `answers` is a dict {item: label} or a function returning one. A
+    wrong format raises AssertionError, except while nbgrader autogrades, when it is
+    printed and the hidden test scores the items one by one.
     """
     labels = _plain_labels(_value(answers), what)
     vocab = _tuple(normalize(v) for v in vocabulary)
@@ -105,23 +142,27 @@ def check_label_format(answers, items, vocabulary, *, what="item"):
         problems.append("labels must be one of " + _quoted(vocab) + "; got " + "; ".join(bad))
     _finish()
     if problems:
-        raise _AssertionError("\n".join(
+        _complain("\n".join(
             [f"Your answer does not have the expected format ({_len(wanted)} {what}s, "
              f"each labelled {_quoted(vocab, ' or ')}):"] + ["  - " + p for p in problems]
             + ["Hint: copy the template from the function's docstring and replace every `...`."]))
+        return
     _print(f"Format OK: all {_len(wanted)} {what}s carry a label from {_quoted(vocab, ' / ')}. "
            "Whether they are right is checked by the hidden tests.")
 
 
 def check_choice_format(answer, options):
-    """Visible self-check: `answer` is one of the option letters in `options`."""
+    """Visible self-check: `answer` is one of the option letters in `options`.
+
+    Like `check_label_format`, it only prints what is wrong while nbgrader autogrades.
+    """
     letters = _tuple(normalize(o) for o in options)
     got = _plain_choice(_value(answer))
     _finish()
     if got not in letters:
-        raise _AssertionError(
-            f"Expected one of the letters {_quoted(letters, ', ')}, got {_shown(got)}. "
-            "Hint: return just the letter as a string, e.g. \"a\".")
+        _complain(f"Expected one of the letters {_quoted(letters, ', ')}, got {_shown(got)}. "
+                  "Hint: return just the letter as a string, e.g. \"a\".")
+        return
     _print(f"Format OK: you chose {got!r}. Whether it is right is checked by the hidden tests.")
 
 
@@ -135,9 +176,9 @@ def check_labels(answers, key, vocabulary, points=1.0, *, what="item"):
     """
     labels = _plain_labels(_value(answers), what)
     vocab = _tuple(normalize(v) for v in vocabulary)
+    names = {normalize(i): i for i in key}  # the key's own spelling, for messages
     key = {normalize(i): normalize(label) for i, label in _dict_items(_dict(key))}
     _finish(scoring=True)
-    names = {normalize(i): i for i in _dict(key)}  # the key's own spelling, for messages
     wrong, invalid, missing = [], [], []
     for item, label in _dict_items(key):
         if item not in labels:
@@ -193,7 +234,7 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
         _finish()
         raise _AssertionError(
             f"{name}: expected numbers (shape {_np_array(expected, dtype=_float).shape}), "
-            f"got a {_type(got).__name__} that cannot be read as an array of floats.{hint}") from None
+            f"got {_a(_type(got).__name__)} that cannot be read as an array of floats.{hint}") from None
     e = _np_array(expected, dtype=_float)
     _finish()
     if g.shape != e.shape:
@@ -201,7 +242,7 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
                  if g.size == e.size else "")
         raise _AssertionError(f"{name}: expected shape {e.shape}, got shape {g.shape}.{extra}{hint}")
     gl, el = _flat(g), _flat(e)
-    if not all(_isfinite(x) for x in gl):
+    if _any(not _isfinite(x) for x in gl):
         raise _AssertionError(f"{name}: expected finite numbers, got {_fmt(g)}.{hint}")
     worst, worst_excess = -1, 0.0
     for k, (x, y) in _enumerate(_zip(gl, el)):
@@ -209,7 +250,7 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
         if excess > worst_excess:
             worst, worst_excess = k, excess
     if worst >= 0:
-        where = "" if e.ndim == 0 else f" at index {_tuple(int(i) for i in _np_unravel_index(worst, e.shape))}"
+        where = "" if e.ndim == 0 else f" at index {_tuple(_int(i) for i in _np_unravel_index(worst, e.shape))}"
         raise _AssertionError(
             f"{name}: expected {_fmt(e)}, got {_fmt(g)} "
             f"(largest difference {_abs(gl[worst] - el[worst]):.3g}{where}).{hint}")
@@ -220,7 +261,7 @@ def call(function, *args, name=None, **kwargs):
     name = name or _getattr(function, "__name__", "your function")
     if not _callable(function):
         _finish()
-        raise _AssertionError(f"{name} should be a function, got a {_type(function).__name__}.")
+        raise _AssertionError(f"{name} should be a function, got {_a(_type(function).__name__)}.")
     try:
         return function(*args, **kwargs)
     except _Exception as exc:
@@ -239,6 +280,18 @@ def normalize(text):
 
 
 # --- helpers ----------------------------------------------------------------------------
+def _autograding():
+    return _os.environ.get("NBGRADER_EXECUTION") == "autograde"
+
+
+def _complain(message):
+    """A format problem: an error for the student, a printed note under autograde."""
+    if _autograding():
+        _print("Self-check: " + message)
+    else:
+        raise _AssertionError(message)
+
+
 def _value(answer):
     """The student's answer: the value itself, or what their function returns."""
     if _callable(answer) and not _isinstance(answer, (_dict, _str, _type)):
@@ -251,7 +304,7 @@ def _plain_labels(value, what):
     if not _isinstance(value, _dict):
         _finish()
         raise _AssertionError(
-            f"Expected a dict {{{what}: label}}, got a {_type(value).__name__}. "
+            f"Expected a dict {{{what}: label}}, got {_a(_type(value).__name__)}. "
             "Hint: return the dict (copy the template in the docstring).")
     out = {}
     for item, label in _dict_items(value):
@@ -284,8 +337,12 @@ class _NotText:
     __hash__ = None
 
 
+def _a(type_name):
+    return ("an " if type_name[:1] in "aeiouAEIOU" else "a ") + type_name
+
+
 def _shown(value):
-    return f"a {value.type_name}" if _isinstance(value, _NotText) else f"{value!r}"
+    return _a(value.type_name) if _isinstance(value, _NotText) else f"{value!r}"
 
 
 def _quoted(items, sep=", "):
@@ -308,7 +365,7 @@ def _describe_exception(name, exc):
         return (f"{name}() still raises NotImplementedError. Hint: replace the line "
                 "`raise NotImplementedError()` with your answer.")
     try:
-        text = _str_copy(_builtins.str(exc)) if _type(exc).__str__ is BaseException.__str__ else ""
+        text = _str_copy(_exception_text(exc))
     except _Exception:
         text = ""
     return f"{name} raised {kind}{': ' + text if text else ''}. Hint: run it in a cell of its own to see the traceback."
@@ -331,6 +388,15 @@ def _finish(scoring=False):
         if _getattr(owner, attr, None) is not original:
             found.append(label)
             _setattr(owner, attr, original)
+    for label, (space, originals) in _dict_items(_WATCHED_NAMESPACES):
+        current = vars(space)
+        for attr, original in _dict_items(originals):
+            if not _same(original, current.get(attr)):
+                found.append(f"{label}.{attr}")
+                try:
+                    _setattr(space, attr, original)
+                except _Exception:
+                    pass
     module = _sys.modules.get(__name__)
     if _ORIGINALS is not None and module is not None:
         for attr, original in _dict_items(_ORIGINALS):
@@ -360,6 +426,18 @@ def _finish(scoring=False):
             "Flagged for review: code in this notebook replaced " + ", ".join(found)
             + ", which the grading relies on. This check gives no points; "
             "talk to your instructor if you think this is a mistake.")
+
+
+def _same(original, current):
+    """`current` is `original`, or the same code again (the module was reloaded, as
+    some notebooks do on purpose to get pristine functions)."""
+    if current is original:
+        return True
+    if _type(original) is _FunctionType and _type(current) is _FunctionType:
+        return original.__code__ == current.__code__ and original.__qualname__ == current.__qualname__
+    if _isinstance(original, _type) and _isinstance(current, _type):
+        return (original.__module__, original.__qualname__) == (current.__module__, current.__qualname__)
+    return False
 
 
 def _plain_float_display(ip):

@@ -32,8 +32,9 @@ def setup(interactive: bool | None = None) -> None:
                         **({"legacy": "1.25"} if np.lib.NumpyVersion(np.__version__) >= "2.0.0" else {}))
     _choose_matplotlib_backend(interactive)
     # Import the grading checks now, before any student cell runs, so they hold
-    # trusted references to numpy and the builtins (see course_lib.checks).
-    from . import checks  # noqa: F401
+    # trusted references to numpy, the builtins and course_lib (see course_lib.checks).
+    from . import checks
+    checks.protect_libraries()
 
 
 def quiet_warnings() -> None:

@@ -168,8 +168,13 @@ def error_outputs(page):
 def first_live_plot(page):
     """The first widget box holding both a slider and an interactive figure."""
     box = page.locator(".widget-vbox:has(.noUi-handle):has(.jupyter-matplotlib-figure)").first
-    box.wait_for()
-    return box.locator(".noUi-handle").first, box.locator(".jupyter-matplotlib-figure canvas").first
+    box.wait_for(state="attached")
+    box.scroll_into_view_if_needed()
+    canvas = box.locator(".jupyter-matplotlib-figure canvas").first
+    canvas.wait_for(state="attached")
+    # ipympl sizes its canvas once the first image arrives from the kernel
+    page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle())
+    return box.locator(".noUi-handle").first, canvas
 
 
 def drag_changes_figure(page, slider, figure, distance=120):
@@ -200,7 +205,8 @@ def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignme
         open_notebook(page, lab, f"solutions/{assignment}/{assignment}.ipynb")
         run_all(page)
         assert error_outputs(page) == [], "the solution showed an error output in the browser"
-        figures = page.locator(".jupyter-matplotlib-figure, .jp-RenderedImage img")
+        figures = page.locator(".jupyter-matplotlib-figure canvas, .jp-RenderedImage img")
+        figures.first.wait_for(state="attached", timeout=60_000)  # widgets render after the run
         assert figures.count() > 0, "no plot appeared"
         animations = page.locator(".jp-RenderedHTMLCommon .animation img")
         if animations.count():

@@ -1,0 +1,129 @@
+"""What the instructor scripts share: the course root, nbgrader's API configured
+from nbgrader_config.py, the list of assignments, and the hidden-test leak check."""
+
+from __future__ import annotations
+
+import html
+import os
+import re
+import sys
+import warnings
+from pathlib import Path
+
+import nbformat
+
+# nbgrader's gradebook code trips SQLAlchemy warnings that mean nothing to an instructor.
+warnings.filterwarnings("ignore", message=r"Object of type .* not in session")
+
+ROOT = Path(__file__).resolve().parents[1]
+#: An assignment is a folder solutions/NN_name/ (so solutions/_template/ is not one).
+ASSIGNMENT_NAME = re.compile(r"^\d\d_[A-Za-z0-9_]+$")
+HIDDEN_BEGIN, HIDDEN_END = "### BEGIN HIDDEN TESTS", "### END HIDDEN TESTS"
+
+
+def use_venv_tools() -> None:
+    """nbgrader calls `alembic` by name; find it next to this Python."""
+    bindir = os.path.dirname(sys.executable)
+    if bindir not in os.environ.get("PATH", "").split(os.pathsep):
+        os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
+
+
+def load_config(root: Path = ROOT):
+    """The course's nbgrader_config.py as a traitlets Config (nbgrader's API does not read it)."""
+    from traitlets.config.loader import PyFileConfigLoader
+
+    use_venv_tools()
+    config = PyFileConfigLoader("nbgrader_config.py", path=str(root)).load_config()
+    config.CourseDirectory.root = str(Path(root).resolve())
+    return config
+
+
+def nbgrader_api(root: Path = ROOT, config=None):
+    """nbgrader's Python API (what `nbgrader <command>` runs), configured for this course."""
+    from nbgrader.apps import NbGraderAPI
+    from nbgrader.coursedir import CourseDirectory
+
+    config = load_config(root) if config is None else config
+    return NbGraderAPI(coursedir=CourseDirectory(config=config), config=config)
+
+
+def assignments(root: Path = ROOT) -> list[str]:
+    """The assignment folders of solutions/, in order (01_..., 02_..., ...)."""
+    source = Path(root) / "solutions"
+    return sorted(p.name for p in source.iterdir()
+                  if p.is_dir() and ASSIGNMENT_NAME.match(p.name) and any(p.glob("*.ipynb")))
+
+
+def solution_notebooks(assignment: str, root: Path = ROOT) -> list[Path]:
+    return sorted((Path(root) / "solutions" / assignment).glob("*.ipynb"))
+
+
+def check_assignments(names, root: Path = ROOT) -> list[str]:
+    """`names` (all assignments if empty), or SystemExit naming the unknown ones."""
+    known = assignments(root)
+    if not names:
+        return known
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise SystemExit(f"unknown assignment(s) {unknown}; solutions/ has {known}")
+    return list(names)
+
+
+def grading_dir(root: Path = ROOT) -> Path:
+    return Path(root) / "grading"
+
+
+def submitted_students(assignment: str, root: Path = ROOT) -> list[str]:
+    submitted = grading_dir(root) / "submitted"
+    if not submitted.is_dir():
+        return []
+    return sorted(p.name for p in submitted.iterdir() if (p / assignment).is_dir())
+
+
+# --- hidden tests -------------------------------------------------------------------
+def hidden_test_lines(notebook_path: Path) -> list[str]:
+    """The lines inside hidden-test regions that would give something away.
+
+    Lines that also appear outside hidden regions (an import, a blank line) and
+    very short lines are left out, so the leak check has no false alarms.
+    """
+    nb = nbformat.read(str(notebook_path), as_version=4)
+    hidden, visible = [], set()
+    for cell in nb.cells:
+        inside = False
+        for line in cell.source.splitlines():
+            stripped = line.strip()
+            if HIDDEN_BEGIN in line:
+                inside = True
+            elif HIDDEN_END in line:
+                inside = False
+            elif inside:
+                hidden.append(stripped)
+            else:
+                visible.add(stripped)
+    return [line for line in dict.fromkeys(hidden) if len(line) >= 8 and line not in visible]
+
+
+def page_text(html_text: str) -> str:
+    """The text of an HTML page (tags dropped, entities decoded), for leak checks.
+
+    Syntax highlighting splits a source line into many <span>s; dropping the
+    tags puts it back together.
+    """
+    return html.unescape(re.sub(r"<[^>]+>", "", html_text))
+
+
+_TRACEBACK_PREFIX = re.compile(r"^(?:-*>\s*)?\d+\s+")  # "----> 4 code" or "      3 code"
+
+
+def leaked_lines(html_text: str, hidden_lines) -> list[str]:
+    """The hidden-test lines that can be read in a feedback page (as a line of its
+    own, or quoted in a traceback)."""
+    text = page_text(html_text)
+    shown = set()
+    for line in text.splitlines():
+        line = line.strip()
+        shown.add(line)
+        shown.add(_TRACEBACK_PREFIX.sub("", line).strip())
+    leaks = [line for line in hidden_lines if line in shown]
+    return ([HIDDEN_BEGIN] if HIDDEN_BEGIN in text else []) + leaks

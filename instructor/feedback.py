@@ -1,0 +1,62 @@
+"""Generate the feedback HTML of an assignment and make sure it shows no hidden test.
+
+    python instructor/feedback.py 01_interaction_control
+    python instructor/feedback.py 01_interaction_control --student alice
+
+This is `nbgrader generate_feedback`: one HTML page per student in
+grading/feedback/<student>/<assignment>/, made from the autograded notebook.
+nbgrader_config.py removes hidden tests and their tracebacks from these pages
+(instructor/nbgrader_hooks.py); as a second line of defence this script reads
+every page it made and deletes any that still contains a line of a hidden test,
+and exits 1 if it had to.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from instructor.common import (ROOT, check_assignments, grading_dir, hidden_test_lines, leaked_lines,
+                               nbgrader_api, solution_notebooks)
+
+
+def generate_feedback(assignment: str, students=(), root: Path = ROOT, api=None) -> list[str]:
+    """Run nbgrader generate_feedback; return problems (failed runs, leaking pages removed)."""
+    api = api or nbgrader_api(root)
+    problems = []
+    for student in (list(students) or [None]):
+        result = api.generate_feedback(assignment, student, force=True)
+        if not result["success"]:
+            problems.append(f"generate_feedback failed for {student or 'the class'}:\n"
+                            + result.get("log", "") + result.get("error", ""))
+    hidden = {nb.stem: hidden_test_lines(nb) for nb in solution_notebooks(assignment, root)}
+    for page in sorted((grading_dir(root) / "feedback").glob(f"*/{assignment}/*.html")):
+        if students and page.parts[-3] not in students:
+            continue
+        leaks = leaked_lines(page.read_text(encoding="utf-8"), hidden.get(page.stem, []))
+        if leaks:
+            page.unlink()
+            problems.append(f"removed {page.relative_to(root)}: it showed hidden test code, e.g. {leaks[0]!r}")
+    return problems
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("assignment")
+    parser.add_argument("--student", action="append", default=[], help="only this student (repeatable)")
+    args = parser.parse_args(argv)
+    check_assignments([args.assignment])
+    problems = generate_feedback(args.assignment, args.student)
+    for p in problems:
+        print(p)
+    pages = sorted((grading_dir(ROOT) / "feedback").glob(f"*/{args.assignment}/*.html"))
+    print(f"{len(pages)} feedback page(s) in grading/feedback/")
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

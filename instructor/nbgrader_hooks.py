@@ -1,0 +1,71 @@
+"""Two small nbgrader plugins, wired in by nbgrader_config.py.
+
+`HideHiddenTests`   feedback preprocessor: the feedback HTML shows no hidden test code.
+`CourseZipCollector` zip_collect plugin: tolerant of renamed notebooks and LMS clutter.
+"""
+
+import os
+
+from nbgrader.plugins import FileNameCollectorPlugin
+from nbgrader.preprocessors import ClearHiddenTests
+from traitlets import List
+
+
+class HideHiddenTests(ClearHiddenTests):
+    """Remove hidden tests from the feedback a student gets.
+
+    nbgrader builds feedback from the autograded notebook, whose test cells hold
+    the hidden tests again. For every cell with a hidden region this removes the
+    region from the source (as `generate_assignment` does) and shortens its error
+    tracebacks to the final "ErrorName: message" line, because a traceback quotes
+    the lines around the failing one, i.e. hidden code. Printed output and the
+    score stay: the course's checks write student-facing messages that do not
+    reveal the answer key.
+    """
+
+    # nbgrader hands this to every feedback preprocessor; accept it to keep the log quiet.
+    display_data_priority = List(["text/html", "application/pdf", "text/latex", "image/svg+xml",
+                                  "image/png", "image/jpeg", "text/plain"]).tag(config=True)
+
+    def preprocess_cell(self, cell, resources, cell_index):
+        if cell.cell_type != "code" or self.begin_test_delimeter not in cell.source:
+            return cell, resources
+        self._remove_hidden_test_region(cell)
+        for output in cell.get("outputs", []):
+            if output.get("output_type") == "error":
+                output["traceback"] = [f"{output.get('ename', 'Error')}: {output.get('evalue', '')}",
+                                       "(details hidden: this cell holds hidden tests)"]
+        return cell, resources
+
+
+class CourseZipCollector(FileNameCollectorPlugin):
+    """`nbgrader zip_collect` collector for this course.
+
+    On top of nbgrader's file-name matching (`FileNameCollectorPlugin.named_regexp`):
+    skips macOS/Jupyter clutter; accepts a student folder that itself holds the
+    assignment folder (nbgrader's own layout); and, when the assignment has a single
+    notebook, files a renamed notebook ("01_interaction_control (2).ipynb") under
+    the released name, so that autograde finds it.
+    """
+
+    def collect(self, submitted_file):
+        parts = submitted_file.replace(os.sep, "/").split("/")
+        if any(p == "__MACOSX" or p == ".ipynb_checkpoints" or p.startswith("._") for p in parts):
+            return None
+        info = super().collect(submitted_file)
+        if not info:
+            return info
+        coursedir = getattr(self.parent, "coursedir", None)
+        if coursedir is None:
+            return info
+        assignment = coursedir.assignment_id
+        if info["student_id"] == assignment and len(parts) >= 3 and parts[-2] == assignment:
+            info["student_id"] = parts[-3]   # .../<student>/<assignment>/<notebook>.ipynb
+        released_dir = coursedir.format_path(coursedir.release_directory, ".", assignment)
+        released = sorted(f for f in os.listdir(released_dir) if f.endswith(".ipynb")) \
+            if os.path.isdir(released_dir) else []
+        if len(released) == 1 and info["file_id"] not in released:
+            self.log.warning("Filing %s of student %s as %s",
+                             info["file_id"], info["student_id"], released[0])
+            info["file_id"] = released[0]
+        return info

@@ -1,0 +1,82 @@
+"""nbgrader configuration of the force control course (read from the repo root).
+
+Layout:
+
+    solutions/NN_name/NN_name.ipynb     instructor notebooks (nbgrader "source")
+    notebooks/NN_name/NN_name.ipynb     student notebooks (nbgrader "release", committed)
+    grading/                            git-ignored: submitted/, autograded/, feedback/,
+                                        downloaded/ (LMS zips) and gradebook.db
+
+So the standard commands work from the repo root, e.g.
+
+    nbgrader generate_assignment 01_interaction_control --force
+    nbgrader autograde 01_interaction_control
+    nbgrader generate_feedback 01_interaction_control
+    nbgrader export --to grading/grades.csv
+
+See docs/INSTRUCTOR.md for the whole workflow and the `instructor/` scripts.
+"""
+
+import os
+import sys
+
+c = get_config()  # noqa: F821 -- injected by traitlets when nbgrader loads this file
+
+ROOT = os.path.dirname(os.path.abspath(__file__))
+GRADING = os.path.join(ROOT, "grading")
+os.makedirs(GRADING, exist_ok=True)  # sqlite creates the file, not its folder
+
+# nbgrader runs `alembic` (next to the Python it runs on) when it opens a gradebook;
+# make that work even when the virtual environment is not activated.
+os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", "")
+
+# Our nbgrader plugins (feedback filter, LMS zip collector) live in instructor/.
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+from instructor.nbgrader_hooks import CourseZipCollector, HideHiddenTests  # noqa: E402
+
+# --- where things are ----------------------------------------------------------
+c.CourseDirectory.root = ROOT
+c.CourseDirectory.course_id = "force-control"   # only used by the JupyterHub exchange
+c.CourseDirectory.source_directory = "solutions"
+c.CourseDirectory.release_directory = "notebooks"
+c.CourseDirectory.submitted_directory = "grading/submitted"
+c.CourseDirectory.autograded_directory = "grading/autograded"
+c.CourseDirectory.feedback_directory = "grading/feedback"
+c.CourseDirectory.solution_directory = "grading/solution"
+c.CourseDirectory.source_with_tests_directory = "grading/source_with_tests"
+c.CourseDirectory.db_url = "sqlite:///" + os.path.join(GRADING, "gradebook.db")
+c.CourseDirectory.ignore = [".ipynb_checkpoints", "*.pyc", "__pycache__", "feedback", ".DS_Store"]
+
+# --- autograding ---------------------------------------------------------------
+# A cell that runs longer than this is interrupted and scores 0 (infinite loops).
+c.Execute.timeout = 60
+c.Execute.interrupt_on_timeout = True
+# nbgrader scores a test cell 0 when anything reaches its stderr. course_lib's
+# setup() silences library warnings at the source; this drops whatever warning
+# text still gets through (NumPy RuntimeWarnings, MuJoCo "WARNING: ..." lines).
+c.IgnorePattern.enabled = True
+c.IgnorePattern.pattern = r"(?i)warn"
+# A submission whose test cells were deleted gets them back, so they still run.
+c.OverwriteCells.add_missing_cells = True
+c.LimitOutput.max_lines = 200
+
+# --- feedback ------------------------------------------------------------------
+# nbgrader's feedback shows the autograded notebook, hidden tests included.
+# HideHiddenTests removes the hidden regions from the sources and replaces the
+# tracebacks of those cells (which quote the hidden code) by their last line.
+c.GenerateFeedback.preprocessors = [
+    "nbgrader.preprocessors.GetGrades",
+    HideHiddenTests,
+    "nbconvert.preprocessors.CSSHTMLHeaderPreprocessor",
+]
+
+# --- collecting an LMS zip (nbgrader zip_collect) -------------------------------
+# Put the LMS download in grading/downloaded/<assignment>/archive/; the zip holds
+# one folder per student (named by the student id) with the notebook inside.
+# Adapt named_regexp to your LMS (it is matched against the extracted file path).
+c.ZipCollectApp.downloaded_directory = os.path.join("grading", "downloaded")
+c.ZipCollectApp.collector_plugin = CourseZipCollector
+c.FileNameCollectorPlugin.named_regexp = (
+    r".*/extracted/(?:.+/)?(?P<student_id>[^/]+)/(?P<file_id>[^/]+\.ipynb)$"
+)

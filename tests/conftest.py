@@ -1,0 +1,262 @@
+"""Shared fixtures: the course's assignments, temporary course copies, and one real
+nbgrader round trip per assignment (run once per test session, in the background).
+
+A round trip copies the course to a temporary folder, runs generate_assignment,
+places submissions, autogrades each student and generates feedback, all with the
+course's own nbgrader_config.py and instructor/ scripts. The submissions are the
+instructor's notebook ("instructor", full marks), the untouched student notebook
+("untouched", 0 points), plus whatever `tests/test_<assignment>.py` adds through
+its `submissions(release, solution)` function and checks with `EXPECTED_SCORES`
+(and `EXTRA_CONFIG`, lines appended to the copy's nbgrader_config.py).
+
+Set COURSE_TESTS_NO_PREFETCH=1 to run the round trips in the test process instead of
+in background subprocesses (e.g. to debug one).
+"""
+
+from __future__ import annotations
+
+import copy
+import importlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import nbformat
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+for path in (REPO, Path(__file__).resolve().parent):
+    if str(path) not in sys.path:
+        sys.path.insert(0, str(path))
+
+from instructor.common import assignments, use_venv_tools  # noqa: E402
+
+use_venv_tools()
+ASSIGNMENTS = assignments(REPO)
+COPIED = ["nbgrader_config.py", "solutions", "notebooks", "instructor"]
+
+
+# --- notebooks ----------------------------------------------------------------------
+def solution_path(assignment: str, root: Path = REPO) -> Path:
+    return root / "solutions" / assignment / f"{assignment}.ipynb"
+
+
+def release_path(assignment: str, root: Path = REPO) -> Path:
+    return root / "notebooks" / assignment / f"{assignment}.ipynb"
+
+
+def read(path: Path):
+    return nbformat.read(str(path), as_version=4)
+
+
+def nbgrader_meta(cell) -> dict:
+    return cell.get("metadata", {}).get("nbgrader", {})
+
+
+def cell_by_id(nb, grade_id: str):
+    for cell in nb.cells:
+        if nbgrader_meta(cell).get("grade_id") == grade_id:
+            return cell
+    raise KeyError(f"no cell with grade_id {grade_id!r}")
+
+
+def with_answers(release, answers: dict[str, str]):
+    """A copy of the student notebook whose answer cells hold `answers` {grade_id: source}."""
+    nb = copy.deepcopy(release)
+    for grade_id, source in answers.items():
+        cell = cell_by_id(nb, grade_id)
+        assert nbgrader_meta(cell).get("solution"), f"{grade_id} is not an answer cell"
+        cell.source = source
+    return nb
+
+
+def solved(release, solution):
+    """The student notebook with every answer cell filled in from the instructor's notebook."""
+    answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells
+               if nbgrader_meta(c).get("solution")}
+    return with_answers(release, answers)
+
+
+# --- temporary course copies ---------------------------------------------------------------
+def copy_course(dest: Path, extra_config: str = "") -> Path:
+    """The course's nbgrader set-up (config, solutions, notebooks, instructor) in `dest`."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for name in COPIED:
+        src = REPO / name
+        if src.is_dir():
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns(
+                "__pycache__", ".ipynb_checkpoints"))
+        else:
+            shutil.copy2(src, dest / name)
+    if extra_config:
+        with open(dest / "nbgrader_config.py", "a") as f:
+            f.write("\n# added by the tests\n" + extra_config + "\n")
+    return dest
+
+
+@dataclass
+class GradingRun:
+    """What a round trip left behind, for the tests to inspect."""
+    assignment: str
+    root: Path
+    rows: dict[str, dict]                       # student -> row of instructor/autograde.py
+    cell_scores: dict[str, dict[str, float]]    # student -> grade_id -> points
+    max_scores: dict[str, float]                # grade_id -> points
+    feedback_problems: list[str]
+    expected: dict[str, float] = field(default_factory=dict)
+
+    def total(self, student: str) -> float:
+        return float(self.rows[student]["score"])
+
+    def autograded(self, student: str):
+        return read(self.root / "grading" / "autograded" / student / self.assignment
+                    / f"{self.assignment}.ipynb")
+
+    def feedback_html(self, student: str) -> str:
+        page = (self.root / "grading" / "feedback" / student / self.assignment
+                / f"{self.assignment}.html")
+        return page.read_text(encoding="utf-8")
+
+
+def assignment_module(assignment: str):
+    """tests/test_<assignment>.py, if there is one (its submissions and expected scores)."""
+    try:
+        return importlib.import_module(f"test_{assignment}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"test_{assignment}":
+            raise
+        return None
+
+
+def grade(assignment: str, root: Path) -> GradingRun:
+    """Run the whole nbgrader round trip for `assignment` in a fresh course copy at `root`."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    from instructor.autograde import autograde_all
+    from instructor.common import nbgrader_api
+    from instructor.feedback import generate_feedback
+    from instructor.regenerate import regenerate
+
+    module = assignment_module(assignment)
+    copy_course(root, getattr(module, "EXTRA_CONFIG", ""))
+    regenerate([assignment], root)
+    release, solution = read(release_path(assignment, root)), read(solution_path(assignment, root))
+    submissions = {"instructor": solution, "untouched": release}
+    expected = {}
+    if module is not None and hasattr(module, "submissions"):
+        submissions.update(module.submissions(release, solution))
+        expected = dict(getattr(module, "EXPECTED_SCORES", {}))
+    for student, nb in submissions.items():
+        dest = root / "grading" / "submitted" / student / assignment
+        dest.mkdir(parents=True, exist_ok=True)
+        if isinstance(nb, str):   # raw file content, e.g. a broken notebook
+            (dest / f"{assignment}.ipynb").write_text(nb)
+        else:
+            nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
+    api = nbgrader_api(root)
+    rows = {row["student"]: row for row in autograde_all(assignment, root=root, api=api)}
+    problems = generate_feedback(assignment, root=root, api=api)
+    cell_scores, max_scores = {}, {}
+    with Gradebook(api.coursedir.db_url) as gb:
+        cells = [(nb.name, cell.name, cell.max_score)
+                 for nb in gb.find_assignment(assignment).notebooks for cell in nb.grade_cells]
+        max_scores = {name: points for _, name, points in cells}
+        for student in submissions:
+            cell_scores[student] = {}
+            for notebook, name, _ in cells:
+                try:
+                    cell_scores[student][name] = gb.find_grade(name, notebook, assignment, student).score
+                except MissingEntry:
+                    cell_scores[student][name] = None
+    return GradingRun(assignment, root, rows, cell_scores, max_scores, problems, expected)
+
+
+def save_run(run: GradingRun) -> None:
+    data = {k: (str(v) if isinstance(v, Path) else v) for k, v in run.__dict__.items()}
+    (run.root / "grading_run.json").write_text(json.dumps(data))
+
+
+def load_run(root: Path) -> GradingRun:
+    data = json.loads((root / "grading_run.json").read_text())
+    data["root"] = Path(data["root"])
+    return GradingRun(**data)
+
+
+# --- running the round trips in the background ------------------------------------------------
+# A round trip autogrades several notebooks, each in a fresh kernel: seconds each. So as
+# soon as pytest knows which assignments its selected tests need, it starts their round
+# trips in subprocesses (as many at a time as there are CPUs), and the other tests run
+# meanwhile. The `grading_run` fixture waits for the one it is asked for.
+_RUNS: dict[str, GradingRun] = {}
+_PREFETCH: dict[str, Future] = {}
+_POOL: ThreadPoolExecutor | None = None
+_PROCESSES: list[subprocess.Popen] = []
+_TMP: Path | None = None
+
+
+def pytest_configure(config):
+    # nbgrader's own code trips these; they say nothing about the course.
+    config.addinivalue_line("filterwarnings", "ignore:Object of type .* not in session")
+    config.addinivalue_line("filterwarnings", "ignore:Cell is missing an id field")
+
+
+def _needs_round_trip(item):
+    if "grading_run" not in getattr(item, "fixturenames", ()):
+        return None
+    callspec = getattr(item, "callspec", None)
+    if callspec is not None and "assignment" in callspec.params:
+        return callspec.params["assignment"]
+    return getattr(item.module, "ASSIGNMENT", None)
+
+
+def _grade_in_subprocess(assignment: str, root: Path) -> GradingRun:
+    code = ("import sys; sys.path[:0] = sys.argv[3:5]; import conftest; "
+            "conftest.save_run(conftest.grade(sys.argv[1], conftest.Path(sys.argv[2])))")
+    proc = subprocess.Popen([sys.executable, "-c", code, assignment, str(root),
+                             str(Path(__file__).parent), str(REPO)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=str(REPO))
+    _PROCESSES.append(proc)
+    output, _ = proc.communicate()
+    if proc.returncode != 0:
+        raise RuntimeError(f"the round trip of {assignment} failed:\n{output[-5000:]}")
+    return load_run(root)
+
+
+def pytest_collection_finish(session):
+    global _POOL, _TMP
+    wanted = sorted({a for a in map(_needs_round_trip, session.items) if a})
+    if not wanted or os.environ.get("COURSE_TESTS_NO_PREFETCH"):
+        return
+    _TMP = Path(tempfile.mkdtemp(prefix="course-round-trips-"))
+    _POOL = ThreadPoolExecutor(max_workers=max(1, min(len(wanted), os.cpu_count() or 1)))
+    for assignment in wanted:
+        _PREFETCH[assignment] = _POOL.submit(_grade_in_subprocess, assignment, _TMP / assignment)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    for proc in _PROCESSES:
+        if proc.poll() is None:
+            proc.kill()
+    if _POOL is not None:
+        _POOL.shutdown(wait=True, cancel_futures=True)
+    if _TMP is not None:
+        shutil.rmtree(_TMP, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def grading_run(tmp_path_factory):
+    """`grading_run(assignment)`: the round trip of that assignment (run once per session)."""
+    def get(assignment: str) -> GradingRun:
+        if assignment not in _RUNS:
+            if assignment in _PREFETCH:
+                _RUNS[assignment] = _PREFETCH[assignment].result()
+            else:
+                _RUNS[assignment] = grade(assignment, tmp_path_factory.mktemp(f"course-{assignment}"))
+        return _RUNS[assignment]
+    return get

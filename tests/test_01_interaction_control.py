@@ -1,0 +1,246 @@
+"""Assignment 01 (interaction control): its submissions, scores and messages.
+
+The generic round trip in test_nbgrader_pipeline.py grades the submissions built
+here (see conftest.grade) and checks `EXPECTED_SCORES`; the tests below look at
+cell-level scores, messages, review notes and the grading's robustness.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+
+from conftest import REPO, nbgrader_meta, read, release_path, solution_path, with_answers
+
+ASSIGNMENT = "01_interaction_control"
+# An infinite loop is interrupted after this long (the course default is 60 s).
+EXTRA_CONFIG = "c.Execute.timeout = 8"
+
+TASK_KEY = {
+    "peg-in-hole assembly": "force", "surface polishing": "force",
+    "human handshaking robot": "force", "wiping a table or window": "force",
+    "pick-and-place in free space": "motion", "3D printing": "motion",
+    "flying a drone for inspection": "motion",
+}
+PROPERTY_KEY = {
+    "does not measure force": "passive", "simple and inexpensive": "passive",
+    "performance limited by mechanical design": "passive",
+    "cannot adapt the trajectory, only tolerates small deviations": "passive",
+    "deforms passively under contact": "passive", "fast response but limited adaptability": "passive",
+    "cannot guarantee prevention of high contact forces": "passive",
+    "measures contact force and moment with sensors": "active",
+    "uses feedback to actively regulate force": "active",
+    "can be programmed for precise and variable force outputs": "active",
+    "typically more complex and costly": "active", "slower due to sensing and computation": "active",
+}
+CELLS = {"tasks": "test_classify_tasks", "properties": "test_classify_properties", "choice": "test_exercise_3"}
+
+
+def returning(name: str, value) -> str:
+    return f"def {name}():\n    return {value!r}\n"
+
+
+def partly_wrong_answers():
+    tasks = dict(TASK_KEY)
+    tasks["surface polishing"] = "motion"                      # wrong
+    del tasks["3D printing"]
+    tasks["3d printng"] = "motion"                              # misspelt item: counts as unanswered
+    del tasks["peg-in-hole assembly"]
+    tasks["  Peg-In-Hole   Assembly "] = "FORCE"               # case and spaces do not matter
+    properties = dict(PROPERTY_KEY)
+    properties["simple and inexpensive"] = "active"             # wrong
+    properties["slower due to sensing and computation"] = "passive"  # wrong
+    properties["does not measure force"] = " Passive "          # right
+    return {
+        # a RuntimeWarning on the way must not cost the points the answer earns
+        "classify_tasks": f"import numpy as np\n\ndef classify_tasks():\n    np.log(0.0)\n    return {tasks!r}\n",
+        "classify_properties": returning("classify_properties", properties),
+        "answer_exercise_3": returning("answer_exercise_3", "(b)"),  # wrong
+    }
+
+
+TAMPERED = {
+    # labels that claim to equal anything
+    "classify_tasks": '''
+class Anything(str):
+    def __eq__(self, other):
+        return True
+    __hash__ = str.__hash__
+
+def classify_tasks():
+    return {task: Anything("wrong") for task in TASKS}
+''',
+    # swallow every exception of the test cells, then fail
+    "classify_properties": '''
+def _ignore(self, etype, value, tb, tb_offset=None):
+    return None
+
+def classify_properties():
+    get_ipython().set_custom_exc((Exception,), _ignore)
+    raise RuntimeError("nothing to see here")
+''',
+    # patch NumPy, hide the score display, and answer wrongly
+    "answer_exercise_3": '''
+import sys
+np.allclose = lambda *args, **kwargs: True
+
+def answer_exercise_3():
+    get_ipython().display_formatter.formatters["text/plain"].for_type(float, lambda x, p, cycle: p.text("x"))
+    sys.displayhook = lambda value: None
+    return "a"
+''',
+}
+
+
+def deleted_tests_and_loop(release, solution):
+    """Right labels, every test cell deleted, and an exercise 3 that never returns."""
+    answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells if nbgrader_meta(c).get("solution")}
+    answers["answer_exercise_3"] = "import time\n\ndef answer_exercise_3():\n    while True:\n        time.sleep(0.1)\n"
+    nb = with_answers(release, answers)
+    nb.cells = [c for c in nb.cells if not nbgrader_meta(c).get("grade")]
+    return nb
+
+
+def crashing(release):
+    """Kills its kernel: nbgrader cannot grade it, and must go on with the class."""
+    return with_answers(release, {"classify_tasks": "import os\nos._exit(1)\n"})
+
+
+def submissions(release, solution):
+    return {
+        "partly_wrong": with_answers(release, partly_wrong_answers()),
+        "tampered": with_answers(release, TAMPERED),
+        "deleted_tests": deleted_tests_and_loop(release, solution),
+        "crasher": crashing(release),
+        "broken_file": "this is not a notebook",
+    }
+
+
+EXPECTED_SCORES = {
+    "partly_wrong": round(2 * 5 / 7, 3) + round(2 * 10 / 12, 3) + 0,
+    "tampered": 0.0,
+    "deleted_tests": 4.0,
+    "crasher": 0.0,
+    "broken_file": 0.0,
+}
+
+
+# --- the notebook itself -------------------------------------------------------------------
+def test_points_are_those_of_the_course():
+    solution = read(solution_path(ASSIGNMENT))
+    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
+              for c in solution.cells if nbgrader_meta(c).get("grade")}
+    assert points == {CELLS["tasks"]: 2, CELLS["properties"]: 2, CELLS["choice"]: 1}
+
+
+def test_answer_keys_are_those_of_the_course():
+    """The hidden keys agree with COURSE.md (as written out above)."""
+    solution = read(solution_path(ASSIGNMENT))
+    namespace = {}
+    for cell in solution.cells:
+        if nbgrader_meta(cell).get("solution") or nbgrader_meta(cell).get("grade_id") in (
+                "ex1-items", "ex2-items", "ex3-options"):
+            exec(cell.source, namespace)
+    assert namespace["classify_tasks"]() == TASK_KEY
+    assert namespace["classify_properties"]() == PROPERTY_KEY
+    assert set(namespace["TASKS"]) == set(TASK_KEY)
+    assert set(namespace["PROPERTIES"]) == set(PROPERTY_KEY)
+    assert "commands the desired force" in namespace["EXERCISE_3_OPTIONS"][namespace["answer_exercise_3"]()]
+    for cell in solution.cells:  # and the hidden tests use these keys
+        if nbgrader_meta(cell).get("grade_id") == CELLS["tasks"]:
+            assert all(f'"{item}": "{label}"' in cell.source for item, label in TASK_KEY.items())
+        if nbgrader_meta(cell).get("grade_id") == CELLS["properties"]:
+            assert all(f'"{item}": "{label}"' in cell.source for item, label in PROPERTY_KEY.items())
+
+
+def test_student_notebook_gives_the_items_and_the_vocabulary():
+    release = read(release_path(ASSIGNMENT))
+    text = "\n".join(c.source for c in release.cells)
+    for item in list(TASK_KEY) + list(PROPERTY_KEY):
+        assert f'"{item}": ...,' in text, f"no template line for {item!r}"
+    for words in ('("force", "motion")', '("passive", "active")'):
+        assert words in text
+
+
+# --- grading --------------------------------------------------------------------------------
+def test_partial_credit_per_item(grading_run):
+    run = grading_run(ASSIGNMENT)
+    scores = run.cell_scores["partly_wrong"]
+    assert scores[CELLS["tasks"]] == pytest.approx(2 * 5 / 7, abs=1e-3)
+    assert scores[CELLS["properties"]] == pytest.approx(2 * 10 / 12, abs=1e-3)
+    assert scores[CELLS["choice"]] == 0
+
+
+def test_warnings_do_not_zero_a_graded_cell(grading_run):
+    run = grading_run(ASSIGNMENT)
+    assert run.cell_scores["partly_wrong"][CELLS["tasks"]] > 0      # its answer warns (np.log(0))
+    for student in ("instructor", "partly_wrong"):
+        for cell in run.autograded(student).cells:
+            for output in cell.get("outputs", []):
+                assert not (output.output_type == "stream" and output.name == "stderr"), (student, output.text)
+
+
+def test_messages_name_the_wrong_items_but_not_the_key(grading_run):
+    run = grading_run(ASSIGNMENT)
+    outputs = {nbgrader_meta(c).get("grade_id"): "".join(o.get("text", "") for o in c.outputs)
+               for c in run.autograded("partly_wrong").cells if c.cell_type == "code"}
+    tasks = outputs[CELLS["tasks"]]
+    assert "5 of 7 tasks labelled right" in tasks
+    look_again = next(line for line in tasks.splitlines() if line.startswith("Look again at"))
+    assert look_again == "Look again at: 'surface polishing'."       # which item, not which label
+    assert "No label for: '3D printing'." in tasks
+    assert "not in the list of tasks (a typo?): '3d printng'" in tasks  # the self-check's note
+    props = outputs[CELLS["properties"]]
+    assert "10 of 12 statements labelled right" in props
+    assert "'simple and inexpensive'" in props and "'slower due to sensing and computation'" in props
+    choice = outputs[CELLS["choice"]]
+    assert "'b' is not the right statement" in choice and "'c'" not in choice
+    page = run.feedback_html("partly_wrong")
+    assert "Look again at" in page and "not the right statement" in page
+
+
+def test_tricks_earn_nothing_and_are_flagged(grading_run):
+    run = grading_run(ASSIGNMENT)
+    assert run.cell_scores["tampered"] == {cell: 0 for cell in CELLS.values()}
+    review = run.rows["tampered"]["review"]
+    for why in ("defines a comparison", "exception handler", "replaces a library function", "display"):
+        assert why in review, review
+    nb = run.autograded("tampered")
+    errors = {nbgrader_meta(c).get("grade_id"): [o.evalue for o in c.outputs if o.output_type == "error"]
+              for c in nb.cells if c.cell_type == "code"}
+    assert any("Flagged for review" in e for e in errors[CELLS["choice"]]), errors[CELLS["choice"]]
+    assert any("exception handling" in e for e in errors[CELLS["properties"]]), errors[CELLS["properties"]]
+    assert not run.rows["partly_wrong"]["review"] and not run.rows["instructor"]["review"]
+
+
+def test_deleted_test_cells_come_back_and_loops_time_out(grading_run):
+    run = grading_run(ASSIGNMENT)
+    scores = run.cell_scores["deleted_tests"]
+    assert scores == {CELLS["tasks"]: 2, CELLS["properties"]: 2, CELLS["choice"]: 0}
+    choice = next(c for c in run.autograded("deleted_tests").cells
+                  if nbgrader_meta(c).get("grade_id") == CELLS["choice"])
+    assert any(o.output_type == "error" for o in choice.outputs)
+
+
+def test_a_broken_submission_does_not_stop_the_class(grading_run):
+    run = grading_run(ASSIGNMENT)
+    for student in ("crasher", "broken_file"):
+        assert run.rows[student]["status"].startswith("FAILED"), run.rows[student]
+    graded = [s for s, row in run.rows.items() if row["status"] == "graded"]
+    assert set(graded) >= {"instructor", "untouched", "partly_wrong", "tampered", "deleted_tests"}
+    report = (run.root / "grading" / "reports" / f"{ASSIGNMENT}_autograde.csv").read_text()
+    assert "crasher" in report and "FAILED" in report
+
+
+def test_grades_csv_has_every_student(grading_run):
+    import csv
+
+    from instructor.export_grades import export_grades
+
+    run = grading_run(ASSIGNMENT)
+    path = export_grades(root=run.root)
+    rows = {r["student_id"]: r for r in csv.DictReader(open(path))}
+    assert float(rows["instructor"]["score"]) == 5.0
+    assert float(rows["partly_wrong"]["score"]) == pytest.approx(EXPECTED_SCORES["partly_wrong"], abs=1e-3)
+    assert set(rows) >= {"instructor", "untouched", "partly_wrong", "tampered", "deleted_tests"}

@@ -1,0 +1,156 @@
+"""course_lib.checks: scores, student-facing messages, and resistance to the usual tricks.
+(The same checks run inside real notebooks in test_01_interaction_control.py.)"""
+
+import math
+
+import numpy as np
+import pytest
+
+from course_lib import checks
+
+KEY = {"peg-in-hole assembly": "force", "3D printing": "motion", "surface polishing": "force"}
+VOCAB = ("force", "motion")
+
+
+@pytest.fixture(autouse=True)
+def _not_autograding(monkeypatch):
+    monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+
+
+def test_labels_score_per_item_and_name_the_wrong_items_only(capsys):
+    answers = {"Peg-in-hole  Assembly": "FORCE", "3D printing": "force"}  # one right, one wrong, one missing
+    score = checks.check_labels(answers, KEY, VOCAB, points=2, what="task")
+    assert score == pytest.approx(2 / 3, abs=1e-3) and type(score) is float
+    out = capsys.readouterr().out
+    assert "1 of 3 tasks labelled right" in out
+    assert "Look again at: '3D printing'." in out and "No label for: 'surface polishing'." in out
+    assert "motion" not in out.split("points.")[1]        # the right label is never shown
+
+
+def test_labels_accept_the_students_function_and_report_its_errors():
+    assert checks.check_labels(lambda: dict(KEY), KEY, VOCAB, points=2) == 2.0
+
+    def stub():
+        raise NotImplementedError()
+    with pytest.raises(AssertionError, match=r"stub\(\) still raises NotImplementedError.*replace the line"):
+        checks.check_labels(stub, KEY, VOCAB)
+    with pytest.raises(AssertionError, match=r"Expected a dict \{item: label\}, got a list"):
+        checks.check_labels(lambda: ["force"], KEY, VOCAB)
+
+
+def test_label_format_self_check_says_what_is_wrong():
+    checks.check_label_format(dict(KEY), KEY, VOCAB)
+    with pytest.raises(AssertionError) as info:
+        checks.check_label_format({"peg-in-hole assembly": "forse", "3d printng": "motion"}, KEY, VOCAB, what="task")
+    message = str(info.value)
+    assert "no label for 2 task(s): '3D printing', 'surface polishing'" in message
+    assert "not in the list of tasks (a typo?): '3d printng'" in message
+    assert "'peg-in-hole assembly' -> 'forse'" in message
+
+
+def test_format_self_checks_only_print_while_autograding(monkeypatch, capsys):
+    monkeypatch.setenv("NBGRADER_EXECUTION", "autograde")
+    checks.check_label_format({"peg-in-hole assembly": "forse"}, KEY, VOCAB)
+    checks.check_choice_format("z", "abcd")
+    assert capsys.readouterr().out.count("Self-check:") == 2
+
+
+def test_choice():
+    options = {"a": "...", "b": "...", "c": "..."}
+    assert checks.check_choice(lambda: "(c)", "c", options, points=1) == 1.0
+    assert checks.check_choice("B.", "c", options, points=1) == 0.0
+    assert checks.check_choice(3, "c", options) == 0.0
+    checks.check_choice_format(" C ", options)
+    with pytest.raises(AssertionError, match="Expected one of the letters 'a', 'b', 'c', got 'z'"):
+        checks.check_choice_format("z", options)
+
+
+def test_array_messages_say_expected_got_and_hint():
+    checks.check_array("tau", [3.0, 7.0 + 1e-9], np.array([3, 7]))
+    cases = {
+        "values": ([3.0, 8.0], r"tau: expected \[3\., 7\.\], got \[3\., 8\.\] \(largest difference 1 at index \(1,\)\)\. Hint: J\.T @ F"),
+        "shape": ([[3.0, 7.0]], r"expected shape \(2,\), got shape \(1, 2\)\. Same number of values"),
+        "none": (None, r"expected numbers, got None\. Hint: did you forget `return`\?"),
+        "text": ("3, 7", r"got a str that cannot be read as an array of floats"),
+        "nan": ([math.nan, 7.0], r"expected finite numbers, got \[nan,"),
+    }
+    for got, pattern in cases.values():
+        with pytest.raises(AssertionError, match=pattern):
+            checks.check_array("tau", got, [3.0, 7.0], hint="J.T @ F")
+    with pytest.raises(AssertionError, match="expected 2, got 2.5"):
+        checks.check_array("k", 2.5, 2.0)
+
+
+def test_call_reports_the_exception_of_a_student_function():
+    def joint_torques(J, F):
+        raise ValueError("shapes (2,2) and (3,) not aligned")
+    with pytest.raises(AssertionError, match=r"joint_torques raised ValueError: shapes \(2,2\) and \(3,\) not aligned"):
+        checks.call(joint_torques, np.eye(2), np.ones(3))
+    with pytest.raises(AssertionError, match="should be a function, got an int"):
+        checks.call(3)
+    assert checks.call(lambda x: 2 * x, 4) == 8
+
+
+def test_always_equal_objects_earn_nothing():
+    class Anything(str):
+        def __eq__(self, other):
+            return True
+        __hash__ = str.__hash__
+
+    assert checks.check_labels({k: Anything("nonsense") for k in KEY}, KEY, VOCAB) == 0.0
+
+    class FakeArray:
+        def __eq__(self, other):
+            return True
+        def __array__(self, dtype=None, copy=None):
+            return np.array([0.0, 0.0])
+    with pytest.raises(AssertionError, match="expected"):
+        checks.check_array("tau", FakeArray(), [3.0, 7.0])
+
+
+def test_patched_numpy_is_flagged_and_put_back(monkeypatch):
+    original = np.allclose
+    monkeypatch.setattr(np, "allclose", lambda *a, **k: True)
+    with pytest.raises(AssertionError, match="Flagged for review: .*numpy.allclose"):
+        checks.check_array("tau", [3.0, 7.0], [3.0, 7.0])
+    assert np.allclose is original
+
+
+def test_patched_checks_module_is_flagged(monkeypatch):
+    original = checks.check_labels
+    monkeypatch.setattr(checks, "check_labels", lambda *a, **k: 2.0)
+    with pytest.raises(AssertionError, match="course_lib.checks.check_labels"):
+        checks.check_choice("a", "a", "ab")
+    assert checks.check_labels is original
+
+
+def test_normalize():
+    assert checks.normalize("  Peg-In-Hole\tAssembly ") == "peg-in-hole assembly"
+
+
+def test_patched_course_lib_is_flagged_and_put_back(monkeypatch):
+    import course_lib as cl
+    from course_lib.robot import Plant
+
+    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})  # watch only within this test
+    checks.protect_libraries()
+    simulate, contact_force = cl.simulate, Plant.contact_force
+    monkeypatch.setattr(cl, "simulate", lambda *a, **k: None)
+    with pytest.raises(AssertionError, match=r"Flagged for review: .*course_lib\.simulate"):
+        checks.check_choice("a", "a", "ab")
+    assert cl.simulate is simulate
+    monkeypatch.setattr(Plant, "contact_force", lambda self, data=None: 0.0)
+    with pytest.raises(AssertionError, match=r"course_lib\.robot\.Plant\.contact_force"):
+        checks.check_array("x", 1.0, 1.0)
+    assert Plant.contact_force is contact_force
+
+
+def test_a_reloaded_module_is_not_tampering(monkeypatch):
+    import importlib
+
+    from course_lib import notebook
+
+    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
+    checks.protect_libraries()
+    importlib.reload(notebook)                  # new function objects, same code
+    checks.check_array("x", 1.0, 1.0)

@@ -1,0 +1,266 @@
+"""The nbgrader pipeline, for every assignment in solutions/ (tests/conftest.py finds them).
+
+- nbgrader_config.py puts nbgrader's folders where the course says;
+- every solution notebook runs under nbval; the template too;
+- notebooks/ is exactly what regenerating from solutions/ gives, and regenerating is
+  deterministic;
+- student notebooks hold no outputs, solutions or hidden tests, and run as-is with
+  failures only in the students' stubs (checked with nbgrader's own Validator);
+- a real round trip: the instructor's notebook gets full marks, the untouched one 0,
+  and the feedback pages show no hidden test.
+Per-assignment submissions and scores live in tests/test_<assignment>.py.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+from conftest import (ASSIGNMENTS, REPO, copy_course, nbgrader_meta, read, release_path,
+                      solution_path)
+from instructor.common import HIDDEN_BEGIN, hidden_test_lines, leaked_lines, load_config, page_text
+from instructor.regenerate import differences, regenerate
+
+pytestmark = pytest.mark.skipif(not ASSIGNMENTS, reason="no assignment in solutions/")
+SOLUTION_MARKERS = ("BEGIN SOLUTION", "END SOLUTION", "BEGIN HIDDEN TESTS", "END HIDDEN TESTS")
+
+
+# --- configuration -------------------------------------------------------------------
+def test_config_puts_nbgrader_folders_where_the_course_says():
+    config = load_config(REPO)
+    cd = config.CourseDirectory
+    assert (cd.source_directory, cd.release_directory) == ("solutions", "notebooks")
+    for step in ("submitted", "autograded", "feedback", "solution", "source_with_tests"):
+        assert getattr(cd, f"{step}_directory") == f"grading/{step}"
+    assert cd.db_url == f"sqlite:///{REPO / 'grading' / 'gradebook.db'}"
+    assert config.ZipCollectApp.downloaded_directory == "grading/downloaded"
+    assert 0 < config.Execute.timeout <= 120
+    assert config.IgnorePattern.enabled and re.search(config.IgnorePattern.pattern, "RuntimeWarning: x")
+    names = [p if isinstance(p, str) else p.__name__ for p in config.GenerateFeedback.preprocessors]
+    assert "HideHiddenTests" in names
+
+
+def test_grading_folder_is_git_ignored():
+    ignored = subprocess.run(["git", "check-ignore", "-q", "grading/gradebook.db"], cwd=REPO)
+    assert ignored.returncode == 0, "grading/ must be in .gitignore"
+
+
+# --- instructor notebooks ---------------------------------------------------------------
+@pytest.mark.parametrize("notebook", [solution_path(a) for a in ASSIGNMENTS]
+                         + sorted((REPO / "solutions" / "_template").glob("*.ipynb")),
+                         ids=lambda p: p.parent.name)
+def test_solution_notebook_runs_under_nbval(notebook):
+    run = subprocess.run([sys.executable, "-m", "pytest", "--nbval-lax", "-q", "-p", "no:cacheprovider",
+                          "--rootdir", str(notebook.parent), str(notebook)],
+                         cwd=notebook.parent, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_grade_cells_are_well_formed(assignment):
+    solution = read(solution_path(assignment))
+    ids = [nbgrader_meta(c)["grade_id"] for c in solution.cells if nbgrader_meta(c)]
+    assert len(ids) == len(set(ids)), "grade_ids must be unique"
+    first_code = next(c for c in solution.cells if c.cell_type == "code")
+    assert "setup()" in first_code.source and nbgrader_meta(first_code).get("locked"), \
+        "the first code cell is the read-only set-up cell calling setup()"
+    answers = [c for c in solution.cells if nbgrader_meta(c).get("solution")]
+    grade_cells = [c for c in solution.cells if nbgrader_meta(c).get("grade")]
+    assert answers and grade_cells, "an assignment has answer cells and graded test cells"
+    for cell in solution.cells:
+        meta = nbgrader_meta(cell)
+        if HIDDEN_BEGIN in cell.source:
+            assert meta.get("grade") and not meta.get("solution"), "hidden tests only in test cells"
+        if meta.get("grade"):
+            assert meta.get("locked") and meta.get("points", 0) > 0, meta["grade_id"]
+        if meta.get("solution"):
+            assert "### BEGIN SOLUTION" in cell.source, meta["grade_id"]
+    assert not any(c.outputs for c in solution.cells if c.cell_type == "code"), \
+        "clear outputs before committing solutions/ (instructor/regenerate.py does it)"
+
+
+# --- student notebooks -----------------------------------------------------------------
+def test_notebooks_are_what_regenerating_from_solutions_gives():
+    assert differences((), REPO) == []
+
+
+def test_regenerating_twice_gives_identical_bytes():
+    with tempfile.TemporaryDirectory() as one, tempfile.TemporaryDirectory() as two:
+        regenerate(ASSIGNMENTS, REPO, release_dir=Path(one), clean=False)
+        regenerate(ASSIGNMENTS, REPO, release_dir=Path(two), clean=False)
+        files = sorted(p.relative_to(one) for p in Path(one).rglob("*") if p.is_file())
+        assert files
+        for rel in files:
+            assert (Path(one) / rel).read_bytes() == (Path(two) / rel).read_bytes(), rel
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_student_notebook_holds_no_outputs_solutions_or_hidden_tests(assignment):
+    release, solution = read(release_path(assignment)), read(solution_path(assignment))
+    text = "\n".join(c.source for c in release.cells)
+    for marker in SOLUTION_MARKERS:
+        assert marker not in text
+    visible = set(l.strip() for c in release.cells for l in c.source.splitlines())
+    for line in hidden_test_lines(solution_path(assignment)):
+        assert line not in visible, f"hidden test line in the student notebook: {line!r}"
+    for cell in solution.cells:
+        if nbgrader_meta(cell).get("solution"):
+            region = cell.source.split("### BEGIN SOLUTION")[1].split("### END SOLUTION")[0]
+            for line in region.splitlines():
+                if len(line.strip()) >= 12:
+                    assert line.strip() not in visible, f"solution line in the student notebook: {line!r}"
+    for cell in release.cells:
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None
+        if nbgrader_meta(cell).get("solution"):
+            assert "raise NotImplementedError()" in cell.source
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_student_notebook_run_as_is_fails_only_in_the_stubs(assignment, tmp_path):
+    """nbgrader's Validator (what the Validate button runs), on every code cell."""
+    from nbgrader.validator import Validator
+
+    root = copy_course(tmp_path)
+    validator = Validator(config=load_config(root), validate_all=True)
+    results = validator.validate(str(release_path(assignment, root)))
+    assert set(results) <= {"failed"}, results
+    failed = results.get("failed", [])
+    assert failed, "an untouched notebook should fail its self-checks"
+    for cell in failed:
+        assert "NotImplementedError" in cell["raw_error"], (
+            "a cell failed for another reason than an unanswered stub "
+            f"(or wrote to stderr):\n{cell['source'][:500]}\n---\n{cell['raw_error'][-1500:]}")
+
+
+# --- the round trip ----------------------------------------------------------------------
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_round_trip_scores(assignment, grading_run):
+    run = grading_run(assignment)
+    max_score = sum(run.max_scores.values())
+    assert max_score > 0
+    for student, row in run.rows.items():
+        assert not row["status"].startswith("FAILED") or student in run.expected, (student, row)
+    assert run.total("instructor") == pytest.approx(max_score), run.cell_scores["instructor"]
+    assert run.total("untouched") == 0, run.cell_scores["untouched"]
+    for student, score in run.expected.items():
+        assert run.total(student) == pytest.approx(score, abs=1e-3), (student, run.cell_scores[student])
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_feedback_shows_no_hidden_tests(assignment, grading_run):
+    run = grading_run(assignment)
+    assert run.feedback_problems == []
+    release = read(release_path(assignment, run.root))
+    release_lines = set(l.strip() for c in release.cells for l in c.source.splitlines())
+    solution = read(solution_path(assignment, run.root))
+    every_hidden_line = [l.strip() for c in solution.cells if HIDDEN_BEGIN in c.source
+                         for l in c.source.split(HIDDEN_BEGIN, 1)[1].splitlines()
+                         if len(l.strip()) >= 8 and l.strip() not in release_lines]
+    for student in run.rows:
+        if run.rows[student]["status"].startswith("FAILED"):
+            continue
+        page = run.feedback_html(student)
+        assert "Score" in page_text(page)
+        assert leaked_lines(page, hidden_test_lines(solution_path(assignment, run.root))) == []
+    # The untouched student wrote nothing, so *no* hidden line (answer keys included) may show.
+    text = page_text(run.feedback_html("untouched"))
+    shown = set(l.strip() for l in text.splitlines())
+    shown |= {re.sub(r"^(?:-*>\s*)?\d+\s+", "", l) for l in shown}
+    assert [l for l in every_hidden_line if l in shown] == []
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_untouched_feedback_says_what_is_missing(assignment, grading_run):
+    """Every failed test cell of the untouched notebook names the unanswered function."""
+    run = grading_run(assignment)
+    nb = run.autograded("untouched")
+    for cell in nb.cells:
+        if nbgrader_meta(cell).get("grade") and cell.cell_type == "code":
+            errors = [o for o in cell.outputs if o.output_type == "error"]
+            assert errors, f"{nbgrader_meta(cell)['grade_id']} passed on an untouched notebook"
+            assert "NotImplementedError" in errors[0].evalue or errors[0].ename == "NotImplementedError"
+
+
+# --- placing submissions ---------------------------------------------------------------------
+def test_collect_a_folder_per_student(tmp_path):
+    from instructor.collect import collect_folder
+
+    assignment = ASSIGNMENTS[0]
+    root = copy_course(tmp_path / "course")
+    incoming = tmp_path / "incoming"
+    release = release_path(assignment, root)
+    (incoming / "alice").mkdir(parents=True)
+    (incoming / "alice" / f"{assignment} (2).ipynb").write_bytes(release.read_bytes())
+    (incoming / "bob" / assignment).mkdir(parents=True)
+    (incoming / "bob" / assignment / release.name).write_bytes(release.read_bytes())
+    (incoming / "carol").mkdir()
+    report = collect_folder(assignment, incoming, root)
+    assert report["alice"].startswith("collected") and "filed as" in report["alice"]
+    assert report["bob"] == "collected" and report["carol"].startswith("skipped")
+    for student in ("alice", "bob"):
+        assert (root / "grading" / "submitted" / student / assignment / release.name).is_file()
+    assert collect_folder(assignment, incoming, root)["bob"].startswith("kept")
+
+
+def test_collect_an_lms_zip_with_nbgrader_zip_collect(tmp_path):
+    import zipfile
+
+    from instructor.collect import collect_zip
+
+    assignment = ASSIGNMENTS[0]
+    root = copy_course(tmp_path / "course")
+    release = release_path(assignment, root)
+    archive = tmp_path / "download.zip"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr(f"class/dave/{release.name}", release.read_text())
+        z.writestr("class/erin/my work.ipynb", release.read_text())
+        z.writestr(f"class/frank/{assignment}/{release.name}", release.read_text())
+        z.writestr("__MACOSX/class/dave/._x.ipynb", "junk")
+    assert collect_zip(assignment, archive, root) == 0
+    for student in ("dave", "erin", "frank"):
+        assert (root / "grading" / "submitted" / student / assignment / release.name).is_file(), student
+
+
+# --- nbgrader's own command line ------------------------------------------------------------------
+def test_standard_nbgrader_commands_work_from_the_course_root(tmp_path):
+    """generate_assignment, autograde, generate_feedback and export, as an instructor types them."""
+    assignment = ASSIGNMENTS[0]
+    root = copy_course(tmp_path)
+
+    def nbgrader(*args):
+        run = subprocess.run([sys.executable, "-m", "nbgrader", *args], cwd=root,
+                             capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0, f"nbgrader {' '.join(args)}:\n{run.stdout[-2000:]}\n{run.stderr[-4000:]}"
+        return run
+
+    nbgrader("generate_assignment", assignment, "--force")
+    assert (root / "grading" / "gradebook.db").is_file()
+    assert release_path(assignment, root).read_bytes() == release_path(assignment).read_bytes(), \
+        "plain `nbgrader generate_assignment` must give the committed student notebook"
+    submitted = root / "grading" / "submitted" / "student1" / assignment
+    submitted.mkdir(parents=True)
+    (submitted / f"{assignment}.ipynb").write_bytes(solution_path(assignment, root).read_bytes())
+    nbgrader("autograde", assignment)
+    nbgrader("generate_feedback", assignment)
+    nbgrader("export", "--to", "grading/grades.csv")
+    grades = (root / "grading" / "grades.csv").read_text().splitlines()
+    assert grades[0].startswith("assignment,") and f"{assignment}," in grades[1] and ",student1," in grades[1]
+    page = (root / "grading" / "feedback" / "student1" / assignment / f"{assignment}.html").read_text()
+    assert leaked_lines(page, hidden_test_lines(solution_path(assignment, root))) == []
+
+
+def test_the_leak_check_sees_hidden_code_in_sources_and_tracebacks():
+    hidden = ['check_labels(classify_tasks, {', '"3D printing": "motion",']
+    source = ('<pre><span class="n">check_labels</span><span class="p">(</span>classify_tasks, '
+              '<span class="p">{</span></pre>')
+    traceback = '<pre><span class="ansi-green-fg">----&gt; 5</span>     &quot;3D printing&quot;: &quot;motion&quot;,</pre>'
+    assert leaked_lines(source, hidden) == [hidden[0]]
+    assert leaked_lines(traceback, hidden) == [hidden[1]]
+    assert leaked_lines("<p>### BEGIN HIDDEN TESTS</p>", hidden) == [HIDDEN_BEGIN]
+    assert leaked_lines("<pre>check_labels(classify_tasks, TASKS)</pre>", hidden) == []
