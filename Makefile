@@ -5,7 +5,7 @@ PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 
-.PHONY: course test setup browser
+.PHONY: course test setup browser notebooks check-notebooks collect autograde feedback grades
 
 course: setup
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
@@ -14,6 +14,20 @@ test: setup browser
 	$(BIN)/python -m pytest
 
 setup: $(VENV)/.installed
+
+# Instructors (see docs/INSTRUCTOR.md); A is an assignment folder, e.g. A=01_interaction_control
+notebooks: setup        ## regenerate notebooks/ from solutions/
+	$(BIN)/python instructor/regenerate.py
+check-notebooks: setup  ## fail if notebooks/ is not what solutions/ generates
+	$(BIN)/python instructor/regenerate.py --check
+collect: setup          ## file a folder or an LMS zip of submissions: make collect A=... FROM=...
+	$(BIN)/python instructor/collect.py $(A) $(FROM)
+autograde: setup        ## grade every submission of A: make autograde A=...
+	$(BIN)/python instructor/autograde.py $(A)
+feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...
+	$(BIN)/python instructor/feedback.py $(A)
+grades: setup           ## grades CSV of the whole gradebook
+	$(BIN)/python instructor/export_grades.py
 
 # Re-install only when the dependencies change.
 $(VENV)/.installed: pyproject.toml
