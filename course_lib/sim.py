@@ -135,7 +135,8 @@ def simulate(plant: Plant, controller, duration, q0=None, dq0=None, model=None,
         constant = as_vector("external_force", external_force, len(plant.task_axes))
         external_force = lambda t: constant  # noqa: E731
     n_task, axes, site = len(plant.task_axes), plant.task_axes, plant.site
-    qi, vi = plant.qpos_index, plant.dof_index
+    qi, vi = _index(plant.qpos_index), _index(plant.dof_index)
+    jac, jac_index = np.zeros((3, m.nv)), plant._jac_index
     T = np.arange(steps) * period
     Q, DQ = np.empty((steps, n)), np.empty((steps, n))
     X, DX = np.empty((steps, n_task)), np.empty((steps, n_task))
@@ -146,14 +147,14 @@ def simulate(plant: Plant, controller, duration, q0=None, dq0=None, model=None,
     extras = plant.extras
     started, next_report = time.perf_counter(), 2.0
 
-    for k in range(steps):
-        t = T[k]
+    for k, t in enumerate(T.tolist()):
         # 1. measure: kinematics of the current state (mj_step1), contact force of the last step
         mujoco.mj_step1(m, d)
-        J = plant.tip_jacobian()
+        mujoco.mj_jacSite(m, d, jac, None, site)
+        J = jac.take(jac_index)
         measured_force, touching = contact_history[0]
-        q, dq = d.qpos[qi], d.qvel[vi]
-        state = SimpleNamespace(t=t, q=q, dq=dq, x=d.site_xpos[site][axes], dx=J @ dq,
+        q, dq = d.qpos[qi].copy(), d.qvel[vi].copy()
+        state = SimpleNamespace(t=t, q=q, dq=dq, x=d.site_xpos[site].take(axes), dx=J @ dq,
                                 F=measured_force, in_contact=touching)
         if extras is not None:
             extras(state)
@@ -179,8 +180,11 @@ def simulate(plant: Plant, controller, duration, q0=None, dq0=None, model=None,
         mujoco.mj_step2(m, d)
         for _ in range(substeps - 1):
             mujoco.mj_step(m, d)
-        contact_history.append(plant.measure_contact())
-        del contact_history[0]
+        if delay_steps:
+            contact_history.append(plant.measure_contact())
+            del contact_history[0]
+        else:
+            contact_history[0] = plant.measure_contact()
         # 4. guard against divergence
         if k % _CHECK_EVERY == _CHECK_EVERY - 1 or k == steps - 1:
             _check_stability(plant, d, DQ, k, T)
@@ -191,6 +195,13 @@ def simulate(plant: Plant, controller, duration, q0=None, dq0=None, model=None,
     log = {name: np.asarray(values) for name, values in logs.items()}
     return Trajectory(plant=plant, t=T, q=Q, dq=DQ, x=X, dx=DX, F=F, tau=TAU,
                       in_contact=CONTACT, qpos=QPOS, log=log, control_rate=control_rate)
+
+
+def _index(indices):
+    """A slice where the indices are contiguous (cheaper to read than a fancy index)."""
+    if np.array_equal(indices, np.arange(indices[0], indices[0] + len(indices))):
+        return slice(int(indices[0]), int(indices[0]) + len(indices))
+    return indices
 
 
 def _check_stability(plant, d, DQ, k, T):
