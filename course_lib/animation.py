@@ -106,7 +106,7 @@ def _draw_leg(traj):
         shin.set_data([0, 0], [hip[k], foot[k]])
         toe.center = (0, foot[k])
         ground_patch.set_xy((-0.3, -0.08 + ground[k]))
-        title.set_text(f"t = {traj.t[k]:.2f} s\nground force {-traj.F[k, 0]:.1f} N")
+        title.set_text(f"t = {traj.t[k]:.2f} s\nground force {abs(traj.F[k, 0]):.1f} N")
         return body, shin, toe, ground_patch, title
     return fig, update
 
