@@ -147,16 +147,22 @@ def open_notebook(page, lab, path):
 
 
 def wait_idle(page):
-    page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']")
+    """Wait for a started kernel with nothing to do (the indicator alone is idle before it starts)."""
+    page.wait_for_function(
+        """() => [...document.querySelectorAll('.jp-StatusBar-TextItem')].some(e => /\\| Idle/.test(e.textContent))
+                 && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']")""")
 
 
 def run_all(page):
     page.locator(".lm-MenuBar-itemLabel", has_text="Run").first.click()
     page.locator(".lm-Menu-itemLabel", has_text="Run All Cells").first.click()
-    # every cell has run when no prompt shows [*] and the kernel is idle again
+    # done when every code cell shows an execution count, or an error stopped the run
+    # (JupyterLab cancels the cells queued after a failing one), and the kernel is idle
     page.wait_for_function(
-        """() => { const p = [...document.querySelectorAll('.jp-NotebookPanel:not(.lm-mod-hidden) .jp-InputPrompt')];
+        """() => { const p = [...document.querySelectorAll('.jp-CodeCell .jp-InputPrompt')];
+                   const failed = document.querySelector(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']");
                    return p.length > 0 && p.every(e => !e.textContent.includes('*'))
+                       && (failed || p.every(e => /\\[\\d+\\]/.test(e.textContent)))
                        && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']"); }""",
         timeout=300_000)
 
@@ -222,6 +228,8 @@ def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignme
 
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
 def test_student_notebook_fails_only_at_its_stubs(page, lab, assignment):
+    """Run All stops at the first unfinished exercise (the full check, every cell, is nbclient's
+    in test_nbgrader_pipeline); here: the course's kernel starts and the first failure is a stub."""
     with screenshot_on_failure(page, f"{assignment}-student"):
         open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
         run_all(page)
