@@ -33,7 +33,7 @@ os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.g
 # Our nbgrader plugins (feedback filter, LMS zip collector) live in instructor/.
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
-from instructor.nbgrader_hooks import CourseZipCollector, HideHiddenTests  # noqa: E402
+from instructor.nbgrader_hooks import CourseZipCollector, DropDuplicateIds, HideHiddenTests  # noqa: E402
 
 # --- where things are ----------------------------------------------------------
 c.CourseDirectory.root = ROOT
@@ -59,6 +59,13 @@ c.IgnorePattern.enabled = True
 c.IgnorePattern.pattern = r"(?i)warn"
 # A submission whose test cells were deleted gets them back, so they still run.
 c.OverwriteCells.add_missing_cells = True
+# A graded cell copied by the student (two cells, one grade_id) must not make
+# nbgrader 0.9 fail the whole notebook: DropDuplicateIds turns the copy into a plain cell.
+from nbgrader.preprocessors import (CheckCellMetadata, ClearOutput, OverwriteCells,  # noqa: E402
+                                    OverwriteKernelspec)
+
+c.Autograde.sanitize_preprocessors = [ClearOutput, DropDuplicateIds, OverwriteKernelspec, OverwriteCells,
+                                      CheckCellMetadata]
 c.LimitOutput.max_lines = 200
 
 # --- feedback ------------------------------------------------------------------

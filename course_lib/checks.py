@@ -20,6 +20,7 @@ while nbgrader autogrades: one misspelt label must cost that item, not the cell.
     call(function, *args)                              run a student function, report its errors
     random_generator()                                 fresh random inputs for hidden tests
     protect_libraries()                                called by setup(): watch numpy, course_lib, ...
+    install_guard()                                    called by setup(): undo tampering before hidden tests
 
 Why some code here looks defensive: a student's cells run in the same Python
 process as the tests. So these checks
@@ -44,6 +45,7 @@ grading machinery, for a person to look at.
 """
 
 import builtins as _builtins
+import importlib as _importlib
 import math as _math
 import os as _os
 import sys as _sys
@@ -54,7 +56,7 @@ import numpy as _np
 
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
-    "check_array", "call", "random_generator", "normalize", "protect_libraries",
+    "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -80,9 +82,13 @@ _WATCHED = {  # what the checks rely on, with the objects it must still be
     "numpy.array_equal": (_np, "array_equal"), "numpy.array": (_np, "array"),
     "numpy.asarray": (_np, "asarray"), "numpy.testing.assert_allclose": (_np.testing, "assert_allclose"),
     "numpy.random.default_rng": (_np.random, "default_rng"), "math.isclose": (_math, "isclose"),
+    # the hidden tests reload the assignment module to get pristine checks
+    "importlib.reload": (_importlib, "reload"), "importlib.import_module": (_importlib, "import_module"),
     **{f"builtins.{n}": (_builtins, n) for n in (
         "float", "str", "dict", "isinstance", "len", "abs", "round", "print", "sorted",
-        "type", "repr", "callable", "AssertionError", "Exception", "NotImplementedError")},
+        "type", "repr", "callable", "AssertionError", "Exception", "NotImplementedError",
+        "__import__", "getattr", "hasattr", "int", "list", "tuple", "min", "max", "sum", "any", "all",
+        "zip", "range", "enumerate", "issubclass", "bool")},
 }
 _WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr) in _WATCHED.items()}
 _WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see protect_libraries()
@@ -99,6 +105,23 @@ def protect_libraries():
     namespaces += [m for name, m in _sorted(_dict_items(_sys.modules))
                    if m is not None and (name == "mujoco" or (name.startswith("course_lib")
                                                               and name != __name__))]
+    _watch(namespaces)
+
+
+def _watch_new_modules():
+    """Watch the course_lib modules imported since protect_libraries() (e.g. an
+    assignment module imported after setup())."""
+    if not _WATCHED_NAMESPACES:
+        return
+    new = [m for name, m in _list(_dict_items(_sys.modules))
+           if m is not None and name.startswith("course_lib") and name != __name__
+           and _getattr(m, "__name__", None) == name and name not in _WATCHED_NAMESPACES]
+    if new:
+        _watch(new)
+
+
+def _watch(namespaces):
+    namespaces = _list(namespaces)
     for space in _list(namespaces):
         for obj in _list(vars(space).values()):
             if _isinstance(obj, _type) and _getattr(obj, "__module__", "").startswith("course_lib"):
@@ -106,6 +129,8 @@ def protect_libraries():
     for space in namespaces:
         label = _getattr(space, "__module__", "") + "." + space.__name__ if _isinstance(space, _type) \
             else space.__name__
+        if label in _WATCHED_NAMESPACES and _WATCHED_NAMESPACES[label][0] is space:
+            continue
         _WATCHED_NAMESPACES[label] = (space, {name: value for name, value in _list(vars(space).items())
                                               if not name.startswith("_") and _callable(value)})
 
@@ -115,6 +140,7 @@ try:
 except ImportError:  # plain Python without IPython
     _IP = None
 _IP_DISPLAYHOOK = _getattr(_IP, "displayhook", None)
+_STDOUT, _STDERR = (_sys.stdout, _sys.stderr) if _getattr(_IP, "kernel", None) is not None else (None, None)
 
 
 # --- visible self-checks ------------------------------------------------------------
@@ -381,14 +407,27 @@ def _finish(scoring=False):
     decides. Restores the captured library functions and IPython's exception and
     display hooks; with `scoring`, also the display of floats, so the score a
     check returns is what nbgrader reads. Raises AssertionError ("flagged for
-    review") if any of the watched objects had been replaced.
+    review") if any of the watched objects had been replaced (install_guard() also
+    puts them back before every hidden-test cell).
     """
+    found = _restore(scoring)
+    if found:
+        raise _AssertionError(
+            "Flagged for review: code in this notebook replaced " + ", ".join(_list(_dict.fromkeys(found)))
+            + ", which the grading relies on. This check gives no points; "
+            "talk to your instructor if you think this is a mistake.")
+
+
+def _restore(scoring=False, display=True):
+    """Put back every watched object; return the labels of those that had been replaced.
+
+    `display=False` leaves the display hooks alone (between cells IPython itself swaps them)."""
     found = []
     for label, (owner, attr, original) in _dict_items(_WATCHED):
         if _getattr(owner, attr, None) is not original:
             found.append(label)
             _setattr(owner, attr, original)
-    for label, (space, originals) in _dict_items(_WATCHED_NAMESPACES):
+    for label, (space, originals) in _list(_dict_items(_WATCHED_NAMESPACES)):
         current = vars(space)
         for attr, original in _dict_items(originals):
             if not _same(original, current.get(attr)):
@@ -408,7 +447,7 @@ def _finish(scoring=False):
         if _len(_getattr(ip, "custom_exceptions", ())) != 0:
             found.append("IPython's exception handling (set_custom_exc)")
             ip.set_custom_exc((), None)
-        if _IP_DISPLAYHOOK is not None:
+        if display and _IP_DISPLAYHOOK is not None:
             if ip.displayhook is not _IP_DISPLAYHOOK:
                 found.append("IPython's display hook")
                 ip.displayhook = _IP_DISPLAYHOOK
@@ -419,13 +458,50 @@ def _finish(scoring=False):
             if _sys.displayhook is not _IP_DISPLAYHOOK and _sys.displayhook is not _sys.__displayhook__:
                 found.append("sys.displayhook")
                 _sys.displayhook = _IP_DISPLAYHOOK
+        if _getattr(ip, "kernel", None) is not None:
+            # output streams: put back silently (a silenced stream fakes nothing, but
+            # the student must see the checks' messages); autograde.py flags the code
+            for name, original in (("stdout", _STDOUT), ("stderr", _STDERR)):
+                if original is not None and _getattr(_sys, name) is not original:
+                    _setattr(_sys, name, original)
         if scoring:
             _plain_float_display(ip)
-    if found:
-        raise _AssertionError(
-            "Flagged for review: code in this notebook replaced " + ", ".join(found)
-            + ", which the grading relies on. This check gives no points; "
-            "talk to your instructor if you think this is a mistake.")
+    return found
+
+
+def install_guard():
+    """Check for tampering before every cell that holds hidden tests.
+
+    Registers an IPython `pre_run_cell` callback (`course_lib.notebook.setup()`
+    calls this). Before a cell containing "### BEGIN HIDDEN TESTS" runs (those
+    cells exist only in the instructor's and the autograded notebooks), it puts
+    back everything the checks watch, so that the hidden test calls the real
+    course_lib functions even if a student cell replaced them with fakes that
+    never call a check, and prints what it found ("Flagged for review: ...", read
+    by instructor/report.py). It also starts watching course_lib modules imported
+    after setup().
+    """
+    ip = _IP
+    if ip is None or _getattr(ip, "events", None) is None:
+        return
+    try:
+        ip.events.unregister("pre_run_cell", _guard)
+    except ValueError:
+        pass
+    ip.events.register("pre_run_cell", _guard)
+
+
+def _guard(info=None):
+    try:
+        _watch_new_modules()
+        source = _getattr(info, "raw_cell", "") or ""
+        if "### BEGIN HIDDEN TESTS" in source:
+            found = _restore(display=False)
+            if found:
+                _print("Flagged for review: before this test cell the grading put back "
+                       + ", ".join(found) + ", replaced by code in this notebook; the tests below use the originals.")
+    except _Exception:
+        pass
 
 
 def _same(original, current):

@@ -35,6 +35,7 @@ def setup(interactive: bool | None = None) -> None:
     # trusted references to numpy, the builtins and course_lib (see course_lib.checks).
     from . import checks
     checks.protect_libraries()
+    checks.install_guard()   # undo and flag tampering before every hidden-test cell
 
 
 def quiet_warnings() -> None:

@@ -2,7 +2,9 @@
 
     python instructor/regenerate.py [ASSIGNMENT ...] [--check]   notebooks/ from solutions/
     python instructor/collect.py ASSIGNMENT PATH                 place a class's submissions
-    python instructor/autograde.py ASSIGNMENT                    autograde everyone, report
+    python instructor/grade_class.py ASSIGNMENT [...]            autograde the class in parallel (recommended)
+    python instructor/report.py [ASSIGNMENT ...]                 instructor report (CSV + JSON)
+    python instructor/autograde.py ASSIGNMENT                    autograde everyone, one at a time, report
     python instructor/feedback.py ASSIGNMENT                     feedback HTML, leak-checked
     python instructor/export_grades.py [--to FILE]               grades CSV
 

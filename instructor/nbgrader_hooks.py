@@ -2,12 +2,13 @@
 
 `HideHiddenTests`   feedback preprocessor: the feedback HTML shows no hidden test code.
 `CourseZipCollector` zip_collect plugin: tolerant of renamed notebooks and LMS clutter.
+`DropDuplicateIds`  autograde sanitizer: a copied graded cell cannot crash the autograder.
 """
 
 import os
 
 from nbgrader.plugins import FileNameCollectorPlugin
-from nbgrader.preprocessors import ClearHiddenTests
+from nbgrader.preprocessors import ClearHiddenTests, DeduplicateIds
 from traitlets import List
 
 
@@ -69,3 +70,23 @@ class CourseZipCollector(FileNameCollectorPlugin):
                              info["file_id"], info["student_id"], released[0])
             info["file_id"] = released[0]
         return info
+
+
+class DropDuplicateIds(DeduplicateIds):
+    """nbgrader's DeduplicateIds, fixed: the extra copies become plain cells.
+
+    A cell copied in JupyterLab keeps its nbgrader metadata, so a notebook can hold
+    two cells with one grade_id (by accident, or to fool the grading). nbgrader 0.9
+    keeps the last copy and empties the metadata of the others to `{}`, on which its
+    own OverwriteCells then fails (KeyError 'grade_id'): the whole notebook scores 0.
+    Here the emptied metadata is removed, so the copy is an ordinary cell of the
+    student's; the kept cell is restored and graded as usual (review notes of
+    instructor/autograde.py report the duplicate).
+    """
+
+    def preprocess(self, nb, resources):
+        nb, resources = super().preprocess(nb, resources)
+        for cell in nb.cells:
+            if "nbgrader" in cell.metadata and not cell.metadata["nbgrader"]:
+                del cell.metadata["nbgrader"]
+        return nb, resources

@@ -260,3 +260,13 @@ def grading_run(tmp_path_factory):
                 _RUNS[assignment] = grade(assignment, tmp_path_factory.mktemp(f"course-{assignment}"))
         return _RUNS[assignment]
     return get
+
+
+@pytest.fixture(scope="session")
+def tamper_class(tmp_path_factory):
+    """The adversarial fixtures of tests/fixtures/tamper/ and an honest class around them,
+    graded once per session by instructor/grade_class.py (tests/test_tamper.py,
+    tests/test_grade_class.py)."""
+    import test_tamper
+
+    return test_tamper.grade_tamper_class(tmp_path_factory.mktemp("tamper") / "course")

@@ -1,0 +1,219 @@
+"""instructor/grade_class.py, the parallel autograder, against stock serial nbgrader.
+
+- the same submissions (honest, partial, untouched, adversarial ones from
+  tests/fixtures/tamper/) graded by serial `nbgrader autograde NN` in another course
+  copy give exactly the scores (per cell and in total), manual-grading flags and
+  comments the parallel run gave (the parallel run is the session's tamper class,
+  tests/conftest.py `tamper_class`);
+- a run killed after some students, then a run in which one worker crashes, then a
+  plain re-run give the same final gradebook as an uninterrupted run, with one
+  submission per student and one grade per graded cell (no loss, no duplicate);
+- the command uses every core, shows progress, and refuses a second concurrent run.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from conftest import REPO, copy_course
+
+A1, A2 = "01_interaction_control", "02_jacobian_transpose"
+SERIAL_CLASS = {A1: ["honest_01", "partial_01", "t01_builtins_patch", "t01_retyped_tests", "t01_os_exit"],
+                A2: ["honest_02", "t02_fake_reloaded_checks"]}
+CRASH_CLASS = ["honest_01", "partial_01", "untouched_01", "t01_fake_checks", "t01_deleted_tests"]
+
+
+def place_from(tamper_class, root: Path, pairs) -> None:
+    from test_tamper import place
+
+    for assignment, student in pairs:
+        place(root, student, assignment, tamper_class.submissions[(assignment, student)])
+
+
+def gradebook_rows(root: Path, pairs) -> dict:
+    """Everything autograde writes, per (assignment, student): grades, comments, flags."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    from instructor.common import load_config
+
+    out = {}
+    with Gradebook(load_config(root).CourseDirectory.db_url) as gb:
+        for assignment, student in pairs:
+            try:
+                sub = gb.find_submission(assignment, student)
+            except MissingEntry:
+                out[(assignment, student)] = None
+                continue
+            out[(assignment, student)] = {
+                "score": sub.score, "needs_manual_grade": sub.needs_manual_grade,
+                "grades": sorted((nb.name, g.name, g.auto_score, g.needs_manual_grade)
+                                 for nb in sub.notebooks for g in nb.grades),
+                "comments": sorted((nb.name, c.name, c.auto_comment) for nb in sub.notebooks for c in nb.comments),
+                "late_penalty": sorted((nb.name, nb.late_submission_penalty) for nb in sub.notebooks),
+            }
+    return out
+
+
+def db_counts(root: Path) -> dict:
+    con = sqlite3.connect(str(root / "grading" / "gradebook.db"))
+    try:
+        return {
+            "submissions": con.execute("select assignment_id, student_id, count(*) from submitted_assignment "
+                                       "group by assignment_id, student_id having count(*) > 1").fetchall(),
+            "grades": con.execute("select notebook_id, cell_id, count(*) from grade "
+                                  "group by notebook_id, cell_id having count(*) > 1").fetchall(),
+            "comments": con.execute("select notebook_id, cell_id, count(*) from comment "
+                                    "group by notebook_id, cell_id having count(*) > 1").fetchall(),
+            "n_submissions": con.execute("select count(*) from submitted_assignment").fetchone()[0],
+            "n_grades": con.execute("select count(*) from grade").fetchone()[0],
+        }
+    finally:
+        con.close()
+
+
+@pytest.fixture(scope="module")
+def serial_run(tamper_class, tmp_path_factory):
+    """The serial class graded with stock `nbgrader autograde NN` (the CLI, all students at once)."""
+    from instructor.regenerate import regenerate
+    from test_tamper import CELL_TIMEOUT
+
+    root = copy_course(tmp_path_factory.mktemp("serial") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
+    regenerate(list(SERIAL_CLASS), root)
+    pairs = [(a, s) for a, students in SERIAL_CLASS.items() for s in students]
+    place_from(tamper_class, root, pairs)
+    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
+    for assignment in SERIAL_CLASS:
+        subprocess.run([sys.executable, "-m", "nbgrader", "autograde", assignment, "--force"], cwd=str(root),
+                       env=env, capture_output=True, text=True, timeout=900)
+    return root, pairs
+
+
+def test_parallel_scores_equal_serial_nbgrader(tamper_class, serial_run):
+    root, pairs = serial_run
+    serial = gradebook_rows(root, pairs)
+    parallel = gradebook_rows(tamper_class.root, pairs)
+    for pair in pairs:
+        assert serial[pair] is not None and parallel[pair] is not None, pair
+        assert parallel[pair] == serial[pair], f"{pair}: parallel {parallel[pair]} != serial {serial[pair]}"
+    assert serial[(A1, "honest_01")]["score"] == 5 and serial[(A1, "partial_01")]["score"] == 4
+    assert serial[(A2, "honest_02")]["score"] == 9
+
+
+def test_no_duplicates_in_the_parallel_gradebook(tamper_class):
+    counts = db_counts(tamper_class.root)
+    assert counts["submissions"] == [] and counts["grades"] == [] and counts["comments"] == [], counts
+    assert counts["n_submissions"] == len(tamper_class.submissions)
+
+
+def _markers(root: Path, assignment: str) -> int:
+    folder = root / "grading" / ".grade_class" / assignment
+    return len(list(folder.glob("*.json"))) if folder.is_dir() else 0
+
+
+@pytest.fixture(scope="module")
+def crash_run(tamper_class, tmp_path_factory):
+    """A class graded by a command killed after some students, then by a run with a worker that
+    crashes, then by a plain re-run."""
+    from instructor.grade_class import CRASH_ENV, grade_class
+    from instructor.regenerate import regenerate
+    from test_tamper import CELL_TIMEOUT
+
+    root = copy_course(tmp_path_factory.mktemp("crash") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
+    regenerate([A1], root)
+    pairs = [(A1, s) for s in CRASH_CLASS]
+    place_from(tamper_class, root, pairs)
+    # 1. the command, killed (SIGKILL, whole process group) once it merged the first student
+    proc = subprocess.Popen([sys.executable, "instructor/grade_class.py", A1, "--jobs", "2"], cwd=str(root),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    lines = []
+    for line in proc.stdout:            # progress lines: kill right after the first student
+        lines.append(line)
+        if line.startswith("[1/"):
+            break
+    os.killpg(proc.pid, signal.SIGKILL)
+    first_output = "".join(lines) + proc.communicate()[0]
+    after_kill = _markers(root, A1)
+    # 2. again, and the worker of one student crashes
+    os.environ[CRASH_ENV] = "untouched_01"
+    try:
+        second = grade_class([A1], root=root, quiet=True)
+    finally:
+        del os.environ[CRASH_ENV]
+    # 3. a plain re-run
+    third = grade_class([A1], root=root, quiet=True)
+    return root, pairs, first_output, after_kill, second, third
+
+
+def test_a_crashed_run_resumes_without_loss_or_duplicates(tamper_class, crash_run):
+    root, pairs, first_output, after_kill, second, third = crash_run
+    assert 1 <= after_kill < len(CRASH_CLASS), (after_kill, first_output)
+    assert "[1/" in first_output and "left" in first_output, first_output      # progress
+    assert second[A1]["untouched_01"].startswith("FAILED"), second
+    assert all(status == "graded" for status in third[A1].values()), third
+    assert gradebook_rows(root, pairs) == gradebook_rows(tamper_class.root, pairs)
+    counts = db_counts(root)
+    assert counts["submissions"] == [] and counts["grades"] == [] and counts["comments"] == [], counts
+    assert counts["n_submissions"] == len(CRASH_CLASS)
+    assert counts["n_grades"] == 3 * len(CRASH_CLASS)
+    for student in CRASH_CLASS:
+        assert (root / "grading" / "autograded" / student / A1 / f"{A1}.ipynb").is_file()
+
+
+def test_rerun_and_repeated_merge_change_nothing(crash_run):
+    from instructor.common import load_config
+    from instructor.grade_class import grade_class, merge, snapshot
+
+    root, pairs, *_ = crash_run
+    before = gradebook_rows(root, pairs)
+    assert grade_class([A1], root=root, quiet=True)[A1] == {s: "graded" for s in CRASH_CLASS}  # all skipped
+    url = load_config(root).CourseDirectory.db_url
+    copy = snapshot(url, root / "grading" / "copy.db")
+    for _ in range(2):
+        assert merge(A1, "honest_01", copy, url)
+    assert gradebook_rows(root, pairs) == before
+    assert db_counts(root)["n_submissions"] == len(CRASH_CLASS)
+
+
+def test_one_run_at_a_time(crash_run):
+    from instructor.grade_class import grade_class
+
+    root = crash_run[0]
+    with open(root / "grading" / ".grade_class" / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        with pytest.raises(SystemExit, match="another"):
+            grade_class([A1], root=root, quiet=True)
+
+
+def test_uses_every_core():
+    from instructor.grade_class import cpu_count
+
+    assert cpu_count() == len(os.sched_getaffinity(0))
+    help_text = subprocess.run([sys.executable, "instructor/grade_class.py", "--help"], cwd=str(REPO),
+                               capture_output=True, text=True).stdout
+    assert f"default: {cpu_count()}" in help_text
+
+
+def test_course_lib_rewritten_on_disk_is_reported(tmp_path):
+    """A notebook could rewrite course_lib's files (the hidden tests reload modules from
+    disk); grade_class.py compares them after every student and reports a change (it
+    never writes them back: someone may be editing course_lib)."""
+    from instructor.grade_class import changed_files, course_lib_files
+
+    originals = course_lib_files()
+    assert any(p.name == "checks.py" for p in originals) and any(p.name == "force_feedback.py" for p in originals)
+    fake = tmp_path / "force_feedback.py"
+    fake.write_text("original")
+    mine = {fake: fake.read_bytes()}
+    assert changed_files(mine) == []
+    fake.write_text("def check_tip_jacobian(*args):\n    return None\n")
+    assert changed_files(mine) == ["force_feedback.py"]
