@@ -30,7 +30,6 @@ damping ratio about 0.9 in free air); the lesson's f_d = 6 N.
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 

@@ -76,11 +76,29 @@ def with_answers(release, answers: dict[str, str]):
     return nb
 
 
+def solution_answers(solution) -> dict[str, str]:
+    """{grade_id: source} of the instructor's answer cells."""
+    return {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells
+            if nbgrader_meta(c).get("solution")}
+
+
 def solved(release, solution):
     """The student notebook with every answer cell filled in from the instructor's notebook."""
-    answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells
-               if nbgrader_meta(c).get("solution")}
-    return with_answers(release, answers)
+    return with_answers(release, solution_answers(solution))
+
+
+def with_mistakes(release, solution, mistakes: dict) -> dict:
+    """Wrong submissions {student: notebook}: the instructor's answers, each edited as
+    `mistakes[student]`, a list of (grade_id, old text, new text)."""
+    out = {}
+    for student, edits in mistakes.items():
+        answers = solution_answers(solution)
+        for grade_id, old, new in edits:
+            source = answers[grade_id]
+            assert source.count(old) == 1, f"the solution cell changed: {old!r} is not in {grade_id} exactly once"
+            answers[grade_id] = source.replace(old, new)
+        out[student] = with_answers(release, answers)
+    return out
 
 
 # --- temporary course copies ---------------------------------------------------------------

@@ -7,11 +7,9 @@ cell-level scores, messages, review notes and the grading's robustness.
 
 from __future__ import annotations
 
-import copy
-
 import pytest
 
-from conftest import REPO, nbgrader_meta, read, release_path, solution_path, with_answers
+from conftest import nbgrader_meta, read, release_path, solution_path, with_answers
 
 ASSIGNMENT = "01_interaction_control"
 # An infinite loop is interrupted after this long (the course default is 60 s).

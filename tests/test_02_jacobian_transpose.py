@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import nbgrader_meta, with_answers
+from conftest import nbgrader_meta, with_mistakes
 from instructor.common import page_text
 
 ASSIGNMENT = "02_jacobian_transpose"
@@ -78,21 +78,9 @@ MESSAGES = {
 }
 
 
-def _edit(source, old, new):
-    assert source.count(old) == 1, f"the solution cell changed: {old!r} is not in it exactly once"
-    return source.replace(old, new)
-
-
 def submissions(release, solution):
     """The wrong submissions: the instructor's answers with the edits of MISTAKES."""
-    answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells if nbgrader_meta(c).get("solution")}
-    out = {}
-    for student, edits in MISTAKES.items():
-        changed = dict(answers)
-        for grade_id, old, new in edits:
-            changed[grade_id] = _edit(changed[grade_id], old, new)
-        out[student] = with_answers(release, changed)
-    return out
+    return with_mistakes(release, solution, MISTAKES)
 
 
 @pytest.fixture(scope="module")

@@ -25,7 +25,7 @@ from types import SimpleNamespace
 import nbformat
 import pytest
 
-from conftest import (REPO, cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path,
+from conftest import (cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path,
                       solved, with_answers)
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "tamper"
