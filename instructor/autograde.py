@@ -31,7 +31,8 @@ if __package__ in (None, ""):
 
 import nbformat
 
-from instructor.common import ROOT, check_assignments, grading_dir, nbgrader_api, submitted_students
+from instructor.common import (ROOT, check_assignments, grading_dir, nbgrader_api, submission_score,
+                               submitted_students)
 
 # Code a student never needs for this course, but would need to fool the grading.
 # "{aliases}" stands for the names under which the notebook imported numpy, math
@@ -246,13 +247,9 @@ def autograde_all(assignment: str, students=(), root: Path = ROOT, api=None) -> 
             errors = [line for line in log if "ERROR" in line or "Error" in line]
             row["status"] = "FAILED: " + (errors[-1] if errors else "see nbgrader's log")[:200]
         with Gradebook(db_url) as gb:
-            try:
-                submission = gb.find_submission(assignment, student)
-                row["score"], row["max_score"] = round(submission.score, 3), submission.max_score
-                if submission.needs_manual_grade and row["status"] == "graded":
-                    row["status"] = "graded, needs manual grading"
-            except MissingEntry:
-                pass
+            score, max_score, row["status"] = submission_score(gb, assignment, student, row["status"])
+        if score is not None:
+            row["score"], row["max_score"] = score, max_score
         notes = []
         for nb in sorted((grading_dir(root) / "submitted" / student / assignment).glob("*.ipynb")):
             notes += review_notes(nb, restored_cells(assignment, nb.name, root), assignment, root)

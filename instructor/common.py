@@ -127,3 +127,16 @@ def leaked_lines(html_text: str, hidden_lines) -> list[str]:
         shown.add(_TRACEBACK_PREFIX.sub("", line).strip())
     leaks = [line for line in hidden_lines if line in shown]
     return ([HIDDEN_BEGIN] if HIDDEN_BEGIN in text else []) + leaks
+
+
+def submission_score(gb, assignment: str, student: str, status: str = "graded"):
+    """`(score, max_score, status)` of a student's submission in gradebook `gb`; the scores
+    are None when it is not there, and the status says when manual grading is still due."""
+    from nbgrader.api import MissingEntry
+    try:
+        submission = gb.find_submission(assignment, student)
+    except MissingEntry:
+        return None, None, status
+    if submission.needs_manual_grade and status == "graded":
+        status = "graded, needs manual grading"
+    return round(submission.score, 3), submission.max_score, status

@@ -37,7 +37,7 @@ if __package__ in (None, ""):
 
 import nbformat
 
-from instructor.common import ROOT, grading_dir, load_config, submitted_students
+from instructor.common import ROOT, grading_dir, load_config, submission_score, submitted_students
 
 COLUMNS = ["assignment", "student", "score", "max_score", "status", "kernel_died",
            "timed_out_cells", "crashed_cells", "flags"]
@@ -90,7 +90,7 @@ def _status_of(root: Path, assignment: str, student: str, autograded: list[Path]
 
 def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
     """One row per (assignment, student) with a submission."""
-    from nbgrader.api import Gradebook, MissingEntry
+    from nbgrader.api import Gradebook
     from nbgrader.coursedir import CourseDirectory
 
     from instructor.autograde import restored_cells, review_notes
@@ -108,13 +108,8 @@ def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
                 row = {"assignment": assignment, "student": student, "score": None, "max_score": None,
                        "status": info.get("status", "graded"), "kernel_died": False,
                        "timed_out_cells": [], "crashed_cells": [], "flags": []}
-                try:
-                    submission = gb.find_submission(assignment, student)
-                    row["score"], row["max_score"] = round(submission.score, 3), submission.max_score
-                    if submission.needs_manual_grade and row["status"] == "graded":
-                        row["status"] = "graded, needs manual grading"
-                except MissingEntry:
-                    pass
+                row["score"], row["max_score"], row["status"] = submission_score(gb, assignment, student,
+                                                                                 row["status"])
                 log = grading_dir(root) / "reports" / "logs" / assignment / f"{student}.log"
                 log_text = log.read_text(errors="replace") if log.is_file() else ""
                 row["kernel_died"] = ("kernel died" in row["status"] or "killed" in row["status"]
