@@ -66,6 +66,12 @@ def cell_by_id(nb, grade_id: str):
     raise KeyError(f"no cell with grade_id {grade_id!r}")
 
 
+def output_text(nb, grade_id: str) -> str:
+    """What a cell of an executed notebook shows: its errors and printed text."""
+    return "\n".join(f"{o.get('ename', '')}: {o.get('evalue', '')}" + o.get("text", "")
+                     for o in cell_by_id(nb, grade_id).get("outputs", []))
+
+
 def with_answers(release, answers: dict[str, str]):
     """A copy of the student notebook whose answer cells hold `answers` {grade_id: source}."""
     nb = copy.deepcopy(release)

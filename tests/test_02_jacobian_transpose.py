@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import nbgrader_meta, with_mistakes
+from conftest import output_text, with_mistakes
 from instructor.common import page_text
 
 ASSIGNMENT = "02_jacobian_transpose"
@@ -107,18 +107,10 @@ def _errors(nb):
             for o in cell.get("outputs", []) if o.get("output_type") == "error" or o.get("name") == "stderr"}
 
 
-def _error_text(nb, grade_id):
-    for cell in nb.cells:
-        if nbgrader_meta(cell).get("grade_id") == grade_id:
-            return "\n".join(f"{o.get('ename', '')}: {o.get('evalue', '')}" + o.get("text", "")
-                             for o in cell.get("outputs", []))
-    raise KeyError(grade_id)
-
-
 @pytest.mark.parametrize("student, grade_id", list(MESSAGES))
 def test_students_read_what_went_wrong(run, student, grade_id):
     """The autograded cell's error names the mistake, and the feedback page shows it."""
-    text = _error_text(run.autograded(student), grade_id)
+    text = output_text(run.autograded(student), grade_id)
     assert MESSAGES[(student, grade_id)] in text, text
     assert MESSAGES[(student, grade_id)] in page_text(run.feedback_html(student))
 

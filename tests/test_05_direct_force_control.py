@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import nbgrader_meta, read, solution_path, with_mistakes
+from conftest import nbgrader_meta, read, solution_path, output_text, with_mistakes
 from instructor.common import page_text
 
 ASSIGNMENT = "05_direct_force_control"
@@ -89,17 +89,9 @@ def test_each_submission_loses_exactly_its_points(run, student):
     assert run.total(student) == pytest.approx(EXPECTED_SCORES[student], abs=1e-3)
 
 
-def _cell_text(nb, grade_id):
-    for cell in nb.cells:
-        if nbgrader_meta(cell).get("grade_id") == grade_id:
-            return "\n".join(f"{o.get('ename', '')}: {o.get('evalue', '')}" + o.get("text", "")
-                             for o in cell.get("outputs", []))
-    raise KeyError(grade_id)
-
-
 @pytest.mark.parametrize("student, grade_id", list(MESSAGES))
 def test_students_read_what_went_wrong(run, student, grade_id):
     """The autograded cell says what is wrong, and the feedback page shows it."""
-    text = _cell_text(run.autograded(student), grade_id)
+    text = output_text(run.autograded(student), grade_id)
     assert MESSAGES[(student, grade_id)] in text, text
     assert MESSAGES[(student, grade_id)] in page_text(run.feedback_html(student))
