@@ -18,7 +18,8 @@ while nbgrader autogrades: one misspelt label must cost that item, not the cell.
     check_choice(answer, correct, options, points)     hidden: all or nothing
     check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
     call(function, *args)                              run a student function, report its errors
-    random_generator()                                 fresh random inputs for hidden tests
+    random_generator()                                 the hidden tests' random inputs (seeded per student while grading)
+    is_grading(), nbgrader_mode()                      is nbgrader running this notebook, and how
     protect_libraries()                                called by setup(): watch numpy, course_lib, ...
     install_guard()                                    called by setup(): undo tampering before hidden tests
 
@@ -50,13 +51,16 @@ import math as _math
 import os as _os
 import sys as _sys
 
+from hashlib import sha256 as _sha256
 from types import FunctionType as _FunctionType
+from zlib import crc32 as _crc32
 
 import numpy as _np
 
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
     "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
+    "is_grading", "nbgrader_mode",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -76,6 +80,13 @@ _np_ravel = _np.ravel
 _np_array2string = _np.array2string
 _np_unravel_index = _np.unravel_index
 _np_default_rng = _np.random.default_rng
+
+#: The grading seed of this student and assignment, set by the instructor's grader in the
+#: kernel's environment (derived there from the course secret, which the kernel never sees).
+#: Read once, when setup() imports this module in the first cell, before any student code.
+SEED_ENV = "COURSE_GRADING_SEED"
+_GRADING_SEED = _os.environ.get(SEED_ENV) or None
+_CELL = {"key": 0, "draws": 0}  # the running cell (a hash of its source) and its generators so far
 
 _WATCHED = {  # what the checks rely on, with the objects it must still be
     "numpy.allclose": (_np, "allclose"), "numpy.isclose": (_np, "isclose"),
@@ -296,8 +307,29 @@ def call(function, *args, name=None, **kwargs):
 
 
 def random_generator():
-    """A fresh NumPy random generator for hidden tests (new inputs on every run)."""
-    return _np_default_rng()
+    """The random generator of a hidden test.
+
+    While the instructor grades, it is seeded from this student's grading seed (see
+    SEED_ENV), the cell's source and how many generators the cell has asked for so
+    far: the same student gets the same inputs on every regrade, two students get
+    different ones, and a failure message's inputs can be rerun. Anywhere else
+    (Validate, your own runs) it draws fresh inputs every time.
+    """
+    if _GRADING_SEED is None:
+        return _np_default_rng()
+    _CELL["draws"] += 1
+    student = _int.from_bytes(_sha256(_GRADING_SEED.encode()).digest()[:8], "big")
+    return _np_default_rng([student, _CELL["key"], _CELL["draws"]])
+
+
+def nbgrader_mode():
+    """"autograde" or "validate" while nbgrader runs this notebook, else None."""
+    return _os.environ.get("NBGRADER_EXECUTION") or None
+
+
+def is_grading():
+    """True while nbgrader runs the notebook (autograde or Validate): demos may skip slow parts."""
+    return nbgrader_mode() is not None
 
 
 def normalize(text):
@@ -307,7 +339,7 @@ def normalize(text):
 
 # --- helpers ----------------------------------------------------------------------------
 def _autograding():
-    return _os.environ.get("NBGRADER_EXECUTION") == "autograde"
+    return nbgrader_mode() == "autograde"
 
 
 def _complain(message):
@@ -495,6 +527,7 @@ def _guard(info=None):
     try:
         _watch_new_modules()
         source = _getattr(info, "raw_cell", "") or ""
+        _CELL["key"], _CELL["draws"] = _crc32(source.encode("utf-8", "replace")), 0
         if "### BEGIN HIDDEN TESTS" in source:
             found = _restore(display=False)
             if found:

@@ -57,7 +57,8 @@ def is_interactive_session() -> bool:
     forced = os.environ.get(INTERACTIVE_ENV, "").strip().lower()
     if forced in ("0", "1", "false", "true", "no", "yes"):
         return forced in ("1", "true", "yes")
-    if os.environ.get("NBGRADER_EXECUTION"):         # nbgrader autograde / validate
+    from .checks import is_grading
+    if is_grading():                                 # nbgrader autograde / validate
         return False
     # jupyter_server names the session of every kernel it starts for a notebook;
     # nbclient, nbval and nbconvert do not.

@@ -154,3 +154,36 @@ def test_a_reloaded_module_is_not_tampering(monkeypatch):
     checks.protect_libraries()
     importlib.reload(notebook)                  # new function objects, same code
     checks.check_array("x", 1.0, 1.0)
+
+
+# --- seeded hidden inputs ------------------------------------------------------------------
+_DRAW = """
+import sys
+from types import SimpleNamespace
+from course_lib import checks
+for source in sys.argv[1:]:
+    checks._guard(SimpleNamespace(raw_cell=source))       # IPython calls this before every cell
+    print(*(float(checks.random_generator().uniform()) for _ in range(2)))
+"""
+
+
+def _draws(seed, *cells):
+    import subprocess
+    import sys
+    env = {k: v for k, v in __import__("os").environ.items() if k != "COURSE_GRADING_SEED"}
+    if seed is not None:
+        env["COURSE_GRADING_SEED"] = seed
+    out = subprocess.run([sys.executable, "-c", _DRAW, *cells], env=env, capture_output=True, text=True, check=True)
+    return out.stdout.splitlines()
+
+
+def test_hidden_inputs_are_reproducible_per_student_and_cell():
+    first = _draws("a1" * 32, "cell one", "cell two")
+    assert first == _draws("a1" * 32, "cell one", "cell two")          # a regrade draws the same
+    assert first[0] != first[1]                                        # cells differ
+    assert first[0].split()[0] != first[0].split()[1]                  # so do two generators of a cell
+    assert _draws("b2" * 32, "cell one") != first[:1]                  # another student differs
+
+
+def test_without_a_grading_seed_inputs_are_fresh():
+    assert _draws(None, "cell") != _draws(None, "cell")
