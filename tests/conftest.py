@@ -5,9 +5,10 @@ A round trip copies the course to a temporary folder, runs generate_assignment,
 places submissions, autogrades each student and generates feedback, all with the
 course's own nbgrader_config.py and instructor/ scripts. The submissions are the
 instructor's notebook ("instructor", full marks), the untouched student notebook
-("untouched", 0 points), plus whatever `tests/test_<assignment>.py` adds through
-its `submissions(release, solution)` function and checks with `EXPECTED_SCORES`
-(and `EXTRA_CONFIG`, lines appended to the copy's nbgrader_config.py).
+("untouched", 0 points), plus the wrong submissions of `tests/test_<assignment>.py`:
+its `MISTAKES` table or its `submissions(release, solution)` function. Its `LOST`
+table gives the expected scores (tests/test_round_trips.py checks them; `EXTRA_CONFIG`
+holds lines appended to the copy's nbgrader_config.py).
 
 Set COURSE_TESTS_NO_PREFETCH=1 to run the round trips in the test process instead of
 in background subprocesses (e.g. to debug one).
@@ -175,6 +176,12 @@ def grade(assignment: str, root: Path) -> GradingRun:
     expected = {}
     if module is not None and hasattr(module, "submissions"):
         submissions.update(module.submissions(release, solution))
+    elif module is not None and hasattr(module, "MISTAKES"):
+        submissions.update(with_mistakes(release, solution, module.MISTAKES))
+    if module is not None and hasattr(module, "LOST"):
+        from test_round_trips import expected_scores
+        expected = expected_scores(module)
+    elif module is not None:
         expected = dict(getattr(module, "EXPECTED_SCORES", {}))
     for student, nb in submissions.items():
         dest = root / "grading" / "submitted" / student / assignment
