@@ -64,7 +64,7 @@ __all__ = [
 ]
 
 # --- trusted references, captured at import time ---------------------------------
-_float, _int, _str, _dict, _list, _tuple = float, int, str, dict, list, tuple
+_float, _int, _str, _dict, _list, _tuple, _bool = float, int, str, dict, list, tuple, bool
 _len, _isinstance, _type, _abs, _round, _sorted = len, isinstance, type, abs, round, sorted
 _enumerate, _zip, _range, _callable, _print, _max, _any, _getattr, _setattr = (
     enumerate, zip, range, callable, print, max, any, getattr, setattr)
@@ -93,7 +93,6 @@ _WATCHED = {  # what the checks rely on, with the objects it must still be
     "numpy.array_equal": (_np, "array_equal"), "numpy.array": (_np, "array"),
     "numpy.asarray": (_np, "asarray"), "numpy.testing.assert_allclose": (_np.testing, "assert_allclose"),
     "numpy.random.default_rng": (_np.random, "default_rng"), "math.isclose": (_math, "isclose"),
-    # the hidden tests reload the assignment module to get pristine checks
     "importlib.reload": (_importlib, "reload"), "importlib.import_module": (_importlib, "import_module"),
     **{f"builtins.{n}": (_builtins, n) for n in (
         "float", "str", "dict", "isinstance", "len", "abs", "round", "print", "sorted",
@@ -106,9 +105,10 @@ _WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see pr
 
 
 def protect_libraries():
-    """Remember the public functions of NumPy, math, MuJoCo and the loaded course_lib
-    modules (and the methods of course_lib's classes), so that the checks notice when
-    a student's cell replaces one (e.g. `cl.simulate = fake`) and put it back.
+    """Remember the public functions of NumPy, math and MuJoCo, every function, class and
+    constant of the loaded course_lib modules (private ones too) and the methods of
+    course_lib's classes, so that the checks notice when a student's cell replaces one
+    (e.g. `cl.simulate = fake`, `ff._same = ...`, `ff.WALL_X = 0.5`) and put it back.
 
     `course_lib.notebook.setup()` calls this once everything is imported.
     """
@@ -142,8 +142,23 @@ def _watch(namespaces):
             else space.__name__
         if label in _WATCHED_NAMESPACES and _WATCHED_NAMESPACES[label][0] is space:
             continue
+        whole = not _isinstance(space, _type) and space.__name__.startswith("course_lib")
         _WATCHED_NAMESPACES[label] = (space, {name: value for name, value in _list(vars(space).items())
-                                              if not name.startswith("_") and _callable(value)})
+                                              if _watched_name(name, value, whole)})
+
+
+#: course_lib module globals that are plain values are watched too (a student cell that sets
+#: `ff.WALL_X = 0.5` changes no hidden test); None and containers are left out, since modules
+#: fill their caches (`_plant = None`, later the plant) themselves.
+_PLAIN_VALUES = (_float, _int, _str, bytes, _tuple, frozenset, bool, complex)
+
+
+def _watched_name(name, value, whole_module):
+    if name.startswith("__"):
+        return False
+    if not whole_module:                  # numpy, math, MuJoCo, a course_lib class: public callables
+        return not name.startswith("_") and _callable(value)
+    return _callable(value) or _isinstance(value, _PLAIN_VALUES) or _type(value).__name__ == "module"
 
 try:
     from IPython import get_ipython as _get_ipython
@@ -542,6 +557,11 @@ def _same(original, current):
     some notebooks do on purpose to get pristine functions)."""
     if current is original:
         return True
+    if _isinstance(original, _PLAIN_VALUES) and _type(current) is _type(original):
+        try:
+            return _bool(original == current)   # a constant of a reloaded module
+        except _Exception:
+            return False
     if _type(original) is _FunctionType and _type(current) is _FunctionType:
         return original.__code__ == current.__code__ and original.__qualname__ == current.__qualname__
     if _isinstance(original, _type) and _isinstance(current, _type):

@@ -145,6 +145,31 @@ def test_patched_course_lib_is_flagged_and_put_back(monkeypatch):
     assert Plant.contact_force is contact_force
 
 
+def test_private_helpers_and_constants_of_course_lib_are_put_back_before_a_hidden_test(monkeypatch, capsys):
+    from types import SimpleNamespace
+
+    from course_lib import laws, notebook
+
+    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
+    checks.protect_libraries()
+    name, vector = notebook.INTERACTIVE_ENV, laws._vector
+    notebook.INTERACTIVE_ENV, laws._vector = "ALWAYS", lambda name, value: value
+    checks._guard(SimpleNamespace(raw_cell="### BEGIN HIDDEN TESTS\n..."))
+    assert (notebook.INTERACTIVE_ENV, laws._vector) == (name, vector)
+    out = capsys.readouterr().out
+    assert "course_lib.notebook.INTERACTIVE_ENV" in out and "course_lib.laws._vector" in out
+
+
+def test_a_module_filling_its_own_cache_is_not_tampering(monkeypatch):
+    from course_lib import laws
+
+    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
+    monkeypatch.setattr(laws, "_test_cache", None, raising=False)
+    checks.protect_libraries()
+    laws._test_cache = object()                 # e.g. a plant built on first use
+    checks.check_array("x", 1.0, 1.0)
+
+
 def test_a_reloaded_module_is_not_tampering(monkeypatch):
     import importlib
 
