@@ -84,6 +84,65 @@ def test_grade_cells_are_well_formed(assignment):
         "clear outputs before committing solutions/ (instructor/regenerate.py does it)"
 
 
+# --- the one grading pattern (docs/TEMPLATE.md) ------------------------------------------------
+#: assignment -> (its course_lib module, the alias the set-up cell imports it as)
+MODULES = {
+    "01_interaction_control": ("interaction", "ic"), "02_jacobian_transpose": ("force_feedback", "ff"),
+    "03_impedance_control": ("impedance", "imp"), "04_admittance_control": ("admittance", "adm"),
+    "05_direct_force_control": ("direct_force", "df"), "06_hybrid_control": ("hybrid", "hyb"),
+    "07_monopod": ("monopod", "monopod"),
+}
+
+
+def _code_lines(text: str) -> list[str]:
+    return [l for l in text.splitlines() if l.strip() and not l.strip().startswith("#")]
+
+
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_every_hidden_region_is_a_call_into_the_assignment_module(assignment):
+    module, alias = MODULES[assignment]
+    solution = read(solution_path(assignment))
+    setup_cell = next(c for c in solution.cells if c.cell_type == "code")
+    wanted = f"import {module} as {alias}" if module != alias else f"import {module}"
+    assert f"from course_lib {wanted}" in setup_cell.source, f"the set-up cell should say: from course_lib {wanted}"
+    for cell in solution.cells:
+        if HIDDEN_BEGIN in cell.source:
+            region = cell.source.split(HIDDEN_BEGIN)[1].split("### END HIDDEN TESTS")[0]
+            grade_id = nbgrader_meta(cell).get("grade_id")
+            assert len(_code_lines(region)) <= 5, f"{grade_id}: at most 5 code lines, got:\n{region}"
+            assert "reload" not in region and f"{alias}.check_" in region, (grade_id, region)
+
+
+def test_assignment_modules_stand_side_by_side():
+    """No assignment module imports another; what they share lives on the floor."""
+    import ast
+
+    names = {module for module, _ in MODULES.values()}
+    for module in sorted(names):
+        path = REPO / "course_lib" / f"{module}.py"
+        if not path.exists():
+            continue
+        imported = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                package = node.module or ""
+                if node.level:                                   # from .x import y, from . import x
+                    package = "course_lib." + package if package else "course_lib"
+                if package == "course_lib":
+                    imported |= {a.name for a in node.names}
+                elif package.startswith("course_lib."):
+                    imported.add(package.split(".")[1])
+            elif isinstance(node, ast.Import):
+                imported |= {a.name.split(".")[1] for a in node.names if a.name.startswith("course_lib.")}
+        assert not (imported & names) - {module}, f"course_lib/{module}.py imports {(imported & names) - {module}}"
+
+
+def test_only_checks_asks_whether_nbgrader_runs():
+    for path in sorted((REPO / "course_lib").rglob("*.py")):
+        if path.name != "checks.py":
+            assert "NBGRADER_EXECUTION" not in path.read_text(), f"{path.name}: use course_lib.checks.is_grading()"
+
+
 # --- student notebooks -----------------------------------------------------------------
 def test_notebooks_are_what_regenerating_from_solutions_gives():
     assert differences((), REPO) == []
