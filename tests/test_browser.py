@@ -203,6 +203,13 @@ def drag_changes_figure(page, slider, figure, distance=120):
     return False
 
 
+def notebook_calls(assignment, *names) -> bool:
+    """Does the solution notebook's code call one of `names` (so its page must show it)?"""
+    nb = nbformat.read(str(ROOT / "solutions" / assignment / f"{assignment}.ipynb"), as_version=4)
+    code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
+    return any(name in code for name in names)
+
+
 # -- the tests -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
@@ -215,13 +222,15 @@ def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignme
         figures.first.wait_for(state="attached", timeout=60_000)  # widgets render after the run
         assert figures.count() > 0, "no plot appeared"
         animations = page.locator(".jp-RenderedHTMLCommon .animation img")
-        if animations.count():
+        if notebook_calls(assignment, "animate("):
             with screenshot_on_failure(page, f"{assignment}-animation"):
+                assert animations.count() > 0, "the notebook animates a run, but no animation appeared"
                 frame = animations.first
                 frame.scroll_into_view_if_needed()
                 assert (frame.get_attribute("src") or "").startswith("data:image/png")
-        if page.locator(".noUi-handle").count():
+        if notebook_calls(assignment, "_widget(", "explorer(", "LivePlot("):
             with screenshot_on_failure(page, f"{assignment}-widget"):
+                assert page.locator(".noUi-handle").count() > 0, "the notebook builds a widget, but no slider appeared"
                 slider, figure = first_live_plot(page)
                 assert drag_changes_figure(page, slider, figure), "dragging the slider did not redraw"
 
