@@ -52,6 +52,7 @@ import os as _os
 import sys as _sys
 
 from hashlib import sha256 as _sha256
+from textwrap import wrap as _wrap
 from types import FunctionType as _FunctionType
 from zlib import crc32 as _crc32
 
@@ -60,7 +61,7 @@ import numpy as _np
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
     "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
-    "is_grading", "nbgrader_mode",
+    "is_grading", "nbgrader_mode", "CheckFailed",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -167,6 +168,23 @@ except ImportError:  # plain Python without IPython
     _IP = None
 _IP_DISPLAYHOOK = _getattr(_IP, "displayhook", None)
 _STDOUT, _STDERR = (_sys.stdout, _sys.stderr) if _getattr(_IP, "kernel", None) is not None else (None, None)
+
+
+class CheckFailed(_AssertionError):
+    """A check's verdict for the student: what was expected, what came back, a hint.
+
+    In a notebook it shows as its message alone, wrapped to fit the page and the
+    Validate dialog, without the traceback through the course's checks (IPython asks
+    an exception for `_render_traceback_`). It is an AssertionError, so nbgrader scores
+    the cell 0 and `except AssertionError` catches it.
+    """
+
+    def _render_traceback_(self):
+        lines = []
+        for paragraph in _str_copy(_exception_text(self)).splitlines() or [""]:
+            lines += _wrap(paragraph, 96, subsequent_indent="    ") or [""]
+        lines[0] = "\x1b[0;31mCheck failed:\x1b[0m " + lines[0]
+        return lines
 
 
 # --- visible self-checks ------------------------------------------------------------
@@ -279,12 +297,12 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
     hint = f" Hint: {hint}" if hint else ""
     if got is None:
         _finish()
-        raise _AssertionError(f"{name}: expected numbers, got None. Hint: did you forget `return`?")
+        raise CheckFailed(f"{name}: expected numbers, got None. Hint: did you forget `return`?")
     try:
         g = _np_array(got, dtype=_float)
     except _Exception:
         _finish()
-        raise _AssertionError(
+        raise CheckFailed(
             f"{name}: expected numbers (shape {_np_array(expected, dtype=_float).shape}), "
             f"got {_a(_type(got).__name__)} that cannot be read as an array of floats.{hint}") from None
     e = _np_array(expected, dtype=_float)
@@ -292,10 +310,10 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
     if g.shape != e.shape:
         extra = (" Same number of values: flatten it (np.ravel) or check for a transpose."
                  if g.size == e.size else "")
-        raise _AssertionError(f"{name}: expected shape {e.shape}, got shape {g.shape}.{extra}{hint}")
+        raise CheckFailed(f"{name}: expected shape {e.shape}, got shape {g.shape}.{extra}{hint}")
     gl, el = _flat(g), _flat(e)
     if _any(not _isfinite(x) for x in gl):
-        raise _AssertionError(f"{name}: expected finite numbers, got {_fmt(g)}.{hint}")
+        raise CheckFailed(f"{name}: expected finite numbers, got {_fmt(g)}.{hint}")
     worst, worst_excess = -1, 0.0
     for k, (x, y) in _enumerate(_zip(gl, el)):
         excess = _abs(x - y) - (atol + rtol * _abs(y))
@@ -303,7 +321,7 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
             worst, worst_excess = k, excess
     if worst >= 0:
         where = "" if e.ndim == 0 else f" at index {_tuple(_int(i) for i in _np_unravel_index(worst, e.shape))}"
-        raise _AssertionError(
+        raise CheckFailed(
             f"{name}: expected {_fmt(e)}, got {_fmt(g)} "
             f"(largest difference {_abs(gl[worst] - el[worst]):.3g}{where}).{hint}")
 
@@ -313,12 +331,12 @@ def call(function, *args, name=None, **kwargs):
     name = name or _getattr(function, "__name__", "your function")
     if not _callable(function):
         _finish()
-        raise _AssertionError(f"{name} should be a function, got {_a(_type(function).__name__)}.")
+        raise CheckFailed(f"{name} should be a function, got {_a(_type(function).__name__)}.")
     try:
         return function(*args, **kwargs)
     except _Exception as exc:
         _finish()
-        raise _AssertionError(_describe_exception(name, exc)) from None
+        raise CheckFailed(_describe_exception(name, exc)) from None
 
 
 def random_generator():
@@ -362,7 +380,7 @@ def _complain(message):
     if _autograding():
         _print("Self-check: " + message)
     else:
-        raise _AssertionError(message)
+        raise CheckFailed(message)
 
 
 def _value(answer):
@@ -376,7 +394,7 @@ def _plain_labels(value, what):
     """{normalized item: normalized label} built from plain str copies only."""
     if not _isinstance(value, _dict):
         _finish()
-        raise _AssertionError(
+        raise CheckFailed(
             f"Expected a dict {{{what}: label}}, got {_a(_type(value).__name__)}. "
             "Hint: return the dict (copy the template in the docstring).")
     out = {}
@@ -459,7 +477,7 @@ def _finish(scoring=False):
     """
     found = _restore(scoring)
     if found:
-        raise _AssertionError(
+        raise CheckFailed(
             "Flagged for review: code in this notebook replaced " + ", ".join(_list(_dict.fromkeys(found)))
             + ", which the grading relies on. This check gives no points; "
             "talk to your instructor if you think this is a mistake.")

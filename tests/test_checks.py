@@ -212,3 +212,28 @@ def test_hidden_inputs_are_reproducible_per_student_and_cell():
 
 def test_without_a_grading_seed_inputs_are_fresh():
     assert _draws(None, "cell") != _draws(None, "cell")
+
+
+# --- how a failed check looks in a notebook -------------------------------------------------------
+def test_a_failed_check_shows_its_message_alone_wrapped_to_fit():
+    message = "tip_jacobian(q=[0.3, 0.8]): expected [[-0.5, -0.3], [0.9, 0.2]], got something else. " * 3
+    lines = checks.CheckFailed(message + "\nHint: row 0 is dx/dq.")._render_traceback_()
+    assert "Check failed" in lines[0] and "tip_jacobian" in lines[0]
+    assert all(len(line) <= 110 for line in lines[1:]) and lines[-1].strip().startswith("Hint:")
+    assert issubclass(checks.CheckFailed, AssertionError)
+
+
+def test_in_a_kernel_the_student_reads_the_message_first_and_no_traceback_through_the_checks():
+    import nbclient
+    import nbformat
+
+    nb = nbformat.v4.new_notebook()
+    nb.cells = [nbformat.v4.new_code_cell("from course_lib.notebook import setup\nsetup()\n"
+                                          "from course_lib.checks import check_array"),
+                nbformat.v4.new_code_cell("check_array('x of my_function()', [1.0, 2.5], [1.0, 2.0], hint='look at x[1].')")]
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbclient.NotebookClient(nb, timeout=120, allow_errors=True).execute()
+    error = next(o for o in nb.cells[1].outputs if o.output_type == "error")
+    assert error.ename == "CheckFailed" and "expected [1., 2.], got [1. , 2.5]" in error.evalue
+    assert len(error.traceback) <= 3, error.traceback
+    assert "x of my_function()" in error.traceback[0] and "checks.py" not in "\n".join(error.traceback)
