@@ -4,16 +4,21 @@
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
+# The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
 .PHONY: course test setup browser notebooks check-notebooks collect autograde feedback grades
 
-course: setup
-	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) notebooks/
+FIRST  := 01_interaction_control/01_interaction_control.ipynb
+
+course: setup           ## open JupyterLab on notebooks/, at the first assignment
+	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=notebooks \
+	  --ServerApp.default_url=/lab/tree/$(FIRST)
 
 test: setup browser
 	$(BIN)/python -m pytest
 
-setup: $(VENV)/.installed
+setup: $(VENV)/.installed $(LAB_SETTINGS)
 
 # Instructors (see docs/INSTRUCTOR.md); A is an assignment folder, e.g. A=01_interaction_control
 notebooks: setup        ## regenerate notebooks/ from solutions/
@@ -35,6 +40,9 @@ $(VENV)/.installed: pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
+
+$(LAB_SETTINGS): jupyter/overrides.json $(VENV)/.installed
+	mkdir -p $(dir $@) && cp jupyter/overrides.json $@
 
 # The browser tests drive Debian's Chromium (Playwright cannot download browsers here).
 # Installed when missing and possible (root on Debian); otherwise those tests fail and say why.

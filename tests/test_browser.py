@@ -17,7 +17,6 @@ tests fail and say so: they do not skip.
 from __future__ import annotations
 
 import contextlib
-import json
 import os
 import secrets
 import shutil
@@ -57,14 +56,6 @@ def course(tmp_path_factory):
     for folder in ("notebooks", "solutions", "instructor"):
         shutil.copytree(ROOT / folder, root / folder, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
     shutil.copy(ROOT / "nbgrader_config.py", root)
-    settings = root / ".lab" / "settings" / "@jupyterlab"
-    for plugin, values in {
-        "apputils-extension/notification": {"fetchNews": "false"},  # no "news?" pop-up over the page
-        "notebook-extension/tracker": {"windowingMode": "none"},    # render every cell, not just those in view
-    }.items():
-        path = settings / f"{plugin}.jupyterlab-settings"
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(values))
     return root
 
 
@@ -73,11 +64,15 @@ def lab(course):
     port, token = _free_port(), secrets.token_hex(12)
     log = open(course / "jupyterlab.log", "w")
     env = {k: v for k, v in os.environ.items() if k not in ("COURSE_INTERACTIVE", "MPLBACKEND")}
+    # a new student's settings: none of their own, only what the course ships (jupyter/overrides.json,
+    # which `make` installs into the environment)
+    fresh = course / ".lab" / "settings"
+    env["JUPYTERLAB_SETTINGS_DIR"] = str(fresh)
     # as `make course` does: the environment's jupyter, the venv not activated
     server = subprocess.Popen(
         [str(Path(sys.executable).parent / "jupyter-lab"), "--no-browser", "--allow-root",
          "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
-         f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={course / '.lab' / 'settings'}",
+         f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={fresh}",
          f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}"],
         cwd=course, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     try:
@@ -118,7 +113,7 @@ def browser():
 
 @pytest.fixture
 def page(browser, request):
-    context = browser.new_context(viewport={"width": 1400, "height": 1000})
+    context = browser.new_context(viewport={"width": 1366, "height": 768})   # a student's laptop
     page = context.new_page()
     page.set_default_timeout(TIMEOUT_MS)
     yield page
@@ -226,8 +221,9 @@ def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignme
             with screenshot_on_failure(page, f"{assignment}-animation"):
                 assert animations.count() > 0, "the notebook animates a run, but no animation appeared"
                 frame = animations.first
-                frame.scroll_into_view_if_needed()
                 assert (frame.get_attribute("src") or "").startswith("data:image/png")
+                # drawn before Play, even before it is scrolled into view
+                assert frame.evaluate("img => img.complete && img.naturalWidth > 0 && img.getBoundingClientRect().width > 0")
         if notebook_calls(assignment, "_widget(", "explorer(", "LivePlot("):
             with screenshot_on_failure(page, f"{assignment}-widget"):
                 assert page.locator(".noUi-handle").count() > 0, "the notebook builds a widget, but no slider appeared"
@@ -247,6 +243,7 @@ def test_student_notebook_fails_only_at_its_stubs(page, lab, assignment):
         assert first.count() == 0, "the set-up cell failed: the kernel lacks the course's environment"
         unexpected = [e for e in errors if "NotImplementedError" not in e]
         assert unexpected == [], "a cell failed for a reason other than an unfinished exercise"
+        assert page.get_by_text("official Jupyter news").count() == 0, "JupyterLab's news prompt covers the page"
 
 
 def test_a_broken_widget_callback_fails_the_widget_check(page, lab):
