@@ -86,6 +86,7 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
             interactive = is_interactive_session()
         if interactive and _has_ipympl():
             ip.run_line_magic("matplotlib", "widget")
+            hide_figure_headers()
         else:
             ip.run_line_magic("matplotlib", "inline")
     import matplotlib.pyplot as plt
@@ -96,6 +97,17 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
         "grid.alpha": 0.3,
         "legend.frameon": False,
     })
+
+
+def hide_figure_headers() -> None:
+    """Interactive figures without ipympl's "Figure N" title bar (its number grows on every re-run)."""
+    try:
+        from ipympl.backend_nbagg import Canvas
+    except ImportError:
+        return
+    Canvas.header_visible.default_value = False
+    # traitlets keeps the default of an immutable trait in a per-class cache as well
+    getattr(Canvas, "_static_immutable_initial_values", {})["header_visible"] = False
 
 
 def _has_ipympl() -> bool:

@@ -42,3 +42,11 @@ def test_interactive_only_in_a_jupyter_session(monkeypatch):
     assert not notebook.is_interactive_session()
     monkeypatch.setenv("COURSE_INTERACTIVE", "1")
     assert notebook.is_interactive_session()
+
+
+def test_interactive_figures_have_no_numbered_title_bar():
+    from ipympl.backend_nbagg import Canvas
+    from matplotlib.figure import Figure
+
+    notebook.hide_figure_headers()
+    assert Canvas(Figure()).header_visible is False
