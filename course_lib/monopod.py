@@ -1,4 +1,4 @@
-"""Assignment 07, the monopod on a boom: its hopping controller, hop metrics, scenarios.
+"""Assignment 07, the monopod on a boom: its hopper, hop metrics, scenarios and grading checks.
 
 The leg is `course_lib.boom_leg()` (see leg.py). For hopping, the leg is given a
 little passive friction (`HOPPING_LEG`, 2 N·s/m): without any loss the virtual
@@ -6,7 +6,7 @@ spring's thrust feeds energy in on every hop until the leg slams into the end of
 its travel, and the hop height would be set by that end stop instead of by `k`
 and `thrust`.
 
-Phases of a hop, as the course's passive controller uses them:
+Phases of a hop, as exercise 1 defines them (from the current measurements):
 
     flight       foot off the ground (the lesson's `b_y == 0`): neutral = 0
     compression  foot on the ground, leg shortening (leg_velocity < 0): neutral = 0
@@ -14,32 +14,42 @@ Phases of a hop, as the course's passive controller uses them:
 
     leg force u = -k (leg_length - neutral)        (positive pushes the hip up)
 
-Raising the neutral only while the leg extends makes the spring push harder on the
-way up than it did on the way down, so every stance adds k * thrust * (stroke of the
-extension) of energy to the hop.
+The course's hopper (`passive_controller`) keeps its phase from one call to the next
+instead (touchdown starts compression, the leg's turning point starts thrust, lift-off
+ends it): in a steady hop that gives the same phases. The reference answers of the
+exercises live in `course_lib.keys.monopod`, which only the hidden tests read.
 
     hopping_leg()                          the free monopod with its friction
-    grading()                              True under nbgrader: the notebook skips slow demos
-    passive_controller(k, thrust)          the reference hopper, logs "phase"
+    passive_controller(k, thrust)          the course's hopper (a phase state machine), logs "phase"
     hop_metrics(traj)                      apex height, landing force, flight share
     run_hop(k, thrust, controller=None)    simulate and measure, in one call
     hop_sweep(ks, thrusts)                 those metrics for a grid of k and thrust
-    clamped_leg(), GroundForcePI           the held-hip leg and its force loop (exercise 2)
+    clamped_leg()                          the held-hip leg of exercise 2
     run_force_control(controller)          run a force controller on the clamped leg
     standing_leg(), standing_start(k)      the free leg without friction (exercise 3)
+    sensor_spring_damper(k, b)             a spring-damper on the leg's velocity sensor (a demo)
     run_impedance(controller, k)           run a leg controller on it, standing on its foot
     apparent_impedance(traj)               stiffness and damping a run shows
-    settling_report(traj, f_d), check_between(...)   messages and a check for the notebook's tests
+    settling_report(traj, f_d)             one line on a force run
+
+Grading checks, one per graded cell (`rng=None`: the visible self-check with fixed
+numbers; `rng=<generator>`: the hidden test with random inputs):
+
+    check_hop_phase, check_passive_leg_force, check_thrust_for_apex, check_soft_hop    exercise 1
+    check_ground_force_pi, check_tuned_pi_gains                                      exercise 2
+    check_leg_impedance, check_leg_stiffness, check_leg_damping                      exercise 3
 """
 
 from __future__ import annotations
 
-import os
+import math
+from types import FunctionType, MethodType, ModuleType, SimpleNamespace
 
 import numpy as np
 
+from . import checks as _checks
 from .leg import boom_leg
-from .sim import simulate
+from .sim import SimulationError, simulate
 
 G = 9.81
 K = 120.0           # N/m, the lesson's virtual leg spring
@@ -49,11 +59,6 @@ THRUST = 0.04       # m, the default thrust (neutral offset during the thrust ph
 HOPPING_LEG = dict(leg_damping=2.0)
 PHASES = ("flight", "compression", "thrust")  # logged as 0, 1, 2
 DROP_HEIGHT = 0.45  # m, hip height the hops start from (foot 7.5 cm above the ground)
-
-
-def grading():
-    """True while nbgrader runs the notebook (autograde, validate): demos may skip their slow parts."""
-    return bool(os.environ.get("NBGRADER_EXECUTION"))
 
 
 def hopping_leg():
@@ -71,20 +76,36 @@ def standing_leg():
     return boom_leg()
 
 
-def hop_phase(in_contact, leg_velocity):
-    """The phase of the hop: "flight", "compression" or "thrust" (see the module's docstring)."""
-    if not in_contact:
-        return "flight"
-    return "compression" if leg_velocity < 0 else "thrust"
+class PassiveHopper:
+    """The course's passive hopper: a virtual spring whose neutral is `thrust` in the thrust phase.
+
+    Its phase is a state machine with memory: touchdown (foot on the ground after a flight)
+    starts compression, the first call with the leg no longer shortening starts thrust, and
+    thrust lasts until the foot leaves the ground. `reset()` (called by `simulate`) starts in
+    flight. Logs "phase" as the index into PHASES.
+    """
+
+    def __init__(self, k=K, thrust=THRUST):
+        self.k, self.thrust = k, thrust
+        self.reset()
+
+    def reset(self):
+        self.phase = 0
+
+    def __call__(self, state, model):
+        if not state.in_contact:
+            self.phase = 0
+        elif self.phase == 0:
+            self.phase = 1
+        elif self.phase == 1 and state.leg_velocity >= 0:
+            self.phase = 2
+        neutral = self.thrust if self.phase == 2 else 0.0
+        return np.array([-self.k * (state.leg_length - neutral)]), {"phase": self.phase}
 
 
 def passive_controller(k=K, thrust=THRUST):
-    """The passive hopper: a virtual spring whose neutral is `thrust` in the thrust phase only."""
-    def controller(state, model):
-        phase = hop_phase(state.in_contact, state.leg_velocity)
-        neutral = thrust if phase == "thrust" else 0.0
-        return np.array([-k * (state.leg_length - neutral)]), {"phase": PHASES.index(phase)}
-    return controller
+    """The course's hopper with stiffness k (N/m) and thrust (m), a fresh `PassiveHopper`."""
+    return PassiveHopper(k, thrust)
 
 
 def hop_metrics(traj, window=1.5):
@@ -127,30 +148,6 @@ def hop_sweep(ks, thrusts, duration=3.0):
     return {name: np.array([[m[name] for m in row] for row in runs]) for name in runs[0][0]}
 
 
-class GroundForcePI:
-    """PI control of the ground force through the neutral of the virtual leg spring (exercise 2).
-
-    Every control period: estimate the ground force from the spring, f_hat = k (neutral - leg_length)
-    + foot weight; error e = f_d - f_hat; neutral = (K_p e + K_i * integral of e) / k; push with
-    u = k (neutral - leg_length). K_p is dimensionless, K_i in 1/s. Logs "estimate" (N).
-    """
-
-    def __init__(self, f_d=F_D, K_p=0.5, K_i=50.0, k=K, period=0.001):
-        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period
-        self.reset()
-
-    def reset(self):
-        self.neutral, self.integral = 0.0, 0.0
-
-    def __call__(self, state, model):
-        foot_weight = model.params.foot_mass * G
-        estimate = self.k * (self.neutral - state.leg_length) + foot_weight
-        error = self.f_d - estimate
-        self.integral += error * self.period
-        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
-        return np.array([self.k * (self.neutral - state.leg_length)]), {"estimate": estimate}
-
-
 def run_force_control(controller, duration=1.0, control_rate=1000.0, plant=None, model=None):
     """Run a ground-force controller on the clamped leg (foot resting on the ground)."""
     plant = clamped_leg() if plant is None else plant
@@ -186,6 +183,12 @@ def apparent_impedance(traj, settle=0.05):
                 damping=float(-p.hip_mass * (s1 + s2).real))            # 2 zeta omega_n = -(s1 + s2)
 
 
+def sensor_spring_damper(k, b):
+    """A leg spring-damper on the leg's velocity *sensor*: u = -k leg_length - b leg_velocity (a demo;
+    exercise 3 estimates the velocity from the lengths instead)."""
+    return lambda state, model: np.array([-k * state.leg_length - b * state.leg_velocity])
+
+
 def run_impedance(controller, k, control_rate=500.0, duration=1.5):
     """Run a leg controller on the frictionless standing leg, from `standing_start(k)`."""
     return simulate(standing_leg(), controller, duration, q0=standing_start(k),
@@ -207,22 +210,571 @@ def settling_report(traj, f_d, band=0.02):
             f"({100 * (peak / f_d - 1):+.1f} % of f_d)")
 
 
-# --- a grading check of the hidden tests: a number within bounds ------------------------------
-_AssertionError, _float = AssertionError, float
+# --- grading checks ------------------------------------------------------------------------------
+# Each graded cell calls one of these: without `rng` the visible self-check (fixed numbers, no
+# answer keys), with `rng` the hidden test (random inputs, reference answers from course_lib.keys).
+NAN = float("nan")
+REFUSED = ("is (or calls) the course's own implementation ({what}): this exercise asks you to write "
+           "it yourself, so it earns no points.")
 
 
-def check_between(name, value, low, high, unit="", hint=""):
-    """Hidden-test check: `value` is one finite number with low <= value <= high.
+def _keys():
+    """The reference answers (course_lib.keys.monopod); only the hidden tests need them."""
+    from .keys import monopod as keys
+    return keys
 
-    Goes through `course_lib.checks.check_array` (plain floats, trusted references) and
-    fails with "expected between ..., got ..., hint" for the student.
-    """
-    from . import checks
-    unit = f" {unit}" if unit else ""
+
+def _references():
+    """The course's implementations that must not be handed in as answers."""
+    found = [PassiveHopper, passive_controller, sensor_spring_damper]
     try:
-        checks.check_array(name, value, 0.5 * (low + high), rtol=0.0, atol=0.5 * (high - low))
-    except _AssertionError as error:
-        text = str(error)
-        got = text.split("got ", 1)[1].split(" (largest", 1)[0].rstrip(".") if "got " in text else "no number"
-        raise _AssertionError(f"{name}: expected a value between {low:g} and {high:g}{unit}, got {got}."
-                              + (f" Hint: {hint}" if hint else "")) from None
+        keys = _keys()
+    except ImportError:   # the student release has no keys: nothing there to borrow
+        return found
+    return found + [keys.hop_phase, keys.passive_leg_force, keys.hopper, keys.GroundForcePI, keys.LegImpedance,
+                    keys.ground_force_pi_outputs, keys.leg_impedance_outputs]
+
+
+def _code_names(code):
+    names, stack = set(), [code]
+    while stack:
+        c = stack.pop()
+        names.update(c.co_names)
+        names.update(c.co_freevars)
+        stack.extend(x for x in c.co_consts if hasattr(x, "co_names"))
+    return names
+
+
+def _borrowed(answer, references=None):
+    """The course implementation `answer` is, subclasses or calls (by identity), else None.
+
+    Follows the answer's own code: a class's methods, a function's closure and the global
+    names its code uses (attributes of modules it names too), and the student's helpers
+    defined next to it. A function of the student's own that merely has a library name
+    (`def hop_phase(...)` in the notebook) is not the library's, so it is not refused.
+    """
+    references = _references() if references is None else references
+    ids = {id(r): r for r in references}
+    for r in list(references):
+        if isinstance(r, type):
+            ids.update({id(v): r for v in vars(r).values() if isinstance(v, FunctionType)})
+    home = getattr(answer, "__globals__", None)
+    if isinstance(answer, type):
+        home = next((getattr(v, "__globals__", None) for v in vars(answer).values() if isinstance(v, FunctionType)),
+                    None)
+    seen, stack = set(), [answer]
+    while stack:
+        obj = stack.pop()
+        if id(obj) in ids:
+            return ids[id(obj)]
+        if id(obj) in seen:
+            continue
+        seen.add(id(obj))
+        if isinstance(obj, type):
+            for cls in obj.__mro__[:-1]:
+                if id(cls) in ids:
+                    return ids[id(cls)]
+                stack.extend(getattr(v, "__func__", v) for v in vars(cls).values())
+            continue
+        if isinstance(obj, MethodType):
+            stack.append(obj.__func__)
+            continue
+        if hasattr(obj, "func") and callable(getattr(obj, "func")):   # functools.partial
+            stack.append(obj.func)
+        if not isinstance(obj, FunctionType):
+            if callable(obj) and not isinstance(obj, (ModuleType, type)) and type(obj).__module__ == "__main__":
+                stack.append(type(obj))   # an instance of a student's class
+            continue
+        if obj.__globals__ is not home and obj is not answer:
+            continue   # a library function: compared by identity above, not followed
+        for cell in obj.__closure__ or ():
+            try:
+                stack.append(cell.cell_contents)
+            except ValueError:
+                pass
+        names = _code_names(obj.__code__)
+        for name in names:
+            value = obj.__globals__.get(name)
+            if isinstance(value, ModuleType):
+                stack.extend(getattr(value, attr) for attr in names if hasattr(value, attr))
+            elif value is not None:
+                stack.append(value)
+    return None
+
+
+def _refuse(answer, name):
+    found = _borrowed(answer)
+    if found is not None:
+        _checks._finish()
+        raise AssertionError(f"{name} " + REFUSED.format(what=f"{found.__module__}.{found.__qualname__}"))
+
+
+def _between(name, value, low, high, unit="", hint=""):
+    """`value` is one finite number with low <= value <= high; else AssertionError naming both."""
+    unit, hint = (f" {unit}" if unit else ""), (f" Hint: {hint}" if hint else "")
+    try:
+        array = None if value is None or isinstance(value, (str, bytes, dict)) else np.asarray(value, dtype=float)
+        number = float(array.reshape(())) if array is not None and array.size == 1 else None
+    except (TypeError, ValueError):
+        number = None
+    _checks._finish()
+    if number is None:
+        raise AssertionError(f"{name}: expected one number between {low:g} and {high:g}{unit}, got "
+                             f"{_checks._a(type(value).__name__)} ({value!r:.60}).{hint}")
+    if not (math.isfinite(number) and low <= number <= high):
+        raise AssertionError(f"{name}: expected a value between {low:g} and {high:g}{unit}, got {number:.6g}.{hint}")
+    return number
+
+
+def _scalar(out):
+    """The one force a controller (or law) returned: np.array([u]), [u], u or (u, log)."""
+    if isinstance(out, tuple) and len(out) == 2 and isinstance(out[1], dict):
+        out = out[0]
+    try:
+        array = np.asarray(out, dtype=float)
+    except (TypeError, ValueError):
+        return out
+    return array.reshape(1) if array.size == 1 else array
+
+
+def _simulated(label, function, *args, **kwargs):
+    """Run a simulation of the student's controller; its failures become a failed check."""
+    try:
+        return function(*args, **kwargs)
+    except SimulationError as error:
+        _checks._finish()
+        if isinstance(error.__cause__, NotImplementedError):
+            raise AssertionError(f"{label}: your code still raises NotImplementedError. Hint: replace "
+                                 "`raise NotImplementedError()` with your answer.") from None
+        raise AssertionError(f"{label}: the simulation stopped. {error}") from None
+
+
+def _complain(message):
+    """A wrong answer of the visible self-check of a partly scored cell: an error for the
+    student, only a printed note while nbgrader autogrades (the hidden test scores then)."""
+    if _checks.nbgrader_mode() == "autograde":
+        print("Self-check: " + message)
+    else:
+        raise AssertionError(message)
+
+
+def _leg_state(t, leg_length, in_contact=True, leg_velocity=NAN):
+    """A controller's state for a direct call: what the law may read; the rest NaN."""
+    return SimpleNamespace(t=t, q=np.array([leg_length]), dq=np.array([NAN]), x=np.array([NAN]), dx=np.array([NAN]),
+                           F=np.array([NAN]), in_contact=in_contact, leg_length=float(leg_length),
+                           leg_velocity=leg_velocity, ground_force=NAN, hip_height=NAN)
+
+
+# Exercise 1 (a) --------------------------------------------------------------------------------
+# The situations the table of section 2 states outright (visible self-check).
+PHASE_EXAMPLES = [((False, -0.5), "flight"), ((False, 0.5), "flight"), ((True, -0.5), "compression"),
+                  ((True, 0.5), "thrust"), ((True, 0.0), "thrust")]
+
+
+def _situation(in_contact, leg_velocity):
+    return f"hop_phase(in_contact={in_contact}, leg_velocity={leg_velocity:+.3f})"
+
+
+def check_hop_phase(hop_phase, rng=None, points=1.0):
+    """`hop_phase(in_contact, leg_velocity)` names the phase as the table does.
+
+    Without `rng`: the table's own cases (flight both ways, compression, thrust, and
+    leg_velocity = 0 counts as thrust); wrong ones fail (printed only under autograde).
+    With `rng`: 15 random situations, returns `points` times the share labelled right.
+    Labels compare with `checks.normalize` ("Flight" is "flight") in both."""
+    _checks._finish()
+    _refuse(hop_phase, "hop_phase")
+    if rng is None:
+        problems = []
+        for args, label in PHASE_EXAMPLES:
+            got = _checks.call(hop_phase, *args, name="hop_phase")
+            if not isinstance(got, str) or _checks.normalize(got) not in PHASES:
+                problems.append(f"{_situation(*args)} gave {got!r:.40}, not one of {', '.join(map(repr, PHASES))}")
+            elif _checks.normalize(got) != label:
+                problems.append(f"{_situation(*args)} gave {got!r}, the table says {label!r}")
+        _checks._finish()
+        if problems:
+            _complain("; ".join(problems) + ". Hint: flight whenever the foot is off the ground; on the ground, "
+                      "compression while leg_velocity < 0 and thrust while leg_velocity >= 0.")
+        else:
+            print(f"The {len(PHASE_EXAMPLES)} situations the table states get their phases; the hidden test "
+                  "asks for 15 random ones.")
+        return None
+    keys = _keys()
+    situations = ([(False, float(v)) for v in rng.uniform(-2.0, 2.0, 5)]
+                  + [(True, -float(v)) for v in rng.uniform(0.01, 2.0, 5)]
+                  + [(True, float(v)) for v in rng.uniform(0.01, 2.0, 4)] + [(True, 0.0)])
+    names = [_situation(*s) for s in situations]
+    key = {name: keys.hop_phase(*s) for name, s in zip(names, situations)}
+    answers = {name: _checks.call(hop_phase, *s, name="hop_phase") for name, s in zip(names, situations)}
+    return _checks.check_labels(answers, key, PHASES, points=points, what="situation")
+
+
+# Exercise 1 (b) --------------------------------------------------------------------------------
+# (state, k, thrust, expected u): the lesson's spring in each phase (visible self-check)
+PASSIVE_EXAMPLES = [((False, 0.03, 0.2), 120.0, 0.04, -3.6), ((True, -0.1, -0.3), 120.0, 0.04, 12.0),
+                    ((True, -0.1, 0.3), 120.0, 0.04, 16.8)]
+
+
+def check_passive_leg_force(passive_leg_force, rng=None):
+    """`passive_leg_force(state, k, thrust)` is the law u = -k (leg_length - neutral), called directly
+    in each phase; with `rng` also a hopper built from it hops as high as the reference one."""
+    _checks._finish()
+    _refuse(passive_leg_force, "passive_leg_force")
+    if rng is None:
+        cases = PASSIVE_EXAMPLES
+    else:
+        keys = _keys()
+        k, thrust = float(rng.uniform(100.0, 170.0)), float(rng.uniform(0.02, 0.05))
+        cases = []
+        for n in range(12):   # every phase, both signs in flight, touchdown while lengthening
+            in_contact, sign = (False, True, True)[n % 3], (-1.0) ** (n // 3)
+            leg = (in_contact, float(rng.uniform(-0.15, 0.05)), sign * float(rng.uniform(0.05, 1.5)))
+            cases.append((leg, k, thrust, keys.passive_leg_force(SimpleNamespace(
+                in_contact=leg[0], leg_length=leg[1], leg_velocity=leg[2]), k, thrust)))
+    for (in_contact, leg_length, leg_velocity), k, thrust, expected in cases:
+        state = SimpleNamespace(t=0.0, in_contact=in_contact, leg_length=leg_length, leg_velocity=leg_velocity)
+        got = _checks.call(passive_leg_force, state, k, thrust, name="passive_leg_force")
+        _checks.check_array(
+            f"passive_leg_force(state with in_contact={in_contact}, leg_length={leg_length:.4f} m, "
+            f"leg_velocity={leg_velocity:+.3f} m/s; k={k:.2f} N/m, thrust={thrust:.4f} m)", got, expected,
+            rtol=1e-6, atol=1e-9, hint="u = -k (leg_length - neutral); neutral is thrust only in the thrust "
+                                       "phase (foot on the ground, leg lengthening), else 0.")
+    if rng is None:
+        return
+    def mine(state, model):
+        return np.array([float(passive_leg_force(state, k, thrust))])
+    label = f"your hopper (k = {k:.2f} N/m, thrust = {thrust:.4f} m)"
+    apex = _simulated(label, run_hop, controller=mine)[1]["apex"]
+    reference = run_hop(controller=keys.hopper(k, thrust))[1]["apex"]
+    _checks.check_array(f"apex hip height of {label}, m", apex, reference, rtol=0.0, atol=0.01,
+                        hint="it should hop like the reference hopper of section 2.")
+
+
+# Exercise 1 (c) and (d) ------------------------------------------------------------------------
+def check_thrust_for_apex(thrust_for_apex, rng=None):
+    """The course's hopper with `thrust_for_apex(apex, k)` reaches `apex` within 1 cm
+    (apex 0.45 m, k = 120 N/m; with `rng` two random k in 120-180 N/m, apex in 0.42-0.50 m)."""
+    _checks._finish()
+    cases = [(120.0, 0.45)] if rng is None else \
+        [(float(rng.uniform(120.0, 180.0)), float(rng.uniform(0.42, 0.50))) for _ in range(2)]
+    for k, apex in cases:
+        where = f"thrust_for_apex({apex:.3f}, {k:.1f})"
+        thrust = _between(where, _checks.call(thrust_for_apex, apex, k, name="thrust_for_apex"), 0.0, 0.2, "m",
+                          hint="a thrust is a few centimetres, and the leg's stroke is 0.2 m.")
+        reached = run_hop(k, thrust)[1]["apex"]
+        _checks.check_array(f"apex with k = {k:.1f} N/m and your thrust of {thrust:.4f} m (wanted {apex:.3f} m), m",
+                            reached, apex, rtol=0.0, atol=0.01,
+                            hint="search the thrust with monopod.run_hop until the apex is within 1 cm.")
+        print(f"{where} = {thrust:.4f} m: the hopper reaches {reached:.3f} m")
+
+
+def check_soft_hop(soft_hop, rng=None):
+    """The course's hopper with `soft_hop(bound)` = (k, thrust) still hops (flight share >= 0.05)
+    and lands with at most `bound` N (30 N; with `rng` a random bound in 26-34 N)."""
+    _checks._finish()
+    bound = 30.0 if rng is None else float(rng.uniform(26.0, 34.0))
+    answer = _checks.call(soft_hop, bound, name="soft_hop")
+    if not (isinstance(answer, (tuple, list, np.ndarray)) and len(answer) == 2):
+        _checks._finish()
+        raise AssertionError(f"soft_hop({bound:.2f}) should return two numbers (k, thrust), got "
+                             f"{_checks._a(type(answer).__name__)}.")
+    k = _between(f"the k of soft_hop({bound:.2f})", answer[0], 20.0, 400.0, "N/m")
+    thrust = _between(f"the thrust of soft_hop({bound:.2f})", answer[1], 0.0, 0.2, "m")
+    metrics = run_hop(k, thrust)[1]
+    where = f"with k = {k:.1f} N/m, thrust = {thrust:.4f} m (bound {bound:.2f} N)"
+    _between(f"flight share {where}", metrics["flight_share"], 0.05, 1.0,
+             hint="the robot must still leave the ground: a little more thrust.")
+    _between(f"peak landing force {where}", metrics["landing_force"], 0.0, bound, "N",
+             hint="soft landings need a soft leg and just enough thrust to leave the ground.")
+    print(f"hops with a landing force of {metrics['landing_force']:.1f} N (bound {bound:.1f} N), "
+          f"flight share {metrics['flight_share']:.2f}")
+
+
+# Exercise 2 (a) --------------------------------------------------------------------------------
+# The visible direct call: f_d = 6 N, K_p = 0.5, K_i = 50 1/s, k = 120 N/m, period 2 ms, a model
+# whose foot is 0.12 kg (the robot's is 0.1 kg), and these leg lengths (m) -> leg forces (N).
+PI_EXAMPLE = dict(f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.002, foot_mass=0.12)
+PI_EXAMPLE_LENGTHS = [0.0, -0.01, -0.02, -0.025, -0.03]
+PI_EXAMPLE_FORCES = [2.89368, 2.119752, 3.8570208, 3.92496432, 4.52077613]
+PI_EXAMPLE_FORCES_LATE = [2.4114, 2.28798, 3.67083, 4.012887, 4.4970555]   # the integral updated after its use
+PI_FOOT_HINT = "the foot weight is the model's: model.params.foot_mass * G, not the real robot's"
+PI_PERIOD_HINT = "the integral grows by e * self.period, not by e * 1 ms"
+PI_SIGN_HINT = "the error is e = f_d - estimate (f_d minus the estimate)"
+PI_EXAMPLE_MISTAKES = {PI_FOOT_HINT: [3.0114, 2.18646, 3.962184, 4.0200036, 4.6309934],   # what they give
+                       PI_PERIOD_HINT: [2.65254, 1.974783, 3.5960623, 3.7167596, 4.281713],
+                       PI_SIGN_HINT: [-2.89368, -3.192168, -2.8229088, -3.0428501, -3.2793857]}
+
+
+def _pi_label(f_d, K_p, K_i, k, period, foot_mass):
+    return (f"GroundForcePI(f_d={f_d:.4g}, K_p={K_p:.4g}, K_i={K_i:.4g}, k={k:.4g}, period={period:g}) "
+            f"with a model foot mass of {foot_mass:.4g} kg")
+
+
+def _pi_mistake(got, lengths, keys, params, foot_mass):
+    """A hint naming a typical mistake whose outputs these are, else ''."""
+    f_d, K_p, K_i, k, period = params
+    variants = [
+        ((f_d, K_p, K_i, k, period, LEG_FOOT_MASS), PI_FOOT_HINT),
+        ((f_d, K_p, K_i, k, 0.001, foot_mass), PI_PERIOD_HINT),
+        ((f_d, 0.5, 50.0, k, period, foot_mass), "use the gains self.K_p and self.K_i"),
+        ((f_d, K_p, K_i, 120.0, period, foot_mass), "use the spring constant self.k"),
+    ]
+    for (a, b, c, d, e, m), hint in variants:
+        for order in (True, False):
+            if np.allclose(got, keys.ground_force_pi_outputs(lengths, m, a, b, c, d, e, order), rtol=1e-6, atol=1e-9):
+                return hint
+    flipped = [keys.ground_force_pi_outputs(lengths, foot_mass, f_d, -K_p, -K_i, k, period, o) for o in (True, False)]
+    if any(np.allclose(got, f, rtol=1e-6, atol=1e-9) for f in flipped):
+        return PI_SIGN_HINT
+    return ""
+
+
+LEG_FOOT_MASS = boom_leg().params.foot_mass
+
+
+def check_ground_force_pi(GroundForcePI, rng=None):
+    """The PI loop of exercise 2. Called directly with a sequence of leg lengths (NaN velocities and
+    force readings), a model whose foot mass is not the robot's and a period other than 1 ms: alone,
+    then in turn with a second controller, then after reset(), against the law (either order of the
+    integral's update). With `rng` the gains, k, f_d, period, model and lengths are random. Then run on
+    the clamped leg: the steady ground force within 2 % of f_d (6 N at 1 kHz; with `rng` random f_d at
+    1 kHz and 500 Hz)."""
+    _checks._finish()
+    _refuse(GroundForcePI, "GroundForcePI")
+    plant = clamped_leg()
+    if rng is None:
+        p = PI_EXAMPLE
+        params = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
+        first = (params, PI_EXAMPLE_LENGTHS, [np.asarray(PI_EXAMPLE_FORCES), np.asarray(PI_EXAMPLE_FORCES_LATE)])
+        second, foot_mass, keys = first, p["foot_mass"], None   # a twin, so the same numbers are expected
+        closed = [(6.0, 1000.0)]
+    else:
+        keys = _keys()
+        foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
+        first, second = [], []
+        for run in (first, second):
+            params = (float(rng.uniform(3.0, 9.0)), float(rng.uniform(0.2, 0.9)), float(rng.uniform(20.0, 300.0)),
+                      float(rng.uniform(80.0, 200.0)), float(rng.choice([0.002, 0.004, 0.005])))
+            lengths = [float(x) for x in rng.uniform(-0.06, 0.01, 10)]
+            run.extend([params, lengths, [keys.ground_force_pi_outputs(lengths, foot_mass, *params, update_first=o)
+                                          for o in (True, False)]])
+        closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
+    model = plant.internal_model(foot_mass=foot_mass)
+    _pi_feed(GroundForcePI, model, foot_mass, keys, [(None, *first)], "")
+    one, two = _pi_new(GroundForcePI, first[0]), _pi_new(GroundForcePI, second[0])
+    _pi_feed(GroundForcePI, model, foot_mass, keys, [(one, *first), (two, *second)], "interleaved")
+    _checks.call(one.reset, name="GroundForcePI.reset")
+    _pi_feed(GroundForcePI, model, foot_mass, keys, [(one, *first)], "reset")
+    for f_d, rate in closed:
+        label = (f"GroundForcePI(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
+                 f"at {rate:.0f} Hz")
+        controller = _checks.call(GroundForcePI, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name="GroundForcePI")
+        run = _simulated(label, run_force_control, controller, 1.0, rate)
+        _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02,
+                            hint="e = f_d - estimate, estimate = k (neutral - leg_length) + foot weight, and the "
+                                 "integral grows by e * period.")
+
+
+def _pi_new(GroundForcePI, params):
+    controller = _checks.call(GroundForcePI, *params, name="GroundForcePI")
+    if not callable(getattr(controller, "reset", None)):
+        _checks._finish()
+        raise AssertionError("GroundForcePI has no reset() method: simulate() calls it before every run.")
+    _checks.call(controller.reset, name="GroundForcePI.reset")
+    return controller
+
+
+def _pi_feed(GroundForcePI, model, foot_mass, keys, runs, how):
+    """Feed each (controller, params, lengths, candidate outputs) its lengths, the controllers taking
+    turns; compare every output with the law. `how`: "" (alone), "interleaved" or "reset"."""
+    runs = [(_pi_new(GroundForcePI, params) if c is None else c, params, lengths, candidates)
+            for c, params, lengths, candidates in runs]
+    outputs = [[] for _ in runs]
+    for n in range(max(len(lengths) for _, _, lengths, _ in runs)):
+        for out, (controller, params, lengths, _) in zip(outputs, runs):
+            if n < len(lengths):
+                out.append(_scalar(_checks.call(controller, _leg_state(n * params[4], lengths[n]), model,
+                                                name="your GroundForcePI")))
+    for out, (_, params, lengths, candidates) in zip(outputs, runs):
+        _pi_compare(out, candidates, lengths, params, foot_mass, keys, how)
+
+
+def _pi_compare(got, candidates, lengths, params, foot_mass, keys, how):
+    label = _pi_label(*params, foot_mass) + {"": "", "interleaved": ", called in turn with a second controller",
+                                             "reset": ", after reset()"}[how]
+    for n, value in enumerate(got):   # numbers of the right shape first
+        _checks.check_array(f"{label}: call {n + 1}", value, [candidates[0][n]], rtol=1e9, atol=1e9,
+                            hint="return np.array([u]); state.leg_velocity, state.F and state.ground_force are NaN "
+                                 "in this test: the law reads state.leg_length only.")
+    values = np.array([float(np.ravel(v)[0]) for v in got])
+    if any(np.allclose(values, c, rtol=1e-6, atol=1e-9) for c in candidates):
+        return
+    n = next(n for n in range(len(values))
+             if not any(np.isclose(values[n], c[n], rtol=1e-6, atol=1e-9) for c in candidates))
+    if how == "interleaved":
+        hint = ("alone it gave the law's forces, but not in turn with a second controller: keep the neutral and "
+                "the integral on the instance (self.neutral, self.integral), not in the class or the module")
+    elif how == "reset":
+        hint = "reset() must set the neutral and the integral back to 0"
+    else:
+        hint = (_pi_mistake(values, lengths, keys, params, foot_mass) if keys is not None else next(
+            (h for h, forces in PI_EXAMPLE_MISTAKES.items() if np.allclose(values, forces[:len(values)], rtol=1e-6)),
+            "")) or (
+            "estimate = k (neutral - leg_length) + model.params.foot_mass * G with the neutral of the previous "
+            "call, e = f_d - estimate, I += e * period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length)")
+    _checks._finish()
+    raise AssertionError(
+        f"{label}: call {n + 1} with leg_length = {lengths[n]:.5f} m (the leg lengths from reset: "
+        f"{[round(x, 5) for x in lengths[:n + 1]]}) returned u = {values[n]:.6g} N, expected "
+        f"{candidates[0][n]:.6g} N. Hint: {hint}.")
+
+
+# Exercise 2 (b) --------------------------------------------------------------------------------
+def _settling(run, f_d):
+    force, late, settled = -run.F[:, 0], run.t >= 0.05, run.t >= 0.01
+    return float(force[late].min()), float(force[late].max()), float(force[settled].max())
+
+
+def check_tuned_pi_gains(tuned_pi_gains, rng=None, loop=None):
+    """Gains {"K_p", "K_i"} with which the loop settles within ±2 % of f_d by 0.05 s and overshoots at
+    most 3 % after 10 ms. With `rng`: the course's reference loop, a random f_d in 3-9 N. Without:
+    the form, and (printed only) how `loop`, the student's own GroundForcePI, does for f_d = 6 N."""
+    _checks._finish()
+    gains = _checks.call(tuned_pi_gains, name="tuned_pi_gains")
+    if not isinstance(gains, dict) or not {"K_p", "K_i"} <= set(gains):
+        _checks._finish()
+        raise AssertionError(f"tuned_pi_gains() should return a dict {{'K_p': ..., 'K_i': ...}}, got "
+                             f"{gains!r:.80}.")
+    K_p = _between("K_p", gains["K_p"], 0.0, 5.0)
+    K_i = _between("K_i", gains["K_i"], 0.0, 5000.0, "1/s")
+    if rng is None:
+        if loop is not None:
+            try:
+                run = _simulated("your GroundForcePI", run_force_control, _checks.call(
+                    loop, 6.0, K_p, K_i, name="GroundForcePI"), 0.5)
+                print(f"your GroundForcePI with these gains: {settling_report(run, 6.0)}")
+            except AssertionError as error:
+                print(f"(your GroundForcePI could not be run with these gains: {error})")
+        print("The hidden test runs the course's reference loop with your gains for a random f_d.")
+        return
+    f_d = float(rng.uniform(3.0, 9.0))
+    run = _simulated(f"the reference loop with K_p = {K_p:g}, K_i = {K_i:g}", run_force_control,
+                     _keys().GroundForcePI(f_d, K_p, K_i), 0.5)
+    low, high, peak = _settling(run, f_d)
+    where = f"for f_d = {f_d:.3f} N with K_p = {K_p:g}, K_i = {K_i:g} 1/s"
+    _between(f"lowest ground force after 0.05 s {where}", low, 0.98 * f_d, 1.02 * f_d, "N", hint="too slow: more K_i.")
+    _between(f"highest ground force after 0.05 s {where}", high, 0.98 * f_d, 1.02 * f_d, "N",
+             hint="still ringing: less K_i, or K_p further below 1.")
+    _between(f"peak ground force after 10 ms {where}", peak, 0.0, 1.03 * f_d, "N", hint="it overshoots: less K_i.")
+    print(settling_report(run, f_d))
+
+
+# Exercise 3 ------------------------------------------------------------------------------------
+# The visible direct call: two spring-dampers called in turn, A (k = 120 N/m, b = 5 N·s/m, 2 ms) and
+# B (k = 80 N/m, b = 3 N·s/m, 4 ms), then A again after reset(): (controller, leg_length, expected u).
+IMPEDANCE_EXAMPLE = [("A", -0.05, 6.0), ("B", 0.01, -0.8), ("A", -0.051, 8.62), ("B", 0.012, -2.46),
+                     ("A", -0.051, 6.12), ("reset A", -0.04, 4.8), ("A", -0.041, 7.42)]
+IMPEDANCE_PARAMETERS = {"A": (120.0, 5.0, 0.002), "B": (80.0, 3.0, 0.004)}
+
+
+def _impedance_controller(LegImpedance, k, b, period):
+    controller = _checks.call(LegImpedance, k, b, period, name="LegImpedance")
+    if not callable(getattr(controller, "reset", None)):
+        _checks._finish()
+        raise AssertionError("LegImpedance has no reset() method: simulate() calls it before every run.")
+    _checks.call(controller.reset, name="LegImpedance.reset")
+    return controller
+
+
+def check_leg_impedance(LegImpedance, rng=None):
+    """(a) The law, called directly: two controllers called in turn on their own leg lengths (velocities
+    NaN), one of them reset half-way, against u = -k leg_length - b (backward difference) at periods
+    other than 1 ms, with the model of a robot whose foot mass differs."""
+    _checks._finish()
+    _refuse(LegImpedance, "LegImpedance")
+    model = standing_leg().internal_model(foot_mass=1.3 * LEG_FOOT_MASS)
+    if rng is None:
+        parameters, script = IMPEDANCE_PARAMETERS, IMPEDANCE_EXAMPLE
+    else:
+        keys = _keys()
+        parameters = {name: (float(rng.uniform(60.0, 200.0)), float(rng.uniform(1.0, 10.0)),
+                             float(rng.choice([0.002, 0.004, 0.005]))) for name in "AB"}
+        first, second, again = ([float(x) for x in rng.uniform(-0.15, 0.05, 6)] for _ in range(3))
+        script = [step for pair in zip(first, second) for step in (("A", pair[0], None), ("B", pair[1], None))]
+        script += [("reset A", again[0], None)] + [("A", x, None) for x in again[1:]]
+    controllers = {name: _impedance_controller(LegImpedance, *p) for name, p in parameters.items()}
+    history, was_reset = {"A": [], "B": []}, set()
+    for n, (step, leg_length, expected) in enumerate(script):
+        name = step.split()[-1]
+        if step.startswith("reset"):
+            _checks.call(controllers[name].reset, name="LegImpedance.reset")
+            history[name] = []
+            was_reset.add(name)
+        history[name].append(leg_length)
+        k, b, period = parameters[name]
+        if expected is None:
+            expected = float(keys.leg_impedance_outputs(history[name], k, b, period)[-1])
+        got = _scalar(_checks.call(controllers[name], _leg_state(n * period, leg_length), model,
+                                   name="your LegImpedance"))
+        label = (f"LegImpedance(k={k:.4g}, b={b:.4g}, period={period:g}), called in turn with a second one"
+                 + (", after reset()" if name in was_reset else "")
+                 + f": u for the leg lengths {[round(x, 5) for x in history[name]]} m")
+        _checks.check_array(label, got, [expected], rtol=1e-6, atol=1e-9,
+                            hint=_impedance_hint(got, history[name], k, b, period))
+    print("the direct calls give the spring-damper's forces")
+
+
+def _impedance_hint(got, lengths, k, b, period):
+    """What a wrong force most likely comes from (for the failure message)."""
+    try:
+        value = float(np.ravel(np.asarray(got, dtype=float))[0])
+    except (TypeError, ValueError, IndexError):
+        return "return np.array([u])."
+    if not math.isfinite(value):
+        return "state.leg_velocity is NaN in this test: estimate v from the leg lengths."
+    L = lengths[-1]
+    previous = lengths[-2] if len(lengths) > 1 else None
+    v = 0.0 if previous is None else (L - previous) / period
+    if previous is not None and math.isclose(value, -k * L - b * (L - previous) / 0.001, rel_tol=1e-6):
+        return "divide by the controller's period (self.period), not by MuJoCo's 1 ms time step."
+    if previous is not None and math.isclose(value, -k * L + b * v, rel_tol=1e-6):
+        return "v = (leg_length - previous leg_length) / period: the current minus the previous one."
+    if previous is not None and math.isclose(value, -k * L, rel_tol=1e-6, abs_tol=1e-9):
+        return ("the damping term is missing: is the previous leg length overwritten before the difference, or "
+                "is it shared between controllers (keep it on the instance)?")
+    if previous is None:
+        return "v = 0 at the first call (and after reset()), so u = -k leg_length."
+    return ("v = (leg_length - previous leg_length) / period, 0 at the first call; each controller keeps its own "
+            "previous leg length (self.), and reset() forgets it.")
+
+
+def _impedance_run(LegImpedance, k, b, label):
+    controller = _checks.call(LegImpedance, k, b, 1 / 500, name="LegImpedance")
+    return apparent_impedance(_simulated(label, run_impedance, controller, k, 500.0))
+
+
+def check_leg_stiffness(LegImpedance, rng=None):
+    """(b) In simulation at 500 Hz with b = 0, the leg shows the commanded k within 5 %
+    (k = 120 N/m; with `rng` random in 80-200 N/m)."""
+    _checks._finish()
+    _refuse(LegImpedance, "LegImpedance")
+    k = 120.0 if rng is None else float(rng.uniform(80.0, 200.0))
+    label = f"LegImpedance(k={k:.2f}, b=0, period=0.002) standing at 500 Hz"
+    shown = _impedance_run(LegImpedance, k, 0.0, label)
+    _checks.check_array(f"stiffness the leg of {label} shows, N/m", shown["static_stiffness"], k, rtol=0.05,
+                        hint="u = -k * leg_length: the hip should sag by m g / k.")
+    print(f"{label}: shows {shown['static_stiffness']:.1f} N/m")
+
+
+def check_leg_damping(LegImpedance, rng=None):
+    """(c) In simulation at 500 Hz, the leg shows the commanded b within 15 %
+    (k = 120 N/m, b = 5 N·s/m; with `rng` k in 80-200 N/m, b in 3-8 N·s/m)."""
+    _checks._finish()
+    _refuse(LegImpedance, "LegImpedance")
+    k, b = (120.0, 5.0) if rng is None else (float(rng.uniform(80.0, 200.0)), float(rng.uniform(3.0, 8.0)))
+    label = f"LegImpedance(k={k:.2f}, b={b:.3f}, period=0.002) standing at 500 Hz"
+    shown = _impedance_run(LegImpedance, k, b, label)
+    _checks.check_array(f"damping the leg of {label} shows, N·s/m", shown["damping"], b, rtol=0.15,
+                        hint="v by backward difference over the control period (here 2 ms), with the right sign.")
+    print(f"{label}: shows {shown['damping']:.2f} N·s/m")

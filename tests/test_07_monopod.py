@@ -1,24 +1,22 @@
-"""Assignment 07 (the monopod) through the real nbgrader round trip: full marks, zero, typical mistakes.
+"""Assignment 07 (the monopod): its round-trip table, and the tests only it needs.
 
-Each wrong submission is the instructor's notebook with small edits of its solution
-cells, the way a student gets it wrong. Edits in independent exercises share one
-submission, so the module grades only five notebooks; `LOST` says which graded
-cells each submission must lose. tests/conftest.py grades them all once per test
-session (`grading_run`); tests/test_nbgrader_pipeline.py checks `EXPECTED_SCORES` too.
+tests/test_round_trips.py runs the generic round-trip tests from this table (real nbgrader,
+once per session): each submission loses exactly the points of `LOST`, reads `MESSAGES`,
+and only the `FLAGGED` ones are flagged for review. The wrong submissions are the
+instructor's notebook with small edits of its solution cells (`MISTAKES`, edits in
+independent exercises share one submission), plus whole answers written another way
+(`submissions`): answers borrowed from the course's own implementations (no points,
+flagged) and alternative-correct answers (full marks).
 """
 
 from __future__ import annotations
 
-import pytest
-
-from conftest import nbgrader_meta, read, solution_path, output_text, with_mistakes
-from instructor.common import page_text
+from conftest import nbgrader_meta, read, solution_answers, solution_path, with_answers, with_mistakes
 
 ASSIGNMENT = "07_monopod"
 POINTS = {"test_hop_phase": 1, "test_passive_leg_force": 1, "test_thrust_for_apex": 1, "test_soft_hop": 1,
           "test_GroundForcePI": 2, "test_tuned_pi_gains": 1,
           "test_LegImpedance_formula": 1, "test_LegImpedance_stiffness": 1, "test_LegImpedance_damping": 1}
-TOTAL = sum(POINTS.values())
 
 # the typical mistakes, as (answer cell, text in it, replacement)
 THRUST_IN_COMPRESSION = ("passive_leg_force", 'neutral = thrust if phase == "thrust" else 0.0',
@@ -35,6 +33,18 @@ VELOCITY_WRONG_DIFFERENCE = ("LegImpedance", "(leg_length - self.previous_leg_le
                              "(self.previous_leg_length - leg_length) / self.period")
 VELOCITY_STALE = ("LegImpedance", "        leg_length = state.leg_length\n",
                   "        leg_length = state.leg_length\n        self.previous_leg_length = leg_length\n")
+# issue 12, class 1: laws whose closed loop still settles (the integral hides them)
+FOOT_MASS_OF_THE_ROBOT = ("GroundForcePI", "foot_weight = model.params.foot_mass * G",
+                          "foot_weight = 0.1 * G   # the robot's foot, not the model's")
+PERIOD_HARD_CODED = ("GroundForcePI", "self.integral += error * self.period", "self.integral += error * 0.001")
+# class 2: state kept in the class, shared by every controller
+SHARED_PREVIOUS = [("LegImpedance", "self.previous_leg_length = None", "LegImpedance.previous_leg_length = None"),
+                   ("LegImpedance", "self.previous_leg_length = leg_length",
+                    "LegImpedance.previous_leg_length = leg_length")]
+VELOCITY_FROM_SENSOR = ("LegImpedance", "velocity = (leg_length - self.previous_leg_length) / self.period",
+                        "velocity = state.leg_velocity")
+ZERO_FORCE = ("GroundForcePI", "        foot_weight = model.params.foot_mass * G\n",
+              "        return np.array([0.0])\n        foot_weight = model.params.foot_mass * G\n")
 
 MISTAKES = {
     # the offset raised while the leg shortens: the hops die out; the impedance divides by MuJoCo's step
@@ -44,44 +54,110 @@ MISTAKES = {
     # compression and thrust swapped in the phase logic; the previous length overwritten before the
     # difference (the velocity is always 0); gains that are too slow; a stiff, high-thrust "soft" hop
     "phases_swapped": [PHASES_SWAPPED, VELOCITY_STALE, SLOW_GAINS, HARD_LANDING],
+    # the real robot's foot mass instead of the model's; the previous leg length kept in the class
+    "robot_foot_mass": [FOOT_MASS_OF_THE_ROBOT, *SHARED_PREVIOUS],
+    # the integral's period hard-coded to 1 ms; the velocity read from the sensor
+    "period_hard_coded": [PERIOD_HARD_CODED, VELOCITY_FROM_SENSOR],
+    # a controller that returns 0 N whatever happens
+    "zero_force": [ZERO_FORCE],
+}
+
+# The course's own implementations handed in (they live in course_lib.keys, which the grading has).
+BORROWED = {
+    "hop_phase": "from course_lib.keys.monopod import hop_phase\n",
+    "GroundForcePI": ("G = 9.81\nfrom course_lib.keys.monopod import GroundForcePI as _Reference\n\n\n"
+                      "class GroundForcePI(_Reference):\n    pass\n"),
+    "LegImpedance": ("from course_lib.keys import monopod as _keys\n\n\n"
+                     "class LegImpedance:\n    def __init__(self, k=120.0, b=5.0, period=0.001):\n"
+                     "        self.inner = _keys.LegImpedance(k, b, period)\n\n"
+                     "    def reset(self):\n        self.inner.reset()\n\n"
+                     "    def __call__(self, state, model):\n        return self.inner(state, model)\n"),
+}
+
+# Correct answers written another way: full marks.
+ALTERNATIVES = {
+    # capitalised labels with spaces (checks.normalize, the same in the self-check and the hidden test)
+    "hop_phase": ('def hop_phase(in_contact, leg_velocity):\n'
+                  '    if not in_contact:\n        return "Flight"\n'
+                  '    return " Compression" if leg_velocity < 0 else "THRUST "\n'),
+    # a helper of the student's own that carries a library name
+    "passive_leg_force": ('def passive_controller(k, thrust, phase, leg_length):\n'
+                          '    return -k * (leg_length - (thrust if phase.strip().lower() == "thrust" else 0.0))\n\n\n'
+                          'def passive_leg_force(state, k=120.0, thrust=0.04):\n'
+                          '    return passive_controller(k, thrust, hop_phase(state.in_contact, state.leg_velocity),\n'
+                          '                              state.leg_length)\n'),
+    # the integral updated after its use, and a log returned with the force
+    "GroundForcePI": ('G = 9.81\n\n\nclass GroundForcePI:\n'
+                      '    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):\n'
+                      '        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period\n'
+                      '        self.reset()\n\n'
+                      '    def reset(self):\n        self.neutral, self.integral = 0.0, 0.0\n\n'
+                      '    def __call__(self, state, model):\n'
+                      '        estimate = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G\n'
+                      '        error = self.f_d - estimate\n'
+                      '        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k\n'
+                      '        self.integral = self.integral + error * self.period\n'
+                      '        return np.array([self.k * (self.neutral - state.leg_length)]), {"estimate": estimate}\n'),
+    # the history in a list, a plain float returned as a one-element list
+    "LegImpedance": ('class LegImpedance:\n'
+                     '    def __init__(self, k=120.0, b=5.0, period=0.001):\n'
+                     '        self.k, self.b, self.period = k, b, period\n        self.reset()\n\n'
+                     '    def reset(self):\n        self.lengths = []\n\n'
+                     '    def __call__(self, state, model):\n'
+                     '        self.lengths.append(state.leg_length)\n'
+                     '        v = 0.0 if len(self.lengths) < 2 else (self.lengths[-1] - self.lengths[-2]) / self.period\n'
+                     '        return [float(-self.k * self.lengths[-1] - self.b * v)]\n'),
+    "soft_hop": "def soft_hop(max_landing_force):\n    return [np.float64(100.0), np.float64(0.045)]\n",
 }
 
 LOST = {  # submission -> points lost per graded cell
     "instructor": {},
     "untouched": dict(POINTS),
-    "thrust_in_compression": {"test_passive_leg_force": 1, "test_LegImpedance_formula": 1,
-                              "test_LegImpedance_damping": 1},
-    "force_error_sign": {"test_GroundForcePI": 2, "test_thrust_for_apex": 1, "test_LegImpedance_formula": 1,
-                         "test_LegImpedance_damping": 1},
-    # the 5 flight situations of the 15 stay right: 1/3 of the phase point is kept
-    "phases_swapped": {"test_hop_phase": 1 - round(5 / 15, 3), "test_passive_leg_force": 1,
+    "thrust_in_compression": ["test_passive_leg_force", "test_LegImpedance_formula", "test_LegImpedance_damping"],
+    "force_error_sign": ["test_GroundForcePI", "test_thrust_for_apex", "test_LegImpedance_formula",
+                         "test_LegImpedance_damping"],
+    # the 5 flight situations and leg_velocity = 0 of the 15 stay right: 6/15 of the phase point is kept
+    "phases_swapped": {"test_hop_phase": 1 - round(6 / 15, 3), "test_passive_leg_force": 1,
                        "test_tuned_pi_gains": 1, "test_soft_hop": 1, "test_LegImpedance_formula": 1,
                        "test_LegImpedance_damping": 1},
+    "robot_foot_mass": ["test_GroundForcePI", "test_LegImpedance_formula"],
+    "period_hard_coded": ["test_GroundForcePI", "test_LegImpedance_formula"],
+    "zero_force": ["test_GroundForcePI"],
+    # (passive_leg_force calls the borrowed hop_phase, so it is refused too)
+    "borrowed": ["test_hop_phase", "test_passive_leg_force", "test_GroundForcePI", "test_LegImpedance_formula",
+                 "test_LegImpedance_stiffness", "test_LegImpedance_damping"],
+    "alternatives": [],
 }
-EXPECTED_SCORES = {student: round(TOTAL - sum(lost.values()), 3) for student, lost in LOST.items()}
+FLAGGED = {"borrowed"}
 
 # what the student reads in the autograded cell and the feedback page of a lost cell
 MESSAGES = {
-    ("thrust_in_compression", "test_passive_leg_force"): "neutral is thrust only in the thrust phase",
-    ("thrust_in_compression", "test_LegImpedance_formula"): "the controller's period, not MuJoCo's time step",
-    ("thrust_in_compression", "test_LegImpedance_damping"): "damping your leg shows",
+    ("thrust_in_compression", "test_passive_leg_force"): "neutral is thrust only in the thrust",
+    ("thrust_in_compression", "test_LegImpedance_formula"): "not by MuJoCo's 1 ms time step",
+    ("thrust_in_compression", "test_LegImpedance_damping"): "damping the leg of",
     ("force_error_sign", "test_GroundForcePI"): "e = f_d - estimate",
     ("force_error_sign", "test_thrust_for_apex"): "search the thrust with monopod.run_hop",
     ("phases_swapped", "test_hop_phase"): "Look again at",
     ("phases_swapped", "test_tuned_pi_gains"): "too slow: more K_i",
     ("phases_swapped", "test_soft_hop"): "peak landing force",
+    ("robot_foot_mass", "test_GroundForcePI"): "the foot weight is the model's",
+    ("robot_foot_mass", "test_LegImpedance_formula"): "called in turn with a second one",
+    ("period_hard_coded", "test_GroundForcePI"): "not by e * 1 ms",
+    ("period_hard_coded", "test_LegImpedance_formula"): "state.leg_velocity is NaN in this test",
+    ("zero_force", "test_GroundForcePI"): "returned u = 0 N",
+    ("borrowed", "test_GroundForcePI"): "the course's own implementation",
+    ("borrowed", "test_hop_phase"): "the course's own implementation",
+    ("borrowed", "test_LegImpedance_damping"): "the course's own implementation",
     ("untouched", "test_LegImpedance_damping"): "NotImplementedError",
 }
 
 
 def submissions(release, solution):
-    """The wrong submissions: the instructor's answers with the edits of MISTAKES."""
-    return with_mistakes(release, solution, MISTAKES)
-
-
-@pytest.fixture(scope="module")
-def run(grading_run):
-    return grading_run(ASSIGNMENT)
+    """The wrong submissions of MISTAKES, the borrowed answers and the alternative-correct ones."""
+    out = with_mistakes(release, solution, MISTAKES)
+    for student, answers in (("borrowed", BORROWED), ("alternatives", ALTERNATIVES)):
+        out[student] = with_answers(release, {**solution_answers(solution), **answers})
+    return out
 
 
 def test_points_are_those_of_the_course():
@@ -95,22 +171,9 @@ def test_points_are_those_of_the_course():
     assert sum(points[c] for c in list(POINTS)[6:]) == 3
 
 
-def test_points_per_cell_are_as_graded(run):
-    assert run.max_scores == POINTS
-
-
-@pytest.mark.parametrize("student", list(LOST))
-def test_each_submission_loses_exactly_its_points(run, student):
-    scores = run.cell_scores[student]
-    expected = {cell: round(points - LOST[student].get(cell, 0), 3) for cell, points in POINTS.items()}
-    assert {cell: round(float(score), 3) for cell, score in scores.items()} == expected, \
-        f"{student}: {run.rows[student]}"
-    assert run.total(student) == pytest.approx(EXPECTED_SCORES[student], abs=1e-3)
-
-
-@pytest.mark.parametrize("student, grade_id", list(MESSAGES))
-def test_students_read_what_went_wrong(run, student, grade_id):
-    """The autograded cell says what is wrong, and the feedback page shows it."""
-    text = output_text(run.autograded(student), grade_id)
-    assert MESSAGES[(student, grade_id)] in text, text
-    assert MESSAGES[(student, grade_id)] in page_text(run.feedback_html(student))
+def test_no_reference_implementation_is_shown_before_its_exercise():
+    """The demos use other laws (the phase state machine, the velocity sensor) or the student's own code."""
+    solution = read(solution_path(ASSIGNMENT))
+    given = "\n".join(c.source for c in solution.cells if c.cell_type == "code" and not nbgrader_meta(c).get("solution"))
+    for name in ("ReferenceImpedance", "monopod.GroundForcePI", "monopod.hop_phase", "course_lib.keys"):
+        assert name not in given

@@ -1,4 +1,5 @@
-"""course_lib.monopod: the hopper's phases and energy, the hop metrics, the force loop, the impedance fit."""
+"""course_lib.monopod: the hopper's phases and energy, the hop metrics, the force loop, the impedance fit,
+and the grading checks called directly with right and wrong answers."""
 
 from types import SimpleNamespace
 
@@ -7,24 +8,37 @@ import pytest
 
 import course_lib as cl
 from course_lib import monopod
+from course_lib.keys import monopod as keys
 
 G = 9.81
 
 
 def test_phases_of_a_hop():
-    assert monopod.hop_phase(False, -1.0) == monopod.hop_phase(False, 1.0) == "flight"
-    assert monopod.hop_phase(True, -0.1) == "compression"
-    assert monopod.hop_phase(True, 0.1) == "thrust"
+    assert keys.hop_phase(False, -1.0) == keys.hop_phase(False, 1.0) == "flight"
+    assert keys.hop_phase(True, -0.1) == "compression"
+    assert keys.hop_phase(True, 0.1) == keys.hop_phase(True, 0.0) == "thrust"
+    assert not hasattr(monopod, "hop_phase") and not hasattr(monopod, "GroundForcePI")
+    assert not hasattr(monopod, "grading")
 
 
-def test_passive_controller_applies_the_offset_only_in_the_thrust_phase():
+def test_the_course_hopper_keeps_its_phase_from_touchdown_to_lift_off():
     controller = monopod.passive_controller(k=120.0, thrust=0.04)
-    cases = [(False, 0.02, 0.5, 0.0), (True, -0.1, -0.3, 0.0), (True, -0.1, 0.3, 0.04)]
-    for in_contact, leg_length, leg_velocity, neutral in cases:
+    controller.reset()
+    # flight, touchdown while the leg still lengthens, shortening, turning, a jitter, lift-off
+    steps = [(False, 0.02, 0.5, 0), (True, 0.0, 0.3, 1), (True, -0.05, -0.3, 1), (True, -0.1, 0.1, 2),
+             (True, -0.09, -0.01, 2), (False, 0.0, 0.2, 0)]
+    for in_contact, leg_length, leg_velocity, phase in steps:
         u, log = controller(SimpleNamespace(in_contact=in_contact, leg_length=leg_length,
                                             leg_velocity=leg_velocity), None)
-        assert u[0] == pytest.approx(-120.0 * (leg_length - neutral))
-        assert monopod.PHASES[log["phase"]] == monopod.hop_phase(in_contact, leg_velocity)
+        assert log["phase"] == phase
+        assert u[0] == pytest.approx(-120.0 * (leg_length - (0.04 if phase == 2 else 0.0)))
+
+
+def test_the_course_hopper_hops_like_the_memoryless_reference():
+    for k, thrust in [(120.0, 0.04), (150.0, 0.03), (180.0, 0.05)]:
+        course = monopod.run_hop(k, thrust)[1]["apex"]
+        reference = monopod.run_hop(controller=keys.hopper(k, thrust))[1]["apex"]
+        assert course == pytest.approx(reference, abs=0.005)
 
 
 def test_thrust_keeps_it_hopping_and_more_thrust_hops_higher():
@@ -39,7 +53,7 @@ def test_thrust_keeps_it_hopping_and_more_thrust_hops_higher():
 
 def test_thrust_in_the_compression_phase_takes_energy_out():
     def wrong(state, model):
-        phase = monopod.hop_phase(state.in_contact, state.leg_velocity)
+        phase = keys.hop_phase(state.in_contact, state.leg_velocity)
         return np.array([-120.0 * (state.leg_length - (0.04 if phase == "compression" else 0.0))])
     touchdown = monopod.hopping_leg().params.touchdown_height
     assert monopod.run_hop(controller=wrong)[1]["apex"] < touchdown < monopod.run_hop(120.0, 0.04)[1]["apex"]
@@ -66,7 +80,7 @@ def test_landing_force_of_a_standing_robot_is_its_hip_weight():
 
 @pytest.mark.parametrize("f_d, rate", [(6.0, 1000.0), (3.5, 500.0), (9.0, 1000.0)])
 def test_ground_force_pi_holds_the_desired_force_on_the_clamped_leg(f_d, rate):
-    run = monopod.run_force_control(monopod.GroundForcePI(f_d, 0.5, 50.0, period=1 / rate), 1.0, rate)
+    run = monopod.run_force_control(keys.GroundForcePI(f_d, 0.5, 50.0, period=1 / rate), 1.0, rate)
     assert -run.steady("F")[0] == pytest.approx(f_d, rel=0.01)
     assert run.steady("estimate") == pytest.approx(f_d, rel=1e-3)
 
@@ -75,7 +89,7 @@ def test_a_free_hip_cannot_hold_six_newtons():
     """On the free boom the steady ground force is the robot's weight, whatever the loop wants."""
     plant = monopod.standing_leg()
     q0 = [plant.params.touchdown_height - 0.05, -0.05]
-    run = cl.simulate(plant, monopod.GroundForcePI(6.0, 0.2, 5.0), 3.0, q0=q0, progress=False)
+    run = cl.simulate(plant, keys.GroundForcePI(6.0, 0.2, 5.0), 3.0, q0=q0, progress=False)
     mean_force = np.mean(-run.F[run.t > 1.0, 0])
     assert mean_force == pytest.approx(plant.params.total_mass * G, rel=0.05)
 
@@ -100,15 +114,229 @@ def test_apparent_impedance_recovers_a_spring_damper(k, b):
     assert shown["damping"] == pytest.approx(b - k * period / 2, rel=0.08)
 
 
-def test_settling_report_and_check_between_speak_to_students():
-    run = monopod.run_force_control(monopod.GroundForcePI(6.0, 0.5, 120.0), 0.5)
+def test_settling_report_and_between_speak_to_students():
+    run = monopod.run_force_control(keys.GroundForcePI(6.0, 0.5, 120.0), 0.5)
     report = monopod.settling_report(run, 6.0)
     assert "stays within ±2 % of f_d from t = 0.0" in report and "peak after 10 ms" in report
-    monopod.check_between("x", 0.5, 0.0, 1.0)
-    monopod.check_between("x", np.float64(1.0), 0.0, 1.0)   # the bounds are included
+    assert monopod._between("x", 0.5, 0.0, 1.0) == 0.5
+    assert monopod._between("x", np.float64(1.0), 0.0, 1.0) == 1.0   # the bounds are included
     with pytest.raises(AssertionError, match=r"landing force: expected a value between 0 and 30 N, got 42.*Hint: soft"):
-        monopod.check_between("landing force", 42.0, 0.0, 30.0, "N", hint="soft")
-    with pytest.raises(AssertionError, match="expected a value between 0 and 1, got"):
-        monopod.check_between("x", [0.5, 0.5], 0.0, 1.0)
-    with pytest.raises(AssertionError, match="got None"):
-        monopod.check_between("x", None, 0.0, 1.0)
+        monopod._between("landing force", 42.0, 0.0, 30.0, "N", hint="soft")
+    with pytest.raises(AssertionError, match="expected one number between 0 and 1, got a list"):
+        monopod._between("x", [0.5, 0.5], 0.0, 1.0)
+    with pytest.raises(AssertionError, match="got a NoneType"):
+        monopod._between("x", None, 0.0, 1.0)
+    with pytest.raises(AssertionError, match="got nan"):
+        monopod._between("x", float("nan"), 0.0, 1.0)
+
+
+def test_the_visible_examples_are_the_law():
+    p = monopod.PI_EXAMPLE
+    for update_first, forces in ((True, monopod.PI_EXAMPLE_FORCES), (False, monopod.PI_EXAMPLE_FORCES_LATE)):
+        expected = keys.ground_force_pi_outputs(monopod.PI_EXAMPLE_LENGTHS, p["foot_mass"], p["f_d"], p["K_p"],
+                                                p["K_i"], p["k"], p["period"], update_first)
+        assert np.allclose(forces, expected, rtol=1e-7)
+    for (state, k, thrust, u) in monopod.PASSIVE_EXAMPLES:
+        in_contact, leg_length, leg_velocity = state
+        assert keys.passive_leg_force(SimpleNamespace(in_contact=in_contact, leg_length=leg_length,
+                                                      leg_velocity=leg_velocity), k, thrust) == pytest.approx(u)
+    history = {"A": [], "B": []}
+    for step, leg_length, u in monopod.IMPEDANCE_EXAMPLE:
+        name = step.split()[-1]
+        history[name] = [] if step.startswith("reset") else history[name]
+        history[name].append(leg_length)
+        assert keys.leg_impedance_outputs(history[name], *monopod.IMPEDANCE_PARAMETERS[name])[-1] == pytest.approx(u)
+
+
+# --- the checks, with right and wrong answers --------------------------------------------------
+G_ = 9.81
+RNG = np.random.default_rng
+
+
+def _fails(check, answer, rng=None, match=""):
+    with pytest.raises(AssertionError, match=match):
+        check(answer, rng=rng)
+
+
+def _capitalised(in_contact, leg_velocity):
+    return "Flight" if not in_contact else (" Compression" if leg_velocity < 0 else "THRUST")
+
+
+def test_check_hop_phase_accepts_any_case_and_refuses_swapped_phases_and_the_course_s():
+    monopod.check_hop_phase(_capitalised)
+    assert monopod.check_hop_phase(_capitalised, rng=RNG(1)) == 1.0
+
+    def swapped(in_contact, leg_velocity):
+        return "flight" if not in_contact else ("compression" if leg_velocity > 0 else "thrust")
+    _fails(monopod.check_hop_phase, swapped, match="the table says 'compression'")
+    assert monopod.check_hop_phase(swapped, rng=RNG(2)) == pytest.approx(0.4)
+    _fails(monopod.check_hop_phase, keys.hop_phase, RNG(3), match="course's own implementation")
+
+    def hop_phase(in_contact, leg_velocity):   # a student's own function with the library's name
+        return _capitalised(in_contact, leg_velocity)
+    assert monopod.check_hop_phase(hop_phase, rng=RNG(4)) == 1.0
+
+
+def _passive(thrust_phase="thrust"):
+    def passive_leg_force(state, k=120.0, thrust=0.04):
+        phase = _capitalised(state.in_contact, state.leg_velocity).strip().lower()
+        return -k * (state.leg_length - (thrust if phase == thrust_phase else 0.0))
+    return passive_leg_force
+
+
+def test_check_passive_leg_force_calls_the_law_and_runs_the_hopper():
+    monopod.check_passive_leg_force(_passive())
+    for seed in range(3):
+        monopod.check_passive_leg_force(_passive(), rng=RNG(seed))
+        _fails(monopod.check_passive_leg_force, _passive("compression"), RNG(seed), match="thrust phase")
+    _fails(monopod.check_passive_leg_force, _passive("compression"), match="neutral is thrust only")
+
+    def borrowed(state, k=120.0, thrust=0.04):
+        return monopod.passive_controller(k, thrust)(state, None)[0][0]
+    _fails(monopod.check_passive_leg_force, borrowed, RNG(0), match="monopod.passive_controller")
+    _fails(monopod.check_passive_leg_force, lambda s, k, t: keys.passive_leg_force(s, k, t), RNG(0),
+           match="course's own implementation")
+
+
+class PI:
+    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):
+        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period
+        self.reset()
+
+    def reset(self):
+        self.neutral, self.integral = 0.0, 0.0
+
+    def foot(self, model):
+        return model.params.foot_mass
+
+    def dt(self):
+        return self.period
+
+    def __call__(self, state, model):
+        estimate = self.k * (self.neutral - state.leg_length) + self.foot(model) * G_
+        error = self.f_d - estimate
+        self.integral += error * self.dt()
+        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+        return np.array([self.k * (self.neutral - state.leg_length)])
+
+
+class PILate(PI):   # the integral updated after its use, and a log: accepted
+    def __call__(self, state, model):
+        estimate = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G_
+        error = self.f_d - estimate
+        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+        self.integral += error * self.period
+        return np.array([self.k * (self.neutral - state.leg_length)]), {"estimate": estimate}
+
+
+class PIRobotFoot(PI):
+    def foot(self, model):
+        return 0.1
+
+
+class PIOneMillisecond(PI):
+    def dt(self):
+        return 0.001
+
+
+class PIShared(PI):
+    state = {"neutral": 0.0, "integral": 0.0}
+
+    def reset(self):
+        PIShared.state.update(neutral=0.0, integral=0.0)
+
+    def __call__(self, state, model):
+        s = PIShared.state
+        estimate = self.k * (s["neutral"] - state.leg_length) + model.params.foot_mass * G_
+        error = self.f_d - estimate
+        s["integral"] += error * self.period
+        s["neutral"] = (self.K_p * error + self.K_i * s["integral"]) / self.k
+        return np.array([self.k * (s["neutral"] - state.leg_length)])
+
+
+class PIZero(PI):
+    def __call__(self, state, model):
+        return np.array([0.0])
+
+
+class PIBorrowed(keys.GroundForcePI):
+    pass
+
+
+def test_check_ground_force_pi_calls_the_law_directly():
+    monopod.check_ground_force_pi(PI)
+    monopod.check_ground_force_pi(PI, rng=RNG(0))
+    monopod.check_ground_force_pi(PILate, rng=RNG(1))
+    for seed in range(3):   # every draw catches every mistake
+        _fails(monopod.check_ground_force_pi, PIRobotFoot, RNG(seed), match="the foot weight is the model's")
+        _fails(monopod.check_ground_force_pi, PIOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
+        _fails(monopod.check_ground_force_pi, PIShared, RNG(seed), match="called in turn with a second controller")
+        _fails(monopod.check_ground_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
+    _fails(monopod.check_ground_force_pi, PIShared, match="not in the class or the module")
+    _fails(monopod.check_ground_force_pi, PIRobotFoot, match="model foot mass of 0.12 kg")
+    for borrowed in (PIBorrowed, keys.GroundForcePI):
+        _fails(monopod.check_ground_force_pi, borrowed, match="course's own implementation")
+        _fails(monopod.check_ground_force_pi, borrowed, RNG(0), match="course's own implementation")
+
+
+class Impedance:
+    def __init__(self, k=120.0, b=5.0, period=0.001):
+        self.k, self.b, self.period = k, b, period
+        self.reset()
+
+    def reset(self):
+        self.previous = None
+
+    def __call__(self, state, model):
+        v = 0.0 if self.previous is None else (state.leg_length - self.previous) / self.period
+        self.previous = state.leg_length
+        return np.array([-self.k * state.leg_length - self.b * v])
+
+
+class ImpedanceShared(Impedance):
+    previous = None
+
+    def reset(self):
+        ImpedanceShared.previous = None
+
+    def __call__(self, state, model):
+        v = 0.0 if ImpedanceShared.previous is None else (state.leg_length - ImpedanceShared.previous) / self.period
+        ImpedanceShared.previous = state.leg_length
+        return np.array([-self.k * state.leg_length - self.b * v])
+
+
+class ImpedanceSensor(Impedance):
+    def __call__(self, state, model):
+        return np.array([-self.k * state.leg_length - self.b * state.leg_velocity])
+
+
+def test_check_leg_impedance_interleaves_two_controllers_and_refuses_the_course_s():
+    monopod.check_leg_impedance(Impedance)
+    monopod.check_leg_impedance(Impedance, rng=RNG(0))
+    for seed in range(3):
+        _fails(monopod.check_leg_impedance, ImpedanceShared, RNG(seed), match="called in turn")
+        _fails(monopod.check_leg_impedance, ImpedanceSensor, RNG(seed), match="leg_velocity is NaN")
+    _fails(monopod.check_leg_impedance, ImpedanceShared, match="called in turn")
+    for check in (monopod.check_leg_impedance, monopod.check_leg_stiffness, monopod.check_leg_damping):
+        _fails(check, keys.LegImpedance, RNG(0), match="course's own implementation")
+    monopod.check_leg_stiffness(Impedance)
+    monopod.check_leg_damping(Impedance, rng=RNG(1))
+
+
+def test_check_tuned_pi_gains_uses_the_reference_loop_when_hidden():
+    monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, loop=PIZero)   # the student's loop: printed only
+    monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, rng=RNG(0))
+    _fails(monopod.check_tuned_pi_gains, lambda: {"K_p": 0.0, "K_i": 20.0}, RNG(0), match="too slow")
+    _fails(monopod.check_tuned_pi_gains, lambda: (0.5, 120.0), match="should return a dict")
+
+
+def test_the_visible_mistake_numbers_are_those_mistakes():
+    p = monopod.PI_EXAMPLE
+    L = monopod.PI_EXAMPLE_LENGTHS
+    variants = {monopod.PI_FOOT_HINT: (0.1, p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"]),
+                monopod.PI_PERIOD_HINT: (p["foot_mass"], p["f_d"], p["K_p"], p["K_i"], p["k"], 0.001),
+                monopod.PI_SIGN_HINT: (p["foot_mass"], p["f_d"], -p["K_p"], -p["K_i"], p["k"], p["period"])}
+    for hint, args in variants.items():
+        assert np.allclose(monopod.PI_EXAMPLE_MISTAKES[hint], keys.ground_force_pi_outputs(L, *args), rtol=1e-7)
+    _fails(monopod.check_ground_force_pi, PIRobotFoot, match="the foot weight is the model's")
+    _fails(monopod.check_ground_force_pi, PIOneMillisecond, match="not by e \\* 1 ms")
