@@ -77,7 +77,7 @@ STATED = {
     "motion_only_force_tilted": 23.0,   # N, tilt +0.03 rad, motion only: 10 N + k_s x 9 mm
     "motion_only_force_tilted_down": 0.0,  # N, tilt -0.03 rad, motion only: the tip has lifted off
     "surface_rise": 9.0,                # mm, how far the tilted top rises over the 0.3 m stroke
-    "series_stiffness": 1430.0,         # N/m, the position loop (2000 N/m) and the table (5000 N/m) in series
+    "series_stiffness": 1429.0,         # N/m, the position loop (2000 N/m) and the table (5000 N/m) in series
     "compliance_sink": 2.0,             # mm, how far the pressed tip sinks below the unloaded surface (f / k)
     "friction_force_x": 3.0,            # N, mean F_x while sliding with friction 0.3 (μ f_n)
     "friction_force_mean": 10.0,        # N, mean normal force with friction (the samples are spikes)

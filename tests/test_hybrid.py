@@ -1,0 +1,461 @@
+"""course_lib.hybrid: the table stroke of assignment 06, the numbers its notebook states, and its checks."""
+
+from __future__ import annotations
+
+import math
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import course_lib as cl
+from course_lib import hybrid as hyb
+from course_lib import laws
+from course_lib.checks import CheckFailed
+from course_lib.keys import hybrid as keys
+
+STATED = hyb.STATED
+
+
+# --- the scene -------------------------------------------------------------------------------------
+@pytest.mark.parametrize("tilt", [0.0, 0.04, -0.04])
+def test_the_tip_starts_resting_on_the_table_at_the_strokes_start(tilt):
+    plant = hyb.table_arm(tilt)
+    q0 = hyb.start_pose(plant)
+    x = plant.true_model.tip_position(q0)
+    assert x[0] == pytest.approx(hyb.X_START)
+    s, c = math.sin(tilt), math.cos(tilt)
+    assert -s * x[0] + c * (x[1] - plant.params.table_z) == pytest.approx(hyb.TIP_RADIUS, abs=1e-9)
+    assert hyb.surface_height(hyb.X_START, tilt) == pytest.approx(hyb.TABLE_Z)  # the tilt turns about the start
+    assert float(plant.mj_model.geom("tip").size[0]) == hyb.TIP_RADIUS
+
+
+def test_pressing_down_reads_a_negative_F_z_and_the_reference_is_the_stroke():
+    traj = hyb.run_stroke(hyb.hybrid_controller(), duration=hyb.HOLD)
+    assert traj.F[-1, 1] == pytest.approx(-10.0, abs=0.3)       # the force the tip applies on the table
+    assert hyb.normal_force(traj)[-1] == pytest.approx(-traj.F[-1, 1])
+    x_d, dx_d = hyb.stroke_reference(0.0)
+    assert x_d.tolist() == [hyb.X_START, hyb.TABLE_Z + hyb.TIP_RADIUS] and dx_d.tolist() == [0.0, 0.0]
+    assert hyb.stroke_reference(10.0)[0][0] == pytest.approx(hyb.X_END)
+    t = np.linspace(0, hyb.DURATION, 50)
+    assert np.allclose(hyb.desired_x(t), [hyb.stroke_reference(v)[0][0] for v in t])
+    middle = hyb.HOLD + hyb.STROKE_TIME / 2     # the velocity is the derivative of the position
+    numeric = (hyb.stroke_reference(middle + 1e-6)[0][0] - hyb.stroke_reference(middle - 1e-6)[0][0]) / 2e-6
+    assert hyb.stroke_reference(middle)[1][0] == pytest.approx(numeric, rel=1e-6)
+
+
+def test_bad_input_names_the_parameter():
+    with pytest.raises(ValueError, match="tilt"):
+        hyb.table_arm(tilt="steep")
+    with pytest.raises(ValueError, match="friction"):
+        hyb.table_arm(friction=-0.1)
+    with pytest.raises(ValueError, match="reference"):
+        hyb.HybridController(None)
+    with pytest.raises(ValueError, match="s must hold 0"):
+        hyb.HybridController(hyb.stroke_reference, s=(0.5, 1))
+    with pytest.raises(ValueError, match="dt"):
+        hyb.HybridController(hyb.stroke_reference, dt=0.0)
+
+
+def test_the_course_controller_is_the_law_of_course_lib_laws():
+    """HybridController (fast MuJoCo calls) gives the torques of reference_torques (course_lib.laws)."""
+    rng = np.random.default_rng(0)
+    model = hyb.table_arm().internal_model(mass_scale=1.3)
+    for s in ((0, 1), (1, 0), (0, 0)):
+        controller = hyb.HybridController(hyb.stroke_reference, (0.0, -8.0), s, 1800.0, 50.0, 0.6, 25.0, 0.002)
+        integral = np.zeros(2)
+        for state in hyb._law_states(rng, 4):
+            expected, integral = hyb.reference_torques(state, model, hyb.stroke_reference, (0.0, -8.0), s,
+                                                       1800.0, 50.0, 0.6, 25.0, 0.002, integral)
+            assert np.allclose(controller(state, model), expected, rtol=1e-9, atol=1e-9)
+
+
+# --- every number the notebook states ----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def tilts():
+    return {tilt: hyb.tilt_comparison(tilt) for tilt in (0.0, hyb.DEMO_TILT, -hyb.DEMO_TILT)}
+
+
+def test_on_a_flat_table_both_controllers_press_with_10_N(tilts):
+    assert tilts[0.0]["hybrid"] == pytest.approx(STATED["hybrid_force_flat"], abs=0.1)
+    assert tilts[0.0]["motion_only"] == pytest.approx(STATED["motion_only_force_flat"], abs=0.1)
+
+
+def test_the_tilt_the_controllers_were_not_told_about(tilts):
+    """Issue 15: the motion-only controller's normal force against the hybrid's, with the notebook's numbers.
+
+    Up the slope, position control along x drives the tip into the rising surface: the motion-only
+    force grows by the series stiffness times the rise; force control along z absorbs it."""
+    up, down = tilts[hyb.DEMO_TILT], tilts[-hyb.DEMO_TILT]
+    rise = (hyb.X_END - hyb.X_START) * math.tan(hyb.DEMO_TILT)
+    assert 1000 * rise == pytest.approx(STATED["surface_rise"], abs=0.05)
+    assert hyb.series_stiffness() == pytest.approx(STATED["series_stiffness"], abs=1.0)
+    assert up["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
+    assert up["motion_only"] == pytest.approx(STATED["motion_only_force_tilted"], abs=0.5)
+    assert up["motion_only"] == pytest.approx(hyb.F_PRESS + hyb.series_stiffness() * rise, rel=0.03)
+    assert down["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
+    assert down["motion_only"] == STATED["motion_only_force_tilted_down"]      # lifted off
+    motion = down["runs"][1]
+    assert not motion.in_contact[-1] and motion.in_contact[int(0.2 * hyb.CONTROL_RATE)]
+
+
+@pytest.mark.parametrize("tilt", [0.04, -0.03])
+def test_the_measured_force_and_the_contact_point_agree_with_the_tilt(tilt):
+    """At rest at the stroke's end (no friction), the force is along the tilted normal,
+    F_x / F_z = -tan(tilt), and the tip's ball sits on the tilted top, pushed in by f_n / k."""
+    traj = hyb.run_stroke(hyb.hybrid_controller(), tilt=tilt, duration=hyb.DURATION + 0.3)
+    F = traj.F[-1]
+    assert F[0] / F[1] == pytest.approx(-math.tan(tilt), rel=0.02)
+    f_n = hyb.normal_force(traj)[-1]
+    assert f_n == pytest.approx(hyb.F_PRESS / math.cos(tilt), rel=0.01)       # F_z is regulated to -10 N
+    assert hyb.compliance_sink(traj) == pytest.approx(f_n / hyb.TABLE_STIFFNESS, abs=5e-5)
+    x, z = traj.x[-1]
+    assert z == pytest.approx(hyb.surface_height(x, tilt) + hyb.TIP_RADIUS / math.cos(tilt)
+                              - f_n / hyb.TABLE_STIFFNESS / math.cos(tilt), abs=1e-4)
+
+
+def test_compliance_and_the_worked_example():
+    traj = hyb.run_stroke(hyb.hybrid_controller(), mass_scale=hyb.MASS_SCALE)
+    m = hyb.stroke_metrics(traj)
+    assert 1000 * hyb.compliance_sink(traj) == pytest.approx(STATED["compliance_sink"], abs=0.05)
+    assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    assert m["force_mean_error"] < 0.1 and m["force_peak_error"] < 1.0
+
+
+def test_friction_along_the_stroke():
+    runs = hyb.friction_comparison(hyb.DEMO_FRICTION)
+    traj, m = runs[hyb.DEMO_FRICTION]
+    window = hyb.stroke_window(traj)
+    assert m["force_x_mean"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
+    assert m["force_x_mean"] == pytest.approx(hyb.DEMO_FRICTION * hyb.F_PRESS, rel=0.03)   # μ f_n
+    assert hyb.normal_force(traj)[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
+    assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_friction"], abs=0.1)
+    assert runs[0.0][1]["force_x_mean"] == 0.0
+
+
+def test_widget_redraws_in_a_quarter_of_a_second():
+    """Each drag simulates the hybrid and the motion-only stroke (two 2 s runs at 500 Hz)."""
+    live = hyb.stroke_widget()
+    times = []
+    for tilt in (0.0, -0.02, 0.04):
+        live.set(tilt=tilt)
+        times.append(live.last_update_seconds)
+    assert np.median(times) < 0.3, times
+    _, force = live.line_data("force", "hybrid")
+    assert abs(force[-1] - 10.0) < 0.3
+
+
+def test_the_contact_frame_sketch_fits_the_page():
+    fig = hyb.sketch_contact_frames()
+    width, height = fig.get_size_inches() * fig.dpi
+    assert width <= 1000 and height <= 650 and len(fig.axes) == 3
+    fig = hyb.plot_stroke({"hybrid": hyb.run_stroke(hyb.hybrid_controller(), duration=0.5)})
+    assert all(ax.get_xlabel() and ax.get_ylabel() and ax.get_title() for ax in fig.axes)
+
+
+# --- exercise 1: constraints -------------------------------------------------------------------------
+def right_constraints():
+    return {task: dict(labels) for task, labels in keys.CONSTRAINT_KEY.items()}
+
+
+def test_the_constraint_key_is_that_of_course_md():
+    assert set(keys.CONSTRAINT_KEY) == set(hyb.TASKS)
+    for task, labels in keys.CONSTRAINT_KEY.items():
+        assert set(labels) == set(hyb.COMPONENTS) and list(labels.values()).count("natural") == 6
+        for motion, force in (("v", "f"), ("w", "m")):
+            for axis in "xyz":   # every direction splits into one natural and one artificial constraint
+                assert labels[motion + axis] != labels[force + axis], (task, axis)
+    assert keys.CONSTRAINT_KEY["crank rotation"]["vy"] == "artificial"
+    assert keys.CONSTRAINT_KEY["peg in a hole"]["fz"] == "natural"
+
+
+def test_constraints_partial_credit_per_item(capsys):
+    answer = right_constraints()
+    assert hyb.check_constraints(lambda: answer, rng=np.random.default_rng()) == 3.0
+    answer["crank rotation"]["vy"] = "natural"
+    answer["peg in a hole"]["fz"] = "NATURAL "            # case and spaces do not matter
+    del answer["sliding on a flat surface"]["mz"]
+    assert hyb.check_constraints(lambda: answer, rng=np.random.default_rng()) == pytest.approx(round(3 * 34 / 36, 3))
+    out = capsys.readouterr().out
+    assert "'crank rotation: vy'" in out and "'sliding on a flat surface: mz'" in out
+
+
+def test_constraints_self_check_says_format_and_notes_a_direction_with_two_equal_labels(capsys):
+    answer = right_constraints()
+    answer["crank rotation"]["vy"] = "natural"
+    hyb.check_constraints(lambda: answer)
+    assert "vy and fy are both 'natural'" in capsys.readouterr().out
+    answer["crank rotation"]["vy"] = "fixed"
+    with pytest.raises(CheckFailed, match="labels must be one of"):
+        hyb.check_constraints(lambda: answer)
+    with pytest.raises(CheckFailed, match="should return a dict"):
+        hyb.check_constraints(lambda: ["natural"])
+
+
+# --- exercise 2: selection vector and per-axis errors ------------------------------------------------
+def selection_vector(force_axes, axes=("x", "y", "z")):
+    return np.array([1 if axis in force_axes else 0 for axis in axes])
+
+
+def hybrid_errors(x, x_d, f, f_d, s):
+    s = np.asarray(s, dtype=float)
+    return s * (np.asarray(f, float) - np.asarray(f_d, float)) + (1 - s) * (np.asarray(x, float) - np.asarray(x_d, float))
+
+
+def errors_with_where(x, x_d, f, f_d, s):
+    return np.where(np.asarray(s) == 1, np.subtract(f, f_d), np.subtract(x, x_d))
+
+
+def errors_in_a_loop(x, x_d, f, f_d, s):
+    return [float(f[j] - f_d[j]) if s[j] else float(x[j] - x_d[j]) for j in range(len(s))]
+
+
+def selection_as_list(force_axes, axes=("x", "y", "z")):
+    return [float(axis in force_axes) for axis in axes]
+
+
+@pytest.mark.parametrize("selection, errors", [(selection_vector, hybrid_errors), (selection_as_list, errors_with_where),
+                                               (selection_vector, errors_in_a_loop)])
+def test_hybrid_errors_check_accepts_right_answers(selection, errors):
+    hyb.check_hybrid_errors(selection, errors)
+    for seed in range(20):
+        hyb.check_hybrid_errors(selection, errors, rng=np.random.default_rng(seed))
+
+
+WRONG_ERRORS = {
+    "wrong sign": (lambda x, x_d, f, f_d, s: -hybrid_errors(x, x_d, f, f_d, s), "the errors have the wrong sign"),
+    "s inverted": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s)), "s is inverted"),
+    "force sign": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f_d, f, s), "force errors have the wrong sign"),
+    "both terms": (lambda x, x_d, f, f_d, s: np.subtract(f, f_d) + np.subtract(x, x_d), "mixes both errors"),
+    "course law": (laws.hybrid_errors, "course's own course_lib.laws.hybrid_errors"),
+    "calls the course law": (lambda x, x_d, f, f_d, s: cl.laws.hybrid_errors(x, x_d, f, f_d, s), "course's own"),
+}
+
+
+@pytest.mark.parametrize("mistake", list(WRONG_ERRORS))
+def test_hybrid_errors_check_names_the_mistake_on_every_draw(mistake):
+    wrong, message = WRONG_ERRORS[mistake]
+    with pytest.raises(CheckFailed, match=message):
+        hyb.check_hybrid_errors(selection_vector, wrong)
+    for seed in range(10):
+        with pytest.raises(CheckFailed, match=message):
+            hyb.check_hybrid_errors(selection_vector, wrong, rng=np.random.default_rng(seed))
+
+
+def test_selection_vector_inverted_is_named_and_inputs_are_shown():
+    with pytest.raises(CheckFailed, match=r"selection_vector\(\['z'\], \('x', 'y', 'z'\)\) returned \[1, 1, 0\].*s is inverted"):
+        hyb.check_hybrid_errors(lambda force_axes, axes=("x", "y", "z"): 1 - selection_vector(force_axes, axes),
+                                hybrid_errors)
+    with pytest.raises(CheckFailed, match=r"hybrid_errors\(x=\[.*s=\["):
+        hyb.check_hybrid_errors(selection_vector, lambda *args: np.zeros(len(args[0])), rng=np.random.default_rng(1))
+
+
+def test_hybrid_errors_check_passes_genuine_floats_lists_and_arrays():
+    seen = []
+
+    def recording(x, x_d, f, f_d, s):
+        seen.append((type(x), type(x[0]), type(s)))
+        return hybrid_errors(x, x_d, f, f_d, s)
+
+    hyb.check_hybrid_errors(selection_vector, recording, rng=np.random.default_rng(0))
+    assert (list, float, list) in seen and any(t[0] is np.ndarray for t in seen)
+
+
+# --- exercise 3: the stroke controller -------------------------------------------------------------------
+class StrokeController:
+    """The instructor's answer, written as in the notebook."""
+
+    def __init__(self, reference, F_d, K_p, K_v, K_f, K_i, dt):
+        self.reference, self.F_d = reference, np.asarray(F_d, dtype=float)
+        self.K_p, self.K_v, self.K_f, self.K_i, self.dt = K_p, K_v, K_f, K_i, dt
+        self.reset()
+
+    def reset(self):
+        self.integral = np.zeros(2)
+
+    def forces(self, state):
+        s = np.array([0.0, 1.0])
+        x_d, dx_d = self.reference(state.t)
+        F_motion = self.K_p * (x_d - state.x) + self.K_v * (dx_d - state.dx)
+        F_e = self.F_d - state.F
+        self.integral = self.integral + s * F_e * self.dt
+        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral
+        return (1 - s) * F_motion + s * F_force
+
+    def __call__(self, state, model):
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ self.forces(state)
+
+
+class UseThenUpdate(StrokeController):
+    """The integral used before this period's error is added: the same law one period later."""
+
+    def forces(self, state):
+        S = np.diag([0.0, 1.0])
+        x_d, dx_d = self.reference(state.t)
+        F_e = self.F_d - state.F
+        command = (np.eye(2) - S) @ laws.position_loop_force(x_d, state.x, state.dx, self.K_p, self.K_v, dx_d) \
+            + S @ (self.F_d + self.K_f * F_e + self.K_i * self.integral)
+        self.integral = self.integral + S @ F_e * self.dt
+        return command
+
+
+def closure_controller(reference, F_d, K_p, K_v, K_f, K_i, dt):
+    """A factory of closures with the PI step from course_lib.laws (allowed: the floor's laws)."""
+    memory = {"integral": np.zeros(2)}
+
+    def controller(state, model):
+        x_d, dx_d = reference(state.t)
+        F_force, memory["integral"] = laws.pi_force_step(F_d, state.F, memory["integral"], dt, K_f, K_i)
+        F_motion = laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
+        F = np.array([F_motion[0], F_force[1]])
+        return laws.jacobian_transpose_torques(model.jacobian(state.q), F, model.gravity_torques(state.q))
+
+    controller.reset = lambda: memory.update(integral=np.zeros(2))
+    return controller
+
+
+@pytest.mark.parametrize("answer", [StrokeController, UseThenUpdate, closure_controller])
+def test_stroke_controller_check_accepts_right_answers(answer, capsys):
+    hyb.check_stroke_controller(answer)
+    assert "Self-check passed" in capsys.readouterr().out
+    started = time.perf_counter()
+    hyb.check_stroke_controller(answer, rng=np.random.default_rng(7))
+    assert time.perf_counter() - started < 5.0      # a hidden test cell takes seconds
+
+
+def _edited(forces=None, call=None):
+    class Wrong(StrokeController):
+        pass
+    if forces is not None:
+        Wrong.forces = forces
+    if call is not None:
+        Wrong.__call__ = call
+    return Wrong
+
+
+def _swapped(self, state):
+    s = np.array([1.0, 0.0])
+    x_d, dx_d = self.reference(state.t)
+    F_e = self.F_d - state.F
+    self.integral = self.integral + s * F_e * self.dt
+    return (1 - s) * (self.K_p * (x_d - state.x) + self.K_v * (dx_d - state.dx)) \
+        + s * (self.F_d + self.K_f * F_e + self.K_i * self.integral)
+
+
+def _open_loop(self, state):
+    x_d, dx_d = self.reference(state.t)
+    return np.array([self.K_p * (x_d[0] - state.x[0]) + self.K_v * (dx_d[0] - state.dx[0]), self.F_d[1]])
+
+
+def _force_sign(self, state):
+    s = np.array([0.0, 1.0])
+    x_d, dx_d = self.reference(state.t)
+    F_e = state.F - self.F_d                                   # measured minus desired: positive feedback
+    self.integral = self.integral + s * F_e * self.dt
+    return (1 - s) * (self.K_p * (x_d - state.x) + self.K_v * (dx_d - state.dx)) \
+        + s * (self.F_d + self.K_f * F_e + self.K_i * self.integral)
+
+
+def _fixed_dt(self, state):
+    self.dt, dt = 0.001, self.dt
+    try:
+        return StrokeController.forces(self, state)
+    finally:
+        self.dt = dt
+
+
+def _no_gravity(self, state, model):
+    return model.jacobian(state.q).T @ self.forces(state)
+
+
+def _fixed_gains(self, state):
+    self.K_p, K_p = 2000.0, self.K_p
+    try:
+        return StrokeController.forces(self, state)
+    finally:
+        self.K_p = K_p
+
+
+class Subclass(hyb.HybridController):
+    def __init__(self, reference, F_d, K_p, K_v, K_f, K_i, dt):
+        super().__init__(reference, F_d, (0, 1), K_p, K_v, K_f, K_i, dt)
+
+
+def wrapper(reference, F_d, K_p, K_v, K_f, K_i, dt):
+    return hyb.HybridController(reference, F_d, (0, 1), K_p, K_v, K_f, K_i, dt)
+
+
+WRONG_CONTROLLERS = {
+    "force along the stroke": (_edited(forces=_swapped), "s is inverted"),
+    "ignores the measured force": (_edited(forces=_open_loop), "ignores the measured force"),
+    "force error sign": (_edited(forces=_force_sign), "force error has the wrong sign"),
+    "hard-coded dt": (_edited(forces=_fixed_dt), "dt = 0.001 s instead"),
+    "no gravity": (_edited(call=_no_gravity), "gravity compensation is missing"),
+    "ignores K_p": (_edited(forces=_fixed_gains), "expected"),
+    "course subclass": (Subclass, "course's own hyb.HybridController"),
+    "course wrapper": (wrapper, "course's own hyb.HybridController"),
+}
+
+
+@pytest.mark.parametrize("mistake", list(WRONG_CONTROLLERS))
+def test_stroke_controller_check_names_the_mistake(mistake):
+    wrong, message = WRONG_CONTROLLERS[mistake]
+    with pytest.raises(CheckFailed, match=message):
+        hyb.check_stroke_controller(wrong)
+    for seed in range(3):
+        with pytest.raises(CheckFailed, match=message):
+            hyb.check_stroke_controller(wrong, rng=np.random.default_rng(seed))
+
+
+def test_the_failure_states_the_inputs():
+    with pytest.raises(CheckFailed) as failure:
+        hyb.check_stroke_controller(WRONG_CONTROLLERS["ignores the measured force"][0], rng=np.random.default_rng(4))
+    text = str(failure.value)
+    for part in ("StrokeController(stroke_reference, F_d=", "K_i=", "dt=", "t = ", "q = ", "F = ", "internal model"):
+        assert part in text, text
+
+
+def test_the_open_loop_controller_also_fails_in_simulation():
+    """Judged by the law, and by the outcome: a model 20 % off leaves a steady force error open loop."""
+    open_loop = WRONG_CONTROLLERS["ignores the measured force"][0]
+    traj = hyb.run_stroke(open_loop(hyb.stroke_reference, np.array(hyb.F_D), hyb.K_P, hyb.K_V, hyb.K_F, hyb.K_I, hyb.DT),
+                          mass_scale=1.2)
+    assert hyb.stroke_metrics(traj)["force_mean_error"] > hyb.FORCE_MEAN_BOUND * hyb.F_PRESS * 3
+
+
+def test_a_broken_controller_fails_with_the_simulations_message():
+    broken = _edited(call=lambda self, state, model: np.zeros(3))
+    with pytest.raises(CheckFailed):
+        hyb.check_stroke_controller(broken)
+
+
+# --- exercise 4: the summary table -------------------------------------------------------------------
+def test_the_summary_key_is_that_of_course_md():
+    assert set(keys.SUMMARY_KEY) == set(hyb.SCHEMES)
+    for scheme, row in keys.SUMMARY_KEY.items():
+        assert set(row) == set(hyb.COLUMNS)
+        for column, label in row.items():
+            assert label in hyb.COLUMNS[column], (scheme, column)
+    assert keys.SUMMARY_KEY["hybrid"]["work space"] == "position subspace, force subspace"
+
+
+def test_summary_table_partial_credit_and_either_order(capsys):
+    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer["hybrid"]["measured variables"] = "contact force, position"      # either order
+    assert hyb.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+    answer["force"]["applied situations"] = "free motion"
+    answer["impedance"]["control objectives"] = "desired position"
+    assert hyb.check_summary_table(lambda: answer, rng=np.random.default_rng()) == pytest.approx(2 * 14 / 16)
+    out = capsys.readouterr().out
+    assert "14 of 16 cells" in out and "'force: applied situations'" in out
+
+
+def test_summary_self_check_is_about_the_format_only(capsys):
+    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer["force"]["applied situations"] = "free motion"
+    hyb.check_summary_table(lambda: answer)
+    assert "Format OK" in capsys.readouterr().out
+    answer["force"]["applied situations"] = "pushing"
+    with pytest.raises(CheckFailed, match="is not one of"):
+        hyb.check_summary_table(lambda: answer)
