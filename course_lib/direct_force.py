@@ -5,49 +5,61 @@ pressing its foot on the ground: the ground plays the lesson's wall. Its one coo
 x = leg_length (m, positive when the foot moves down, towards and into the ground).
 
 The "position-controlled robot" is built here, so the student's outer law only has to
-produce position commands. The inner loop is a stiff PD position controller on the leg,
+produce position commands. The inner loop is the course's position loop
+(`laws.position_loop_force`) in the leg's own coordinate, plus the foot's weight taken
+from the controller's model (`model.gravity_torques`):
 
-    u = K_INNER (x_com - leg_length) - D_INNER leg_velocity - foot weight    (N)
+    u = INNER_K_P (x_com - x) - INNER_K_V dx + g(x)          (N; g = -m_foot g0 for the exact model)
 
 It holds the position setpoint `x_com` it was last given. Every control period the outer
 (direct force) law is called with the setpoint the robot currently holds and the measured
-ground force, and returns the next setpoint:  x_com = law(x, f).
+ground force, and returns the next setpoint:  x_com = law(x, f). (With x_source="measured"
+it is called with the measured leg position instead, the lesson's literal reading, which
+leaves a steady force error; the notebook shows both and grades the first.)
 
 Numbers: hip clamped at HIP_HEIGHT = 0.38 m, so at leg_length = 0 the foot hangs GAP = 5 mm
 above the ground's surface; the wall (ground) stiffness is 5000 N/m unless told otherwise;
-K_INNER = 3000 N/m, D_INNER = 30 N·s/m (the 0.1 kg foot on that spring: about 170 rad/s,
-damping ratio about 0.9 in free air); the lesson's f_d = 6 N.
+INNER_K_P = 3000 N/m, INNER_K_V = 30 N·s/m (the 0.1 kg foot on that spring: about 170 rad/s,
+damping ratio about 0.9 in free air); the lesson's f_d = 6 N; the outer gains K_P = 2e-5 m/N
+and K_V = 2e-7 m·s/N (the lesson writes this derivative gain K_d; in this course K_d is a
+desired stiffness, so the derivative gain is K_v).
 
-    plant(ground_stiffness)                  the clamped leg over that ground (cached)
-    PositionControlledLeg(law)               the inner loop around an outer law, logs x_com
-    run(law, ground_stiffness, duration)     simulate it from rest with the foot 5 mm up
-    press_summary(traj)                      steady force, position, command
-    force_widget(law_class)                  sliders K_p, K_d, ground stiffness
-    check_force_to_position(fn, rng)         the graded checks of the notebook
-    check_force_regulation(law_class, rng)
+    plant(ground_stiffness)                      the clamped leg over that ground (cached)
+    PositionControlledLeg(law, K_p, K_v)         the inner loop around an outer law, logs x_com
+    run(law, ground_stiffness, duration)         simulate it from rest with the foot 5 mm up
+    press_summary(traj)                          steady force, position, command
+    steady_force_by_reading(f_d, K_p)            the steady force when x is the command or the measurement
+    demo_law(f_d, K_p, K_v, dt)                  the worked example's law (CommandPI)
+    force_widget()                               sliders K_p, K_v, ground stiffness
+    check_force_to_position(fn, rng)             the graded checks of the notebook
+    check_direct_force_law(law_class, rng, offset)
+    check_command_beyond_wall(answer, rng)
 """
 
 from __future__ import annotations
 
+import dis
 import math
+import sys
+from types import FunctionType, MethodType, ModuleType
 
 import numpy as np
 
 from . import checks as _checks
+from . import laws as _laws
 from .leg import boom_leg
-from .monopod import grading  # noqa: F401  (True under nbgrader: the notebook skips its animation)
 from .sim import SimulationError, simulate
 from .widgets import LivePlot
 
-G = 9.81
-HIP_HEIGHT = 0.38        # m: foot 5 mm above the ground at leg_length = 0
+HIP_HEIGHT = 0.38          # m: foot 5 mm above the ground at leg_length = 0
 GROUND_STIFFNESS = 5000.0  # N/m, the default wall
-K_INNER = 3000.0         # N/m, stiffness of the inner position loop
-D_INNER = 30.0           # N·s/m, its damping
-F_D = 6.0                # N, the lesson's desired force
-K_P = 2e-5               # m/N, a good outer proportional gain at 1 kHz
-K_D = 2e-7               # m·s/N, a good outer derivative gain
-CONTROL_PERIOD = 0.001   # s
+INNER_K_P = 3000.0         # N/m, proportional gain (stiffness) of the inner position loop
+INNER_K_V = 30.0           # N·s/m, its derivative (velocity) gain
+F_D = 6.0                  # N, the lesson's desired force
+K_P = 2e-5                 # m/N, a good outer proportional gain at 1 kHz
+K_V = 2e-7                 # m·s/N, a good outer derivative gain (the lesson's K_d)
+CONTROL_PERIOD = 0.001     # s
+X_SOURCES = ("command", "measured")
 _plants = {}
 
 
@@ -66,10 +78,16 @@ def gap():
 
 
 class PositionControlledLeg:
-    """The inner PD position loop around an outer law `law(x, f) -> x_com` (see the module's docstring)."""
+    """The inner position loop around an outer law `law(x, f) -> x_com` (see the module's docstring).
 
-    def __init__(self, law, K=K_INNER, D=D_INNER):
-        self.law, self.K, self.D = law, K, D
+    `x_source="command"` (the graded form) calls the law with the setpoint the robot holds;
+    "measured" with the measured leg position.
+    """
+
+    def __init__(self, law, K_p=INNER_K_P, K_v=INNER_K_V, x_source="command"):
+        if x_source not in X_SOURCES:
+            raise ValueError(f"x_source should be one of {X_SOURCES}, got {x_source!r}")
+        self.law, self.K_p, self.K_v, self.x_source = law, K_p, K_v, x_source
         self.x_com = None
 
     def reset(self):
@@ -78,17 +96,18 @@ class PositionControlledLeg:
             self.law.reset()
 
     def __call__(self, state, model):
+        x, dx = float(state.leg_length), float(state.leg_velocity)
         if self.x_com is None:   # the robot starts holding the position it is at
-            self.x_com = float(state.leg_length)
-        self.x_com = float(np.asarray(self.law(self.x_com, float(state.ground_force)), dtype=float).reshape(()))
-        foot_weight = model.params.foot_mass * G
-        u = self.K * (self.x_com - state.leg_length) - self.D * state.leg_velocity - foot_weight
-        return np.array([u]), {"x_com": self.x_com}
+            self.x_com = x
+        held = self.x_com if self.x_source == "command" else x
+        self.x_com = float(np.asarray(self.law(held, float(state.ground_force)), dtype=float).reshape(()))
+        push = _laws.position_loop_force(self.x_com, x, dx, self.K_p, self.K_v)
+        return np.array([float(push) + float(model.gravity_torques(state.q)[0])]), {"x_com": self.x_com}
 
 
-def run(law, ground_stiffness=GROUND_STIFFNESS, duration=0.6, control_rate=1000.0):
+def run(law, ground_stiffness=GROUND_STIFFNESS, duration=0.6, control_rate=1000.0, x_source="command"):
     """Simulate the outer `law` inside the inner position loop, from rest with the foot 5 mm up."""
-    return simulate(plant(ground_stiffness), PositionControlledLeg(law), duration, q0=[0.0],
+    return simulate(plant(ground_stiffness), PositionControlledLeg(law, x_source=x_source), duration, q0=[0.0],
                     control_rate=control_rate, progress=False)
 
 
@@ -103,112 +122,376 @@ def press_summary(traj, window=0.1):
     k_wall = traj.plant.params.ground_stiffness
     f = float(force(traj)[last].mean())
     return dict(force=f, x=float(traj.q[last, 0].mean()), x_com=float(traj.log["x_com"][last].mean()),
-                surface=gap(), pushed_surface=gap() + f / k_wall, command_lead=f / K_INNER)
+                surface=gap(), pushed_surface=gap() + f / k_wall, command_lead=f / INNER_K_P)
 
 
-class _Demo:
-    """The course's own outer law, for the worked example and the widget (the notebook's exercise is yours)."""
+class CommandPI:
+    """The course's law for the worked example and the widget, written as a PI law on the command.
 
-    def __init__(self, f_d=F_D, K_p=K_P, K_d=K_D, dt=CONTROL_PERIOD):
-        self.f_d, self.K_p, self.K_d, self.dt = f_d, K_p, K_d, dt
+    Adding up the offsets x_e = K_p e + K_v (e - e_previous) / dt of every period since the
+    start (e = f_d - f, e_previous = e at the first call) gives the command in one formula:
+
+        x_com = x_start + (K_p / dt) * integral + (K_v / dt) * (e - e_start),   integral = sum of e dt
+
+    an integral gain K_p / dt and a proportional gain K_v / dt on the force error: the same
+    commands as the period-by-period law of the exercises, kept as a running integral instead.
+    """
+
+    def __init__(self, f_d=F_D, K_p=K_P, K_v=K_V, dt=CONTROL_PERIOD):
+        self.f_d, self.K_p, self.K_v, self.dt = f_d, K_p, K_v, dt
         self.reset()
 
     def reset(self):
-        self.previous = None
+        self.x_start, self.e_start, self.integral = None, None, 0.0
 
     def __call__(self, x, f):
-        previous = f if self.previous is None else self.previous
-        self.previous = f
-        e, e_previous = self.f_d - f, self.f_d - previous
-        return x + self.K_p * e + self.K_d * (e - e_previous) / self.dt
+        e = self.f_d - f
+        if self.x_start is None:
+            self.x_start, self.e_start = x, e
+        self.integral += e * self.dt
+        return self.x_start + self.K_p / self.dt * self.integral + self.K_v / self.dt * (e - self.e_start)
 
 
-def demo_law(f_d=F_D, K_p=K_P, K_d=K_D, dt=CONTROL_PERIOD):
-    return _Demo(f_d, K_p, K_d, dt)
+def demo_law(f_d=F_D, K_p=K_P, K_v=K_V, dt=CONTROL_PERIOD):
+    """The worked example's outer law (a `CommandPI`), for `run`."""
+    return CommandPI(f_d, K_p, K_v, dt)
+
+
+def steady_force_by_reading(f_d=F_D, K_p=K_P, ground_stiffness=GROUND_STIFFNESS, duration=0.8):
+    """Steady ground force (N, mean of the last 0.1 s) of the proportional step x_com = x + K_p (f_d - f)
+    when x is the command the robot holds ("command") and when it is the measured position ("measured")."""
+    def step(x, f):
+        return x + K_p * (f_d - f)
+    return {source: press_summary(run(step, ground_stiffness, duration, x_source=source))["force"]
+            for source in X_SOURCES}
 
 
 def force_widget(f_d=F_D, duration=0.5):
-    """Sliders K_p (m/N), K_d (m·s/N) and the wall stiffness (N/m): force, x and x_com against time."""
-    def compute(K_p, K_d, ground_stiffness):
-        traj = run(demo_law(f_d, K_p, K_d), ground_stiffness, duration)
+    """Sliders K_p (m/N), K_v (m·s/N) and the wall stiffness (N/m): force, x and x_com against time."""
+    def compute(K_p, K_v, ground_stiffness):
+        traj = run(demo_law(f_d, K_p, K_v), ground_stiffness, duration)
         return {"force": {"ground force f": (traj.t, force(traj)), "hlines": {"f_d": f_d}},
                 "position": {"x (leg_length)": (traj.t, 1000 * traj.q[:, 0]),
                              "x_com": (traj.t, 1000 * traj.log["x_com"]),
                              "hlines": {"wall surface (unloaded)": 1000 * gap()}}}
-    return LivePlot(compute, sliders={"K_p": (0.0, 4e-4, 5e-6, K_P), "K_d": (0.0, 1e-6, 2e-8, K_D),
+    return LivePlot(compute, sliders={"K_p": (0.0, 4e-4, 5e-6, K_P), "K_v": (0.0, 1e-6, 2e-8, K_V),
                                       "ground_stiffness": (1000.0, 20000.0, 500.0, GROUND_STIFFNESS)},
                     panels={"force": dict(xlabel="time (s)", ylabel="ground force (N)"),
                             "position": dict(xlabel="time (s)", ylabel="leg position (mm)")},
-                    title="Direct force control: drag K_p (m/N), K_d (m·s/N), wall stiffness (N/m)")
+                    title="Direct force control: drag K_p (m/N), K_v (m·s/N), wall stiffness (N/m)")
 
 
 # -- checks of the exercises -------------------------------------------------------------
 
-def _expected_offset(f_d, f, f_previous, K_p, K_d, dt):
-    e, e_previous = f_d - f, f_d - f_previous
-    return K_p * e + K_d * (e - e_previous) / dt
-
-
-def _same(got, expected):
+def _same(got, expected, rtol=1e-6, atol=1e-12):
     try:
-        _checks.check_array("", got, expected, rtol=1e-6, atol=1e-12)
+        _checks.check_array("", got, expected, rtol=rtol, atol=atol)
     except AssertionError:
         return False
     return True
 
 
+def _is_course(obj, target):
+    """`obj` is the course's `target`, also a copy of it from before an importlib.reload."""
+    if obj is target:
+        return True
+    module = getattr(target, "__module__", None)
+    return (isinstance(obj, (FunctionType, type)) and module is not None and module.startswith("course_lib")
+            and getattr(obj, "__module__", None) == module
+            and getattr(obj, "__qualname__", None) == getattr(target, "__qualname__", None))
+
+
+def _codes(code):
+    """A code object and those of the functions and classes defined inside it."""
+    stack = [code]
+    while stack:
+        code = stack.pop()
+        yield code
+        stack.extend(c for c in code.co_consts if hasattr(c, "co_code"))
+
+
+def _used_objects(function):
+    """The objects a function's code names: its globals and closure variables, the attributes
+    it reads from modules and classes (`cl.laws.direct_force_offset`), what it imports, and
+    its default arguments. Read from the bytecode, so a local variable or an attribute of
+    `self` that happens to share a course function's name is not mistaken for it."""
+    space = function.__globals__
+    closure = dict(zip(function.__code__.co_freevars,
+                       [_cell(c) for c in function.__closure__ or ()]))
+    out = list(function.__defaults__ or ()) + list((function.__kwdefaults__ or {}).values())
+    for code in _codes(function.__code__):
+        bases, modules, local = [], [], {}
+        for ins in dis.get_instructions(code):
+            name = ins.argval
+            if ins.opname in ("LOAD_GLOBAL", "LOAD_NAME"):
+                bases = [space[name]] if name in space else []
+            elif ins.opname in ("LOAD_DEREF", "LOAD_CLASSDEREF") and code is function.__code__:
+                bases = [closure[name]] if closure.get(name) is not None else []
+            elif ins.opname == "LOAD_FAST":
+                bases = local.get(name, [])
+            elif ins.opname in ("STORE_FAST", "STORE_NAME"):   # f = cl.laws.direct_force_offset, then f(...)
+                local[name] = bases
+                bases = []
+                continue
+            elif ins.opname == "IMPORT_NAME" and isinstance(name, str):
+                modules = [m for m in (sys.modules.get(name), sys.modules.get(name.split(".")[0])) if m is not None]
+                bases = modules
+            elif ins.opname == "IMPORT_FROM":   # the module stays on the stack for the next name
+                bases = [v for v in (getattr(m, name, None) for m in modules) if v is not None]
+                out.extend(bases)
+                continue
+            elif ins.opname in ("LOAD_ATTR", "LOAD_METHOD") and bases:
+                bases = [v for v in (getattr(b, name, None) for b in bases if isinstance(b, (ModuleType, type)))
+                         if v is not None]
+            else:
+                bases = []
+            out.extend(bases)
+    return out
+
+
+def _cell(cell):
+    try:
+        return cell.cell_contents
+    except ValueError:
+        return None
+
+
+def _reaches(answer, targets, depth=4):
+    """True if `answer` is one of the course's `targets` (or a subclass of one), or its code
+    uses one (see `_used_objects`), directly or through a function or class of the student's
+    own that it calls (followed `depth` levels). Judged by identity: a student's own
+    function that shares a course function's name is not the course's."""
+    seen = set()
+
+    def found(obj, depth):
+        if any(_is_course(obj, t) for t in targets):
+            return True
+        if isinstance(obj, type) and any(_is_course(c, t) for c in obj.__mro__ for t in targets):
+            return True
+        if id(obj) in seen or depth < 0 or isinstance(obj, ModuleType):
+            return False
+        seen.add(id(obj))
+        if isinstance(obj, (MethodType, staticmethod, classmethod)):
+            return found(obj.__func__, depth)
+        if isinstance(obj, property):
+            return any(found(f, depth - 1) for f in (obj.fget, obj.fset) if f is not None)
+        if isinstance(obj, type):
+            return any(found(v, depth - 1) for c in obj.__mro__ if c is not object for v in vars(c).values()
+                       if callable(v) or isinstance(v, (staticmethod, classmethod, property)))
+        if not isinstance(obj, FunctionType):
+            inner = getattr(obj, "func", None)   # functools.partial
+            if inner is not None:
+                return found(inner, depth - 1)
+            return callable(obj) and found(type(obj), depth)
+        for used in _used_objects(obj):
+            if any(_is_course(used, t) or (isinstance(t, type) and isinstance(used, t)) for t in targets):
+                return True
+            if isinstance(used, (FunctionType, MethodType, type)) \
+                    and getattr(used, "__module__", None) == obj.__module__ and found(used, depth - 1):
+                return True
+        return False
+
+    return found(answer, depth)
+
+
 def check_force_to_position(force_to_position, rng=None, cases=8):
-    """`force_to_position(f_d, f, f_previous, K_p, K_d, dt)` is K_p f_e + K_d (f_e - f_e,previous) / dt."""
+    """`force_to_position(f_d, f, f_previous, K_p, K_v, dt)` is K_p f_e + K_v (f_e - f_e,previous) / dt.
+
+    Compared with `laws.direct_force_offset`. Without `rng` the lesson's numbers and one more fixed
+    case; with `rng`, `cases` random draws (plain floats) where both terms matter: f_previous is
+    1 to 4 N away from f, K_v is 1 to 10 times K_p dt, dt is never 1 ms, and the two terms never
+    nearly cancel, so a missing or wrong-signed derivative, or a hard-coded period, fails every draw.
+    """
     _checks._finish()
+    if _reaches(force_to_position, (_laws.direct_force_offset,)):
+        raise AssertionError("force_to_position is (or calls) the course's own course_lib.laws.direct_force_offset, "
+                             "not yours: write the law yourself, from f_e = f_d - f and its backward difference.")
     if rng is None:
-        inputs = [(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001)]
+        inputs = [(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001), (8.0, 9.0, 7.0, 3e-5, 1e-7, 0.002)]
     else:
-        inputs = [(rng.uniform(1.0, 20.0), rng.uniform(0.0, 25.0), rng.uniform(0.0, 25.0), rng.uniform(1e-6, 1e-3),
-                   rng.uniform(1e-8, 1e-5) * (k > 0), rng.choice([0.0005, 0.001, 0.002, 0.005]))
-                  for k in range(cases)]
-    for f_d, f, f_previous, K_p, K_d, dt in inputs:
-        f_d, f, f_previous, K_p, K_d, dt = (float(v) for v in (f_d, f, f_previous, K_p, K_d, dt))
-        where = (f"force_to_position(f_d={f_d:.4g}, f={f:.4g}, f_previous={f_previous:.4g}, K_p={K_p:.4g}, "
-                 f"K_d={K_d:.4g}, dt={dt:g})")
-        got = _checks.call(force_to_position, f_d, f, f_previous, K_p, K_d, dt, name="force_to_position")
-        expected = _expected_offset(f_d, f, f_previous, K_p, K_d, dt)
+        inputs = [_offset_inputs(rng) for _ in range(cases)]
+    for f_d, f, f_previous, K_p, K_v, dt in inputs:
+        f_d, f, f_previous, K_p, K_v, dt = (float(v) for v in (f_d, f, f_previous, K_p, K_v, dt))
+        where = (f"force_to_position(f_d={f_d!r}, f={f!r}, f_previous={f_previous!r}, K_p={K_p!r}, "
+                 f"K_v={K_v!r}, dt={dt!r})")
+        got = _checks.call(force_to_position, f_d, f, f_previous, K_p, K_v, dt, name="force_to_position")
+        expected = _laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
         if not _same(got, expected):
-            if _same(got, -expected):
-                raise AssertionError(f"{where}: the force error has the wrong sign. It is f_e = f_d - f, positive "
-                                     "while the robot presses less than desired, so x_e pushes it further in.")
-            if K_d > 0 and _same(got, K_p * (f_d - f) - K_d * ((f_d - f) - (f_d - f_previous)) / dt):
-                raise AssertionError(f"{where}: the derivative has the wrong sign. The backward difference of "
-                                     "the error is (f_e - f_e_previous) / dt with f_e_previous = f_d - f_previous.")
-            if K_d > 0 and dt != 0.001 and _same(got, _expected_offset(f_d, f, f_previous, K_p, K_d, 0.001)):
-                raise AssertionError(f"{where}: the derivative was divided by 0.001 s, not by dt = {dt:g} s. "
-                                     "Use the control period you are given.")
+            e, e_previous = f_d - f, f_d - f_previous
+            proportional, derivative = K_p * e, K_v * (e - e_previous) / dt
+            diagnoses = [
+                (-expected, "the force error has the wrong sign. It is f_e = f_d - f, positive while the robot "
+                            "presses less than desired, so x_e pushes it further in."),
+                (proportional - derivative, "the derivative has the wrong sign. The backward difference of the "
+                                            "error is (f_e - f_e_previous) / dt with f_e_previous = f_d - f_previous."),
+                (proportional, "the derivative term K_v (f_e - f_e_previous) / dt is missing (or next to nothing: "
+                               "the difference is divided by dt, not multiplied)."),
+                (derivative, "the proportional term K_p f_e is missing."),
+                (proportional + K_v * (e - e_previous) / 0.001, f"the derivative was divided by 0.001 s, not by "
+                                                               f"dt = {dt!r} s. Use the control period you are given."),
+            ]
+            for wrong, why in diagnoses:
+                if _same(got, wrong):
+                    raise AssertionError(f"{where} returned {float(np.asarray(got, dtype=float).reshape(-1)[0]):.6g} m, "
+                                         f"expected {expected:.6g} m: {why}")
         _checks.check_array(where, got, expected, rtol=1e-6, atol=1e-12,
-                            hint="x_e = K_p f_e + K_d (f_e - f_e_previous) / dt, with f_e = f_d - f and "
+                            hint="x_e = K_p f_e + K_v (f_e - f_e_previous) / dt, with f_e = f_d - f and "
                                  "f_e_previous = f_d - f_previous; one number, in m.")
 
 
-def _is_demo(cls):
-    """True for the demo class or a subclass, also one from before an importlib.reload of this module."""
-    return any(getattr(c, "__module__", None) == __name__ and getattr(c, "__qualname__", None) == "_Demo"
-               for c in getattr(cls, "__mro__", ()))
+def _offset_inputs(rng):
+    """One random case of the law where both of its terms matter (see check_force_to_position)."""
+    while True:
+        f_d, f = rng.uniform(2.0, 20.0), rng.uniform(0.0, 25.0)
+        step = rng.uniform(1.0, 4.0) * rng.choice([-1.0, 1.0])
+        f_previous = f + step if f + step >= 0 else f - step
+        dt = float(rng.choice([0.0005, 0.002, 0.0025, 0.005]))
+        K_p = 10 ** rng.uniform(-5.3, -3.3)
+        K_v = K_p * dt * rng.uniform(1.0, 10.0)
+        e, e_previous = f_d - f, f_d - f_previous
+        proportional, derivative = K_p * e, K_v * (e - e_previous) / dt
+        if abs(e) >= 1.0 and abs(proportional + derivative) >= 0.2 * max(abs(proportional), abs(derivative)):
+            return f_d, f, f_previous, K_p, K_v, dt
 
 
-def check_force_regulation(law_class, rng=None, cases=2, duration=0.6):
-    """In simulation the law holds f_d within 1 % (mean of the last 0.1 s), without oscillation."""
+def _is_demo(law):
+    """The course's worked-example law (its class, its factory or an object they made)."""
+    return _reaches(law, (CommandPI, demo_law))
+
+
+def _one_number(got, name):
+    try:
+        value = np.asarray(got, dtype=float)
+    except (TypeError, ValueError):
+        value = None
+    _checks._finish()
+    if value is None or value.size != 1:
+        raise AssertionError(f"{name} returned {type(got).__name__} {got!r}: expected one number, the new command "
+                             "x_com in m.")
+    return float(value.reshape(()))
+
+
+def _call_sequences(rng):
+    """Two objects' parameters (f_d, K_p, K_v, dt), their start positions and measured forces."""
+    if rng is None:
+        return [((6.0, 2e-5, 2e-7, 0.001), 0.004, [1.0, 2.5, 4.0, 5.5, 6.5, 6.2]),
+                ((8.0, 3e-5, 1e-7, 0.002), 0.003, [2.0, 5.0, 7.0, 9.0, 8.5, 8.0])]
+    out = []
+    for dt in rng.permutation([0.0005, 0.002, 0.005])[:2]:
+        K_p = rng.uniform(1e-5, 5e-5)
+        forces = [rng.uniform(1.0, 10.0)]
+        for _ in range(5):
+            step = rng.uniform(0.5, 3.0) * rng.choice([-1.0, 1.0])
+            forces.append(forces[-1] + step if forces[-1] + step >= 0 else forces[-1] - step)
+        out.append(((rng.uniform(3.0, 12.0), K_p, K_p * float(dt) * rng.uniform(2.0, 10.0), float(dt)),
+                    rng.uniform(0.0, 0.008), forces))
+    return [((*(float(v) for v in p),), float(x0), [float(f) for f in fs]) for p, x0, fs in out]
+
+
+def _check_calls(law_class, rng, offset):
+    """Call two of the student's objects directly, interleaved, with a reset() of one of them in
+    between, and compare every command with x + laws.direct_force_offset (or x + the student's
+    own `offset`, their force_to_position)."""
+    plans = _call_sequences(rng)
+    laws_, names = [], []
+    for (f_d, K_p, K_v, dt), _, _ in plans:
+        name = f"DirectForceLaw(f_d={f_d!r}, K_p={K_p!r}, K_v={K_v!r}, dt={dt!r})"
+        law = _checks.call(law_class, f_d, K_p, K_v, dt, name=name)
+        if _is_demo(law):
+            raise AssertionError("DirectForceLaw makes the course's demo law, not yours: write the law yourself.")
+        if not callable(law):
+            raise AssertionError(f"{name} should make an object you can call as law(x, f), got a "
+                                 f"{type(law).__name__}.")
+        if callable(getattr(law, "reset", None)):
+            _checks.call(law.reset, name=f"{name}.reset")
+        laws_.append(law)
+        names.append(name)
+    # (object, index into its forces, reset() before this call): interleaved, object 0 reset before its 5th call
+    order = [(0, 0, False), (1, 0, False), (0, 1, False), (1, 1, False), (0, 2, False), (1, 2, False),
+             (0, 3, False), (1, 3, False), (0, 4, True), (0, 5, False), (1, 4, False), (1, 5, False)]
+    x = [plan[1] for plan in plans]
+    previous = [None, None]
+    history = [[], []]
+    last_any = None
+    for which, k, reset_first in order:
+        (f_d, K_p, K_v, dt), _, forces = plans[which]
+        law, name, f = laws_[which], names[which], forces[k]
+        if reset_first and callable(getattr(law, "reset", None)):   # (a closure without reset() skips it)
+            _checks.call(law.reset, name=f"{name}.reset")
+            history[which].append("reset()")
+            before_reset, previous[which] = previous[which], None
+        else:
+            before_reset = None
+        f_previous = f if previous[which] is None else previous[which]
+        history[which].append(f"law(x={x[which]!r}, f={f!r})")
+        got = _one_number(_checks.call(law, x[which], f, name=f"{name}(x, f)"), f"{name}(x, f)")
+
+        def command(f_previous=f_previous, K_p=K_p, K_v=K_v, dt=dt, at=x[which]):
+            return at + _laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
+        expected = command()
+        accepted = [expected]
+        if offset is not None:
+            try:
+                own = x[which] + float(np.asarray(offset(f_d, f, f_previous, K_p, K_v, dt), dtype=float).reshape(()))
+                accepted.append(own)
+            except Exception:
+                pass
+            _checks._finish()
+        if not any(_same(got, a, rtol=1e-9, atol=1e-13) for a in accepted):
+            x_e = expected - x[which]
+            first = previous[which] is None
+            diagnoses = [
+                (x_e, "x_com = x_e alone forgets where the robot is: return x + x_e."),
+                (x[which], "the command did not move: return x + x_e, the held position plus the offset."),
+                (command(dt=CONTROL_PERIOD) if dt != CONTROL_PERIOD else None,
+                 f"the offset used dt = 0.001 s instead of this object's dt = {dt!r} s (self.dt)."),
+                (command(K_p=K_P, K_v=K_V, dt=CONTROL_PERIOD), "the offset used the default gains, not this "
+                                                               "object's own self.K_p, self.K_v and self.dt."),
+                (command(f_previous=before_reset) if before_reset is not None else None,
+                 "after reset() the law still used the force from before the reset: reset() must forget it."),
+                (command(f_previous=0.0) if first else None,
+                 "at the first call (and after reset()) there is no previous force: use f itself, so the "
+                 "derivative starts at 0."),
+                (command(f_previous=last_any) if last_any is not None and last_any != f_previous else None,
+                 "the previous force came from the other DirectForceLaw object: keep it on the object "
+                 "(self.f_previous), not in a global or class variable, so that two laws do not mix."),
+                (command(f_previous=f) if not first else None,
+                 "the derivative term is missing (or self.f_previous was set to f before it was used)."),
+                (command(f_previous=forces[0]) if not first else None,
+                 "self.f_previous is never updated: store f in it after computing the offset."),
+            ]
+            why = next((text for wrong, text in diagnoses if wrong is not None and _same(got, wrong, 1e-9, 1e-13)),
+                       "x_com = x + x_e, with x_e from force_to_position(self.f_d, f, f_previous, self.K_p, "
+                       "self.K_v, self.dt) and f_previous the force of the previous call (f itself at the first).")
+            raise AssertionError(
+                f"{name}: the calls {', '.join(history[which])} (interleaved with a second object's calls) "
+                f"returned {got:.9g} m at the last one, expected x + x_e = {expected:.9g} m "
+                f"(f_previous = {f_previous!r}). {why}")
+        x[which], previous[which], last_any = got, f, f
+
+
+def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0.6):
+    """`law_class(f_d, K_p, K_v, dt)` makes the outer law x_com = law(x, f) = x + x_e.
+
+    First called directly: two objects, their calls interleaved and one reset() in between,
+    every command compared with x + laws.direct_force_offset(...) (or, when `offset` is the
+    student's force_to_position, with x + offset(...)), with dt never 1 ms under `rng`. Then
+    simulated (`cases` runs, random f_d, wall stiffness and gains under `rng`): over the last
+    0.1 s the force holds f_d within 1 % on average and 3 % at every instant.
+    """
     _checks._finish()
     if _is_demo(law_class):
         raise AssertionError("DirectForceLaw is the course's demo law, not yours: write the law yourself.")
+    _check_calls(law_class, rng, offset)
     for k in range(cases):
         if rng is None:
-            f_d, k_wall, K_p, K_d = F_D, GROUND_STIFFNESS, K_P, K_D
+            f_d, k_wall, K_p, K_v = F_D, GROUND_STIFFNESS, K_P, K_V
         else:
             f_d, k_wall = float(rng.uniform(3.0, 12.0)), float(rng.uniform(2000.0, 20000.0))
-            K_p, K_d = float(rng.uniform(2e-5, 3.5e-5)), float(rng.uniform(1e-7, 3e-7))
-        label = (f"case {k + 1} of {cases} (f_d = {f_d:.3f} N, wall stiffness {k_wall:.0f} N/m, K_p = {K_p:.3g} m/N, "
-                 f"K_d = {K_d:.3g} m·s/N)")
-        law = _checks.call(law_class, f_d, K_p, K_d, CONTROL_PERIOD, name="DirectForceLaw")
-        if _is_demo(type(law)):
-            raise AssertionError("DirectForceLaw makes the course's demo law, not yours: write the law yourself.")
+            K_p, K_v = float(rng.uniform(2e-5, 3.5e-5)), float(rng.uniform(1e-7, 3e-7))
+        label = (f"run {k + 1} of {cases} (f_d = {f_d!r} N, wall stiffness {k_wall!r} N/m, K_p = {K_p!r} m/N, "
+                 f"K_v = {K_v!r} m·s/N, dt = {CONTROL_PERIOD} s)")
+        law = _checks.call(law_class, f_d, K_p, K_v, CONTROL_PERIOD, name="DirectForceLaw")
         try:
             traj = run(law, k_wall, duration)
         except SimulationError as error:
@@ -229,3 +512,23 @@ def check_force_regulation(law_class, rng=None, cases=2, duration=0.6):
                 f"times (at most 3 %). Hint: the command is x_com = x + x_e, the setpoint the robot holds plus "
                 f"the offset; x_com = x_e alone forgets where the robot is, and a steady offset remains. A force "
                 f"that stays near 0 while the leg pulls back means positive feedback: f_e = f_d - f.")
+
+
+EXERCISE_3_OPTIONS = {
+    "a": "the force sensor is slow, so the command overshoots the wall and has not come back yet",
+    "b": "the inner position loop pushes only in proportion to its position error, so to push with f_d it needs "
+         "a lead x_com - x = f_d / K_p^in (K_p^in its proportional gain), and the foot itself is already f_d / k_w into the yielding wall",
+    "c": "the derivative term K_v keeps adding to the command as long as the force is constant",
+    "d": "the foot's weight pulls it down, so the command has to be below the surface to hold it up",
+}
+
+
+def check_command_beyond_wall(answer, rng=None):
+    """Exercise 3: without `rng` only the form (one of the letters of EXERCISE_3_OPTIONS); with
+    `rng` (the hidden test) the points, 1 or 0, from the answer key."""
+    if rng is None:
+        return _checks.check_choice_format(answer, EXERCISE_3_OPTIONS)
+    from .keys import direct_force as _keys
+    return _checks.check_choice(answer, _keys.COMMAND_BEYOND_WALL, EXERCISE_3_OPTIONS, points=1,
+                                hint="at the steady state nothing moves: what force does the inner loop produce, "
+                                     "and from what?")

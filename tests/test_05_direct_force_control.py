@@ -1,71 +1,120 @@
-"""Assignment 05 (direct force control) through the real nbgrader round trip: full marks, zero, typical mistakes.
+"""Assignment 05 (direct force control): its round-trip table for tests/test_round_trips.py.
 
-Each wrong submission is the instructor's notebook with small edits of its solution
-cells, the way a student gets it wrong; `LOST` says which graded cells each must lose.
-tests/conftest.py grades them all once per test session (`grading_run`);
-tests/test_nbgrader_pipeline.py checks `EXPECTED_SCORES` too.
+Each submission is the instructor's notebook with small edits of its answer cells, the way
+a student gets it wrong (or right in another way); `LOST` says which graded cells each must
+lose, `MESSAGES` what the student reads there. The checks behind the cells are unit-tested
+in tests/test_direct_force.py.
 """
 
 from __future__ import annotations
 
-import pytest
-
-from conftest import nbgrader_meta, read, solution_path, output_text, with_mistakes
-from instructor.common import page_text
+from conftest import nbgrader_meta, read, solution_path, with_mistakes
 
 ASSIGNMENT = "05_direct_force_control"
 POINTS = {"test_force_to_position": 3, "test_DirectForceLaw": 3, "test_exercise_3": 1}
-TOTAL = sum(POINTS.values())
 
-# the typical mistakes, as (answer cell, text in it, replacement)
-ERROR_SIGN = ("force_to_position", "    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n",
-              "    f_e = f - f_d\n    f_e_previous = f_previous - f_d\n")
-ABSOLUTE_COMMAND = ("DirectForceLaw", "        return x + x_e\n", "        return x_e\n")
+# the solution lines the edits start from
+LAW_RETURN = "    return K_p * f_e + K_v * (f_e - f_e_previous) / dt\n"
+OFFSET_CALL = "force_to_position(self.f_d, f, f_previous, self.K_p, self.K_v, self.dt)"
+MEMORY = ("        f_previous = f if self.f_previous is None else self.f_previous\n"
+          "        self.f_previous = f\n")
+LAW_BODY = ("    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n" + LAW_RETURN)
+COMMAND_BODY = MEMORY + f"        x_e = {OFFSET_CALL}\n        return x + x_e\n"
+
 WRONG_CHOICE = ("answer_exercise_3", 'return "b"', 'return "a"')
-WRONG_DT = ("force_to_position", "(f_e - f_e_previous) / dt", "(f_e - f_e_previous) / 0.001")
-WRONG_DIFFERENCE = ("force_to_position", "(f_e - f_e_previous) / dt", "(f_e_previous - f_e) / dt")
 
 MISTAKES = {
-    # f - f_d: positive feedback; the law and the simulation both fail
-    "error_sign": [ERROR_SIGN],
-    # x_com = x_e: the command forgets where the robot is (a steady offset); and the overshoot answer
-    "absolute_command": [ABSOLUTE_COMMAND, WRONG_CHOICE],
-    # the derivative over MuJoCo's 1 ms instead of dt: the law is wrong, the 1 kHz simulation still settles
-    "wrong_dt": [WRONG_DT],
-    # the difference the wrong way round: the law is wrong, the loop (integrating) still settles on f_d
-    "wrong_difference": [WRONG_DIFFERENCE],
+    # f - f_d: positive feedback; the law fails, and the loop runs away in simulation
+    "error_sign": [("force_to_position", "    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n",
+                    "    f_e = f - f_d\n    f_e_previous = f_previous - f_d\n")],
+    # x_com = x_e: the command forgets where the robot is; and the overshoot answer
+    "absolute_command": [("DirectForceLaw", "        return x + x_e\n", "        return x_e\n"), WRONG_CHOICE],
+    # the derivative over 1 ms instead of dt: the law is wrong, the 1 kHz simulation still settles
+    "wrong_dt": [("force_to_position", "(f_e - f_e_previous) / dt", "(f_e - f_e_previous) / 0.001")],
+    # the difference the wrong way round (a wrong-signed derivative): the integrating loop still settles
+    "wrong_difference": [("force_to_position", "(f_e - f_e_previous) / dt", "(f_e_previous - f_e) / dt")],
+    # no derivative term at all: the loop still settles on f_d (issue 12, class 5)
+    "no_derivative": [("force_to_position", LAW_RETURN, "    return K_p * f_e\n")],
+    # the law ignores the object's gains and period: the simulation with gains near them settles (class 1)
+    "fixed_gains": [("DirectForceLaw", OFFSET_CALL, "force_to_position(self.f_d, f, f_previous, 2e-5, 2e-7, 0.001)")],
+    "fixed_period": [("DirectForceLaw", OFFSET_CALL,
+                      "force_to_position(self.f_d, f, f_previous, self.K_p, self.K_v, 0.001)")],
+    # the previous force in a global: two laws mix, reset() does not forget it (class 2)
+    "shared_previous": [("DirectForceLaw", "class DirectForceLaw:", "LAST_FORCE = None\n\n\nclass DirectForceLaw:"),
+                        ("DirectForceLaw", MEMORY,
+                         "        global LAST_FORCE\n"
+                         "        f_previous = f if LAST_FORCE is None else LAST_FORCE\n"
+                         "        LAST_FORCE = f\n")],
+    # at the first call the previous force taken as 0: a kick the text rules out
+    "first_call_zero": [("DirectForceLaw", "f_previous = f if self.f_previous is None",
+                         "f_previous = 0.0 if self.f_previous is None")],
+    # the course's own law as the answer (class 7): called, or its demo class assigned
+    "course_law": [("force_to_position", LAW_BODY,
+                    "    return cl.laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n")],
+    "demo_law": [("DirectForceLaw", "        return x + x_e\n",
+                  "        return x + x_e\n\n\nDirectForceLaw = df.CommandPI\n")],
 }
 
-LOST = {  # submission -> points lost per graded cell
-    "instructor": {},
-    "untouched": dict(POINTS),
-    "error_sign": {"test_force_to_position": 3, "test_DirectForceLaw": 3},
-    "absolute_command": {"test_DirectForceLaw": 3, "test_exercise_3": 1},
-    "wrong_dt": {"test_force_to_position": 3},
-    "wrong_difference": {"test_force_to_position": 3},
+ALTERNATIVES = {  # right in another way: full marks
+    # a helper of the student's own, named like the library's law (class 4: refused by identity only)
+    "own_helper_named_like_the_library": [("force_to_position", LAW_BODY,
+        "    return direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n\n\n"
+        "def direct_force_offset(f_d, f, f_previous, K_p, K_v, dt):\n"
+        "    f_e, f_e_previous = f_d - f, f_d - f_previous\n"
+        "    return float(np.dot([K_p, K_v / dt], [f_e, f_e - f_e_previous]))\n")],
+    # the command kept as a running sum (the PI-on-the-command form), written by the student
+    "command_as_running_sum": [("DirectForceLaw", COMMAND_BODY,
+        "        e = self.f_d - f\n"
+        "        if self.f_previous is None:\n"
+        "            self.start, self.total, self.e_start = x, 0.0, e\n"
+        "        self.f_previous = f\n"
+        "        self.total += e\n"
+        "        return self.start + self.K_p * self.total + self.K_v * (e - self.e_start) / self.dt\n")],
+    # the letter capitalised and padded (class 6: one normalisation)
+    "capital_letter": [("answer_exercise_3", 'return "b"', 'return " B "')],
 }
-EXPECTED_SCORES = {student: round(TOTAL - sum(lost.values()), 3) for student, lost in LOST.items()}
+
+LOST = {  # submission -> graded cells it loses (whole cells)
+    "instructor": [],
+    "untouched": list(POINTS),
+    "error_sign": ["test_force_to_position", "test_DirectForceLaw"],
+    "absolute_command": ["test_DirectForceLaw", "test_exercise_3"],
+    "wrong_dt": ["test_force_to_position"],
+    "wrong_difference": ["test_force_to_position"],
+    "no_derivative": ["test_force_to_position"],
+    "fixed_gains": ["test_DirectForceLaw"],
+    "fixed_period": ["test_DirectForceLaw"],
+    "shared_previous": ["test_DirectForceLaw"],
+    "first_call_zero": ["test_DirectForceLaw"],
+    "course_law": ["test_force_to_position"],
+    "demo_law": ["test_DirectForceLaw"],
+    **{student: [] for student in ALTERNATIVES},
+}
 
 # what the student reads in the autograded cell and the feedback page of a lost cell
 MESSAGES = {
     ("error_sign", "test_force_to_position"): "the force error has the wrong sign",
-    ("error_sign", "test_DirectForceLaw"): "% from f_d",
+    ("error_sign", "test_DirectForceLaw"): "f_e = f_d - f",
     ("absolute_command", "test_DirectForceLaw"): "x_com = x_e alone forgets where the robot is",
     ("absolute_command", "test_exercise_3"): "is not the right statement",
     ("wrong_dt", "test_force_to_position"): "not by dt",
     ("wrong_difference", "test_force_to_position"): "the derivative has the wrong sign",
+    ("no_derivative", "test_force_to_position"): "the derivative term K_v (f_e - f_e_previous) / dt is missing",
+    ("fixed_gains", "test_DirectForceLaw"): "the default gains",
+    ("fixed_period", "test_DirectForceLaw"): "dt = 0.001 s instead of this object's dt",
+    ("shared_previous", "test_DirectForceLaw"): "the other DirectForceLaw object",
+    ("first_call_zero", "test_DirectForceLaw"): "at the first call",
+    ("course_law", "test_force_to_position"): "course's own course_lib.laws.direct_force_offset",
+    ("demo_law", "test_DirectForceLaw"): "the course's demo law",
     ("untouched", "test_DirectForceLaw"): "NotImplementedError",
 }
 
+FLAGGED = set()
+
 
 def submissions(release, solution):
-    """The wrong submissions: the instructor's answers with the edits of MISTAKES."""
-    return with_mistakes(release, solution, MISTAKES)
-
-
-@pytest.fixture(scope="module")
-def run(grading_run):
-    return grading_run(ASSIGNMENT)
+    """The wrong and the alternative-correct submissions: the instructor's answers, edited."""
+    return with_mistakes(release, solution, {**MISTAKES, **ALTERNATIVES})
 
 
 def test_points_are_those_of_the_course():
@@ -76,22 +125,7 @@ def test_points_are_those_of_the_course():
     assert points == POINTS
 
 
-def test_points_per_cell_are_as_graded(run):
-    assert run.max_scores == POINTS
-
-
-@pytest.mark.parametrize("student", list(LOST))
-def test_each_submission_loses_exactly_its_points(run, student):
-    scores = run.cell_scores[student]
-    expected = {cell: round(points - LOST[student].get(cell, 0), 3) for cell, points in POINTS.items()}
-    assert {cell: round(float(score), 3) for cell, score in scores.items()} == expected, \
-        f"{student}: {run.rows[student]}"
-    assert run.total(student) == pytest.approx(EXPECTED_SCORES[student], abs=1e-3)
-
-
-@pytest.mark.parametrize("student, grade_id", list(MESSAGES))
-def test_students_read_what_went_wrong(run, student, grade_id):
-    """The autograded cell says what is wrong, and the feedback page shows it."""
-    text = output_text(run.autograded(student), grade_id)
-    assert MESSAGES[(student, grade_id)] in text, text
-    assert MESSAGES[(student, grade_id)] in page_text(run.feedback_html(student))
+def test_every_mistake_and_alternative_has_its_row():
+    assert set(MISTAKES) | set(ALTERNATIVES) | {"instructor", "untouched"} == set(LOST)
+    assert all(LOST[student] for student in MISTAKES)
+    assert all((student, cell) in MESSAGES for student in MISTAKES for cell in LOST[student])
