@@ -18,6 +18,8 @@ the widget; elsewhere it is re-rendered into an output area.
 
 from __future__ import annotations
 
+import html
+import re
 import time
 
 import ipywidgets
@@ -82,6 +84,7 @@ class LivePlot:
         if self._output is None:
             self.figure.canvas.header_visible = False  # ipympl's "Figure 1" title bar
         self._holding = False
+        self._failure_marks = []
         for slider in self.sliders.values():
             slider.observe(self._moved, names="value")
         self.update()
@@ -114,11 +117,18 @@ class LivePlot:
         started = time.perf_counter()
         try:
             result = self.compute(**self.values)
-        except Exception as error:  # show it next to the sliders; the plot keeps its last state
+        except Exception as error:  # show it next to the sliders, and never the previous values' curves
             self.error.value = (f"<span style='color:#b00'>These values could not be simulated: "
-                                f"{type(error).__name__}: {error}</span>")
+                                f"{html.escape(type(error).__name__)}: {html.escape(str(error))}</span>")
+            self._show_failure(error)
             return
         self.error.value = ""
+        self._clear_failure()
+        self._draw_lines(result)
+        self._draw()
+        self.last_update_seconds = time.perf_counter() - started
+
+    def _draw_lines(self, result):
         for panel, lines in result.items():
             ax = self.axes[panel]
             for label, data in lines.items():
@@ -135,8 +145,32 @@ class LivePlot:
                     self._lines[key].set_data(x, y)
             ax.relim()
             ax.autoscale_view()
+
+    def _show_failure(self, error):
+        """Blank the curves of the values that failed (or draw the part that ran, if the error
+        carries it as `partial`, a dict like compute's), and mark where and why it stopped."""
+        for key, line in self._lines.items():
+            if key[1] != "hline":
+                line.set_data([], [])
+        partial = getattr(error, "partial", None) or getattr(error.__cause__, "partial", None)
+        if isinstance(partial, dict):
+            self._draw_lines({panel: lines for panel, lines in partial.items() if panel in self.axes})
+        stopped = re.search(r"t = ([0-9.]+) s", str(error))
+        why = "unstable" if "unstable" in str(error) else "stopped"
+        self._clear_failure()
+        for ax in self.axes.values():
+            label = f"{why} at t = {stopped.group(1)} s" if stopped else f"{why}: no curve for these values"
+            marks = [ax.text(0.5, 0.5, label, transform=ax.transAxes, ha="center", va="center",
+                             color="#b00", fontsize="large", bbox=dict(fc="white", ec="#b00", alpha=0.9))]
+            if stopped and ax.get_xlabel().startswith("time"):
+                marks.append(ax.axvline(float(stopped.group(1)), color="#b00", ls=":", lw=1.5))
+            self._failure_marks.extend(marks)
         self._draw()
-        self.last_update_seconds = time.perf_counter() - started
+
+    def _clear_failure(self):
+        for mark in self._failure_marks:
+            mark.remove()
+        self._failure_marks = []
 
     def _hline(self, ax, panel, label, level):
         key = (panel, "hline", label)

@@ -59,3 +59,38 @@ def test_a_simulation_slider_redraws_fast():
     live.set(F=12)
     assert live.line_data("force", "F_x")[1][-1] == pytest.approx(12, rel=0.02)
     assert live.last_update_seconds < 1.0
+
+
+def test_values_that_cannot_be_simulated_leave_no_stale_curve():
+    """The slider says the new values: the old values' curve must not stay under the error."""
+    def unstable_after(gain):
+        t = np.linspace(0, 1, 100)
+        if gain > 2:
+            raise cl.UnstableSimulationError("the simulation became unstable at step 942 (t = 0.942 s): runaway speed")
+        return {"force": {"F": (t, gain * t)}}
+    live = LivePlot(unstable_after, sliders={"gain": (0.1, 5, 0.1, 1.0)},
+                    panels={"force": dict(xlabel="time (s)", ylabel="force (N)")})
+    live.set(gain=3.0)
+    assert "unstable" in live.error.value
+    assert live.line_data("force", "F")[1].size == 0
+    texts = [t.get_text() for t in live.axes["force"].texts]
+    assert texts == ["unstable at t = 0.942 s"]
+    live.set(gain=1.5)
+    assert live.error.value == "" and len(live.axes["force"].texts) == 0
+    np.testing.assert_allclose(live.line_data("force", "F")[1][-1], 1.5)
+
+
+def test_a_failure_may_carry_the_part_that_ran():
+    def partial_run(gain):
+        t = np.linspace(0, 1, 100)
+        if gain > 2:
+            error = RuntimeError("stopped at t = 0.5 s")
+            error.partial = {"force": {"F": (t[:50], gain * t[:50])}}
+            raise error
+        return {"force": {"F": (t, gain * t)}}
+    live = LivePlot(partial_run, sliders={"gain": (0.1, 5, 0.1, 1.0)},
+                    panels={"force": dict(xlabel="time (s)", ylabel="force (N)")})
+    live.set(gain=4.0)
+    x, y = live.line_data("force", "F")
+    assert x.size == 50 and y[-1] == pytest.approx(4.0 * x[-1])
+    assert "stopped at t = 0.5 s" in live.axes["force"].texts[0].get_text()
