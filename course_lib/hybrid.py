@@ -270,11 +270,12 @@ def normal_force(traj):
     return traj.F[:, 0] * math.sin(tilt) - traj.F[:, 1] * math.cos(tilt)
 
 
-def moving_average(values, window=21):
-    """A centred moving average over `window` samples (the friction demo's jagged force)."""
+def moving_average(values, window=40):
+    """A moving average over `window` samples (the friction demo's jagged force; an even window, since
+    the skipping tip touches every other sample)."""
     values = np.asarray(values, dtype=float)
     kernel = np.ones(window) / window
-    padded = np.pad(values, (window // 2, window // 2), mode="edge")
+    padded = np.pad(values, (window // 2, window - 1 - window // 2), mode="edge")
     return np.convolve(padded, kernel, mode="valid")
 
 
@@ -366,7 +367,9 @@ def sketch_contact_frames():
                                  connectionstyle="arc3,rad=0.25", arrowstyle="->", color="0.3"))
     radial = -np.array([math.cos(angle), math.sin(angle)])
     tangent = np.array([-math.sin(angle), math.cos(angle)])
-    _frame(ax, knob, [radial, tangent, None], ["x", "y", "z"])
+    _frame(ax, knob, [radial, tangent, None], ["", "y", "z"])
+    ax.annotate("x", knob + 0.35 * radial, xytext=(6, -14), textcoords="offset points", color="tab:red",
+                fontsize=10, fontweight="bold")
     ax.text(centre[0] - 0.1, centre[1] - 0.3, "crank axis\n(parallel to z)", fontsize=8, color="0.3")
     ax.set_title("crank rotation (seen along its axis)")
     for ax in axes:
