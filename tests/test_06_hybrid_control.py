@@ -1,0 +1,181 @@
+"""Assignment 06 (hybrid force/motion control) through the real nbgrader round trip, and its notebook's facts.
+
+The table below is read by tests/test_round_trips.py (generic round trip: full marks, zero, each wrong
+submission losing exactly its cells, the messages students read). The checks themselves are unit-tested,
+mistake by mistake, in tests/test_hybrid.py.
+"""
+
+from __future__ import annotations
+
+import re
+
+from conftest import nbgrader_meta, read, release_path, solution_path, with_answers, with_mistakes, solution_answers
+from course_lib import hybrid as hyb
+from course_lib.keys import hybrid as keys
+
+ASSIGNMENT = "06_hybrid_control"
+POINTS = {"test_constraints": 3, "test_hybrid_errors": 2, "test_stroke_controller": 4, "test_summary_table": 2}
+
+ERRORS_LINE = "    return s * (f - f_d) + (1 - s) * (x - x_d)\n"
+S_LINE = "        s = np.array([0.0, 1.0])                      # x: motion control, z: force control\n"
+
+# submission -> edits of the instructor's answer cells: (answer cell, text in it, replacement)
+MISTAKES = {
+    # the selection inverted inside the errors: force errors on the motion axes and back
+    "s_inverted": [("hybrid_errors", ERRORS_LINE, "    return (1 - s) * (f - f_d) + s * (x - x_d)\n")],
+    # desired minus measured (02's sign) instead of the lesson's measured minus desired
+    "errors_wrong_sign": [("hybrid_errors", ERRORS_LINE, "    return s * (f_d - f) + (1 - s) * (x_d - x)\n")],
+    # the selection vector marks the motion axes
+    "selection_inverted": [("hybrid_errors", "    return np.array([1 if axis in force_axes else 0 for axis in axes])",
+                            "    return np.array([0 if axis in force_axes else 1 for axis in axes])")],
+    # force control along the stroke, motion control into the table
+    "force_along_stroke": [("StrokeController", S_LINE, "        s = np.array([1.0, 0.0])\n")],
+    # open loop along z: the desired force alone, the measured one never used
+    "ignores_measured_force": [("StrokeController",
+                                "        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral\n",
+                                "        F_force = self.F_d\n")],
+    # the integral over MuJoCo's 1 ms instead of the controller's period
+    "hard_coded_dt": [("StrokeController", "        self.integral = self.integral + s * F_e * self.dt\n",
+                       "        self.integral = self.integral + s * F_e * 0.001\n")],
+    # the measured force fed back with the wrong sign: positive feedback
+    "force_error_sign": [("StrokeController", "        F_e = self.F_d - state.F\n", "        F_e = state.F - self.F_d\n")],
+    # one label wrong in each labelling: partial credit
+    "partly_wrong_labels": [("natural_and_artificial",
+                             '"crank rotation": {"vx": N, "vy": A,', '"crank rotation": {"vx": N, "vy": N,'),
+                            ("summary_table", '"applied situations": "constrained motion"',
+                             '"applied situations": "free motion"')],
+    # alternative correct forms, full marks: the errors with np.where; the integral used before it is
+    # updated; labels in other case and order
+    "alternative_forms": [("hybrid_errors", ERRORS_LINE, "    return np.where(s == 1, f - f_d, x - x_d)\n"),
+                          ("StrokeController",
+                           "        self.integral = self.integral + s * F_e * self.dt\n"
+                           "        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral\n",
+                           "        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral\n"
+                           "        self.integral = self.integral + s * F_e * self.dt\n"),
+                          ("summary_table", '    both = "position, contact force"', '    both = "Contact force,  position"'),
+                          ("natural_and_artificial", '    N, A = "natural", "artificial"', '    N, A = "Natural", " ARTIFICIAL"')],
+}
+
+LOST = {  # submission -> points lost per graded cell
+    "instructor": {},
+    "untouched": dict(POINTS),
+    "s_inverted": {"test_hybrid_errors": 2},
+    "errors_wrong_sign": {"test_hybrid_errors": 2},
+    "selection_inverted": {"test_hybrid_errors": 2},
+    "force_along_stroke": {"test_stroke_controller": 4},
+    "ignores_measured_force": {"test_stroke_controller": 4},
+    "hard_coded_dt": {"test_stroke_controller": 4},
+    "force_error_sign": {"test_stroke_controller": 4},
+    "partly_wrong_labels": {"test_constraints": round(3 - 3 * 35 / 36, 3), "test_summary_table": round(2 - 2 * 15 / 16, 3)},
+    "closure_controller": {},
+    "alternative_forms": {},
+}
+EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
+
+# what the student reads in the autograded cell and the feedback page of a lost cell
+MESSAGES = {
+    ("s_inverted", "test_hybrid_errors"): "s is inverted",
+    ("errors_wrong_sign", "test_hybrid_errors"): "the errors have the wrong sign",
+    ("selection_inverted", "test_hybrid_errors"): "s is inverted",
+    ("force_along_stroke", "test_stroke_controller"): "force control along the stroke",
+    ("ignores_measured_force", "test_stroke_controller"): "ignores the measured force",
+    ("hard_coded_dt", "test_stroke_controller"): "instead of this controller's dt",
+    ("force_error_sign", "test_stroke_controller"): "the force error has the wrong sign",
+    ("partly_wrong_labels", "test_constraints"): "Look again at: 'crank rotation: vy'",
+    ("partly_wrong_labels", "test_summary_table"): "15 of 16 cells labelled right",
+    ("untouched", "test_stroke_controller"): "NotImplementedError",
+}
+
+CLOSURE = '''
+def StrokeController(reference, F_d, K_p, K_v, K_f, K_i, dt):
+    """A closure instead of a class, the loops from course_lib.laws (the floor's laws are allowed)."""
+    from course_lib import laws
+    memory = {"integral": np.zeros(2)}
+
+    def controller(state, model):
+        x_d, dx_d = reference(state.t)
+        F_motion = laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
+        F_force, memory["integral"] = laws.pi_force_step(F_d, state.F, memory["integral"], dt, K_f, K_i)
+        F = np.array([F_motion[0], F_force[1]])
+        return model.gravity_torques(state.q) + np.linalg.solve(np.linalg.inv(model.jacobian(state.q).T), F)
+
+    controller.reset = lambda: memory.update(integral=np.zeros(2))
+    return controller
+'''
+
+
+def submissions(release, solution):
+    """The wrong and alternative submissions: MISTAKES's edits, and a closure-based controller."""
+    out = with_mistakes(release, solution, MISTAKES)
+    answers = solution_answers(solution)
+    answers["StrokeController"] = CLOSURE
+    out["closure_controller"] = with_answers(release, answers)
+    return out
+
+
+# --- the notebook itself -------------------------------------------------------------------------
+def _cells():
+    return read(solution_path(ASSIGNMENT)).cells
+
+
+def test_points_are_those_of_the_course():
+    """Constraints 3, errors 2, controller 4, summary 2 (COURSE.md and issue 15): 11 points."""
+    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"] for c in _cells() if nbgrader_meta(c).get("grade")}
+    assert points == POINTS and sum(points.values()) == 11
+    assert "11 points" in _cells()[0].source
+
+
+def test_answer_keys_are_those_of_course_md():
+    """The instructor's answers equal the keys, which are COURSE.md's tables written out."""
+    namespace = {"np": __import__("numpy")}
+    for cell in _cells():
+        if nbgrader_meta(cell).get("grade_id") in ("natural_and_artificial", "summary_table"):
+            exec(cell.source, namespace)
+    assert namespace["natural_and_artificial"]() == keys.CONSTRAINT_KEY
+    assert namespace["summary_table"]() == keys.SUMMARY_KEY
+    course = {  # COURSE.md section 06, as written there
+        "sliding on a flat surface": ("ż, ωx, ωy, fx, fy, μz", "ẋ, ẏ, ωz, fz, μx, μy"),
+        "peg in a hole": ("ẋ, ẏ, ωx, ωy, fz, μz", "ż, ωz, fx, fy, μx, μy"),
+        "crank rotation": ("ẋ, ż, ωx, ωy, fy, μz", "ẏ, ωz, fx, fz, μx, μy"),
+    }
+    names = {"ẋ": "vx", "ẏ": "vy", "ż": "vz", "ωx": "wx", "ωy": "wy", "ωz": "wz", "fx": "fx", "fy": "fy",
+             "fz": "fz", "μx": "mx", "μy": "my", "μz": "mz"}
+    for task, (natural, artificial) in course.items():
+        for label, components in (("natural", natural), ("artificial", artificial)):
+            for component in components.split(", "):
+                assert keys.CONSTRAINT_KEY[task][names[component]] == label, (task, component)
+
+
+def test_the_student_notebook_gives_templates_and_vocabularies_not_keys():
+    release = read(release_path(ASSIGNMENT))
+    text = "\n".join(c.source for c in release.cells)
+    assert '"crank rotation": {"vx": ..., "vy": ...' in text and '"hybrid": {"work space": ...' in text
+    assert "hyb.TASKS" in text and "hyb.COLUMNS" in text
+    assert "keys" not in text
+
+
+def test_every_number_the_notebook_states_is_the_modules():
+    """The numbers in the notebook's prose are hyb.STATED's, which tests/test_hybrid.py recomputes."""
+    prose = "\n".join(c.source for c in _cells() if c.cell_type == "markdown")
+    s = hyb.STATED
+    for phrase in (f"about **{s['motion_only_force_tilted']:.0f} N**", f"**{s['hybrid_force_tilted']:.0f} N**",
+                   f"$k_s = {s['series_stiffness']:.0f}$ N/m", f"\\approx {s['surface_rise']:.0f}$ mm",
+                   f"**{s['compliance_sink']:.0f} mm below**", f"= {s['friction_force_x']:.0f}$ N",
+                   f"about **{s['x_rms_friction']:.1f} mm**", f"RMS about\n{s['x_rms_flat']:.1f} mm",
+                   f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm"):
+        assert phrase in prose, phrase
+    depth = 1000 * hyb.F_PRESS / hyb.series_stiffness()
+    assert round(depth) == 7
+    assert f"{hyb.DEMO_TILT:g} rad" in prose and f"{hyb.DEMO_FRICTION:g}" in prose
+
+
+def test_neighbours_are_linked():
+    title = _cells()[0].source
+    assert "../05_direct_force_control/05_direct_force_control.ipynb" in title
+    assert "../07_monopod/07_monopod.ipynb" in title
+
+
+def test_no_plot_is_wider_than_the_page():
+    for cell in _cells():
+        for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", cell.source):
+            assert float(size[0]) <= 9.5 and float(size[1]) <= 6.5, (cell.id, size)
