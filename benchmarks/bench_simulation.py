@@ -1,10 +1,11 @@
 """How much the course's simulation loop costs over a bare MuJoCo loop.
 
-Both loops run the same numpy controller on the same MuJoCo model; the bare loop
-only sets `ctrl` and calls `mj_step`, the course loop also builds the state,
-measures the contact force, checks the controller's output and records
-everything. Prints, for each model, the cost ratio (course / bare) and the speed
-against real time. Run: .venv/bin/python benchmarks/bench_simulation.py
+Both loops run the same numpy controller on the same MuJoCo model (with the sensors the
+course loop reads the state from); the bare loop only sets `ctrl` and calls `mj_step`, the
+course loop also builds the state, checks the controller's output and records every step.
+The two loops take turns, five rounds, and the best time of each counts, so a machine busy
+with other work slows both alike. Prints, for each model, the cost ratio (course / bare)
+and the speed against real time. Run: .venv/bin/python benchmarks/bench_simulation.py
 """
 
 import time
@@ -37,13 +38,16 @@ def bare_loop(plant, controller, q0, steps):
         mujoco.mj_step(m, d)
 
 
-def best_of(runs, fn):
-    times = []
+def best_of(runs, *fns):
+    """The least CPU time of each function over `runs` rounds; the functions take turns
+    within a round, so a busy machine slows them alike."""
+    times = [[] for _ in fns]
     for _ in range(runs):
-        start = time.process_time()
-        fn()
-        times.append(time.process_time() - start)
-    return min(times)
+        for fn, spent in zip(fns, times):
+            start = time.process_time()
+            fn()
+            spent.append(time.process_time() - start)
+    return [min(spent) for spent in times]
 
 
 def main():
@@ -52,12 +56,12 @@ def main():
          cl.inverse_kinematics([0.58, 0.0])),
         ("monopod hopping", cl.boom_leg(), leg_controller, np.array([0.5, 0.0])),
     ]
-    print(f"{DURATION:.0f} simulated seconds at 1 kHz, best of 5 runs, CPU time")
+    print(f"{DURATION:.0f} simulated seconds at 1 kHz, best of 5 runs (bare and course loop in turns), CPU time")
     print(f"{'model':24s} {'bare MuJoCo':>12s} {'course loop':>12s} {'ratio':>7s} {'x real time':>12s}")
     for name, plant, controller, q0 in cases:
         steps = int(DURATION / plant.mj_model.opt.timestep)
-        bare = best_of(5, lambda: bare_loop(plant, controller, q0, steps))
-        course = best_of(5, lambda: cl.simulate(plant, lambda s, m: controller(s.q, s.dq), DURATION, q0=q0))
+        bare, course = best_of(5, lambda: bare_loop(plant, controller, q0, steps),
+                               lambda: cl.simulate(plant, lambda s, m: controller(s.q, s.dq), DURATION, q0=q0))
         print(f"{name:24s} {bare:11.3f}s {course:11.3f}s {course / bare:6.2f}x {DURATION / course:11.0f}x")
 
 

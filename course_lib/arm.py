@@ -20,7 +20,7 @@ from importlib import resources
 import mujoco
 import numpy as np
 
-from .robot import Plant, RobotModel, as_vector
+from .robot import ParameterError, Plant, RobotModel, as_vector, check_numbers, check_timestep
 
 ENVIRONMENTS = ("none", "wall", "table")
 GRAVITY = 9.81
@@ -55,23 +55,15 @@ class ArmParameters:
     timestep: float = 0.001
 
     def __post_init__(self):
-        if self.environment not in ENVIRONMENTS:
-            raise ValueError(f"unknown environment {self.environment!r}: choose one of {ENVIRONMENTS}")
-        for name in ("l1", "l2", "m1", "m2", "stiffness", "timestep"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name in ("joint_damping", "damping", "friction"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be zero or positive, got {value!r}")
-        for name in ("wall_x", "table_z", "table_tilt"):
-            if not math.isfinite(getattr(self, name)):
-                raise ValueError(f"{name} must be finite, got {getattr(self, name)!r}")
-        if self.timestep > 0.01:
-            raise ValueError(f"timestep {self.timestep} s is too coarse for contact; use at most 0.01 s")
+        if not isinstance(self.environment, str) or self.environment not in ENVIRONMENTS:
+            raise ParameterError(f"unknown environment {self.environment!r}: choose one of {ENVIRONMENTS}")
+        check_numbers(self, positive=dict(l1="m", l2="m", m1="kg", m2="kg", stiffness="N/m"),
+                   non_negative=dict(joint_damping="N·m·s/rad", damping="N·s/m", friction="a Coulomb coefficient"),
+                   finite=dict(wall_x="m", table_z="m", table_tilt="rad"))
+        check_timestep(self)
         if abs(self.table_tilt) > 0.5:
-            raise ValueError(f"table_tilt {self.table_tilt} rad is steeper than the course supports (|tilt| <= 0.5)")
+            raise ParameterError(f"table_tilt {self.table_tilt} rad is steeper than the course supports "
+                                 f"(|tilt| <= 0.5 rad, about 29 degrees)")
 
     def with_model_error(self, mass_scale=1.0, **overrides):
         scale = np.broadcast_to(np.asarray(mass_scale, dtype=float), (2,))
@@ -96,10 +88,28 @@ def _set(element, **attributes):
         element.set(key, " ".join(f"{v:.12g}" for v in np.atleast_1d(value)))
 
 
+def add_state_sensors(root, joints, site):
+    """Sensors of everything the simulation loop reads at each control step: every joint's
+    position (the environment's too, in MuJoCo's qpos order, for animations), the robot's
+    joint velocities and its tip's position and velocity (world frame). MuJoCo fills them
+    in C during `mj_step1`; `Plant.sensor_layout` says where. Call it on the finished tree."""
+    sensor = root.find("sensor")
+    if sensor is None:
+        sensor = ET.SubElement(root, "sensor")
+    for joint in root.find("worldbody").iter("joint"):  # document order is MuJoCo's qpos order
+        ET.SubElement(sensor, "jointpos", name=f"{joint.get('name')}_pos", joint=joint.get("name"))
+    for joint in joints:
+        ET.SubElement(sensor, "jointvel", name=f"{joint}_vel", joint=joint)
+    ET.SubElement(sensor, "framepos", name="tip_pos", objtype="site", objname=site)
+    ET.SubElement(sensor, "framelinvel", name="tip_vel", objtype="site", objname=site)
+
+
 def add_contact_sensor(root, robot_geom, environment_body):
     """A sensor of the net contact force between the robot's geom and the environment,
     world frame; MuJoCo reports it as the force on the environment."""
-    sensor = ET.SubElement(root, "sensor")
+    sensor = root.find("sensor")
+    if sensor is None:
+        sensor = ET.SubElement(root, "sensor")
     ET.SubElement(sensor, "contact", name="contact_force", geom1=robot_geom, subtree2=environment_body,
                   data="found force", reduce="netforce", num="1")
 
@@ -129,6 +139,7 @@ def arm_xml(p: ArmParameters) -> str:
             _set(geom, friction=[p.friction, 0.005, 0.0001])
             geom.set("condim", "3" if p.friction > 0 else "1")
         add_contact_sensor(root, "tip", env)
+    add_state_sensors(root, ["q1", "q2"], "tip")
     _set(bodies["wall"], pos=[p.wall_x, 0, 0])
     _set(bodies["table"], pos=[0, 0, p.table_z], euler=[0, -p.table_tilt, 0])
     return ET.tostring(root, encoding="unicode")
@@ -140,21 +151,113 @@ def _arm_model(p: ArmParameters) -> RobotModel:
     return RobotModel(mujoco.MjModel.from_xml_string(arm_xml(p)), site="tip", task_axes=[0, 2], params=p)
 
 
+BASE_RADIUS = 0.04   # m, the base cylinder of models/planar_arm.xml
+PLATE = 0.02         # m, thickness of the wall's and the table's plate
+START_TOLERANCE = 1e-4  # m: a start this far into a surface counts as resting on it
+
+
+def _surface(p: ArmParameters):
+    """(signed distance function of a point [x, z] in front of the surface, name, description)."""
+    if p.environment == "wall":
+        return (lambda point: p.wall_x - point[0]), "wall", f"the wall's face at x = wall_x = {p.wall_x:g} m"
+    s, c = math.sin(p.table_tilt), math.cos(p.table_tilt)
+    where = f"the table top at z = table_z = {p.table_z:g} m" + (
+        f" (tilted by table_tilt = {p.table_tilt:g} rad)" if p.table_tilt else "")
+    return (lambda point: -s * point[0] + c * (point[1] - p.table_z)), "table", where
+
+
+def _check_placement(p: ArmParameters, tip_radius):
+    """The wall or table must face the arm's base from in front and be within the tip's reach."""
+    if p.environment == "none":
+        return
+    distance, env, where = _surface(p)
+    base, reach = distance(np.zeros(2)), p.l1 + p.l2 + tip_radius
+    if BASE_RADIUS < base <= reach:
+        return
+    name = "wall_x" if env == "wall" else "table_z"
+    if env == "wall":
+        works = f"between {BASE_RADIUS:g} and {reach:g} m"
+    else:
+        c = math.cos(p.table_tilt)
+        works = f"between {-reach / c:.3g} and {-BASE_RADIUS / c:.3g} m"
+    behind = "behind the wall" if env == "wall" else "under the table"
+    problem = (f"cuts through the arm's base (x = z = 0, radius {BASE_RADIUS:g} m)" if abs(base) <= BASE_RADIUS
+               else f"puts the arm's base {behind}" if base < 0
+               else f"is out of the tip's reach ({base:.3g} m from the base, the tip reaches {reach:g} m)")
+    front = "in front of" if env == "wall" else "below"
+    raise ParameterError(f"{name} = {getattr(p, name):g} m {problem}: {where}. Put the {env} {front} "
+                         f"the base and within reach, {name} {works} (or use environment='none' for "
+                         f"free motion)")
+
+
+def _start_check(p: ArmParameters, tip_radius):
+    """A start pose whose tip (its ball included) or elbow is inside or behind the wall or table."""
+    if p.environment == "none":
+        return None
+    distance, env, where = _surface(p)
+    name = "wall_x" if env == "wall" else "table_z"
+
+    def check(q, given):
+        q1, q2 = q
+        elbow = np.array([p.l1 * math.cos(q1), p.l1 * math.sin(q1)])
+        tip = elbow + p.l2 * np.array([math.cos(q1 + q2), math.sin(q1 + q2)])
+        depth, elbow_depth = tip_radius - distance(tip), -distance(elbow)
+        if depth <= START_TOLERANCE and elbow_depth <= START_TOLERANCE:
+            return
+        pose = (f"q0 = {np.round(q, 4).tolist()}" if given else
+                f"the arm's home pose q = {np.round(q, 4).tolist()} (simulate's start without q0)")
+        front, behind = ("in front of", "behind") if env == "wall" else ("above", "below")
+        if depth > START_TOLERANCE:
+            what = (f"puts the tip at [{tip[0]:.3f}, {tip[1]:.3f}] m, its {tip_radius * 100:g} cm ball "
+                    + (f"{depth * 100:.1f} cm into" if depth <= 2 * tip_radius + PLATE else behind)
+                    + f" {where}")
+        else:
+            what = (f"puts the elbow at [{elbow[0]:.3f}, {elbow[1]:.3f}] m, {elbow_depth * 100:.1f} cm "
+                    f"{behind} {where}")
+        fix = (f"start with the whole arm {front} it, e.g. q0 = plant.inverse_kinematics(x) for a tip "
+               f"position x at least {tip_radius * 100:g} cm {front} the surface" if given else
+               f"give simulate a q0 {front} it, or move the {env} ({name})")
+        raise ParameterError(f"{pose} {what}: MuJoCo would push it out with a huge force at t = 0. "
+                             f"Instead {fix}.")
+    return check
+
+
+def _home(p: ArmParameters, tip_radius):
+    """Elbow bent, tip level with the base at 45° joint angles: below the tip, or above it on a
+    table; in front of a wall that the 45° pose would reach through, 5 cm from its face."""
+    if p.environment == "table":
+        return [np.pi / 4, -np.pi / 2]
+    home = np.array([-np.pi / 4, np.pi / 2])
+    if p.environment == "wall" and forward_kinematics(home, p.l1, p.l2)[0] + tip_radius > p.wall_x:
+        try:
+            home = inverse_kinematics([p.wall_x - tip_radius - 0.05, 0.0], p.l1, p.l2, elbow="down")
+        except ParameterError:
+            pass  # no level pose in front of this wall: simulate will ask for a q0
+    return home
+
+
 def planar_arm(**parameters) -> Plant:
     """The true 2-link arm in its environment, e.g. `planar_arm(environment="wall", wall_x=0.6)`.
 
-    Keyword arguments are the fields of `ArmParameters`; an unknown one is refused.
+    Keyword arguments are the fields of `ArmParameters`; an unknown one is refused, and so is a
+    wall or table that cuts through the base or lies out of reach. The home pose (simulate's
+    start without `q0`) has the elbow bent and the tip level with the base, the elbow below
+    the tip (above it on a table), and the tip 5 cm in front of a wall it would otherwise cross.
     """
     known = {f.name for f in dataclasses.fields(ArmParameters)}
     unknown = sorted(set(parameters) - known)
     if unknown:
-        raise ValueError(f"unknown arm parameter(s) {unknown}; the arm knows {sorted(known)}")
+        raise ParameterError(f"unknown arm parameter(s) {unknown}; the arm knows {sorted(known)}")
     p = ArmParameters(**parameters)
+    mj_model = mujoco.MjModel.from_xml_string(arm_xml(p))
+    tip_radius = float(mj_model.geom("tip").size[0])
+    _check_placement(p, tip_radius)
     env_bodies = [] if p.environment == "none" else [p.environment]
-    return Plant("planar arm", mujoco.MjModel.from_xml_string(arm_xml(p)), p,
+    home = _home(p, tip_radius)
+    return Plant("planar arm", mj_model, p,
                  site="tip", task_axes=[0, 2], robot_joints=["q1", "q2"], tip_geom="tip",
                  environment_bodies=env_bodies, build_model=_arm_model, max_speed=60.0,
-                 home=[-np.pi / 4, np.pi / 2])  # elbow bent, tip level with the base
+                 home=home, check_start=_start_check(p, tip_radius))
 
 
 # -- the lesson's equations, written out ---------------------------------------------
@@ -201,10 +304,11 @@ def inverse_kinematics(x, l1=0.5, l2=0.5, elbow="up"):
     r2 = px * px + pz * pz
     c2 = (r2 - l1 * l1 - l2 * l2) / (2 * l1 * l2)
     if not -1.0 <= c2 <= 1.0:
-        raise ValueError(f"the point [{px:g}, {pz:g}] is out of reach: the tip reaches between "
-                         f"{abs(l1 - l2):.3f} m and {l1 + l2:.3f} m from the base, this is {math.sqrt(r2):.3f} m")
+        raise ParameterError(f"x = [{px:g}, {pz:g}] is out of reach: the tip reaches points between "
+                             f"{abs(l1 - l2):.3f} m and {l1 + l2:.3f} m from the base (l1 = {l1:g} m, "
+                             f"l2 = {l2:g} m), this one is {math.sqrt(r2):.3f} m away")
     if elbow not in ("up", "down"):
-        raise ValueError(f"elbow must be 'up' or 'down', got {elbow!r}")
+        raise ParameterError(f"elbow must be 'up' or 'down', got {elbow!r}")
     q2 = math.acos(c2) * (-1.0 if elbow == "up" else 1.0)
     q1 = math.atan2(pz, px) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
     return np.array([q1, q2])

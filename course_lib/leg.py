@@ -7,25 +7,27 @@ the hip up. Task space is the foot's height `[z]`; the measured contact force is
 the force on the ground, world frame, so pressing down gives `F[0] < 0`; the
 state also carries `ground_force = -F[0]`, positive while the foot pushes.
 
-Why these numbers: with the lesson's virtual spring `k = 120 N/m` the 1.1 kg
-monopod sags about 9 cm of its 20 cm travel when standing, so a thrust of a few
-centimetres gives visible hops; `b = 5 N·s/m` makes that spring-mass system
-under-damped (damping ratio ≈ 0.22), and `f_d = 6 N` is within reach of the
-clamped leg (the free leg's steady ground force must equal its weight, 10.8 N).
+Why these numbers: standing, the leg's spring carries the 1 kg hip (the 0.1 kg foot
+rests on the ground), so with the lesson's virtual spring `k = 120 N/m` the monopod
+sags hip_mass g / k ≈ 8.2 cm of its 20 cm travel, and a thrust of a few centimetres
+gives visible hops; `b = 5 N·s/m` makes that spring and the hip's mass under-damped
+(damping ratio b / (2 √(k hip_mass)) ≈ 0.23), and `f_d = 6 N` is within reach of the
+clamped leg (the free leg's steady ground force must equal its whole weight, 10.8 N).
+(tests/test_leg.py computes these numbers from `LegParameters` and checks the sag in MuJoCo.)
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import xml.etree.ElementTree as ET
 from importlib import resources
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
 
-from .arm import _set, add_contact_sensor
-from .robot import Plant, RobotModel
+from .arm import START_TOLERANCE, _set, add_contact_sensor, add_state_sensors
+from .robot import ParameterError, Plant, RobotModel, check_numbers, check_timestep
 
 HIP_MODES = ("free", "clamped")
 
@@ -56,21 +58,15 @@ class LegParameters:
     timestep: float = 0.001
 
     def __post_init__(self):
-        if self.hip not in HIP_MODES:
-            raise ValueError(f"unknown hip mode {self.hip!r}: choose one of {HIP_MODES}")
-        for name in ("hip_mass", "foot_mass", "rest_length", "travel", "foot_radius",
-                     "ground_stiffness", "timestep", "hip_height"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"{name} must be a positive number, got {value!r}")
-        for name in ("leg_damping", "ground_damping"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"{name} must be zero or positive, got {value!r}")
+        if not isinstance(self.hip, str) or self.hip not in HIP_MODES:
+            raise ParameterError(f"unknown hip mode {self.hip!r}: choose one of {HIP_MODES}")
+        check_numbers(self, positive=dict(hip_mass="kg", foot_mass="kg", rest_length="m", travel="m",
+                                          foot_radius="m", ground_stiffness="N/m", hip_height="m"),
+                      non_negative=dict(leg_damping="N·s/m", ground_damping="N·s/m"))
         if self.travel >= self.rest_length:
-            raise ValueError(f"travel ({self.travel} m) must be shorter than rest_length ({self.rest_length} m)")
-        if self.timestep > 0.01:
-            raise ValueError(f"timestep {self.timestep} s is too coarse for contact; use at most 0.01 s")
+            raise ParameterError(f"travel ({self.travel} m) must be shorter than rest_length "
+                                 f"({self.rest_length} m): the leg cannot fold through its hip")
+        check_timestep(self)
 
     @property
     def touchdown_height(self):
@@ -116,6 +112,7 @@ def leg_xml(p: LegParameters, with_ground=True) -> str:
         add_contact_sensor(root, "foot", "ground")
     else:
         root.find("worldbody").remove(ground)
+    add_state_sensors(root, ["boom", "leg"] if p.hip == "free" else ["leg"], "foot")
     return ET.tostring(root, encoding="unicode")
 
 
@@ -124,13 +121,44 @@ def _leg_model(p: LegParameters) -> RobotModel:
     return RobotModel(mujoco.MjModel.from_xml_string(xml), site="foot", task_axes=[2], params=p)
 
 
-def _leg_extras(p: LegParameters):
-    def extras(state):
-        state.leg_length = state.q[-1]
-        state.leg_velocity = state.dq[-1]
-        state.hip_height = state.q[0] if p.hip == "free" else p.hip_height
-        state.ground_force = -state.F[0]
-    return extras
+def _leg_state_type(p: LegParameters):
+    """The class of the leg's state: `q`, `dq`, `F`, ... and the lesson's names, read from them."""
+    clamped_height = p.hip_height
+
+    class LegState(SimpleNamespace):
+        leg_length = property(lambda self: self.q[-1], doc="the leg's extension from rest, m")
+        leg_velocity = property(lambda self: self.dq[-1], doc="d leg_length / dt, m/s")
+        hip_height = property((lambda self: self.q[0]) if p.hip == "free" else (lambda self: clamped_height),
+                              doc="the hip's height above the ground's surface, m")
+        ground_force = property(lambda self: -self.F[0], doc="force the foot pushes the ground with, N")
+
+        def __repr__(self):
+            derived = ", ".join(f"{name}={getattr(self, name)!r}"
+                                for name in ("leg_length", "leg_velocity", "hip_height", "ground_force"))
+            return f"{super().__repr__()[:-1]}, {derived})"
+    return LegState
+
+
+def _start_check(p: LegParameters):
+    """A start with the leg beyond its travel, or the foot inside the ground."""
+    def check(q, given):
+        leg_length = q[-1]
+        hip = q[0] if p.hip == "free" else p.hip_height
+        pose = f"q0 = {np.round(q, 4).tolist()}" if given else f"the leg's home pose q = {np.round(q, 4).tolist()}"
+        if abs(leg_length) > p.travel + START_TOLERANCE:
+            raise ParameterError(f"{pose} sets leg_length = {leg_length:g} m, beyond the leg's travel of "
+                                 f"±{p.travel:g} m: start with -{p.travel:g} <= leg_length <= {p.travel:g}")
+        depth = p.rest_length + leg_length + p.foot_radius - hip
+        if depth > START_TOLERANCE:
+            fix = (f"start with hip_height >= leg_length + {p.touchdown_height:g} m, e.g. q0 = "
+                   f"[{p.touchdown_height + leg_length + 0.05:.3g}, {leg_length:g}]" if p.hip == "free" else
+                   f"start with leg_length <= {hip - p.touchdown_height:.3g} m, "
+                   f"e.g. q0 = [{hip - p.touchdown_height:.3g}]")
+            raise ParameterError(f"{pose} puts the foot's bottom at z = {-depth:.3f} m, "
+                                 f"{depth * 100:.1f} cm into the ground (its surface is at z = 0, "
+                                 f"hip_height = {hip:g} m): MuJoCo would push it out with a huge force at "
+                                 f"t = 0. Instead {fix}.")
+    return check
 
 
 def boom_leg(**parameters) -> Plant:
@@ -143,11 +171,18 @@ def boom_leg(**parameters) -> Plant:
     known = {f.name for f in dataclasses.fields(LegParameters)}
     unknown = sorted(set(parameters) - known)
     if unknown:
-        raise ValueError(f"unknown leg parameter(s) {unknown}; the leg knows {sorted(known)}")
+        raise ParameterError(f"unknown leg parameter(s) {unknown}; the leg knows {sorted(known)}")
     p = LegParameters(**parameters)
+    if p.hip == "clamped" and not (p.touchdown_height - p.travel <= p.hip_height <= p.touchdown_height + p.travel):
+        raise ParameterError(
+            f"hip_height = {p.hip_height:g} m puts the clamped hip where the foot "
+            + ("is in the ground even with the leg fully retracted" if p.hip_height < p.touchdown_height - p.travel
+               else "can never reach the ground") + f" (rest_length {p.rest_length:g} m ± travel {p.travel:g} m, "
+            f"foot radius {p.foot_radius:g} m): use hip_height between {p.touchdown_height - p.travel:.3g} and "
+            f"{p.touchdown_height + p.travel:.3g} m (the default {LegParameters.hip_height} m touches at rest length)")
     joints = ["boom", "leg"] if p.hip == "free" else ["leg"]
     home = [p.touchdown_height + 0.1, 0.0] if p.hip == "free" else [0.0]
     return Plant("boom leg", mujoco.MjModel.from_xml_string(leg_xml(p)), p,
                  site="foot", task_axes=[2], robot_joints=joints, tip_geom="foot",
                  environment_bodies=["ground"], build_model=_leg_model, max_speed=30.0,
-                 extras=_leg_extras(p), home=home)
+                 home=home, state_type=_leg_state_type(p), check_start=_start_check(p))

@@ -108,3 +108,43 @@ def test_impossible_leg_parameters(kwargs, message):
 def test_leg_controller_returns_one_force():
     with pytest.raises(cl.ControllerError, match=r"expected shape \(1,\)"):
         cl.simulate(cl.boom_leg(), lambda s, m: [0.0, 0.0], 0.01)
+
+
+def test_docstring_numbers_are_computed_from_the_parameters():
+    """leg.py's docstring: k = 120 N/m sags the standing monopod hip_mass g / k (the spring
+    carries the hip; the foot rests on the ground) and b = 5 N·s/m gives ζ = b / (2 √(k hip_mass))."""
+    import re
+    from course_lib import leg as leg_module
+    p, k, b = cl.LegParameters(), 120.0, 5.0
+    text = " ".join(leg_module.__doc__.split())
+    sag = p.hip_mass * G / k
+    zeta = b / (2.0 * np.sqrt(k * p.hip_mass))
+    assert f"≈ {sag * 100:.1f} cm of its {p.travel * 100:.0f} cm travel" in text
+    assert f"≈ {zeta:.2f})" in text
+    assert re.search(rf"whole weight, {p.total_mass * G:.1f} N", text)
+    # and MuJoCo agrees on the sag: standing, the leg settles at -hip_mass g / k
+    leg = cl.boom_leg()
+    traj = cl.simulate(leg, lambda s, m: [-k * s.leg_length - b * s.leg_velocity], 4.0,
+                       q0=[leg.params.touchdown_height, 0.0])
+    assert -traj.q[-1, 1] == pytest.approx(sag, rel=0.01)
+    assert round(-traj.q[-1, 1] * 100, 1) == round(sag * 100, 1)
+
+
+def test_damping_ratio_shows_in_the_simulated_bounce():
+    """The standing leg's bounce decays like a spring-mass-damper of the hip's mass with ζ from the docstring."""
+    k, b = 120.0, 5.0
+    leg = cl.boom_leg()
+    p = leg.params
+    traj = cl.simulate(leg, lambda s, m: [-k * s.leg_length - b * s.leg_velocity], 2.0,
+                       q0=[p.touchdown_height - 0.04, -0.04])
+    x = traj.q[:, 1] + p.hip_mass * G / k  # deviation from the sag
+    peaks = [i for i in range(1, len(x) - 1) if x[i - 1] < x[i] >= x[i + 1] and x[i] > 1e-4]
+    decrement = np.log(x[peaks[0]] / x[peaks[1]])
+    zeta = decrement / np.sqrt(4 * np.pi ** 2 + decrement ** 2)
+    assert zeta == pytest.approx(b / (2 * np.sqrt(k * p.hip_mass)), rel=0.1)
+
+
+def test_leg_state_repr_shows_the_lessons_names():
+    seen = []
+    cl.simulate(cl.boom_leg(), lambda s, m: seen.append(repr(s)) or [0.0], 0.002, q0=[0.6, 0.05])
+    assert "leg_length=" in seen[0] and "hip_height=" in seen[0] and "ground_force=" in seen[0]

@@ -20,7 +20,7 @@ def test_records_one_row_per_control_step(wall):
     assert traj.t.shape == (250,) and traj.q.shape == (250, 2) and traj.F.shape == (250, 2)
     assert traj.tau.shape == (250, 2) and traj.x.shape == (250, 2) and traj.qpos.shape[1] == wall.mj_model.nq
     assert traj.t[1] == pytest.approx(1 / 500)
-    np.testing.assert_allclose(traj.q[-1], wall.home, atol=1e-3), "gravity compensation holds the arm still"
+    np.testing.assert_allclose(traj.q[-1], wall.home, atol=1e-3, err_msg="gravity compensation holds the arm still")
     np.testing.assert_allclose(traj.x[-1], cl.forward_kinematics(traj.q[-1]), atol=1e-9)
 
 
@@ -117,3 +117,60 @@ def test_unstable_gains_stop_with_advice(wall):
 def test_bad_simulation_arguments(wall, kwargs, message):
     with pytest.raises(ValueError, match=message):
         cl.simulate(wall, gravity_only, **kwargs)
+
+
+def test_the_largest_allowed_time_step_keeps_a_wall_press_steady():
+    """At the largest physics step the course allows (2 ms), a 10 N press on the wall reads a
+    steady 10 N; at 5 ms (refused) it read 10 N ± 2.7 N and lost contact 4 % of the time."""
+    from course_lib.robot import MAX_TIMESTEP
+    plant = cl.planar_arm(environment="wall", wall_x=0.6, timestep=MAX_TIMESTEP)
+    F_d = np.array([10.0, 0.0])
+    press = lambda s, m: m.gravity_torques(s.q) + m.jacobian(s.q).T @ F_d  # noqa: E731
+    traj = cl.simulate(plant, press, 3.0, q0=plant.inverse_kinematics([0.58, 0.0]), control_rate=1 / MAX_TIMESTEP)
+    settled = traj.t >= 1.0
+    F = traj.F[settled, 0]
+    assert F.mean() == pytest.approx(10.0, rel=0.01)
+    assert F.std() < 0.02 * F.mean(), f"the force chatters: {F.mean():.3f} ± {F.std():.3f} N"
+    assert traj.in_contact[settled].all()
+    with pytest.raises(ValueError, match="too coarse for contact"):
+        cl.planar_arm(environment="wall", timestep=2.5 * MAX_TIMESTEP)
+
+
+def test_the_controller_sees_what_is_recorded_and_it_is_mujocos_state(wall):
+    """The state comes from MuJoCo's sensors: q, dq are the joints, x the tip (forward kinematics),
+    dx = J dq, F the contact force of the last physics step; the record holds the same values."""
+    seen = []
+
+    def press(state, model):
+        seen.append((state.q.copy(), state.dq.copy(), state.x.copy(), state.dx.copy(), state.F.copy(),
+                     state.in_contact, model.jacobian(state.q) @ state.dq))
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ np.array([12.0, -2.0])
+    traj = cl.simulate(wall, press, 0.4, q0=wall.inverse_kinematics([0.55, 0.05]))
+    for name, column in zip(("q", "dq", "x", "dx", "F", "in_contact"), range(6)):
+        np.testing.assert_array_equal(np.array([row[column] for row in seen]), getattr(traj, name), err_msg=name)
+    np.testing.assert_allclose(traj.dx, np.array([row[6] for row in seen]), atol=1e-12, err_msg="dx = J dq")
+    np.testing.assert_allclose(traj.x, [cl.forward_kinematics(q) for q in traj.q], atol=1e-12)
+    np.testing.assert_array_equal(traj.q, traj.qpos[:, wall.qpos_index])
+    assert traj.in_contact.any() and np.abs(traj.F).max() > 5.0, "the run touches the wall"
+    assert type(seen[-1][5]) is bool
+
+
+def test_a_controller_may_change_its_state_without_changing_the_record(wall):
+    def scribble(state, model):
+        tau = model.gravity_torques(state.q)
+        state.q += 1.0
+        state.F *= 0.0
+        return tau
+    traj = cl.simulate(wall, scribble, 0.05)
+    np.testing.assert_allclose(traj.q, np.tile(wall.home, (50, 1)), atol=1e-6)
+
+
+def test_no_call_is_mistaken_for_an_assertion_with_a_message():
+    """`np.testing.assert_allclose(a, b), "msg"` builds a tuple: the message never shows."""
+    import ast
+    from pathlib import Path
+    here = Path(__file__).parent
+    for name in ("test_sim.py", "test_arm.py", "test_leg.py", "test_bad_input.py"):
+        for node in ast.walk(ast.parse((here / name).read_text())):
+            if isinstance(node, ast.Expr) and isinstance(node.value, ast.Tuple) and node.value.elts:
+                assert not isinstance(node.value.elts[0], ast.Call), f"{name}:{node.lineno} builds a tuple"
