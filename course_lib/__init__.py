@@ -6,14 +6,16 @@
     cl.plot_contact_force(traj)
 
 Modules: `arm` and `leg` (the two MuJoCo models and their equations), `robot`
-(model access named like the lesson), `sim` (the simulation loop), `plotting`,
-`animation`.
+(model access named like the lesson), `sim` (the simulation loop), `laws` (the
+lesson's control laws, one function per equation), `plotting`, `animation`,
+`widgets`, `checks` (the grading checks); one module per assignment (`interaction`,
+`force_feedback`, `impedance`, `admittance`, `direct_force`, `hybrid`, `monopod`).
 """
 
 from .arm import ArmParameters, planar_arm, planar_jacobian, planar_mass_matrix, planar_gravity_torques
 from .arm import forward_kinematics, inverse_kinematics
 from .leg import LegParameters, boom_leg
-from .robot import Plant, RobotModel
+from .robot import ParameterError, ParameterTypeError, Plant, RobotModel
 from .sim import ControllerError, SimulationError, Trajectory, UnstableSimulationError, simulate
 
 __all__ = [
@@ -21,7 +23,7 @@ __all__ = [
     "planar_arm", "boom_leg", "simulate",
     "planar_jacobian", "planar_mass_matrix", "planar_gravity_torques",
     "forward_kinematics", "inverse_kinematics",
-    "SimulationError", "ControllerError", "UnstableSimulationError",
+    "SimulationError", "ControllerError", "UnstableSimulationError", "ParameterError", "ParameterTypeError",
 ]
 
 from .plotting import plot_contact_force, plot_hopping, plot_trajectory  # noqa: E402
