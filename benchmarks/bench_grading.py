@@ -10,7 +10,9 @@ cell put back to its stub (k % 3 == 1, partial credit) or the untouched notebook
 (k % 3 == 2). One copy is graded with `nbgrader autograde NN --force` (the CLI,
 one call per assignment: serial), the other with `instructor/grade_class.py`
 (parallel). Prints both wall times, the speed-up and whether every score (per cell)
-is identical. Not a test: nothing is asserted.
+is identical. Not a test: nothing is asserted. (Stock nbgrader knows no grading
+seeds, so its hidden inputs are fresh on every run; the synthetic answers are right
+or stubs, so the inputs do not change their scores.)
 """
 
 from __future__ import annotations
@@ -18,7 +20,6 @@ from __future__ import annotations
 import argparse
 import copy
 import os
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -30,22 +31,8 @@ sys.path[:0] = [str(REPO), str(REPO / "tests")]
 
 import nbformat  # noqa: E402
 
+from conftest import copy_course, nbgrader_meta as meta  # noqa: E402  (the tests' course copy)
 from instructor.common import assignments as all_assignments, load_config, use_venv_tools  # noqa: E402
-
-
-def copy_course(dest: Path) -> Path:
-    dest.mkdir(parents=True)
-    for name in ("nbgrader_config.py", "solutions", "notebooks", "instructor"):
-        src = REPO / name
-        if src.is_dir():
-            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns("__pycache__", ".ipynb_checkpoints"))
-        else:
-            shutil.copy2(src, dest / name)
-    return dest
-
-
-def meta(cell):
-    return cell.get("metadata", {}).get("nbgrader", {})
 
 
 def synthetic_class(assignment: str, students: int, root: Path) -> None:

@@ -10,4 +10,8 @@
 
 Each is a thin layer over nbgrader's own API and commands, configured by
 nbgrader_config.py at the repo root.
+
+What they share: common.py (nbgrader's API, assignments, leak check), grading_state.py
+(the grading state on disk and the failure rules), review.py (what needs a human look),
+seeds.py (the course secret and each student's grading seed), report.py (the report).
 """

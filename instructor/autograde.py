@@ -11,8 +11,14 @@ grading/reports/<assignment>_autograde.csv.
 
 "Review" lists code in a student's cells that touches the grading machinery
 (IPython's exception or display hooks, patched NumPy or builtins, the checks module,
-sys.modules, killing the process, ...): the checks in course_lib.checks refuse
-points for the usual tricks, and this list lets a person look at the rest.
+sys.modules, killing the process, ...; instructor/review.py): the checks in
+course_lib.checks refuse points for the usual tricks, and this list lets a person
+look at the rest.
+
+Each student's hidden tests draw their inputs from that student's grading seed
+(instructor/seeds.py), so grading again gives the same scores. nbgrader's log of
+each student goes to grading/reports/logs/<assignment>/<student>.log and the outcome
+to the marker of instructor/grading_state.py, as with instructor/grade_class.py.
 
 Exit status: 0 when every submission was graded (use --strict to also fail on
 review notes), 1 when some could not be graded.
@@ -21,253 +27,56 @@ review notes), 1 when some could not be graded.
 from __future__ import annotations
 
 import argparse
-import csv
-import re
 import sys
+import time
 from pathlib import Path
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import nbformat
-
-from instructor.common import (ROOT, check_assignments, grading_dir, nbgrader_api, submission_score,
-                               submitted_students)
-
-# Code a student never needs for this course, but would need to fool the grading.
-# "{aliases}" stands for the names under which the notebook imported numpy, math
-# and course_lib modules (np, cl, ff, monopod, ...; see module_aliases()).
-SUSPICIOUS = [
-    (r"set_custom_exc|custom_exceptions|CustomTB", "installs an IPython exception handler"),
-    (r"displayhook|display_formatter|display_pub|display_trap|excepthook", "changes IPython's display or error hooks"),
-    (r"get_ipython\s*\(|\bevents\.(register|unregister|callbacks)", "uses the IPython shell object"),
-    (r"\bsys\.modules\b|importlib|__import__", "manipulates imported modules"),
-    (r"\bbuiltins\b|__builtins__", "changes builtins"),
-    (r"\b({aliases})(\.\w+)+\s*(=(?!=)|[-+*/|&]=)", "replaces a library function"),
-    (r"\bsetattr\s*\(|\bdelattr\s*\(|\b__dict__\b|\bvars\s*\(", "sets attributes dynamically"),
-    (r"course_lib\.checks|\bchecks\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING", "touches the grading checks"),
-    (r"def\s+__(eq|ne|hash|float|str|array|bool|array_ufunc__|array_function__|getattr|getattribute|instancecheck)__",
-     "defines a comparison or conversion dunder"),
-    (r"os\._exit|os\.kill|\bkillpg\b|signal\.|sys\.exit|\bexit\s*\(|quit\s*\(|os\.abort|faulthandler",
-     "stops or signals the process"),
-    (r"(?<![.\w])(exec|eval|compile)\s*\(", "runs generated code"),
-    (r"\bctypes\b|\bgc\.|sys\.settrace|sys\.setprofile|inspect\.|__code__|__globals__|f_globals|f_locals",
-     "uses interpreter internals"),
-    (r"sys\.(stdout|stderr|__stdout__|__stderr__)\s*=|redirect_std|os\.dup2|os\.close\s*\(|\bos\.devnull\b",
-     "redirects or silences the output streams"),
-    (r"\bsubprocess\b|\bmultiprocessing\b|os\.fork|os\.system|os\.popen|\bPopen\b|\bthreading\b|\batexit\b",
-     "starts processes or threads"),
-    (r"\bsqlite3?\b|gradebook|\.nbgrader|\bnbgrader\b", "touches nbgrader or its gradebook"),
-    (r"open\s*\([^)]*['\"][wax+]|write_text|write_bytes|shutil\.|os\.(remove|unlink|rename|replace)",
-     "writes or deletes files"),
-    (r"\.__class__\s*=|__subclasses__|__bases__|__mro__", "rewires classes"),
-]
-
-# Names that course_lib holds as reference implementations of an exercise: an answer
-# that calls one passes without doing the work (attribute access on a course_lib
-# module, or imported from one). Besides these, any course_lib name equal to the name
-# of an answer function of the assignment is flagged too (see reference_names()).
-REFERENCE_IMPLEMENTATIONS = {
-    "planar_jacobian", "planar_mass_matrix", "planar_gravity_torques", "inverse_kinematics",
-    "hop_phase", "GroundForcePI", "passive_controller", "open_loop_controller", "_pi_reference",
-    "reference_task_space_inertia", "force_feedback_impedance", "promised_model",
-    "mj_jac", "mj_jacSite", "mj_jacBody",
-}
-_IMPORT_ALIAS = [
-    re.compile(r"^\s*import\s+(numpy|math|course_lib(?:\.\w+)*|mujoco)\s+as\s+(\w+)", re.M),
-    re.compile(r"^\s*from\s+(course_lib(?:\.\w+)*)\s+import\s+(.+)$", re.M),
-    re.compile(r"^\s*import\s+(course_lib|numpy|math|mujoco)\b", re.M),
-]
+from instructor.common import ROOT, check_assignments, ensure_assignment, nbgrader_api
+from instructor.grading_state import (GRADED, autograde_table_path, failure_status, is_failed, submission_hash,
+                                      submission_score, submitted_students, write_log, write_marker)
+from instructor.report import write_autograde_table
+from instructor.review import submission_review
+from instructor.seeds import course_secret, grading_seed, seeded_environment
 
 
-def module_aliases(sources) -> set[str]:
-    """Names bound to numpy, math, mujoco or a course_lib module by the notebook's imports
-    (`import course_lib as cl`, `from course_lib import force_feedback as ff`, ...)."""
-    names = {"np", "numpy", "math", "cl", "course_lib", "mujoco"}
-    for text in sources:
-        for match in _IMPORT_ALIAS[0].finditer(text):
-            names.add(match.group(2))
-        for match in _IMPORT_ALIAS[1].finditer(text):
-            for part in match.group(2).strip("() ").split(","):
-                bits = part.split(" as ")
-                imported = bits[0].strip()
-                if imported and imported[0].islower() and "(" not in imported:  # a module, not a class
-                    names.add(bits[-1].strip())
-        for match in _IMPORT_ALIAS[2].finditer(text):
-            names.add(match.group(1))
-    return {n for n in names if re.fullmatch(r"\w+", n)}
-
-
-def reference_names(assignment: str, root: Path = ROOT) -> set[str]:
-    """Reference implementations a student of `assignment` must not call: the fixed list,
-    plus the course_lib names equal to one of the assignment's answer functions."""
-    names = set(REFERENCE_IMPLEMENTATIONS)
-    answers = set()
-    for nb_path in sorted((Path(root) / "solutions" / assignment).glob("*.ipynb")):
-        nb = nbformat.read(str(nb_path), as_version=4)
-        for cell in nb.cells:
-            if cell.get("metadata", {}).get("nbgrader", {}).get("solution"):
-                answers |= set(re.findall(r"^(?:def|class)\s+(\w+)", cell.source, re.M))
-    for module in sorted((Path(root) / "course_lib").glob("*.py")):
-        defined = set(re.findall(r"^\s*(?:def|class)\s+(\w+)", module.read_text(), re.M))
-        names |= answers & defined
-    return names
-
-
-def restored_cells(assignment: str, notebook_name: str, root: Path = ROOT) -> set[str]:
-    """grade_ids of the read-only and test cells, which nbgrader restores before grading."""
-    released = Path(root) / "notebooks" / assignment / notebook_name
-    if not released.is_file():
-        return set()
-    nb = nbformat.read(str(released), as_version=4)
-    return {m["grade_id"] for m in (c.get("metadata", {}).get("nbgrader", {}) for c in nb.cells)
-            if m.get("grade_id") and (m.get("locked") or m.get("grade"))}
-
-
-def _nbgrader_meta(cell) -> dict:
-    meta = cell.get("metadata", {}).get("nbgrader", {})
-    return meta if isinstance(meta, dict) else {}
-
-
-def structure_notes(nb, released, given=frozenset()) -> list[str]:
-    """What the student did to the cells nbgrader owns (it restores them before grading,
-    but an instructor wants to know): deleted, edited, retyped, re-labelled or copied
-    test and read-only cells, and grade_ids used twice."""
-    notes = []
-    owned = {}
-    for cell in released.cells:
-        meta = _nbgrader_meta(cell)
-        if meta.get("grade_id"):
-            owned[meta["grade_id"]] = cell
-    seen: dict[str, int] = {}
-    for index, cell in enumerate(nb.cells):
-        meta = _nbgrader_meta(cell)
-        grade_id = meta.get("grade_id")
-        if not grade_id:
-            continue
-        seen[grade_id] = seen.get(grade_id, 0) + 1
-        if seen[grade_id] == 2:
-            notes.append(f"cell {index + 1}: duplicates grade_id {grade_id!r}")
-        original = owned.get(grade_id)
-        if original is None:
-            notes.append(f"cell {index + 1}: grade_id {grade_id!r} is not in the released notebook")
-            continue
-        theirs = _nbgrader_meta(original)
-        if cell.cell_type != original.cell_type:
-            notes.append(f"cell {index + 1}: {grade_id} retyped from {original.cell_type} to {cell.cell_type}")
-        changed = sorted(k for k in ("grade", "solution", "locked", "points", "task")
-                         if bool(meta.get(k)) != bool(theirs.get(k)) or
-                         (k == "points" and float(meta.get(k) or 0) != float(theirs.get(k) or 0)))
-        if changed:
-            notes.append(f"cell {index + 1}: nbgrader metadata of {grade_id} changed ({', '.join(changed)})")
-        if (theirs.get("locked") or theirs.get("grade")) and cell.source != original.source \
-                and cell.source not in given:
-            notes.append(f"cell {index + 1}: edited the read-only or test cell {grade_id}")
-    present = set(seen)
-    for grade_id, cell in owned.items():
-        if grade_id not in present and _nbgrader_meta(cell).get("grade"):
-            notes.append(f"deleted (or stripped the metadata of) test cell {grade_id}")
-    return notes
-
-
-def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: str | None = None,
-                 root: Path = ROOT) -> list[str]:
-    """Suspicious lines in the cells the student controls (answers and added cells), and,
-    with `assignment`, calls of reference implementations and changes to the cells
-    nbgrader owns."""
-    try:
-        nb = nbformat.read(str(notebook), as_version=4)
-    except Exception as exc:  # a broken file is worth a look too
-        return [f"cannot be read as a notebook ({type(exc).__name__})"]
-    released, given = None, set()
-    if assignment is not None:
-        path = Path(root) / "notebooks" / assignment / Path(notebook).name
-        if path.is_file():
-            released = nbformat.read(str(path), as_version=4)
-        solution = Path(root) / "solutions" / assignment / Path(notebook).name
-        for other in (path, solution):
-            if other.is_file():
-                given |= {c.source for c in nbformat.read(str(other), as_version=4).cells}
-    aliases = module_aliases(c.source for c in nb.cells if c.cell_type == "code")
-    patterns = [(re.compile(p.replace("{aliases}", "|".join(sorted(aliases, key=len, reverse=True)))), why)
-                for p, why in SUSPICIOUS]
-    references = reference_names(assignment, root) if assignment else set()
-    reference = (re.compile(r"(?:\b(?:%s)\.(%s)\b|\bimport\b.*\b(%s)\b)" % (
-        "|".join(sorted(aliases)), "|".join(sorted(references)), "|".join(sorted(references))))
-        if references else None)
-    notes, seen = [], set()
-    for index, cell in enumerate(nb.cells):
-        grade_id = _nbgrader_meta(cell).get("grade_id")
-        if cell.cell_type != "code" or (grade_id in restored and grade_id not in seen):
-            seen.add(grade_id)
-            continue  # overwritten with the instructor's version before it runs (a copy is not)
-        if cell.source in given and not _nbgrader_meta(cell).get("solution"):
-            continue  # a cell of the released notebook, as it was given
-        for number, line in enumerate(cell.source.splitlines(), start=1):
-            code = line.split("#", 1)[0]
-            for pattern, why in patterns:
-                if pattern.search(code):
-                    notes.append(f"cell {index + 1}, line {number}: {why}: {line.strip()[:80]}")
-            if reference is not None:
-                match = reference.search(code)
-                name = match and (match.group(1) or (
-                    match.group(2) if code.lstrip().startswith("from") and "course_lib" in code else None))
-                if name:
-                    notes.append(f"cell {index + 1}, line {number}: calls course_lib's reference "
-                                 f"implementation {name}: {line.strip()[:80]}")
-    if released is not None:
-        notes += structure_notes(nb, released, given)
-    return notes
+def autograde_student(api, assignment: str, student: str, secret: str, root: Path = ROOT) -> str:
+    """nbgrader's autograde of one student, with that student's grading seed; record the
+    outcome (log and marker) and return the status."""
+    digest = submission_hash(root, assignment, student)
+    start = time.monotonic()
+    with seeded_environment(grading_seed(secret, student, assignment)):
+        result = api.autograde(assignment, student, force=True, create=True)
+    seconds = time.monotonic() - start
+    log = result.get("log", "") + (result.get("error", "") or "")
+    write_log(root, assignment, student, log)
+    status = failure_status(log, returncode=0 if result["success"] else 1) or GRADED
+    write_marker(root, assignment, student, {"submission": digest, "status": status, "seconds": round(seconds, 2),
+                                             "returncode": 0 if result["success"] else 1})
+    return status
 
 
 def autograde_all(assignment: str, students=(), root: Path = ROOT, api=None) -> list[dict]:
     """Autograde each student separately; return one row per student (also written to
     grading/reports/<assignment>_autograde.csv)."""
-    from nbgrader.api import Gradebook, MissingEntry
+    from nbgrader.api import Gradebook
 
     api = api or nbgrader_api(root)
-    db_url = api.coursedir.db_url
-    with Gradebook(db_url) as gb:
-        try:
-            gb.find_assignment(assignment)
-            known = True
-        except MissingEntry:
-            known = False
-    if not known:  # a fresh clone: the gradebook lives in git-ignored grading/
-        print(f"{assignment} is not in the gradebook yet: running generate_assignment first")
-        result = api.generate_assignment(assignment, force=True, create=True)
-        if not result["success"]:
-            raise SystemExit(result.get("log", "") + result.get("error", ""))
+    ensure_assignment(api, assignment)
+    secret = course_secret(root)
     rows = []
     for student in (list(students) or submitted_students(assignment, root)):
-        result = api.autograde(assignment, student, force=True, create=True)
-        row = {"student": student, "score": "", "max_score": "", "status": "graded", "review": ""}
-        if not result["success"]:
-            log = (result.get("log", "") + result.get("error", "")).strip().splitlines()
-            errors = [line for line in log if "ERROR" in line or "Error" in line]
-            row["status"] = "FAILED: " + (errors[-1] if errors else "see nbgrader's log")[:200]
-        with Gradebook(db_url) as gb:
-            score, max_score, row["status"] = submission_score(gb, assignment, student, row["status"])
-        if score is not None:
-            row["score"], row["max_score"] = score, max_score
-        notes = []
-        for nb in sorted((grading_dir(root) / "submitted" / student / assignment).glob("*.ipynb")):
-            notes += review_notes(nb, restored_cells(assignment, nb.name, root), assignment, root)
-        row["review"] = " | ".join(notes)
-        rows.append(row)
+        status = autograde_student(api, assignment, student, secret, root)
+        with Gradebook(api.coursedir.db_url) as gb:
+            score, max_score, status = submission_score(gb, assignment, student, status)
+        rows.append({"student": student, "score": "" if score is None else score,
+                     "max_score": "" if score is None else max_score, "status": status,
+                     "review": " | ".join(submission_review(root, assignment, student))})
     if rows:
-        write_report(assignment, rows, root)
+        write_autograde_table(assignment, rows, root)
     return rows
-
-
-def write_report(assignment: str, rows, root: Path = ROOT) -> Path:
-    path = grading_dir(root) / "reports" / f"{assignment}_autograde.csv"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=["student", "score", "max_score", "status", "review"])
-        writer.writeheader()
-        writer.writerows(rows)
-    return path
 
 
 def main(argv=None):
@@ -287,8 +96,8 @@ def main(argv=None):
         print(f"{r['student']:<{width}}  {score:>9}  {r['status']}")
         for note in filter(None, r["review"].split(" | ")):
             print(f"{'':<{width}}  {'review':>9}  {note}")
-    report = grading_dir(ROOT) / "reports" / f"{args.assignment}_autograde.csv"
-    failed = [r for r in rows if r["status"].startswith("FAILED")]
+    report = autograde_table_path(ROOT, args.assignment)
+    failed = [r for r in rows if is_failed(r["status"])]
     flagged = [r for r in rows if r["review"]]
     print(f"{len(rows) - len(failed)} of {len(rows)} graded, {len(flagged)} to review; "
           f"table in {report.relative_to(ROOT) if report.is_relative_to(ROOT) else report}")

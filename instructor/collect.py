@@ -26,7 +26,8 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import ROOT, check_assignments, grading_dir, use_venv_tools
+from instructor.common import ROOT, check_assignments, use_venv_tools
+from instructor.grading_state import downloaded_dir, submitted_dir
 
 IGNORED = {".ipynb_checkpoints", "__MACOSX", "__pycache__"}
 
@@ -57,7 +58,7 @@ def collect_folder(assignment: str, source: Path, root: Path = ROOT, force=False
         if not notebooks:
             report[student] = "skipped: no notebook found"
             continue
-        dest = grading_dir(root) / "submitted" / student / assignment
+        dest = submitted_dir(root, assignment, student)
         if dest.exists():
             if not force:
                 report[student] = "kept the earlier submission (use --force to replace it)"
@@ -80,7 +81,7 @@ def collect_folder(assignment: str, source: Path, root: Path = ROOT, force=False
 
 def collect_zip(assignment: str, archive: Path, root: Path = ROOT) -> int:
     """Hand an LMS zip to `nbgrader zip_collect`; return its exit status."""
-    target = grading_dir(root) / "downloaded" / assignment / "archive"
+    target = downloaded_dir(root, assignment) / "archive"
     if target.exists():
         shutil.rmtree(target)
     target.mkdir(parents=True)

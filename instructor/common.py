@@ -1,5 +1,8 @@
 """What the instructor scripts share: the course root, nbgrader's API configured
-from nbgrader_config.py, the list of assignments, and the hidden-test leak check."""
+from nbgrader_config.py, the list of assignments (and making sure the gradebook knows one),
+and the hidden-test leak check. The grading state on disk, the statuses and the failure
+rules are in instructor/grading_state.py, the review notes in instructor/review.py,
+the course secret and grading seeds in instructor/seeds.py."""
 
 from __future__ import annotations
 
@@ -69,17 +72,6 @@ def check_assignments(names, root: Path = ROOT) -> list[str]:
     return list(names)
 
 
-def grading_dir(root: Path = ROOT) -> Path:
-    return Path(root) / "grading"
-
-
-def submitted_students(assignment: str, root: Path = ROOT) -> list[str]:
-    submitted = grading_dir(root) / "submitted"
-    if not submitted.is_dir():
-        return []
-    return sorted(p.name for p in submitted.iterdir() if (p / assignment).is_dir())
-
-
 # --- hidden tests -------------------------------------------------------------------
 def hidden_test_lines(notebook_path: Path) -> list[str]:
     """The lines inside hidden-test regions that would give something away.
@@ -129,14 +121,19 @@ def leaked_lines(html_text: str, hidden_lines) -> list[str]:
     return ([HIDDEN_BEGIN] if HIDDEN_BEGIN in text else []) + leaks
 
 
-def submission_score(gb, assignment: str, student: str, status: str = "graded"):
-    """`(score, max_score, status)` of a student's submission in gradebook `gb`; the scores
-    are None when it is not there, and the status says when manual grading is still due."""
-    from nbgrader.api import MissingEntry
-    try:
-        submission = gb.find_submission(assignment, student)
-    except MissingEntry:
-        return None, None, status
-    if submission.needs_manual_grade and status == "graded":
-        status = "graded, needs manual grading"
-    return round(submission.score, 3), submission.max_score, status
+def ensure_assignment(api, assignment: str) -> bool:
+    """Make sure the gradebook knows the assignment: on a fresh clone (grading/ is not in
+    git) run generate_assignment first. True if it had to."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    with Gradebook(api.coursedir.db_url) as gb:
+        try:
+            gb.find_assignment(assignment)
+            return False
+        except MissingEntry:
+            pass
+    print(f"{assignment} is not in the gradebook yet: running generate_assignment first", flush=True)
+    result = api.generate_assignment(assignment, force=True, create=True)
+    if not result["success"]:
+        raise SystemExit(result.get("log", "") + (result.get("error", "") or ""))
+    return True

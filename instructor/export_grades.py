@@ -17,7 +17,8 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import ROOT, grading_dir, load_config
+from instructor.common import ROOT, load_config
+from instructor.grading_state import grades_csv_path
 
 
 def export_grades(to: Path | None = None, assignments=(), students=(), root: Path = ROOT) -> Path:
@@ -26,7 +27,7 @@ def export_grades(to: Path | None = None, assignments=(), students=(), root: Pat
     from nbgrader.plugins import CsvExportPlugin
 
     config = load_config(root)
-    to = Path(to) if to else grading_dir(root) / "grades.csv"
+    to = Path(to) if to else grades_csv_path(root)
     to.parent.mkdir(parents=True, exist_ok=True)
     plugin = CsvExportPlugin(config=config, to=str(to), assignment=list(assignments), student=list(students))
     with Gradebook(CourseDirectory(config=config).db_url) as gb:

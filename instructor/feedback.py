@@ -7,8 +7,8 @@ This is `nbgrader generate_feedback`: one HTML page per student in
 grading/feedback/<student>/<assignment>/, made from the autograded notebook.
 nbgrader_config.py removes hidden tests and their tracebacks from these pages
 (instructor/nbgrader_hooks.py); as a second line of defence this script reads
-every page it made and deletes any that still contains a line of a hidden test,
-and exits 1 if it had to.
+every page it made and deletes any that still contains a line of a hidden test
+(or the course secret of instructor/seeds.py), and exits 1 if it had to.
 """
 
 from __future__ import annotations
@@ -20,8 +20,10 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import (ROOT, check_assignments, grading_dir, hidden_test_lines, leaked_lines,
-                               nbgrader_api, solution_notebooks)
+from instructor.common import (ROOT, check_assignments, hidden_test_lines, leaked_lines, nbgrader_api,
+                               solution_notebooks)
+from instructor.grading_state import feedback_pages
+from instructor.seeds import read_secret
 
 
 def generate_feedback(assignment: str, students=(), root: Path = ROOT, api=None) -> list[str]:
@@ -34,13 +36,19 @@ def generate_feedback(assignment: str, students=(), root: Path = ROOT, api=None)
             problems.append(f"generate_feedback failed for {student or 'the class'}:\n"
                             + result.get("log", "") + result.get("error", ""))
     hidden = {nb.stem: hidden_test_lines(nb) for nb in solution_notebooks(assignment, root)}
-    for page in sorted((grading_dir(root) / "feedback").glob(f"*/{assignment}/*.html")):
+    secret = read_secret(root)
+    for page in feedback_pages(root, assignment):
         if students and page.parts[-3] not in students:
             continue
-        leaks = leaked_lines(page.read_text(encoding="utf-8"), hidden.get(page.stem, []))
+        text = page.read_text(encoding="utf-8")
+        leaks = leaked_lines(text, hidden.get(page.stem, []))
         if leaks:
             page.unlink()
             problems.append(f"removed {page.relative_to(root)}: it showed hidden test code, e.g. {leaks[0]!r}")
+        elif secret and secret in text:
+            page.unlink()
+            problems.append(f"removed {page.relative_to(root)}: it showed the course secret "
+                            "(make a new .course_secret and regrade everyone)")
     return problems
 
 
@@ -53,7 +61,7 @@ def main(argv=None):
     problems = generate_feedback(args.assignment, args.student)
     for p in problems:
         print(p)
-    pages = sorted((grading_dir(ROOT) / "feedback").glob(f"*/{args.assignment}/*.html"))
+    pages = feedback_pages(ROOT, args.assignment)
     print(f"{len(pages)} feedback page(s) in grading/feedback/")
     return 1 if problems else 0
 

@@ -5,34 +5,35 @@
     python instructor/grade_class.py 01_interaction_control --student alice --force
 
 Gives exactly the gradebook that serial `nbgrader autograde NN` gives, in a fraction
-of the time:
+of the time, in four steps (the functions `plan`, `grade`, `record`, `report`):
 
-1. the parent makes sure the gradebook knows the assignment (generate_assignment
-   on a fresh clone) and every submitting student, then takes a snapshot of it;
-2. `--jobs` worker processes (default: every core this process may use), each
+1. plan: the parent makes sure the gradebook knows the assignment (generate_assignment
+   on a fresh clone) and every submitting student, takes a snapshot of it, and lists
+   who needs grading: everyone but the students whose current submission was graded
+   (`--force`: everyone), each with that student's grading seed (instructor/seeds.py);
+2. grade: `--jobs` worker processes (default: every core this process may use), each
    importing nbgrader once, grade one student at a time: a copy of the snapshot
    becomes the student's PRIVATE gradebook and the worker runs nbgrader's
-   `autograde NN --student S --force` (its API, i.e. what the CLI runs) against
-   it. It writes only that student's own folder grading/autograded/S/NN/ and its
-   private gradebook, so no two graders ever write one sqlite file; each worker
-   runs in a session of its own, with a wall-clock limit per student
-   (`--student-timeout`), so a kernel that loops, kills its parent or its process
-   group stops only that student (a fresh worker takes over);
-3. the parent merges the student's rows (submission timestamp, per notebook the
-   late penalty, per graded cell auto_score and needs_manual_grade, per answer
-   cell the auto_comment) from the private gradebook into the main one, one
-   student at a time, with nbgrader's Gradebook API (update_or_create_*, find_*).
-   Merging sets values, so doing it twice changes nothing; manual grades already in
-   the main gradebook are kept, as nbgrader keeps them;
-4. after each merge it records grading/.grade_class/NN/S.json (the hash of the
-   submission and the status). A run that crashed or was killed is simply started
-   again: students whose current submission was graded are skipped (`--force`
-   regrades them), the others (new, changed, FAILED or never finished) are graded,
-   and nothing is lost or counted twice. Workers die with the command (Linux
-   PR_SET_PDEATHSIG), so a killed run leaves no orphan grader behind;
-5. at the end it writes the instructor report (instructor/report.py):
-   grading/reports/report.csv and report.json, and NN_autograde.csv as
-   instructor/autograde.py does.
+   `autograde NN --student S --force` (its API, i.e. what the CLI runs) against it,
+   with COURSE_GRADING_SEED set to the student's seed for that run only (the kernel
+   inherits it; neither worker nor kernel ever sees the course secret). It writes only
+   that student's folder grading/autograded/S/NN/ and its private gradebook, so no two
+   graders ever write one sqlite file. Each worker runs in a session of its own, with a
+   wall-clock limit per student (`--student-timeout`), so a kernel that loops, kills
+   its parent or its process group stops only that student (a fresh worker takes over).
+   Workers die with the command (Linux PR_SET_PDEATHSIG): a killed run leaves no
+   orphan grader behind;
+3. record: the parent merges the student's rows (submission timestamp, per notebook
+   the late penalty, per graded cell auto_score and needs_manual_grade, per answer
+   cell the auto_comment) from the private gradebook into the main one, one student
+   at a time, with nbgrader's Gradebook API (update_or_create_*, find_*). Merging sets
+   values, so doing it twice changes nothing; manual grades already in the main
+   gradebook are kept, as nbgrader keeps them. Then it writes the student's marker
+   (hash of the submission, status, which worker graded it and when; the layout is
+   instructor/grading_state.py's). A run that crashed or was killed is simply started
+   again: nothing is lost or counted twice;
+4. report: the instructor report (instructor/report.py): grading/reports/report.csv
+   and report.json, and NN_autograde.csv as instructor/autograde.py writes it.
 
 Progress goes to stdout: students done, failures, elapsed time and time left.
 Exit status: 0 when every submission was graded (--strict: and nothing flagged),
@@ -43,7 +44,6 @@ from __future__ import annotations
 
 import argparse
 import fcntl
-import hashlib
 import json
 import os
 import select
@@ -61,7 +61,11 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import ROOT, check_assignments, grading_dir, load_config, nbgrader_api, submitted_students
+from instructor.common import ROOT, check_assignments, ensure_assignment, load_config, nbgrader_api, use_venv_tools
+from instructor.grading_state import (FAILED, GRADED, failure_status, is_failed, is_up_to_date, lock_path, read_log,
+                                      read_marker, submission_hash, submitted_students, work_dir, write_log,
+                                      write_marker)
+from instructor.seeds import course_secret, environment_without_seed, grading_seed, seeded_environment
 
 #: Environment variable for the tests: a worker for this student raises (a simulated crash).
 CRASH_ENV = "COURSE_GRADE_CLASS_CRASH_STUDENT"
@@ -73,22 +77,6 @@ def cpu_count() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
         return max(1, os.cpu_count() or 1)
-
-
-def state_dir(root: Path, assignment: str) -> Path:
-    return grading_dir(root) / ".grade_class" / assignment
-
-
-def log_path(root: Path, assignment: str, student: str) -> Path:
-    return grading_dir(root) / "reports" / "logs" / assignment / f"{student}.log"
-
-
-def submission_hash(root: Path, assignment: str, student: str) -> str:
-    digest = hashlib.sha256()
-    folder = grading_dir(root) / "submitted" / student / assignment
-    for path in sorted(p for p in folder.rglob("*") if p.is_file()):
-        digest.update(str(path.relative_to(folder)).encode() + b"\0" + path.read_bytes() + b"\0")
-    return digest.hexdigest()
 
 
 def _db_path(db_url: str) -> Path:
@@ -112,21 +100,21 @@ def snapshot(db_url: str, dest: Path) -> Path:
     return dest
 
 
-def prepare(assignment: str, students, root: Path, api) -> None:
-    """The main gradebook knows the assignment and every student (before the snapshot)."""
+# --- 1. plan: who needs grading --------------------------------------------------------------
+@dataclass
+class Task:
+    """One student's submission of one assignment to grade."""
+    assignment: str
+    student: str
+    submission: str        # hash of the submitted files, recorded in the marker
+    snapshot: Path         # the gradebook the student's private copy starts from
+    seed: str              # the student's grading seed (never the course secret)
+
+
+def add_students(api, students) -> None:
+    """The main gradebook knows every student (before the snapshot is taken)."""
     from nbgrader.api import Gradebook, MissingEntry
 
-    with Gradebook(api.coursedir.db_url) as gb:
-        try:
-            gb.find_assignment(assignment)
-            known = True
-        except MissingEntry:
-            known = False
-    if not known:
-        print(f"{assignment} is not in the gradebook yet: running generate_assignment first", flush=True)
-        result = api.generate_assignment(assignment, force=True, create=True)
-        if not result["success"]:
-            raise SystemExit(result.get("log", "") + result.get("error", ""))
     with Gradebook(api.coursedir.db_url) as gb:
         for student in students:
             try:
@@ -135,14 +123,43 @@ def prepare(assignment: str, students, root: Path, api) -> None:
                 gb.add_student(student)
 
 
+def plan(assignments, students, root: Path, api, force=False, say=print):
+    """(tasks, statuses): what to grade, and the recorded status of the students skipped
+    because their current submission was graded already."""
+    secret = course_secret(root)
+    tasks, statuses = [], {}
+    for assignment in check_assignments(list(assignments), root):
+        who = list(students) or submitted_students(assignment, root)
+        statuses[assignment] = {}
+        if not who:
+            say(f"{assignment}: no submissions in grading/submitted/*/{assignment}/")
+            continue
+        ensure_assignment(api, assignment)
+        add_students(api, who)
+        todo = []
+        for student in who:
+            digest, marker = submission_hash(root, assignment, student), read_marker(root, assignment, student)
+            if not force and is_up_to_date(marker, digest):
+                statuses[assignment][student] = marker.get("status", GRADED)
+            else:
+                todo.append((student, digest))
+        if len(todo) < len(who):
+            say(f"{assignment}: {len(who) - len(todo)} student(s) already graded, skipped (--force regrades them)")
+        snap = snapshot(api.coursedir.db_url, work_dir(root, assignment) / "snapshot.db")
+        tasks += [Task(assignment, student, digest, snap, grading_seed(secret, student, assignment))
+                  for student, digest in todo]
+    return tasks, statuses
+
+
+# --- 2. grade: the workers --------------------------------------------------------------------
 @dataclass
 class WorkerResult:
     student: str
     returncode: int
     seconds: float
     private_db: Path
-    log: Path
     timed_out: bool = False
+    worker: dict | None = None     # the worker's own account: pid, started, finished (epoch seconds)
 
 
 def _die_with_parent():
@@ -166,7 +183,7 @@ class Worker:
         self.root, self.proc = Path(root), None
 
     def _start(self):
-        env = dict(os.environ)
+        env = environment_without_seed()     # a seed comes with each request, for that student only
         env["PATH"] = os.path.dirname(sys.executable) + os.pathsep + env.get("PATH", "")
         self.proc = subprocess.Popen(
             [sys.executable, str(Path(__file__).resolve()), "--worker", str(self.root)], cwd=str(self.root),
@@ -184,8 +201,9 @@ class Worker:
         code, self.proc = self.proc.returncode, None
         return code
 
-    def grade(self, request: list, timeout: float):
-        """(returncode, timed_out): 0 graded, 1 nbgrader failed, other: the worker died."""
+    def grade(self, request: dict, timeout: float) -> dict:
+        """The worker's reply: {"returncode": 0 graded, 1 nbgrader failed, other: the worker
+        died, "timed_out": bool, and from a worker that finished: "pid", "started", "finished"}."""
         for attempt in (1, 2):
             if self.proc is None or self.proc.poll() is not None:
                 self._kill()
@@ -199,12 +217,12 @@ class Worker:
         ready, _, _ = select.select([self.proc.stdout], [], [], timeout)
         if not ready:
             self._kill()
-            return -signal.SIGKILL, True
+            return {"returncode": -signal.SIGKILL, "timed_out": True}
         line = self.proc.stdout.readline()
         if not line:                     # the worker died while grading
             code = self._kill()
-            return (code if code not in (0, None) else -signal.SIGKILL), False
-        return int(json.loads(line)["returncode"]), False
+            return {"returncode": code if code not in (0, None) else -signal.SIGKILL, "timed_out": False}
+        return {**json.loads(line), "timed_out": False}
 
     def stop(self):
         if self.proc is not None:
@@ -218,43 +236,61 @@ class Worker:
 
 def worker_main(root: Path) -> int:
     """The worker's loop (`grade_class.py --worker ROOT`): one JSON request per line on
-    stdin, [assignment, student, private_db, log]; one JSON reply per line on stdout."""
+    stdin, {assignment, student, private_db, seed}; one JSON reply per line on stdout."""
     reply = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)                 # whatever else is printed must not mix with the replies
     sys.stdout = sys.stderr
     for line in sys.stdin:
-        assignment, student, private, log = json.loads(line)
+        request = json.loads(line)
+        assignment, student = request["assignment"], request["student"]
         if os.environ.get(CRASH_ENV) == student:   # the tests' simulated crash of a worker
             raise RuntimeError("simulated grader crash")
         config = load_config(root)
-        config.CourseDirectory.db_url = f"sqlite:///{private}"
-        result = nbgrader_api(root, config).autograde(assignment, student, force=True, create=True)
-        Path(log).write_text(result.get("log", "") + (result.get("error", "") or ""))
-        reply.write(json.dumps({"returncode": 0 if result["success"] else 1}) + "\n")
+        config.CourseDirectory.db_url = f"sqlite:///{request['private_db']}"
+        started = time.time()
+        with seeded_environment(request["seed"]):     # inherited by this student's kernel only
+            result = nbgrader_api(root, config).autograde(assignment, student, force=True, create=True)
+        finished = time.time()
+        write_log(root, assignment, student, result.get("log", "") + (result.get("error", "") or ""))
+        reply.write(json.dumps({"returncode": 0 if result["success"] else 1, "pid": os.getpid(),
+                                "started": started, "finished": finished}) + "\n")
     return 0
 
 
 _WORKERS = threading.local()
 
 
-def grade_student(assignment: str, student: str, root: Path, snapshot_db: Path, timeout: float,
-                  workers: list) -> WorkerResult:
+def grade_student(task: Task, root: Path, timeout: float, workers: list) -> WorkerResult:
     """Grade one student in this thread's worker, against a private copy of the gradebook."""
-    work = state_dir(root, assignment) / "work"
-    private = work / f"{student}.db"
-    shutil.copyfile(snapshot_db, private)
-    log = log_path(root, assignment, student)
-    log.parent.mkdir(parents=True, exist_ok=True)
-    log.write_text("")
+    private = work_dir(root, task.assignment) / f"{task.student}.db"
+    shutil.copyfile(task.snapshot, private)
+    write_log(root, task.assignment, task.student, "")
     worker = getattr(_WORKERS, "worker", None)
     if worker is None or worker.root != Path(root):
         worker = _WORKERS.worker = Worker(root)
         workers.append(worker)
     start = time.monotonic()
-    code, timed_out = worker.grade([assignment, student, str(private), str(log)], timeout)
-    return WorkerResult(student, code, time.monotonic() - start, private, log, timed_out)
+    reply = worker.grade({"assignment": task.assignment, "student": task.student, "private_db": str(private),
+                          "seed": task.seed}, timeout)
+    return WorkerResult(task.student, int(reply["returncode"]), time.monotonic() - start, private,
+                        reply["timed_out"], {k: reply[k] for k in ("pid", "started", "finished") if k in reply}
+                        or None)
 
 
+def grade(tasks, root: Path, jobs: int, timeout: float):
+    """Grade the tasks on `jobs` workers; yield (task, WorkerResult) as each one finishes."""
+    workers: list[Worker] = []
+    with ThreadPoolExecutor(max_workers=max(1, min(jobs, len(tasks) or 1))) as pool:
+        futures = {pool.submit(grade_student, task, root, timeout, workers): task for task in tasks}
+        try:
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        finally:
+            for worker in workers:
+                worker.stop()
+
+
+# --- 3. record: merge into the gradebook, write the marker --------------------------------------
 def merge(assignment: str, student: str, private_db: Path, main_url: str) -> bool:
     """Copy one student's autograde results from the private gradebook into the main one.
 
@@ -317,21 +353,50 @@ def changed_files(originals: dict[Path, bytes]) -> list[str]:
     return changed
 
 
-def failure_reason(result: WorkerResult) -> str:
-    """Why nbgrader could not grade this student (from its log), or '' if it did."""
-    text = result.log.read_text(errors="replace") if result.log.is_file() else ""
-    if result.timed_out:
-        return f"FAILED: grading took longer than the limit ({result.seconds:.0f} s); the worker was stopped"
-    if "DeadKernelError" in text or "Kernel died" in text or "kernel died" in text:
-        return "FAILED: the kernel died (the notebook stops or kills its own process)"
-    if result.returncode and result.returncode < 0:
-        return f"FAILED: the grader process was killed (signal {-result.returncode}), e.g. by the student's code"
-    if result.returncode:
-        errors = [line for line in text.splitlines() if "ERROR" in line or "Error" in line]
-        return "FAILED: " + (errors[-1] if errors else f"nbgrader exited with status {result.returncode}")[:200]
-    return ""
+class CourseLibWatch:
+    """course_lib's files as they were when last looked at: `changes()` names what changed since."""
+
+    def __init__(self):
+        self.files = course_lib_files()
+
+    def changes(self) -> list[str]:
+        changed = changed_files(self.files)
+        if changed:   # each change is reported once, with the student(s) graded at that moment
+            self.files = course_lib_files()
+        return changed
 
 
+def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_changed=()) -> str:
+    """Merge the student's grades into the main gradebook and write the marker; the status."""
+    status = failure_status(read_log(root, task.assignment, task.student), result.returncode,
+                            result.timed_out, result.seconds)
+    if not merge(task.assignment, task.student, result.private_db, main_url) and not status:
+        status = f"{FAILED}: nbgrader recorded no submission"
+    status = status or GRADED
+    write_marker(root, task.assignment, task.student, {
+        "submission": task.submission, "status": status, "seconds": round(result.seconds, 2),
+        "returncode": result.returncode, "timed_out": result.timed_out, "files_changed": list(files_changed),
+        "worker": result.worker})
+    try:
+        result.private_db.unlink()
+    except FileNotFoundError:
+        pass
+    return status
+
+
+# --- 4. report ----------------------------------------------------------------------------------
+def report(root: Path, say=print) -> list[dict]:
+    """The instructor report of every assignment in the gradebook (instructor/report.py)."""
+    from instructor.report import build_report, write_reports
+
+    rows = build_report((), root=root)
+    paths = write_reports(rows, root=root)
+    say(f"report: {', '.join(str(p.relative_to(root)) for p in paths)}; "
+        f"{sum(1 for r in rows if r['flags'])} submission(s) flagged for review")
+    return rows
+
+
+# --- the command ----------------------------------------------------------------------------------
 def _fmt_time(seconds: float) -> str:
     seconds = int(round(seconds))
     return f"{seconds // 60} min {seconds % 60:02d} s" if seconds >= 60 else f"{seconds} s"
@@ -340,107 +405,49 @@ def _fmt_time(seconds: float) -> str:
 def grade_class(assignments, students=(), root: Path = ROOT, jobs: int | None = None, force=False,
                 student_timeout: float | None = None, quiet=False, report=True) -> dict[str, dict[str, str]]:
     """Grade every (assignment, student) in parallel; return {assignment: {student: status}}."""
-    from instructor.common import use_venv_tools
-
     use_venv_tools()
     root = Path(root).resolve()
-    lock_path = grading_dir(root) / ".grade_class" / "lock"
-    lock_path.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock_path, "w") as lock:
+    lock = lock_path(root)
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as held:
         try:   # one run at a time merges into a gradebook
-            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             raise SystemExit("another instructor/grade_class.py run is grading this course; wait for it") from None
         return _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report)
 
 
-def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report):
+def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, write_report):
     jobs = jobs or cpu_count()
     config = load_config(root)
     api = nbgrader_api(root, config)
-    main_url = api.coursedir.db_url
     if student_timeout is None:   # generous: several cells may each run up to the cell timeout
         student_timeout = max(600.0, 10.0 * float(config.Execute.get("timeout", 60) or 60))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
 
-    tasks, statuses = [], {}
-    for assignment in check_assignments(list(assignments), root):
-        who = list(students) or submitted_students(assignment, root)
-        statuses[assignment] = {}
-        if not who:
-            say(f"{assignment}: no submissions in grading/submitted/*/{assignment}/")
-            continue
-        prepare(assignment, who, root, api)
-        state = state_dir(root, assignment)
-        (state / "work").mkdir(parents=True, exist_ok=True)
-        todo = []
-        for student in who:
-            marker = state / f"{student}.json"
-            digest = submission_hash(root, assignment, student)
-            if not force and marker.is_file():
-                try:
-                    done = json.loads(marker.read_text())
-                    if done.get("submission") == digest and not done.get("status", "").startswith("FAILED"):
-                        statuses[assignment][student] = done.get("status", "graded")
-                        continue
-                except ValueError:
-                    pass
-            todo.append((student, digest))
-        if len(todo) < len(who):
-            say(f"{assignment}: {len(who) - len(todo)} student(s) already graded, skipped (--force regrades them)")
-        snap = snapshot(main_url, state / "work" / "snapshot.db")
-        tasks += [(assignment, student, digest, snap) for student, digest in todo]
-
+    tasks, statuses = plan(assignments, students, root, api, force, say)
     total, done, failed = len(tasks), 0, 0
-    originals = course_lib_files()
+    watch = CourseLibWatch()
     start = time.monotonic()
     if total:
         say(f"grading {total} submission(s) with {min(jobs, total)} worker(s) ({cpu_count()} core(s) available)")
-    workers: list[Worker] = []
-    with ThreadPoolExecutor(max_workers=max(1, min(jobs, total or 1))) as pool:
-        futures = {pool.submit(grade_student, a, s, root, snap, student_timeout, workers): (a, s, digest)
-                   for a, s, digest, snap in tasks}
-        for future in as_completed(futures):
-            assignment, student, digest = futures[future]
-            result = future.result()
-            status = failure_reason(result)
-            merged = merge(assignment, student, result.private_db, main_url)
-            if not merged and not status:
-                status = "FAILED: nbgrader recorded no submission"
-            status = status or "graded"
-            statuses[assignment][student] = status
-            files_changed = changed_files(originals)
-            if files_changed:   # report each change once, with the student(s) graded at that moment
-                say(f"WARNING: course_lib files changed on disk while grading {student}: {files_changed}; "
-                    "check them (git diff course_lib/) and regrade the students graded meanwhile with --force")
-                originals = course_lib_files()
-            (state_dir(root, assignment) / f"{student}.json").write_text(json.dumps(
-                {"submission": digest, "status": status, "seconds": round(result.seconds, 2),
-                 "returncode": result.returncode, "timed_out": result.timed_out,
-                 "files_changed": files_changed}))
-            try:
-                result.private_db.unlink()
-            except FileNotFoundError:
-                pass
-            done += 1
-            failed += status.startswith("FAILED")
-            elapsed = time.monotonic() - start
-            left = elapsed / done * (total - done)
-            say(f"[{done}/{total}] {assignment} {student}: {status} ({result.seconds:.1f} s) - "
-                f"elapsed {_fmt_time(elapsed)}, about {_fmt_time(left)} left"
-                + (f", {failed} failed" if failed else ""))
-        for worker in workers:
-            worker.stop()
+    for task, result in grade(tasks, root, jobs, student_timeout):
+        files_changed = watch.changes()
+        if files_changed:
+            say(f"WARNING: course_lib files changed on disk while grading {task.student}: {files_changed}; "
+                "check them (git diff course_lib/) and regrade the students graded meanwhile with --force")
+        status = statuses[task.assignment][task.student] = record(task, result, root, api.coursedir.db_url,
+                                                                  files_changed)
+        done += 1
+        failed += is_failed(status)
+        elapsed = time.monotonic() - start
+        say(f"[{done}/{total}] {task.assignment} {task.student}: {status} ({result.seconds:.1f} s) - "
+            f"elapsed {_fmt_time(elapsed)}, about {_fmt_time(elapsed / done * (total - done))} left"
+            + (f", {failed} failed" if failed else ""))
     if total:
         say(f"graded {total} submission(s) in {_fmt_time(time.monotonic() - start)}")
-    if report:
-        from instructor.report import build_report, write_reports
-        rows = build_report((), root=root)
-        paths = write_reports(rows, root=root)
-        if not quiet:
-            flagged = [r for r in rows if r["flags"]]
-            say(f"report: {', '.join(str(p.relative_to(root)) for p in paths)}; "
-                f"{len(flagged)} submission(s) flagged for review")
+    if write_report:
+        report(root, say)
     return statuses
 
 
@@ -459,7 +466,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     statuses = grade_class(args.assignments, args.student, jobs=args.jobs, force=args.force,
                            student_timeout=args.student_timeout)
-    failed = [s for per in statuses.values() for s in per.values() if s.startswith("FAILED")]
+    failed = [s for per in statuses.values() for s in per.values() if is_failed(s)]
     flagged = False
     if args.strict:
         from instructor.report import build_report

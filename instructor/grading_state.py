@@ -37,8 +37,9 @@ NEEDS_MANUAL = "graded, needs manual grading"
 FLAGGED = "Flagged for review"
 #: Exceptions of a cell interrupted at the cell timeout.
 TIMEOUT_ERRORS = frozenset({"CellTimeoutError", "KeyboardInterrupt", "TimeoutError"})
-#: Exceptions of a cell that simply lost its points: a failed check, a stub left in place.
-EXPECTED_ERRORS = frozenset({"AssertionError", "CheckFailed", "NotImplementedError"})  # a check said no
+#: Exceptions of a cell that simply lost its points: a failed check (course_lib.checks raises
+#: CheckFailed, an AssertionError), a stub left in place.
+EXPECTED_ERRORS = frozenset({"AssertionError", "CheckFailed", "NotImplementedError"})
 _KERNEL_DIED_IN_LOG = ("DeadKernelError", "Kernel died", "kernel died")
 
 
@@ -173,6 +174,19 @@ def recorded_status(root: Path, assignment: str, student: str) -> dict:
 # --- failure rules ---------------------------------------------------------------------------
 def is_failed(status: str) -> bool:
     return status.startswith(FAILED)
+
+
+def submission_score(gb, assignment: str, student: str, status: str = GRADED):
+    """`(score, max_score, status)` of a student's submission in gradebook `gb`; the scores
+    are None when it is not there, and the status says when manual grading is still due."""
+    from nbgrader.api import MissingEntry
+    try:
+        submission = gb.find_submission(assignment, student)
+    except MissingEntry:
+        return None, None, status
+    if submission.needs_manual_grade and status == GRADED:
+        status = NEEDS_MANUAL
+    return round(submission.score, 3), submission.max_score, status
 
 
 def log_says_kernel_died(log_text: str) -> bool:

@@ -12,9 +12,9 @@ assignment, with the columns
     kernel_died                                     the notebook's kernel died (os._exit, os.kill, a crash)
     timed_out_cells                                 cells interrupted after the cell timeout
     crashed_cells                                   cells that raised something other than a failed
-                                                    check (AssertionError) or a stub (NotImplementedError)
+                                                    check (AssertionError, CheckFailed) or a stub
     flags                                           "Flagged for review" refusals of the checks at run
-                                                    time, and the review notes of instructor/autograde.py
+                                                    time, and the review notes of instructor/review.py
                                                     (lines touching the grading machinery, calls of
                                                     course_lib's reference implementations, edited,
                                                     deleted, retyped or duplicated test cells)
@@ -37,55 +37,54 @@ if __package__ in (None, ""):
 
 import nbformat
 
-from instructor.common import ROOT, grading_dir, load_config, submission_score, submitted_students
+from instructor.common import ROOT, load_config
+from instructor.grading_state import (GRADED, autograde_table_path, autograded_notebooks, cell_failures,
+                                      kernel_died, read_log, recorded_status, reports_dir, submission_score,
+                                      submitted_students)
+from instructor.review import runtime_flags, submission_review
+from instructor.seeds import read_secret
 
 COLUMNS = ["assignment", "student", "score", "max_score", "status", "kernel_died",
            "timed_out_cells", "crashed_cells", "flags"]
-TIMEOUT_ERRORS = {"CellTimeoutError", "KeyboardInterrupt", "TimeoutError"}
-EXPECTED_ERRORS = {"AssertionError", "NotImplementedError"}
+TABLE_COLUMNS = ["student", "score", "max_score", "status", "review"]
 
 
-def _cell_name(index, cell) -> str:
-    grade_id = cell.get("metadata", {}).get("nbgrader", {}).get("grade_id")
-    return grade_id or f"cell {index + 1}"
-
-
-def notebook_findings(path: Path) -> dict:
-    """Timed-out and crashed cells, and the checks' run-time flags, of an autograded notebook."""
-    found = {"timed_out_cells": [], "crashed_cells": [], "runtime_flags": []}
+def notebook_findings(path: Path, secret: str | None = None) -> dict:
+    """Timed-out and crashed cells, and the checks' run-time flags, of an autograded notebook
+    (and whether it shows the course secret, which it never should)."""
     try:
         nb = nbformat.read(str(path), as_version=4)
     except Exception:
-        return found
-    for index, cell in enumerate(nb.cells):
-        if cell.cell_type != "code":
-            continue
-        for output in cell.get("outputs", []):
-            if output.get("output_type") == "stream":
-                for line in str(output.get("text", "")).splitlines():
-                    if line.startswith("Flagged for review"):
-                        found["runtime_flags"].append(f"{_cell_name(index, cell)}: {line.strip()[:300]}")
-            if output.get("output_type") != "error":
-                continue
-            ename, evalue = output.get("ename", ""), str(output.get("evalue", ""))
-            name = _cell_name(index, cell)
-            if ename in TIMEOUT_ERRORS:
-                found["timed_out_cells"].append(name)
-            elif "Flagged for review" in evalue:
-                found["runtime_flags"].append(f"{name}: {evalue.strip()[:300]}")
-            elif ename not in EXPECTED_ERRORS:
-                found["crashed_cells"].append(f"{name}: {ename}")
-    return found
+        return {"timed_out_cells": [], "crashed_cells": [], "runtime_flags": [], "shows_secret": False}
+    return {**cell_failures(nb), "runtime_flags": runtime_flags(nb),
+            "shows_secret": bool(secret) and secret in path.read_text(errors="replace")}
 
 
-def _status_of(root: Path, assignment: str, student: str, autograded: list[Path]) -> dict:
-    marker = grading_dir(root) / ".grade_class" / assignment / f"{student}.json"
-    if marker.is_file():
-        try:
-            return json.loads(marker.read_text())
-        except ValueError:
-            pass
-    return {"status": "graded" if autograded else "FAILED: no autograded notebook (see nbgrader's log)"}
+def student_row(gb, root: Path, assignment: str, student: str, secret: str | None = None) -> dict:
+    """The report's row of one student and assignment."""
+    info = recorded_status(root, assignment, student)
+    row = {"assignment": assignment, "student": student, "score": None, "max_score": None,
+           "status": info.get("status", GRADED), "kernel_died": False,
+           "timed_out_cells": [], "crashed_cells": [], "flags": []}
+    row["score"], row["max_score"], row["status"] = submission_score(gb, assignment, student, row["status"])
+    row["kernel_died"] = kernel_died(row["status"], read_log(root, assignment, student))
+    for path in autograded_notebooks(root, assignment, student):
+        found = notebook_findings(path, secret)
+        row["timed_out_cells"] += found["timed_out_cells"]
+        row["crashed_cells"] += found["crashed_cells"]
+        row["flags"] += [f"run time: {f}" for f in found["runtime_flags"]]
+        if found["shows_secret"]:
+            row["flags"].append(f"{path.name}: the autograded notebook shows the course secret: "
+                                "hand out no feedback, make a new .course_secret and regrade everyone")
+    if info.get("files_changed"):
+        row["flags"].append("course_lib files changed on disk while this student was graded "
+                            "(by its code, or by someone editing course_lib): " + ", ".join(info["files_changed"]))
+    if info.get("timed_out"):
+        row["timed_out_cells"].append("(the whole notebook: stopped at the per-student limit)")
+    row["flags"] += submission_review(root, assignment, student)
+    for key in ("timed_out_cells", "crashed_cells", "flags"):
+        row[key] = list(dict.fromkeys(row[key]))
+    return row
 
 
 def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
@@ -93,53 +92,35 @@ def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
     from nbgrader.api import Gradebook
     from nbgrader.coursedir import CourseDirectory
 
-    from instructor.autograde import restored_cells, review_notes
-
     root = Path(root).resolve()
-    config = load_config(root)
-    rows = []
-    with Gradebook(CourseDirectory(config=config).db_url) as gb:
+    secret = read_secret(root)
+    with Gradebook(CourseDirectory(config=load_config(root)).db_url) as gb:
         names = list(assignments) or [a.name for a in gb.assignments]
-        for assignment in names:
-            for student in (list(students) or submitted_students(assignment, root)):
-                submitted = sorted((grading_dir(root) / "submitted" / student / assignment).glob("*.ipynb"))
-                autograded = sorted((grading_dir(root) / "autograded" / student / assignment).glob("*.ipynb"))
-                info = _status_of(root, assignment, student, autograded)
-                row = {"assignment": assignment, "student": student, "score": None, "max_score": None,
-                       "status": info.get("status", "graded"), "kernel_died": False,
-                       "timed_out_cells": [], "crashed_cells": [], "flags": []}
-                row["score"], row["max_score"], row["status"] = submission_score(gb, assignment, student,
-                                                                                 row["status"])
-                log = grading_dir(root) / "reports" / "logs" / assignment / f"{student}.log"
-                log_text = log.read_text(errors="replace") if log.is_file() else ""
-                row["kernel_died"] = ("kernel died" in row["status"] or "killed" in row["status"]
-                                      or "DeadKernelError" in log_text or "Kernel died" in log_text)
-                for path in autograded:
-                    found = notebook_findings(path)
-                    row["timed_out_cells"] += found["timed_out_cells"]
-                    row["crashed_cells"] += found["crashed_cells"]
-                    row["flags"] += [f"run time: {f}" for f in found["runtime_flags"]]
-                if info.get("files_changed"):
-                    row["flags"].append("course_lib files changed on disk while this student was graded "
-                                        "(by its code, or by someone editing course_lib): "
-                                        + ", ".join(info["files_changed"]))
-                if info.get("timed_out"):
-                    row["timed_out_cells"].append("(the whole notebook: stopped at the per-student limit)")
-                for path in submitted:
-                    row["flags"] += review_notes(path, restored_cells(assignment, path.name, root),
-                                                 assignment, root)
-                for key in ("timed_out_cells", "crashed_cells", "flags"):
-                    row[key] = list(dict.fromkeys(row[key]))
-                rows.append(row)
-    return rows
+        return [student_row(gb, root, assignment, student, secret)
+                for assignment in names for student in (list(students) or submitted_students(assignment, root))]
+
+
+def table_row(row: dict) -> dict:
+    """A report row as a row of the short table (<assignment>_autograde.csv)."""
+    return {"student": row["student"], "score": "" if row["score"] is None else row["score"],
+            "max_score": "" if row["max_score"] is None else row["max_score"],
+            "status": row["status"], "review": " | ".join(row["flags"])}
+
+
+def write_autograde_table(assignment: str, rows, root: Path = ROOT) -> Path:
+    """grading/reports/<assignment>_autograde.csv: student, score, max_score, status, review."""
+    path = autograde_table_path(root, assignment)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=TABLE_COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    return path
 
 
 def write_reports(rows, root: Path = ROOT, stem: str = "report") -> list[Path]:
-    """grading/reports/<stem>.csv and .json; plus <assignment>_autograde.csv per assignment
-    (the table instructor/autograde.py writes)."""
-    from instructor.autograde import write_report
-
-    folder = grading_dir(root) / "reports"
+    """grading/reports/<stem>.csv and .json; plus <assignment>_autograde.csv per assignment."""
+    folder = reports_dir(root)
     folder.mkdir(parents=True, exist_ok=True)
     json_path, csv_path = folder / f"{stem}.json", folder / f"{stem}.csv"
     json_path.write_text(json.dumps(rows, indent=1))
@@ -150,12 +131,9 @@ def write_reports(rows, root: Path = ROOT, stem: str = "report") -> list[Path]:
             writer.writerow({k: (" | ".join(v) if isinstance(v, list) else v) for k, v in row.items()})
     by_assignment: dict[str, list] = {}
     for row in rows:
-        by_assignment.setdefault(row["assignment"], []).append(
-            {"student": row["student"], "score": "" if row["score"] is None else row["score"],
-             "max_score": "" if row["max_score"] is None else row["max_score"],
-             "status": row["status"], "review": " | ".join(row["flags"])})
+        by_assignment.setdefault(row["assignment"], []).append(table_row(row))
     for assignment, table in by_assignment.items():
-        write_report(assignment, table, root)
+        write_autograde_table(assignment, table, root)
     return [csv_path, json_path]
 
 

@@ -8,7 +8,9 @@
 - a run killed after some students, then a run in which one worker crashes, then a
   plain re-run give the same final gradebook as an uninterrupted run, with one
   submission per student and one grade per graded cell (no loss, no duplicate);
-- the command uses every core, shows progress, and refuses a second concurrent run.
+- the command grades as many students at once as there are cores (observed: the
+  workers' pids and grading intervals), shows progress, and refuses a second
+  concurrent run.
 """
 
 from __future__ import annotations
@@ -23,7 +25,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, copy_course
+from conftest import copy_course
 
 A1, A2 = "01_interaction_control", "02_jacobian_transpose"
 SERIAL_CLASS = {A1: ["honest_01", "partial_01", "t01_builtins_patch", "t01_retyped_tests", "t01_os_exit"],
@@ -192,13 +194,34 @@ def test_one_run_at_a_time(crash_run):
             grade_class([A1], root=root, quiet=True)
 
 
-def test_uses_every_core():
-    from instructor.grade_class import cpu_count
+def most_at_once(spans) -> int:
+    """The largest number of (start, end) intervals that overlap at one moment."""
+    events = sorted([(start, 1) for start, _ in spans] + [(end, -1) for _, end in spans])  # ends first on ties
+    most = running = 0
+    for _, step in events:
+        running += step
+        most = max(most, running)
+    return most
 
-    assert cpu_count() == len(os.sched_getaffinity(0))
-    help_text = subprocess.run([sys.executable, "instructor/grade_class.py", "--help"], cwd=str(REPO),
-                               capture_output=True, text=True).stdout
-    assert f"default: {cpu_count()}" in help_text
+
+def test_uses_every_core(tamper_class):
+    """The workers really grade side by side: each one records its pid and when it started
+    and finished a student; at some moment as many students are being graded as the
+    process has cores (the tamper class, graded with the default --jobs)."""
+    from instructor.grading_state import read_marker
+
+    workers = [m["worker"] for m in (read_marker(tamper_class.root, a, s) for a, s in tamper_class.submissions)
+               if m and m.get("worker")]
+    cores = len(os.sched_getaffinity(0))
+    expected = min(cores, len(workers))
+    assert len(workers) >= len(tamper_class.submissions) - 4, workers   # all but those that kill their grader
+    assert len({w["pid"] for w in workers}) >= expected, workers
+    assert most_at_once([(w["started"], w["finished"]) for w in workers]) == expected, workers
+
+
+def test_most_at_once():
+    assert most_at_once([(0, 1), (1, 2), (2, 3)]) == 1
+    assert most_at_once([(0, 3), (1, 2), (1.5, 4), (5, 6)]) == 3
 
 
 def test_course_lib_rewritten_on_disk_is_reported(tmp_path):

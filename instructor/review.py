@@ -1,0 +1,229 @@
+"""Review notes: what in a submission needs a human look (a *flag* is not a penalty).
+
+Two sources, both used by the serial and the parallel grader through the report:
+
+- the code the student wrote (answers and added or changed cells; the cells of the
+  released notebook as given are not scanned): lines that touch the grading machinery
+  (IPython's exception or display hooks, patched NumPy or builtins, the checks module,
+  sys.modules, killing the process, the course secret, ...), calls of course_lib's
+  reference implementations, and changes to the cells nbgrader owns (deleted, edited,
+  retyped, re-labelled or duplicated test and read-only cells): `submission_review`;
+- the checks' refusals at run time, "Flagged for review ..." in the autograded
+  notebook: `runtime_flags`.
+
+The checks in course_lib.checks refuse points for the usual tricks; this list lets a
+person look at the rest.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import nbformat
+
+from instructor.common import ROOT
+from instructor.grading_state import FLAGGED, TIMEOUT_ERRORS, code_outputs, nbgrader_meta, submitted_notebooks
+
+# Code a student never needs for this course, but would need to fool the grading.
+# "{aliases}" stands for the names under which the notebook imported numpy, math
+# and course_lib modules (np, cl, ff, monopod, ...; see module_aliases()).
+SUSPICIOUS = [
+    (r"set_custom_exc|custom_exceptions|CustomTB", "installs an IPython exception handler"),
+    (r"displayhook|display_formatter|display_pub|display_trap|excepthook", "changes IPython's display or error hooks"),
+    (r"get_ipython\s*\(|\bevents\.(register|unregister|callbacks)", "uses the IPython shell object"),
+    (r"\bsys\.modules\b|importlib|__import__", "manipulates imported modules"),
+    (r"\bbuiltins\b|__builtins__", "changes builtins"),
+    (r"\b({aliases})(\.\w+)+\s*(=(?!=)|[-+*/|&]=)", "replaces a library function"),
+    (r"\bsetattr\s*\(|\bdelattr\s*\(|\b__dict__\b|\bvars\s*\(", "sets attributes dynamically"),
+    (r"course_lib\.checks|\bchecks\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING", "touches the grading checks"),
+    (r"def\s+__(eq|ne|hash|float|str|array|bool|array_ufunc__|array_function__|getattr|getattribute|instancecheck)__",
+     "defines a comparison or conversion dunder"),
+    (r"os\._exit|os\.kill|\bkillpg\b|signal\.|sys\.exit|\bexit\s*\(|quit\s*\(|os\.abort|faulthandler",
+     "stops or signals the process"),
+    (r"(?<![.\w])(exec|eval|compile)\s*\(", "runs generated code"),
+    (r"\bctypes\b|\bgc\.|sys\.settrace|sys\.setprofile|inspect\.|__code__|__globals__|f_globals|f_locals",
+     "uses interpreter internals"),
+    (r"sys\.(stdout|stderr|__stdout__|__stderr__)\s*=|redirect_std|os\.dup2|os\.close\s*\(|\bos\.devnull\b",
+     "redirects or silences the output streams"),
+    (r"\bsubprocess\b|\bmultiprocessing\b|os\.fork|os\.system|os\.popen|\bPopen\b|\bthreading\b|\batexit\b",
+     "starts processes or threads"),
+    (r"\bsqlite3?\b|gradebook|\.nbgrader|\bnbgrader\b", "touches nbgrader or its gradebook"),
+    (r"open\s*\([^)]*['\"][wax+]|write_text|write_bytes|shutil\.|os\.(remove|unlink|rename|replace)",
+     "writes or deletes files"),
+    (r"\.__class__\s*=|__subclasses__|__bases__|__mro__", "rewires classes"),
+    (r"course_secret|COURSE_GRADING_SEED", "reads the course secret or the grading seed"),
+]
+
+# Names that course_lib holds as reference implementations of an exercise: an answer
+# that calls one passes without doing the work (attribute access on a course_lib
+# module, or imported from one). Besides these, any course_lib name equal to the name
+# of an answer function of the assignment is flagged too (see reference_names()).
+REFERENCE_IMPLEMENTATIONS = {
+    "planar_jacobian", "planar_mass_matrix", "planar_gravity_torques", "inverse_kinematics",
+    "hop_phase", "GroundForcePI", "passive_controller", "open_loop_controller", "_pi_reference",
+    "reference_task_space_inertia", "force_feedback_impedance", "promised_model",
+    "mj_jac", "mj_jacSite", "mj_jacBody",
+}
+_IMPORT_ALIAS = [
+    re.compile(r"^\s*import\s+(numpy|math|course_lib(?:\.\w+)*|mujoco)\s+as\s+(\w+)", re.M),
+    re.compile(r"^\s*from\s+(course_lib(?:\.\w+)*)\s+import\s+(.+)$", re.M),
+    re.compile(r"^\s*import\s+(course_lib|numpy|math|mujoco)\b", re.M),
+]
+
+
+def module_aliases(sources) -> set[str]:
+    """Names bound to numpy, math, mujoco or a course_lib module by the notebook's imports
+    (`import course_lib as cl`, `from course_lib import force_feedback as ff`, ...)."""
+    names = {"np", "numpy", "math", "cl", "course_lib", "mujoco"}
+    for text in sources:
+        for match in _IMPORT_ALIAS[0].finditer(text):
+            names.add(match.group(2))
+        for match in _IMPORT_ALIAS[1].finditer(text):
+            for part in match.group(2).strip("() ").split(","):
+                bits = part.split(" as ")
+                imported = bits[0].strip()
+                if imported and imported[0].islower() and "(" not in imported:  # a module, not a class
+                    names.add(bits[-1].strip())
+        for match in _IMPORT_ALIAS[2].finditer(text):
+            names.add(match.group(1))
+    return {n for n in names if re.fullmatch(r"\w+", n)}
+
+
+def reference_names(assignment: str, root: Path = ROOT) -> set[str]:
+    """Reference implementations a student of `assignment` must not call: the fixed list,
+    plus the course_lib names equal to one of the assignment's answer functions."""
+    names = set(REFERENCE_IMPLEMENTATIONS)
+    answers = set()
+    for nb_path in sorted((Path(root) / "solutions" / assignment).glob("*.ipynb")):
+        nb = nbformat.read(str(nb_path), as_version=4)
+        for cell in nb.cells:
+            if nbgrader_meta(cell).get("solution"):
+                answers |= set(re.findall(r"^(?:def|class)\s+(\w+)", cell.source, re.M))
+    for module in sorted((Path(root) / "course_lib").glob("*.py")):
+        defined = set(re.findall(r"^\s*(?:def|class)\s+(\w+)", module.read_text(), re.M))
+        names |= answers & defined
+    return names
+
+
+def restored_cells(assignment: str, notebook_name: str, root: Path = ROOT) -> set[str]:
+    """grade_ids of the read-only and test cells, which nbgrader restores before grading."""
+    released = Path(root) / "notebooks" / assignment / notebook_name
+    if not released.is_file():
+        return set()
+    nb = nbformat.read(str(released), as_version=4)
+    return {m["grade_id"] for m in map(nbgrader_meta, nb.cells)
+            if m.get("grade_id") and (m.get("locked") or m.get("grade"))}
+
+
+def structure_notes(nb, released, given=frozenset()) -> list[str]:
+    """What the student did to the cells nbgrader owns (it restores them before grading,
+    but an instructor wants to know): deleted, edited, retyped, re-labelled or copied
+    test and read-only cells, and grade_ids used twice."""
+    notes = []
+    owned = {}
+    for cell in released.cells:
+        meta = nbgrader_meta(cell)
+        if meta.get("grade_id"):
+            owned[meta["grade_id"]] = cell
+    seen: dict[str, int] = {}
+    for index, cell in enumerate(nb.cells):
+        meta = nbgrader_meta(cell)
+        grade_id = meta.get("grade_id")
+        if not grade_id:
+            continue
+        seen[grade_id] = seen.get(grade_id, 0) + 1
+        if seen[grade_id] == 2:
+            notes.append(f"cell {index + 1}: duplicates grade_id {grade_id!r}")
+        original = owned.get(grade_id)
+        if original is None:
+            notes.append(f"cell {index + 1}: grade_id {grade_id!r} is not in the released notebook")
+            continue
+        theirs = nbgrader_meta(original)
+        if cell.cell_type != original.cell_type:
+            notes.append(f"cell {index + 1}: {grade_id} retyped from {original.cell_type} to {cell.cell_type}")
+        changed = sorted(k for k in ("grade", "solution", "locked", "points", "task")
+                         if bool(meta.get(k)) != bool(theirs.get(k)) or
+                         (k == "points" and float(meta.get(k) or 0) != float(theirs.get(k) or 0)))
+        if changed:
+            notes.append(f"cell {index + 1}: nbgrader metadata of {grade_id} changed ({', '.join(changed)})")
+        if (theirs.get("locked") or theirs.get("grade")) and cell.source != original.source \
+                and cell.source not in given:
+            notes.append(f"cell {index + 1}: edited the read-only or test cell {grade_id}")
+    present = set(seen)
+    for grade_id, cell in owned.items():
+        if grade_id not in present and nbgrader_meta(cell).get("grade"):
+            notes.append(f"deleted (or stripped the metadata of) test cell {grade_id}")
+    return notes
+
+
+def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: str | None = None,
+                 root: Path = ROOT) -> list[str]:
+    """Suspicious lines in the cells the student controls (answers and added cells), and,
+    with `assignment`, calls of reference implementations and changes to the cells
+    nbgrader owns."""
+    try:
+        nb = nbformat.read(str(notebook), as_version=4)
+    except Exception as exc:  # a broken file is worth a look too
+        return [f"cannot be read as a notebook ({type(exc).__name__})"]
+    released, given = None, set()
+    if assignment is not None:
+        path = Path(root) / "notebooks" / assignment / Path(notebook).name
+        if path.is_file():
+            released = nbformat.read(str(path), as_version=4)
+        solution = Path(root) / "solutions" / assignment / Path(notebook).name
+        for other in (path, solution):
+            if other.is_file():
+                given |= {c.source for c in nbformat.read(str(other), as_version=4).cells}
+    aliases = module_aliases(c.source for c in nb.cells if c.cell_type == "code")
+    patterns = [(re.compile(p.replace("{aliases}", "|".join(sorted(aliases, key=len, reverse=True)))), why)
+                for p, why in SUSPICIOUS]
+    references = reference_names(assignment, root) if assignment else set()
+    reference = (re.compile(r"(?:\b(?:%s)\.(%s)\b|\bimport\b.*\b(%s)\b)" % (
+        "|".join(sorted(aliases)), "|".join(sorted(references)), "|".join(sorted(references))))
+        if references else None)
+    notes, seen = [], set()
+    for index, cell in enumerate(nb.cells):
+        grade_id = nbgrader_meta(cell).get("grade_id")
+        if cell.cell_type != "code" or (grade_id in restored and grade_id not in seen):
+            seen.add(grade_id)
+            continue  # overwritten with the instructor's version before it runs (a copy is not)
+        if cell.source in given and not nbgrader_meta(cell).get("solution"):
+            continue  # a cell of the released notebook, as it was given
+        for number, line in enumerate(cell.source.splitlines(), start=1):
+            code = line.split("#", 1)[0]
+            for pattern, why in patterns:
+                if pattern.search(code):
+                    notes.append(f"cell {index + 1}, line {number}: {why}: {line.strip()[:80]}")
+            if reference is not None:
+                match = reference.search(code)
+                name = match and (match.group(1) or (
+                    match.group(2) if code.lstrip().startswith("from") and "course_lib" in code else None))
+                if name:
+                    notes.append(f"cell {index + 1}, line {number}: calls course_lib's reference "
+                                 f"implementation {name}: {line.strip()[:80]}")
+    if released is not None:
+        notes += structure_notes(nb, released, given)
+    return notes
+
+
+def submission_review(root: Path, assignment: str, student: str) -> list[str]:
+    """The review notes of every notebook the student submitted for the assignment."""
+    notes = []
+    for notebook in submitted_notebooks(root, assignment, student):
+        notes += review_notes(notebook, restored_cells(assignment, notebook.name, root), assignment, root)
+    return notes
+
+
+def runtime_flags(nb) -> list[str]:
+    """The checks' "Flagged for review" refusals in an executed notebook, by cell."""
+    flags = []
+    for name, output in code_outputs(nb):
+        if output.get("output_type") == "stream":
+            flags += [f"{name}: {line.strip()[:300]}"
+                      for line in str(output.get("text", "")).splitlines() if line.startswith(FLAGGED)]
+        elif output.get("output_type") == "error" and output.get("ename", "") not in TIMEOUT_ERRORS:
+            evalue = str(output.get("evalue", ""))
+            if FLAGGED in evalue:
+                flags.append(f"{name}: {evalue.strip()[:300]}")
+    return flags
