@@ -2,7 +2,8 @@
 
 The robot is the monopod's leg with its hip clamped (`course_lib.boom_leg(hip="clamped")`),
 pressing its foot on the ground: the ground plays the lesson's wall. Its one coordinate is
-x = leg_length (m, positive when the foot moves down, towards and into the ground).
+x = leg_length (m, positive when the foot moves down, towards and into the ground): in this
+module and in the notebook, x always means this measured position of the foot.
 
 The "position-controlled robot" is built here, so the student's outer law only has to
 produce position commands. The inner loop is the course's position loop
@@ -11,11 +12,17 @@ from the controller's model (`model.gravity_torques`):
 
     u = INNER_K_P (x_com - x) - INNER_K_V dx + g(x)          (N; g = -m_foot g0 for the exact model)
 
-It holds the position setpoint `x_com` it was last given. Every control period the outer
-(direct force) law is called with the setpoint the robot currently holds and the measured
-ground force, and returns the next setpoint:  x_com = law(x, f). (With x_source="measured"
-it is called with the measured leg position instead, the lesson's literal reading, which
-leaves a steady force error; the notebook shows both and grades the first.)
+a PD loop. (`inner_K_i` adds the integral term of the lesson's PID inner loop,
++ K_i sum (x_com - x) dt, for the comparison the notebook makes.) It holds the command
+`x_com` it was last given. Every control period the outer (direct force) law is called with
+the command of the previous period and the measured ground force and returns the new one:
+
+    x_com[n] = law(x_com[n-1], f[n])        the notebook's incremental form, graded
+
+With x_source="measured" it is called with the measured position instead,
+x_com[n] = law(x[n], f[n]): the lesson's literal x_com = x + x_e. Around the PD inner loop
+that reading settles at f = f_d K K_p / (1 + K K_p) (K = INNER_K_P), 0.340 N for the
+lesson's 6 N; with integral action in the inner loop both readings reach f_d, with x_com = x.
 
 Numbers: hip clamped at HIP_HEIGHT = 0.38 m, so at leg_length = 0 the foot hangs GAP = 5 mm
 above the ground's surface; the wall (ground) stiffness is 5000 N/m unless told otherwise;
@@ -25,15 +32,20 @@ and K_V = 2e-7 m·s/N (the lesson writes this derivative gain K_d; in this cours
 desired stiffness, so the derivative gain is K_v).
 
     plant(ground_stiffness)                      the clamped leg over that ground (cached)
-    PositionControlledLeg(law, K_p, K_v)         the inner loop around an outer law, logs x_com
-    run(law, ground_stiffness, duration)         simulate it from rest with the foot 5 mm up
+    PositionControlledLeg(law, K_p, K_v, ...)    the inner loop around an outer law, logs x_com
+    run(law, ground_stiffness, duration, ...)    simulate it from rest with the foot 5 mm up
     press_summary(traj)                          steady force, position, command
-    steady_force_by_reading(f_d, K_p)            the steady force when x is the command or the measurement
+    settling_time(traj, f_d)                     when the force enters f_d ± 2 % for good
+    proportional_step(f_d, K_p)                  the outer law without its derivative term
+    steady_force_by_reading(f_d, K_p, ...)       the steady state when x is the command or the measurement
+    measured_reading_force(f_d, K_p, K_in)       that force in closed form, f_d K K_p / (1 + K K_p)
+    settling_by_rate(f_d, K_p, K_v, rates)       the same gains at other control rates
     demo_law(f_d, K_p, K_v, dt)                  the worked example's law (CommandPI)
     force_widget()                               sliders K_p, K_v, ground stiffness
     check_force_to_position(fn, rng)             the graded checks of the notebook
     check_direct_force_law(law_class, rng, offset)
-    check_command_beyond_wall(answer, rng)
+    check_command_beyond_wall(fn, rng)
+    check_inner_loop_question(answer, rng)
 """
 
 from __future__ import annotations
@@ -78,20 +90,23 @@ def gap():
 
 
 class PositionControlledLeg:
-    """The inner position loop around an outer law `law(x, f) -> x_com` (see the module's docstring).
+    """The inner position loop around an outer law `law(x_com_previous, f) -> x_com` (see the module's docstring).
 
-    `x_source="command"` (the graded form) calls the law with the setpoint the robot holds;
-    "measured" with the measured leg position.
+    `x_source="command"` (the graded form) calls the law with the command of the previous
+    period; "measured" with the measured leg position (the lesson's literal reading).
+    `K_i` (N/(m·s), default 0: the PD loop of the notebook) adds an integral term over the
+    control period `dt`, the lesson's PID inner loop.
     """
 
-    def __init__(self, law, K_p=INNER_K_P, K_v=INNER_K_V, x_source="command"):
+    def __init__(self, law, K_p=INNER_K_P, K_v=INNER_K_V, x_source="command", K_i=0.0, dt=CONTROL_PERIOD):
         if x_source not in X_SOURCES:
             raise ValueError(f"x_source should be one of {X_SOURCES}, got {x_source!r}")
         self.law, self.K_p, self.K_v, self.x_source = law, K_p, K_v, x_source
-        self.x_com = None
+        self.K_i, self.dt = K_i, dt
+        self.x_com, self.integral = None, 0.0
 
     def reset(self):
-        self.x_com = None
+        self.x_com, self.integral = None, 0.0
         if callable(getattr(self.law, "reset", None)):
             self.law.reset()
 
@@ -99,16 +114,23 @@ class PositionControlledLeg:
         x, dx = float(state.leg_length), float(state.leg_velocity)
         if self.x_com is None:   # the robot starts holding the position it is at
             self.x_com = x
-        held = self.x_com if self.x_source == "command" else x
-        self.x_com = float(np.asarray(self.law(held, float(state.ground_force)), dtype=float).reshape(()))
-        push = _laws.position_loop_force(self.x_com, x, dx, self.K_p, self.K_v)
-        return np.array([float(push) + float(model.gravity_torques(state.q)[0])]), {"x_com": self.x_com}
+        given = self.x_com if self.x_source == "command" else x
+        self.x_com = float(np.asarray(self.law(given, float(state.ground_force)), dtype=float).reshape(()))
+        push = float(_laws.position_loop_force(self.x_com, x, dx, self.K_p, self.K_v))
+        if self.K_i:
+            self.integral += (self.x_com - x) * self.dt
+            push += self.K_i * self.integral
+        return np.array([push + float(model.gravity_torques(state.q)[0])]), {"x_com": self.x_com}
 
 
-def run(law, ground_stiffness=GROUND_STIFFNESS, duration=0.6, control_rate=1000.0, x_source="command"):
-    """Simulate the outer `law` inside the inner position loop, from rest with the foot 5 mm up."""
-    return simulate(plant(ground_stiffness), PositionControlledLeg(law, x_source=x_source), duration, q0=[0.0],
-                    control_rate=control_rate, progress=False)
+def run(law, ground_stiffness=GROUND_STIFFNESS, duration=0.6, control_rate=1000.0, x_source="command",
+        inner_K_p=INNER_K_P, inner_K_i=0.0):
+    """Simulate the outer `law` inside the inner position loop, from rest with the foot 5 mm up.
+
+    `inner_K_p` is the inner loop's proportional gain (N/m), `inner_K_i` its integral gain
+    (N/(m·s); 0, the default, is the notebook's PD inner loop)."""
+    leg = PositionControlledLeg(law, K_p=inner_K_p, x_source=x_source, K_i=inner_K_i, dt=1.0 / control_rate)
+    return simulate(plant(ground_stiffness), leg, duration, q0=[0.0], control_rate=control_rate, progress=False)
 
 
 def force(traj):
@@ -157,13 +179,47 @@ def demo_law(f_d=F_D, K_p=K_P, K_v=K_V, dt=CONTROL_PERIOD):
     return CommandPI(f_d, K_p, K_v, dt)
 
 
-def steady_force_by_reading(f_d=F_D, K_p=K_P, ground_stiffness=GROUND_STIFFNESS, duration=0.8):
-    """Steady ground force (N, mean of the last 0.1 s) of the proportional step x_com = x + K_p (f_d - f)
-    when x is the command the robot holds ("command") and when it is the measured position ("measured")."""
+def steady_force_by_reading(f_d=F_D, K_p=K_P, ground_stiffness=GROUND_STIFFNESS, duration=0.8, inner_K_i=0.0):
+    """Steady state (means of the last 0.1 s) of the proportional step x_com[n] = x' + K_p (f_d - f[n])
+    when x' is the previous command ("command") and when it is the measured position x[n]
+    ("measured", the lesson's reading): {reading: press_summary}. `inner_K_i` > 0 gives the
+    inner loop the integral term of the lesson's PID (give it a longer `duration`)."""
+    return {source: press_summary(run(proportional_step(f_d, K_p), ground_stiffness, duration, x_source=source,
+                                      inner_K_i=inner_K_i))
+            for source in X_SOURCES}
+
+
+def proportional_step(f_d=F_D, K_p=K_P):
+    """The outer law with its proportional term only, x_com[n] = x' + K_p (f_d - f[n]), for comparing
+    the two readings of x' (the previous command, or the measured position)."""
     def step(x, f):
         return x + K_p * (f_d - f)
-    return {source: press_summary(run(step, ground_stiffness, duration, x_source=source))["force"]
-            for source in X_SOURCES}
+    return step
+
+
+def measured_reading_force(f_d=F_D, K_p=K_P, inner_K_p=INNER_K_P):
+    """The steady force (N) of the lesson's reading x_com = x + x_e around the PD inner loop.
+
+    At rest the inner loop pushes f = K (x_com - x) = K x_e = K K_p (f_d - f), K = inner_K_p,
+    so f = f_d K K_p / (1 + K K_p), whatever the wall's stiffness."""
+    gain = inner_K_p * K_p
+    return f_d * gain / (1.0 + gain)
+
+
+def settling_time(traj, f_d=F_D, band=0.02):
+    """Time (s) after which the force stays within f_d ± band f_d to the end of the run."""
+    outside = np.nonzero(np.abs(force(traj) - f_d) > band * f_d)[0]
+    if outside.size and outside[-1] == len(traj.t) - 1:
+        return math.inf
+    return float(traj.t[outside[-1] + 1]) if outside.size else float(traj.t[0])
+
+
+def settling_by_rate(f_d=F_D, K_p=K_P, K_v=K_V, rates=(1000.0, 500.0), ground_stiffness=GROUND_STIFFNESS,
+                     duration=0.8):
+    """{control rate (Hz): settling time (s)} of the worked example's law with the same K_p and K_v
+    at each rate (its dt = 1 / rate): the per-period gains are the same, the PI gains per second not."""
+    return {rate: settling_time(run(demo_law(f_d, K_p, K_v, 1.0 / rate), ground_stiffness, duration,
+                                    control_rate=rate), f_d) for rate in rates}
 
 
 def force_widget(f_d=F_D, duration=0.5):
@@ -390,8 +446,8 @@ def _call_sequences(rng):
 
 def _check_calls(law_class, rng, offset):
     """Call two of the student's objects directly, interleaved, with a reset() of one of them in
-    between, and compare every command with x + laws.direct_force_offset (or x + the student's
-    own `offset`, their force_to_position)."""
+    between, and compare every command with x_com_previous + laws.direct_force_offset (or with x_com_previous + the
+    student's own `offset`, their force_to_position)."""
     plans = _call_sequences(rng)
     laws_, names = [], []
     for (f_d, K_p, K_v, dt), _, _ in plans:
@@ -400,7 +456,7 @@ def _check_calls(law_class, rng, offset):
         if _is_demo(law):
             raise AssertionError("DirectForceLaw makes the course's demo law, not yours: write the law yourself.")
         if not callable(law):
-            raise AssertionError(f"{name} should make an object you can call as law(x, f), got a "
+            raise AssertionError(f"{name} should make an object you can call as law(x_com_previous, f), got a "
                                  f"{type(law).__name__}.")
         if callable(getattr(law, "reset", None)):
             _checks.call(law.reset, name=f"{name}.reset")
@@ -423,8 +479,8 @@ def _check_calls(law_class, rng, offset):
         else:
             before_reset = None
         f_previous = f if previous[which] is None else previous[which]
-        history[which].append(f"law(x={x[which]!r}, f={f!r})")
-        got = _one_number(_checks.call(law, x[which], f, name=f"{name}(x, f)"), f"{name}(x, f)")
+        history[which].append(f"law(x_com_previous={x[which]!r}, f={f!r})")
+        got = _one_number(_checks.call(law, x[which], f, name=f"{name}(x_com_previous, f)"), f"{name}(x_com_previous, f)")
 
         def command(f_previous=f_previous, K_p=K_p, K_v=K_v, dt=dt, at=x[which]):
             return at + _laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
@@ -441,8 +497,8 @@ def _check_calls(law_class, rng, offset):
             x_e = expected - x[which]
             first = previous[which] is None
             diagnoses = [
-                (x_e, "x_com = x_e alone forgets where the robot is: return x + x_e."),
-                (x[which], "the command did not move: return x + x_e, the held position plus the offset."),
+                (x_e, "x_com = x_e alone forgets the command the robot holds: return x_com_previous + x_e."),
+                (x[which], "the command did not move: return x_com_previous + x_e, the previous command plus the offset."),
                 (command(dt=CONTROL_PERIOD) if dt != CONTROL_PERIOD else None,
                  f"the offset used dt = 0.001 s instead of this object's dt = {dt!r} s (self.dt)."),
                 (command(K_p=K_P, K_v=K_V, dt=CONTROL_PERIOD), "the offset used the default gains, not this "
@@ -461,21 +517,21 @@ def _check_calls(law_class, rng, offset):
                  "self.f_previous is never updated: store f in it after computing the offset."),
             ]
             why = next((text for wrong, text in diagnoses if wrong is not None and _same(got, wrong, 1e-9, 1e-13)),
-                       "x_com = x + x_e, with x_e from force_to_position(self.f_d, f, f_previous, self.K_p, "
+                       "x_com = x_com_previous + x_e, with x_e from force_to_position(self.f_d, f, f_previous, self.K_p, "
                        "self.K_v, self.dt) and f_previous the force of the previous call (f itself at the first).")
             raise AssertionError(
                 f"{name}: the calls {', '.join(history[which])} (interleaved with a second object's calls) "
-                f"returned {got:.9g} m at the last one, expected x + x_e = {expected:.9g} m "
+                f"returned {got:.9g} m at the last one, expected x_com_previous + x_e = {expected:.9g} m "
                 f"(f_previous = {f_previous!r}). {why}")
         x[which], previous[which], last_any = got, f, f
 
 
 def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0.6):
-    """`law_class(f_d, K_p, K_v, dt)` makes the outer law x_com = law(x, f) = x + x_e.
+    """`law_class(f_d, K_p, K_v, dt)` makes the outer law x_com = law(x_com_previous, f) = x_com_previous + x_e.
 
     First called directly: two objects, their calls interleaved and one reset() in between,
-    every command compared with x + laws.direct_force_offset(...) (or, when `offset` is the
-    student's force_to_position, with x + offset(...)), with dt never 1 ms under `rng`. Then
+    every command compared with x_com_previous + laws.direct_force_offset(...) (or, when `offset`
+    is the student's force_to_position, with x_com_previous + offset(...)), with dt never 1 ms under `rng`. Then
     simulated (`cases` runs, random f_d, wall stiffness and gains under `rng`): over the last
     0.1 s the force holds f_d within 1 % on average and 3 % at every instant.
     """
@@ -509,26 +565,98 @@ def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0
             raise AssertionError(
                 f"{label}: over the last 0.1 s of {duration} s the ground force was {mean:.3f} N on average, "
                 f"{100 * (mean / f_d - 1):+.1f} % from f_d (at most 1 % allowed), and up to {swing:.3f} N away at "
-                f"times (at most 3 %). Hint: the command is x_com = x + x_e, the setpoint the robot holds plus "
-                f"the offset; x_com = x_e alone forgets where the robot is, and a steady offset remains. A force "
+                f"times (at most 3 %). Hint: the command is x_com[n] = x_com[n-1] + x_e[n], the previous command "
+                f"plus the offset; x_com = x_e alone forgets the command the robot holds, and a steady offset remains. A force "
                 f"that stays near 0 while the leg pulls back means positive feedback: f_e = f_d - f.")
 
 
-EXERCISE_3_OPTIONS = {
+def _is_simulation(fn):
+    """The course's simulation of this robot (or what runs it): a prediction must be worked out."""
+    return _reaches(fn, (run, press_summary, PositionControlledLeg, steady_force_by_reading, settling_by_rate,
+                         CommandPI, demo_law, simulate))
+
+
+def _simulated_beyond_wall(f_d, k_w, K_in, duration=0.6):
+    """Where x_com settles beyond the unloaded surface (m) in the simulation of the worked example's
+    law with these f_d (N), wall stiffness k_w (N/m) and inner-loop gain K_in (N/m)."""
+    return press_summary(run(demo_law(f_d), k_w, duration, inner_K_p=K_in))["x_com"] - gap()
+
+
+def _prediction_inputs(rng):
+    """One random case of Exercise 3: the wall and the inner loop at least 1.3 times apart in stiffness, so
+    that "only the wall" and "only the inner loop" never give the same number."""
+    while True:
+        f_d, k_w, K_in = rng.uniform(2.0, 15.0), rng.uniform(1500.0, 25000.0), rng.uniform(1000.0, 8000.0)
+        if max(k_w, K_in) >= 1.3 * min(k_w, K_in):
+            return float(f_d), float(k_w), float(K_in)
+
+
+def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
+    """Exercise 3: `command_beyond_wall(f_d, k_w, K_in)` predicts how far beyond the unloaded wall
+    surface the command x_com settles (m), on this notebook's robot (PD inner loop of gain K_in).
+
+    Without `rng` two cases, compared with the simulation of the worked example's law within 2 %
+    (no answer key needed); with `rng`, `cases` random draws (plain floats) compared with the
+    closed form of the answer key within 0.5 % (the wall and the inner loop at least 1.3 times apart
+    in stiffness, so that each usual mistake fails every draw). Running the course's simulation is refused: the
+    exercise is to predict it.
+    """
+    _checks._finish()
+    if _is_simulation(command_beyond_wall):
+        raise AssertionError("command_beyond_wall runs the course's simulation (df.run, df.press_summary, "
+                             "cl.simulate, ...): predict the position from the steady state instead.")
+    if rng is None:
+        inputs = [(6.0, 5000.0, 3000.0), (8.0, 12000.0, 1500.0)]
+    else:
+        inputs = [_prediction_inputs(rng) for _ in range(cases)]
+    for f_d, k_w, K_in in inputs:
+        where = f"command_beyond_wall(f_d={f_d!r}, k_w={k_w!r}, K_in={K_in!r})"
+        got = _checks.call(command_beyond_wall, f_d, k_w, K_in, name="command_beyond_wall")
+        try:
+            value = float(np.asarray(got, dtype=float).reshape(()))
+        except (TypeError, ValueError):
+            value = None
+        _checks._finish()
+        if value is None or not math.isfinite(value):
+            raise AssertionError(f"{where} returned {got!r}: expected one finite number, a distance in m.")
+        if rng is None:
+            expected = _simulated_beyond_wall(f_d, k_w, K_in)
+            if not abs(value - expected) <= 0.02 * abs(expected):
+                unit = " (in mm? return metres)" if abs(value - 1000 * expected) <= 0.02 * 1000 * abs(expected) else ""
+                raise AssertionError(
+                    f"{where} returned {value:.6g} m{unit}; the simulation of the worked example's law with these "
+                    f"numbers ends with x_com {expected:.6g} m beyond the unloaded surface (2 % allowed). Hint: "
+                    "split it as (x - x_wall) + (x_com - x) and ask, for each part, what holds it at the steady "
+                    "state, where the force is f_d and nothing moves.")
+            continue
+        from .keys import direct_force as _keys
+        expected = _keys.command_beyond_wall(f_d, k_w, K_in)
+        if not abs(value - expected) <= 5e-3 * abs(expected):
+            why = next((text for wrong, text in _keys.command_beyond_wall_mistakes(f_d, k_w, K_in)
+                        if abs(value - wrong) <= 5e-3 * abs(wrong)),
+                       "split it as (x - x_wall) + (x_com - x): what holds each part at the steady state?")
+            raise AssertionError(f"{where} returned {value:.6g} m, expected {expected:.6g} m: {why}")
+
+
+EXERCISE_4_OPTIONS = {
     "a": "the force sensor is slow, so the command overshoots the wall and has not come back yet",
-    "b": "the inner position loop pushes only in proportion to its position error, so to push with f_d it needs "
-         "a lead x_com - x = f_d / K_p^in (K_p^in its proportional gain), and the foot itself is already f_d / k_w into the yielding wall",
+    "b": "this robot's inner loop is PD: it pushes only through its position error, so holding f_d takes "
+         "x_com - x = f_d / K_p^in; with integral action in the inner loop (the lesson's PID) the integral "
+         "would supply the push and x_com would end at the foot, x_com = x",
     "c": "the derivative term K_v keeps adding to the command as long as the force is constant",
-    "d": "the foot's weight pulls it down, so the command has to be below the surface to hold it up",
+    "d": "the outer law starts from the previous command; with the lesson's reading x_com = x + x_e (x measured) "
+         "the same robot would push with f_d and hold x_com = x",
+    "e": "every position-controlled robot, also one with the lesson's PID inner loop, has to hold "
+         "x_com - x = f_d / K_p^in while it pushes with f_d",
 }
 
 
-def check_command_beyond_wall(answer, rng=None):
-    """Exercise 3: without `rng` only the form (one of the letters of EXERCISE_3_OPTIONS); with
+def check_inner_loop_question(answer, rng=None):
+    """Exercise 4: without `rng` only the form (one of the letters of EXERCISE_4_OPTIONS); with
     `rng` (the hidden test) the points, 1 or 0, from the answer key."""
     if rng is None:
-        return _checks.check_choice_format(answer, EXERCISE_3_OPTIONS)
+        return _checks.check_choice_format(answer, EXERCISE_4_OPTIONS)
     from .keys import direct_force as _keys
-    return _checks.check_choice(answer, _keys.COMMAND_BEYOND_WALL, EXERCISE_3_OPTIONS, points=1,
-                                hint="at the steady state nothing moves: what force does the inner loop produce, "
-                                     "and from what?")
+    return _checks.check_choice(answer, _keys.INNER_LOOP_QUESTION, EXERCISE_4_OPTIONS, points=1,
+                                hint="at the steady state nothing moves: which term of the inner loop produces "
+                                     "the push, and what does it need for that?")

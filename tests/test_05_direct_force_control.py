@@ -11,7 +11,9 @@ from __future__ import annotations
 from conftest import nbgrader_meta, read, solution_path, with_mistakes
 
 ASSIGNMENT = "05_direct_force_control"
-POINTS = {"test_force_to_position": 3, "test_DirectForceLaw": 3, "test_exercise_3": 1}
+# issue 13 moved points from transcription to prediction: the law 3 -> 2, the loop 3 -> 2, the new
+# prediction of where x_com settles 2, the question (now Exercise 4) 1; 7 in all, as before.
+POINTS = {"test_force_to_position": 2, "test_DirectForceLaw": 2, "test_command_beyond_wall": 2, "test_exercise_4": 1}
 
 # the solution lines the edits start from
 LAW_RETURN = "    return K_p * f_e + K_v * (f_e - f_e_previous) / dt\n"
@@ -19,16 +21,17 @@ OFFSET_CALL = "force_to_position(self.f_d, f, f_previous, self.K_p, self.K_v, se
 MEMORY = ("        f_previous = f if self.f_previous is None else self.f_previous\n"
           "        self.f_previous = f\n")
 LAW_BODY = ("    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n" + LAW_RETURN)
-COMMAND_BODY = MEMORY + f"        x_e = {OFFSET_CALL}\n        return x + x_e\n"
+COMMAND_BODY = MEMORY + f"        x_e = {OFFSET_CALL}\n        return x_com_previous + x_e\n"
+PREDICTION = "    return foot_into_wall + inner_loop_lead\n"
 
-WRONG_CHOICE = ("answer_exercise_3", 'return "b"', 'return "a"')
+WRONG_CHOICE = ("answer_exercise_4", 'return "b"', 'return "e"')
 
 MISTAKES = {
     # f - f_d: positive feedback; the law fails, and the loop runs away in simulation
     "error_sign": [("force_to_position", "    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n",
                     "    f_e = f - f_d\n    f_e_previous = f_previous - f_d\n")],
     # x_com = x_e: the command forgets where the robot is; and the overshoot answer
-    "absolute_command": [("DirectForceLaw", "        return x + x_e\n", "        return x_e\n"), WRONG_CHOICE],
+    "absolute_command": [("DirectForceLaw", "        return x_com_previous + x_e\n", "        return x_e\n"), WRONG_CHOICE],
     # the derivative over 1 ms instead of dt: the law is wrong, the 1 kHz simulation still settles
     "wrong_dt": [("force_to_position", "(f_e - f_e_previous) / dt", "(f_e - f_e_previous) / 0.001")],
     # the difference the wrong way round (a wrong-signed derivative): the integrating loop still settles
@@ -51,8 +54,18 @@ MISTAKES = {
     # the course's own law as the answer (class 7): called, or its demo class assigned
     "course_law": [("force_to_position", LAW_BODY,
                     "    return cl.laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n")],
-    "demo_law": [("DirectForceLaw", "        return x + x_e\n",
-                  "        return x + x_e\n\n\nDirectForceLaw = df.CommandPI\n")],
+    "demo_law": [("DirectForceLaw", "        return x_com_previous + x_e\n",
+                  "        return x_com_previous + x_e\n\n\nDirectForceLaw = df.CommandPI\n")],
+    # Exercise 3, the prediction: only the wall's give (the inner loop's lead forgotten), and
+    # the wall and the inner loop as springs side by side
+    "wall_only": [("command_beyond_wall", PREDICTION, "    return foot_into_wall\n")],
+    "parallel_springs": [("command_beyond_wall", PREDICTION, "    return f_d / (k_w + K_in)\n")],
+    # the prediction read off the course's simulation instead of worked out (class 7)
+    "simulated_prediction": [("command_beyond_wall", PREDICTION,
+                              "    end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in))\n"
+                              "    return end[\"x_com\"] - df.gap()\n")],
+    # the lesson's PID answer on this notebook's PD robot
+    "pid_answer": [("answer_exercise_4", 'return "b"', 'return "e"')],
 }
 
 ALTERNATIVES = {  # right in another way: full marks
@@ -66,19 +79,29 @@ ALTERNATIVES = {  # right in another way: full marks
     "command_as_running_sum": [("DirectForceLaw", COMMAND_BODY,
         "        e = self.f_d - f\n"
         "        if self.f_previous is None:\n"
-        "            self.start, self.total, self.e_start = x, 0.0, e\n"
+        "            self.start, self.total, self.e_start = x_com_previous, 0.0, e\n"
         "        self.f_previous = f\n"
         "        self.total += e\n"
         "        return self.start + self.K_p * self.total + self.K_v * (e - self.e_start) / self.dt\n")],
     # the letter capitalised and padded (class 6: one normalisation)
-    "capital_letter": [("answer_exercise_3", 'return "b"', 'return " B "')],
+    "capital_letter": [("answer_exercise_4", 'return "b"', 'return " B "')],
+    # the prediction as one spring of the two in series, through a helper named like df.run (class 4)
+    "series_spring_in_own_run": [("command_beyond_wall", PREDICTION,
+        "    return run(f_d, k_w, K_in)\n\n\n"
+        "def run(f_d, k_w, K_in):\n"
+        "    k_series = k_w * K_in / (k_w + K_in)\n"
+        "    return np.float64(f_d / k_series)\n")],
 }
 
 LOST = {  # submission -> graded cells it loses (whole cells)
     "instructor": [],
     "untouched": list(POINTS),
     "error_sign": ["test_force_to_position", "test_DirectForceLaw"],
-    "absolute_command": ["test_DirectForceLaw", "test_exercise_3"],
+    "absolute_command": ["test_DirectForceLaw", "test_exercise_4"],
+    "wall_only": ["test_command_beyond_wall"],
+    "parallel_springs": ["test_command_beyond_wall"],
+    "simulated_prediction": ["test_command_beyond_wall"],
+    "pid_answer": ["test_exercise_4"],
     "wrong_dt": ["test_force_to_position"],
     "wrong_difference": ["test_force_to_position"],
     "no_derivative": ["test_force_to_position"],
@@ -95,8 +118,12 @@ LOST = {  # submission -> graded cells it loses (whole cells)
 MESSAGES = {
     ("error_sign", "test_force_to_position"): "the force error has the wrong sign",
     ("error_sign", "test_DirectForceLaw"): "f_e = f_d - f",
-    ("absolute_command", "test_DirectForceLaw"): "x_com = x_e alone forgets where the robot is",
-    ("absolute_command", "test_exercise_3"): "is not the right statement",
+    ("absolute_command", "test_DirectForceLaw"): "x_com = x_e alone forgets the command the robot holds",
+    ("absolute_command", "test_exercise_4"): "is not the right statement",
+    ("wall_only", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
+    ("parallel_springs", "test_command_beyond_wall"): "not springs side by side",
+    ("simulated_prediction", "test_command_beyond_wall"): "runs the course's simulation",
+    ("pid_answer", "test_exercise_4"): "is not the right statement",
     ("wrong_dt", "test_force_to_position"): "not by dt",
     ("wrong_difference", "test_force_to_position"): "the derivative has the wrong sign",
     ("no_derivative", "test_force_to_position"): "the derivative term K_v (f_e - f_e_previous) / dt is missing",
@@ -118,11 +145,19 @@ def submissions(release, solution):
 
 
 def test_points_are_those_of_the_course():
-    """The law 3, the simulation 3, the question 1 (COURSE.md)."""
+    """The law 2, the simulation 2, the prediction 2, the question 1 (issue 13; COURSE.md had 3, 3 and 1)."""
     solution = read(solution_path(ASSIGNMENT))
     points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
               for c in solution.cells if nbgrader_meta(c).get("grade")}
     assert points == POINTS
+
+
+def test_the_notebook_no_longer_calls_a_lagging_foot_the_commanded_position():
+    """Issue 13: the foot is 2 mm from its command in the plot, so the text must not say it is there."""
+    text = "".join("".join(c.source) for c in read(solution_path(ASSIGNMENT)).cells if c.cell_type == "markdown")
+    assert "ideal position-controlled robot is there" not in text
+    assert "x_\\text{com}[n] = x_\\text{com}[n-1] + x_e[n]" in text
+    assert "The lesson vs this notebook" in text
 
 
 def test_every_mistake_and_alternative_has_its_row():

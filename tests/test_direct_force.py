@@ -51,10 +51,80 @@ def test_reading_the_measured_position_leaves_the_steady_error_of_the_course_not
     """COURSE.md: the lesson's literal x (measured) settles near 0.34 N instead of 6 N: f_d K K_p / (1 + K K_p)."""
     steady = df.steady_force_by_reading(6.0, duration=1.0)
     gain = df.INNER_K_P * df.K_P
-    assert steady["command"] == pytest.approx(6.0, rel=1e-3)
-    assert steady["measured"] == pytest.approx(6.0 * gain / (1 + gain), rel=0.05)
+    assert gain == pytest.approx(0.06)                                           # "the product is only 0.06"
+    assert steady["command"]["force"] == pytest.approx(6.0, rel=1e-3)
+    assert steady["measured"]["force"] == pytest.approx(6.0 * gain / (1 + gain), rel=1e-3)
+    assert df.measured_reading_force(6.0, df.K_P, df.INNER_K_P) == pytest.approx(0.3396, abs=1e-4)   # "0.340 N"
     with pytest.raises(ValueError, match="x_source"):
         df.PositionControlledLeg(lambda x, f: x, x_source="sensor")
+
+
+@pytest.mark.parametrize("f_d, K_p, K_in, k_wall", [(6.0, 2e-5, 3000.0, 5000.0), (6.0, 2e-5, 3000.0, 15000.0),
+                                                    (10.0, 5e-5, 1500.0, 3000.0), (4.0, 1e-4, 6000.0, 8000.0)])
+def test_the_measured_reading_settles_where_the_closed_form_says_whatever_the_wall(f_d, K_p, K_in, k_wall):
+    """f = f_d K K_p / (1 + K K_p) with K the inner loop's gain, checked against the simulation."""
+    traj = df.run(df.proportional_step(f_d, K_p), k_wall, 1.0, x_source="measured", inner_K_p=K_in)
+    end = df.press_summary(traj)
+    assert end["force"] == pytest.approx(df.measured_reading_force(f_d, K_p, K_in), rel=5e-3)
+    assert end["x_com"] - end["x"] == pytest.approx(end["force"] / K_in, rel=2e-2)   # the lead from the error alone
+
+
+def test_with_the_lessons_pid_inner_loop_both_readings_reach_f_d_and_the_command_ends_at_the_foot():
+    """Exercise 4's key: an integral term in the inner loop pushes instead of a lead, so x_com = x at rest."""
+    pid = df.steady_force_by_reading(6.0, 2e-5, inner_K_i=3e5, duration=1.5)
+    for reading, end in pid.items():
+        assert end["force"] == pytest.approx(6.0, abs=2e-3), reading                   # "6.000 N" and "5.999 N"
+        assert abs(end["x_com"] - end["x"]) < 5e-7, reading                          # "|x_com - x| = 0.000 mm"
+        assert end["x_com"] - df.gap() == pytest.approx(6.0 / 5000.0, abs=3e-5)      # f_d / k_w beyond the wall
+    assert round(pid["command"]["force"], 3) == 6.0 and round(pid["measured"]["force"], 3) == 5.999
+
+
+def test_the_incremental_law_is_a_pi_on_the_command_with_gains_per_period():
+    """Section 3: integral gain K_p/dt, proportional K_v/dt; 0.184 s at 1 kHz, 0.330 s at 500 Hz (2 % band)."""
+    settle = df.settling_by_rate(6.0, 2e-5, 2e-7, rates=(1000.0, 500.0))
+    assert settle[1000.0] == pytest.approx(0.184, abs=1.5e-3)   # "0.18 s at 1 kHz"
+    assert settle[500.0] == pytest.approx(0.330, abs=2.5e-3)    # "0.33 s at 500 Hz"
+    x, f_e, start, total = 0.002, [], None, 0.0                # the PI form, summed by hand
+    for n, f in enumerate([0.0, 0.0, 2.0, 5.0, 7.0, 6.5, 6.1]):
+        f_previous = f if n == 0 else previous
+        x = x + laws.direct_force_offset(6.0, f, f_previous, 2e-5, 2e-7, 0.002)
+        previous, e = f, 6.0 - f
+        f_e.append(e)
+        total += e * 0.002
+        assert x == pytest.approx(0.002 + 2e-5 / 0.002 * total + 2e-7 / 0.002 * (e - f_e[0]), rel=1e-12)
+
+
+def test_the_numbers_the_worked_example_states():
+    example = df.run(df.demo_law(6.0, 2e-5, 2e-7), 5000.0, 0.6)
+    end, f, t = df.press_summary(example), df.force(example), example.t
+    assert end["force"] == pytest.approx(6.0, abs=5e-4)
+    assert round(1000 * end["surface"], 2) == 5.00 and round(1000 * end["x"], 2) == 6.21   # "foot x = 6.21 mm"
+    assert round(1000 * end["x_com"], 2) == 8.21                                           # "x_com = 8.21 mm"
+    assert round(1000 * (end["x_com"] - end["x"]), 1) == 2.0                               # "2.0 mm beyond the foot"
+    assert round(1000 * (end["x"] - end["surface"]), 1) == 1.2                             # "1.2 mm into the ground"
+    assert 1000 * (end["x"] - end["pushed_surface"]) == pytest.approx(0.01, abs=0.005)     # "a further 0.01 mm"
+    assert round(1000 * (end["x_com"] - end["surface"]), 1) == 3.2                         # Exercise 3: 3.2 mm
+    assert t[np.argmax(f > 0)] == pytest.approx(0.05, abs=0.005)                           # "the first 50 ms"
+    assert round(float(f.max())) == 11                                                     # "a spike to about 11 N"
+    assert round(df.settling_time(example, 6.0), 2) == 0.18                                # "from about 0.18 s"
+    k_s = df.INNER_K_P * 5000.0 / (df.INNER_K_P + 5000.0)
+    assert round(k_s, -2) == 1900 and round(100 * k_s * 2e-5) == 4                        # "1900 N/m", "4 %"
+    assert 1e-3 / (k_s * 2e-5) == pytest.approx(25e-3, rel=0.1)                            # "near 25 ms"
+
+
+@pytest.mark.parametrize("K_p, settles", [(2e-5, True), (2e-4, True), (3e-4, False), (4e-4, False)])
+def test_from_about_3e_4_the_foot_keeps_bouncing(K_p, settles):
+    traj = df.run(df.demo_law(6.0, K_p, 2e-7), 5000.0, 0.5)
+    last = df.force(traj)[traj.t >= 0.4]
+    assert (np.ptp(last) < 0.1) == settles
+
+
+@pytest.mark.parametrize("K_v, chatters", [(0.0, False), (2e-7, False), (3e-7, False), (4e-7, True), (1e-6, True)])
+def test_beyond_about_3e_7_the_derivative_makes_the_foot_chatter(K_v, chatters):
+    traj = df.run(df.demo_law(6.0, 2e-5, K_v), 5000.0, 0.5)
+    f, t = df.force(traj), traj.t
+    off_ground = np.mean(f[t > t[np.argmax(f > 0)] + 0.005] == 0.0)
+    assert (off_ground > 0.5) == chatters
 
 
 def test_the_demo_law_gives_the_commands_of_the_incremental_law_but_is_written_differently():
@@ -289,8 +359,8 @@ class NeverUpdates(Own):
 
 
 @pytest.mark.parametrize("wrong, message", [
-    (Absolute, "x_com = x_e alone forgets where the robot is"),
-    (Constant, "expected x \\+ x_e"),
+    (Absolute, "x_com = x_e alone forgets the command the robot holds"),
+    (Constant, "expected x_com_previous \\+ x_e"),
     (Frozen, "the command did not move"),
     (WrongDt, "dt = 0.001 s instead of this object's dt"),
     (DefaultGains, "default gains"),
@@ -306,7 +376,7 @@ def test_direct_force_law_check_names_the_mistake(wrong, message):
             continue   # the visible check's first object runs at 1 ms; the second one catches it
         with pytest.raises(AssertionError, match=message) as failure:
             df.check_direct_force_law(wrong, rng=rng, offset=own_offset, cases=1)
-        assert "DirectForceLaw(f_d=" in str(failure.value) and "law(x=" in str(failure.value)
+        assert "DirectForceLaw(f_d=" in str(failure.value) and "law(x_com_previous=" in str(failure.value)
 
 
 def test_direct_force_law_check_passes_genuine_python_floats():
@@ -349,19 +419,100 @@ def test_the_demo_law_is_refused_also_from_before_a_reload():
         fresh.check_direct_force_law(lambda f_d, K_p, K_v, dt: old_factory(f_d, K_p, K_v, dt))
 
 
-# --- exercise 3 ---------------------------------------------------------------------------------------
+# --- exercise 3: the prediction ------------------------------------------------------------------
+def own_prediction(f_d, k_w, K_in):
+    return f_d / k_w + f_d / K_in
+
+
+def series_spring(f_d, k_w, K_in):   # right too: one spring of the two in series
+    return f_d / (k_w * K_in / (k_w + K_in))
+
+
+def run(f_d, k_w, K_in):   # a student's own helper named like df.run: not the simulation
+    return own_prediction(f_d, k_w, K_in)
+
+
+def with_own_run(f_d, k_w, K_in):
+    return run(f_d, k_w, K_in)
+
+
+@pytest.mark.parametrize("answer", [own_prediction, series_spring, with_own_run,
+                                    lambda *a: np.float64(own_prediction(*a)), lambda *a: [own_prediction(*a)]])
+def test_command_beyond_wall_check_accepts_right_predictions(answer):
+    df.check_command_beyond_wall(answer)
+    for seed in range(5):
+        df.check_command_beyond_wall(answer, rng=np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("f_d, k_w, K_in", [(6.0, 5000.0, 3000.0), (8.0, 12000.0, 1500.0), (3.0, 20000.0, 6000.0),
+                                            (12.0, 2000.0, 1000.0)])
+def test_the_answer_key_of_the_prediction_is_the_simulation(f_d, k_w, K_in):
+    from course_lib.keys import direct_force as keys
+    assert df._simulated_beyond_wall(f_d, k_w, K_in, duration=0.8) == pytest.approx(
+        keys.command_beyond_wall(f_d, k_w, K_in), rel=1e-2)
+
+
+WRONG_PREDICTIONS = [
+    (lambda f_d, k_w, K_in: f_d / k_w, "only how far the yielding wall lets the foot in"),
+    (lambda f_d, k_w, K_in: f_d / K_in, "only the inner loop's lead"),
+    (lambda f_d, k_w, K_in: f_d / (k_w + K_in), "not springs side by side"),
+    (lambda f_d, k_w, K_in: f_d / k_w - f_d / K_in, "beyond the foot, not short of it"),
+    (lambda f_d, k_w, K_in: 0.005 + own_prediction(f_d, k_w, K_in), "measured from the leg's zero"),
+    (lambda f_d, k_w, K_in: 1000 * own_prediction(f_d, k_w, K_in), "in mm"),
+    (lambda f_d, k_w, K_in: 0.0032, "expected"),   # the worked example's number, whatever the inputs
+]
+
+
+@pytest.mark.parametrize("wrong, message", WRONG_PREDICTIONS)
+def test_command_beyond_wall_check_names_the_mistake_on_every_single_draw(wrong, message):
+    for seed in range(200):
+        with pytest.raises(AssertionError, match=message) as failure:
+            df.check_command_beyond_wall(wrong, rng=np.random.default_rng(seed), cases=1)
+        assert "command_beyond_wall(f_d=" in str(failure.value) and "K_in=" in str(failure.value)
+
+
+@pytest.mark.parametrize("wrong", [w for w, _ in WRONG_PREDICTIONS[:-1]])
+def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wrong):
+    with pytest.raises(AssertionError, match="the simulation"):
+        df.check_command_beyond_wall(wrong)
+
+
+def test_command_beyond_wall_check_passes_genuine_python_floats():
+    seen = []
+    df.check_command_beyond_wall(lambda *a: seen.append(a) or own_prediction(*a), rng=np.random.default_rng(3))
+    assert seen and all(type(v) is float for args in seen for v in args)
+
+
+def test_command_beyond_wall_check_refuses_the_simulation_by_identity():
+    def simulated(f_d, k_w, K_in):
+        end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in))
+        return end["x_com"] - df.gap()
+
+    def through_cl(f_d, k_w, K_in):
+        leg = df.PositionControlledLeg(df.demo_law(f_d), K_p=K_in)
+        traj = cl.simulate(df.plant(k_w), leg, 0.6, q0=[0.0], progress=False)
+        return float(traj.log["x_com"][-1]) - df.gap()
+
+    for refused in (simulated, through_cl, lambda *a: simulated(*a)):
+        with pytest.raises(AssertionError, match="runs the course's simulation"):
+            df.check_command_beyond_wall(refused)
+
+
+# --- exercise 4 ---------------------------------------------------------------------------------------
 def test_the_question_accepts_any_spelling_of_the_right_letter(capsys):
     for answer in ("b", "B", " (b) ", "b."):
-        df.check_command_beyond_wall(lambda: answer)
-        assert df.check_command_beyond_wall(lambda: answer, rng=np.random.default_rng()) == 1.0
-    assert df.check_command_beyond_wall(lambda: "a", rng=np.random.default_rng()) == 0.0
+        df.check_inner_loop_question(lambda: answer)
+        assert df.check_inner_loop_question(lambda: answer, rng=np.random.default_rng()) == 1.0
+    for wrong in "acde":
+        assert df.check_inner_loop_question(lambda: wrong, rng=np.random.default_rng()) == 0.0
     with pytest.raises(AssertionError, match="one of the letters"):
-        df.check_command_beyond_wall(lambda: "e")
+        df.check_inner_loop_question(lambda: "f")
 
 
-def test_the_self_check_of_the_question_needs_no_answer_key(monkeypatch):
+def test_the_self_checks_need_no_answer_key(monkeypatch):
     import sys
     monkeypatch.setitem(sys.modules, "course_lib.keys.direct_force", None)   # the student release has no keys
-    df.check_command_beyond_wall(lambda: "c")
+    df.check_inner_loop_question(lambda: "c")
     df.check_force_to_position(own_offset)
     df.check_direct_force_law(Own, cases=1)
+    df.check_command_beyond_wall(own_prediction)
