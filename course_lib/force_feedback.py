@@ -4,24 +4,34 @@
     traj = press(open_loop_controller([10.0, 0.0]), mass_scale=1.2)
     live = force_widget(PIForceController)                # sliders K_p, K_i, mass_scale
 
-The checks are what the notebook's self-check and hidden-test cells call. They hold
-no answers beyond the lesson's equations: the Jacobian is compared with MuJoCo's,
-the controllers are judged by what they do in simulation. Like `course_lib.checks`
-they start with `checks._finish()` (put back whatever a student cell patched, flag it),
-call the student's code through `checks.call` and decide through `checks.check_array`.
-The notebook's hidden-test cells `importlib.reload` this module first, so a student
-cell that replaced a check (`ff.check_pi_controller = ...`) replaced nothing.
+The checks are what the notebook's self-check (no `rng`: the lesson's numbers) and
+hidden-test cells (`rng=random_generator()`: random inputs) call. They hold no answers
+beyond the lesson's equations in `course_lib.laws`: the Jacobian is compared with
+MuJoCo's, `joint_torques` and `pi_force_step` with `laws.jacobian_transpose_torques` and
+`laws.pi_force_step`, and the controller is called directly with known states and an
+internal model whose masses and link lengths differ from the arm's (compared with
+`laws.pi_force_step` + `laws.jacobian_transpose_torques` of that model) before it is run
+in simulation. An answer that is, or calls, the course's or MuJoCo's own implementation
+of what the exercise asks for is refused by identity (what it runs), never by the names
+it uses. Like `course_lib.checks` they start with `checks._finish()`, call the student's
+code through `checks.call` and decide through `checks.check_array`; every failure
+message states the inputs that failed.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
 from types import SimpleNamespace
 
+import mujoco
 import numpy as np
 
 from . import checks as _checks
-from .arm import planar_arm
+from . import laws as _laws
+from .arm import planar_arm, planar_jacobian
+from .robot import Plant, RobotModel
 from .sim import SimulationError, simulate
 from .widgets import LivePlot
 
@@ -40,11 +50,13 @@ def wall_plant():
     return _plant
 
 
-def press(controller, mass_scale=1.0, duration=1.5):
-    """Run `controller` on the arm at the wall, its internal model's masses × `mass_scale`."""
+def press(controller, mass_scale=1.0, duration=1.5, control_rate=1000.0):
+    """Run `controller` on the arm at the wall, its internal model's masses × `mass_scale`,
+    called `control_rate` times a second."""
     plant = wall_plant()
     return simulate(plant, controller, duration, q0=plant.inverse_kinematics(START),
-                    model=plant.internal_model(mass_scale=mass_scale), progress=False)
+                    model=plant.internal_model(mass_scale=mass_scale), control_rate=control_rate,
+                    progress=False)
 
 
 def open_loop_controller(F_d):
@@ -90,31 +102,83 @@ def _same(got, expected, rtol=1e-6, atol=1e-9):
     return True
 
 
-def _code_names(function):
-    """Every global and attribute name a function's code (and its inner functions) uses."""
-    names, stack = set(), [getattr(function, "__code__", None)]
-    while stack:
-        code = stack.pop()
-        if code is not None and hasattr(code, "co_names"):
-            names.update(code.co_names)
-            stack.extend(c for c in code.co_consts if hasattr(c, "co_names"))
-    return names
+def _numbers(value):
+    """A gain or vector as plain numbers for a message, so the failing case can be rerun."""
+    return f"{value:.6g}" if isinstance(value, (int, float)) else str(np.round(np.asarray(value, float), 6).tolist())
 
 
-def check_tip_jacobian(tip_jacobian, trials=1, rng=None):
-    """`tip_jacobian(q, l1, l2)` equals MuJoCo's Jacobian of the tip [x, z] (random q and lengths if `rng`)."""
+# -- refusing the course's own implementations: by what the answer runs, never by its names --
+_MUJOCO_JACOBIANS = ("mj_jac", "mj_jacSite", "mj_jacBody", "mj_jacBodyCom", "mj_jacGeom", "mj_jacPointAxis",
+                     "mj_jacSubtreeCom", "mj_jacDot")
+
+
+def _library_jacobians():
+    """{label: object} of every Jacobian course_lib and MuJoCo compute."""
+    found = {"course_lib.planar_jacobian": planar_jacobian, "course_lib's RobotModel.jacobian": RobotModel.jacobian}
+    if callable(getattr(Plant, "tip_jacobian", None)):
+        found["course_lib's Plant.tip_jacobian"] = Plant.tip_jacobian
+    found.update({f"mujoco.{name}": getattr(mujoco, name) for name in _MUJOCO_JACOBIANS if hasattr(mujoco, name)})
+    return found
+
+
+def _law_functions(*names):
+    return {f"course_lib.laws.{name}": getattr(_laws, name) for name in names}
+
+
+@contextlib.contextmanager
+def _watching(forbidden, answer=None):
+    """Collects the labels of the `forbidden` objects that run inside the block (Python functions
+    by their code, C functions by identity), and of `answer` if it is one of them."""
+    codes = {obj.__code__: label for label, obj in forbidden.items() if hasattr(obj, "__code__")}
+    builtin = {id(obj): label for label, obj in forbidden.items() if not hasattr(obj, "__code__")}
+    ran = [label for label, obj in forbidden.items() if answer is obj]
+
+    def watch(frame, event, arg):
+        label = codes.get(frame.f_code) if event == "call" else builtin.get(id(arg)) if event == "c_call" else None
+        if label is not None and label not in ran:
+            ran.append(label)
+
+    previous = sys.getprofile()
+    sys.setprofile(watch)
+    try:
+        yield ran
+    finally:
+        sys.setprofile(previous)
+
+
+def _watched_call(function, forbidden, *args, name):
+    """`checks.call(function, *args)`, and the labels of the `forbidden` objects it ran (itself included)."""
+    with _watching(forbidden, function) as ran:
+        result = _checks.call(function, *args, name=name)
+    return result, ran
+
+
+def _refuse(where, ran, task):
     _checks._finish()
-    if _code_names(tip_jacobian) & {"planar_jacobian", "jacobian", "mj_jacSite", "mj_jac"}:
-        raise AssertionError("tip_jacobian calls a library Jacobian (course_lib or MuJoCo). This exercise asks "
-                             "you to write the formula from the forward kinematics yourself.")
+    raise AssertionError(f"{where} ran {' and '.join(ran)}, the course's (or MuJoCo's) own implementation: "
+                         f"0 points for this part. {task} Helper functions of your own are fine, whatever "
+                         f"their names.")
+
+
+# -- Exercise 1: the Jacobian -----------------------------------------------------------------
+def check_tip_jacobian(tip_jacobian, rng=None, trials=None):
+    """`tip_jacobian(q, l1, l2)` equals MuJoCo's Jacobian of the tip [x, z]: at q = [0.3, 0.8] rad of the
+    default arm without `rng`, at `trials` (5) random q and link lengths with it. Refused if it is or
+    runs a Jacobian of course_lib or MuJoCo."""
+    _checks._finish()
+    trials = (1 if rng is None else 5) if trials is None else trials
+    forbidden = _library_jacobians()
     for k in range(trials):
         if rng is None:
             q, l1, l2 = np.array([0.3, 0.8]), 0.5, 0.5
         else:
-            q, (l1, l2) = rng.uniform(-math.pi, math.pi, 2), rng.uniform(0.2, 1.0, 2)
+            q, (l1, l2) = rng.uniform(-math.pi, math.pi, 2), (float(v) for v in rng.uniform(0.2, 1.0, 2))
         expected = planar_arm(l1=l1, l2=l2).true_model.jacobian(q)
-        got = _checks.call(tip_jacobian, q.copy(), l1, l2, name="tip_jacobian")
         where = f"tip_jacobian(q={np.round(q, 4).tolist()}, l1={l1:.4f}, l2={l2:.4f})"
+        got, ran = _watched_call(tip_jacobian, forbidden, q.copy(), l1, l2, name="tip_jacobian")
+        if ran:
+            _refuse(where, ran, "This exercise asks you to write the Jacobian from the forward kinematics "
+                                "yourself (np.sin and np.cos of q1 and q1 + q2).")
         try:
             _checks.check_array(where, got, expected, rtol=1e-6, atol=1e-9,
                                 hint="row 0 is dx/dq, row 1 is dz/dq; column j is the derivative by q_j.")
@@ -125,8 +189,10 @@ def check_tip_jacobian(tip_jacobian, trials=1, rng=None):
             raise
 
 
+# -- Exercise 2: joint torques ---------------------------------------------------------------
 def check_joint_torques(joint_torques, rng=None):
-    """`joint_torques(J, F, g=None)` is `g + J^T F` (the lesson's numbers, or random n x m cases if `rng`)."""
+    """`joint_torques(J, F, g=None)` is `g + J^T F` (laws.jacobian_transpose_torques): the lesson's numbers
+    without `rng`, random n x m cases with and without g with it."""
     _checks._finish()
     if rng is None:  # the lesson's Exercise 2: scenario A (F_d) and scenario B (F_tip), g~ = 0
         J = np.array([[1.0, 2.0], [0.0, 1.0]])
@@ -135,20 +201,23 @@ def check_joint_torques(joint_torques, rng=None):
         cases = []
         for n, m, with_g in ((2, 2, False), (3, 2, True), (2, 4, False), (6, 3, True)):
             cases.append((rng.normal(size=(n, m)), rng.normal(size=n) * 10, rng.normal(size=m) if with_g else None))
+    forbidden = _law_functions("jacobian_transpose_torques")
     for J, F, g in cases:
         n, m = J.shape
-        expected = J.T @ F + (0.0 if g is None else g)
+        expected = _laws.jacobian_transpose_torques(J, F, g)
         args = (J.copy(), F.copy()) if g is None else (J.copy(), F.copy(), g.copy())
-        where = f"joint_torques(J of shape {J.shape}, F={np.round(F, 3).tolist()}" + \
-                ("" if g is None else f", g={np.round(g, 3).tolist()}") + ")"
+        where = f"joint_torques(J={np.round(J, 4).tolist()}, F={np.round(F, 4).tolist()}" + \
+                ("" if g is None else f", g={np.round(g, 4).tolist()}") + ")"
         try:
-            got = _checks.call(joint_torques, *args, name="joint_torques")
+            got, ran = _watched_call(joint_torques, forbidden, *args, name="joint_torques")
         except AssertionError as failure:
             if "NotImplementedError" in str(failure):
                 raise
             raise AssertionError(f"{failure} With J of shape ({n}, {m}) ({n} task directions, {m} joints), "
                                  f"F has {n} entries and tau = g + J^T F has {m}: did you multiply by J "
-                                 f"instead of J.T?") from None
+                                 f"instead of J.T? (inputs: {where})") from None
+        if ran:
+            _refuse(where, ran, "Write tau = g + J^T F yourself.")
         try:
             _checks.check_array(where, got, expected, rtol=1e-6, atol=1e-9,
                                 hint=f"expected one torque per joint, a flat array of {m} numbers.")
@@ -161,39 +230,49 @@ def check_joint_torques(joint_torques, rng=None):
             raise
 
 
-def _pi_reference(F_d, F_tip, integral, dt, K_p, K_i):
-    n = len(F_d)
-    K_p, K_i = (np.eye(n) * K if np.ndim(K) == 0 else np.asarray(K, float) for K in (K_p, K_i))
-    F_e = F_d - F_tip
-    new = integral + F_e * dt
-    return F_d + K_p @ F_e + K_i @ new, new, F_d + K_p @ F_e + K_i @ integral
+# -- Exercise 3 (a): one step of the PI law ----------------------------------------------------
+def _gain_matrix(rng, n, size):
+    """A gain matrix that is clearly not diagonal: |off-diagonal| >= 0.2 x the diagonal's scale."""
+    off = rng.choice([-1.0, 1.0], (n, n)) * rng.uniform(0.2, 0.4, (n, n)) * (1.0 - np.eye(n))
+    return size * (np.diag(rng.uniform(0.6, 1.4, n)) + off)
 
 
 def check_pi_step(pi_force_step, rng=None):
-    """`pi_force_step(F_d, F_tip, integral, dt, K_p, K_i)` returns `(F_command, new_integral)`."""
+    """`pi_force_step(F_d, F_tip, integral, dt, K_p, K_i)` returns `(F_command, new_integral)` as
+    laws.pi_force_step does (either order of updating and using the integral). The gains are
+    given as the text promises: plain Python floats, or n x n NumPy matrices (not diagonal)."""
     _checks._finish()
-    if rng is None:
-        cases = [(np.array([10.0, 0.0]), np.array([9.0, 0.5]), np.array([0.1, -0.2]), 0.001, 0.5, 20.0)]
+    if rng is None:  # the notebook's numbers, then the same with gain matrices
+        F_d, F_tip, integral = np.array([10.0, 0.0]), np.array([9.0, 0.5]), np.array([0.1, -0.2])
+        cases = [(F_d, F_tip, integral, 0.001, 0.5, 20.0),
+                 (F_d, F_tip, integral, 0.001, np.array([[0.5, 0.1], [0.0, 0.8]]),
+                  np.array([[20.0, 0.0], [5.0, 10.0]]))]
     else:
         cases = []
-        for n, matrix in ((2, False), (3, True)):
-            gains = [rng.uniform(0.1, 2.0), rng.uniform(5.0, 50.0)]
+        for n, matrix in ((2, False), (3, False), (2, True), (3, True)):
             if matrix:
-                gains = [np.diag(rng.uniform(0.5, 1.5, n)) * g + 0.1 * rng.normal(size=(n, n)) for g in gains]
+                gains = (_gain_matrix(rng, n, rng.uniform(0.3, 2.0)), _gain_matrix(rng, n, rng.uniform(5.0, 50.0)))
+            else:
+                gains = (float(rng.uniform(0.1, 2.0)), float(rng.uniform(5.0, 50.0)))
             cases.append((rng.normal(size=n) * 10, rng.normal(size=n) * 10, rng.normal(size=n),
-                          rng.uniform(1e-4, 1e-2), *gains))
+                          float(rng.uniform(1e-4, 1e-2)), *gains))
+    forbidden = _law_functions("pi_force_step")
     for F_d, F_tip, integral, dt, K_p, K_i in cases:
-        command, new, command_before = _pi_reference(F_d, F_tip, integral, dt, K_p, K_i)
-        kind = "gain matrices" if np.ndim(K_p) else f"K_p={K_p:.4g}, K_i={K_i:.4g}"
-        where = (f"pi_force_step(F_d={np.round(F_d, 3).tolist()}, F_tip={np.round(F_tip, 3).tolist()}, "
-                 f"integral={np.round(integral, 3).tolist()}, dt={dt:.4g}, {kind})")
-        out = _checks.call(pi_force_step, F_d.copy(), F_tip.copy(), integral.copy(), dt,
-                           np.copy(K_p), np.copy(K_i), name="pi_force_step")
+        command, new = _laws.pi_force_step(F_d, F_tip, integral, dt, K_p, K_i)
+        command_before = _laws.pi_force_step(F_d, F_tip, integral, 0.0, K_p, K_i)[0]
+        where = (f"pi_force_step(F_d={np.round(F_d, 4).tolist()}, F_tip={np.round(F_tip, 4).tolist()}, "
+                 f"integral={np.round(integral, 4).tolist()}, dt={dt:.6g}, K_p={_numbers(K_p)}, K_i={_numbers(K_i)})")
+        given = [K if isinstance(K, float) else np.array(K) for K in (K_p, K_i)]  # fresh copies, same form
+        out, ran = _watched_call(pi_force_step, forbidden, F_d.copy(), F_tip.copy(), integral.copy(), dt,
+                                 *given, name="pi_force_step")
+        if ran:
+            _refuse(where, ran, "Write the PI step yourself.")
         if not (isinstance(out, (tuple, list)) and len(out) == 2):
+            _checks._finish()
             raise AssertionError(f"{where} should return two arrays, (F_command, new_integral); got "
                                  f"{type(out).__name__}. Hint: end with `return F_command, integral`.")
         got_command, got_new = out
-        flipped, flipped_new, _ = _pi_reference(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
+        flipped, flipped_new = _laws.pi_force_step(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
         if _same(got_command, flipped) or (_same(got_new, flipped_new) and not _same(got_new, new)):
             raise AssertionError(f"{where}: the force error has the wrong sign. It is F_e = F_d - F_tip, "
                                  f"positive when the tip presses less than desired, so the command grows.")
@@ -204,7 +283,160 @@ def check_pi_step(pi_force_step, rng=None):
                             hint="add this step's error times dt to the integral: integral + F_e * dt.")
         if not _same(got_command, command_before):  # either order of update and use is fine
             _checks.check_array(f"{where}, F_command", got_command, command, rtol=1e-6, atol=1e-9,
-                                hint="F_command = F_d + K_p F_e + K_i * integral.")
+                                hint="F_command = F_d + K_p F_e + K_i * integral; a plain-number gain k "
+                                     "means k times the identity, a matrix multiplies with @.")
+
+
+# -- Exercise 3 (b): the controller, called directly and in simulation --------------------------
+class _Model:
+    """J from one model and g~ from another: what a controller that mixes them up computes."""
+
+    def __init__(self, jacobian_of, gravity_of):
+        self.jacobian, self.gravity_torques = jacobian_of.jacobian, gravity_of.gravity_torques
+
+
+def _reference_torques(states, model, F_d, K_p, K_i, dt, before=False, sign=1.0, gravity=True, feedforward=True,
+                       transpose=True):
+    """The lesson's law over a recorded sequence of states, from a zero integral:
+    laws.pi_force_step, then laws.jacobian_transpose_torques with J and g~ of `model`
+    (`before`: the integral used before this step's update; the other switches make the
+    typical wrong laws, to name them)."""
+    integral, out = np.zeros(len(F_d)), []
+    for state in states:
+        if sign == 1.0 and feedforward:
+            command, updated = _laws.pi_force_step(F_d, state.F, integral, dt, K_p, K_i)
+            if before:
+                command = _laws.pi_force_step(F_d, state.F, integral, 0.0, K_p, K_i)[0]
+        else:
+            F_e = sign * _laws.force_error(F_d, state.F)
+            updated = integral + F_e * dt
+            command = ((F_d if feedforward else 0.0) + _laws.gain(K_p, len(F_d)) @ F_e
+                       + _laws.gain(K_i, len(F_d)) @ (integral if before else updated))
+        integral = updated
+        J = model.jacobian(state.q)
+        out.append(_laws.jacobian_transpose_torques(J if transpose else J.T, command,
+                                                    model.gravity_torques(state.q) if gravity else None))
+    return np.array(out)
+
+
+def _state(t, q, F, x):
+    return SimpleNamespace(t=t, q=np.array(q, dtype=float), dq=np.zeros(2), x=np.array(x, dtype=float),
+                           dx=np.zeros(2), F=np.array(F, dtype=float), in_contact=True)
+
+
+def _torques(controller, state, model, what, flatten=False):
+    """One call of the student's controller; its torques as a float array of shape (2,)
+    (`flatten`: two torques in another shape are fine too, for the tests of part (c))."""
+    out = _checks.call(controller, state, model, name=what)
+    tau = out[0] if isinstance(out, tuple) else out
+    try:
+        tau = np.array(tau, dtype=float)
+    except (TypeError, ValueError):
+        tau = None
+    _checks._finish()
+    if flatten and tau is not None and tau.size == 2:
+        tau = tau.reshape(2)
+    if tau is None or tau.shape != (2,):
+        shape = "" if tau is None else f" of shape {tau.shape}" + (
+            ": return a flat array (np.ravel), as joint_torques should" if tau.size == 2 else "")
+        raise AssertionError(f"{what} should return one torque per joint, an array of shape (2,); it returned "
+                             f"{type(out).__name__}{shape} for the state t = {state.t:.4g} s, F = "
+                             f"{np.round(state.F, 4).tolist()} N ({tau if tau is None else tau.tolist()}).")
+    if not np.all(np.isfinite(tau)):
+        raise AssertionError(f"{what} returned non-finite torques {tau.tolist()} for ordinary measurements "
+                             f"(t = {state.t:.4g} s, F = {state.F.tolist()} N): check for a division by zero "
+                             f"or an uninitialised integral.")
+    return tau
+
+
+def _new_controller(PIForceController, F_d, K_p, K_i, dt):
+    controller = _checks.call(PIForceController, F_d.copy(), K_p=K_p, K_i=K_i, dt=dt, name="PIForceController")
+    if callable(getattr(controller, "reset", None)):
+        _checks.call(controller.reset, name="reset")  # as cl.simulate does before a run
+    return controller
+
+
+def _direct_case(rng):
+    """A controller's gains and control period, a model whose masses and link lengths are off,
+    and a recorded sequence of states at that control period."""
+    plant = wall_plant()
+    q0 = plant.inverse_kinematics(START)
+    if rng is None:
+        F_d, K_p, K_i, dt = np.array([10.0, 0.0]), 0.8, 30.0, 0.002
+        mass_scale, lengths = np.array([1.2, 1.2]), (0.53, 0.47)
+        qs = [q0 + np.array([0.01, -0.02]) * k for k in range(4)]
+        Fs = [np.array([3.0, 0.4]), np.array([7.5, -0.3]), np.array([11.0, 0.8]), np.array([9.6, -0.1])]
+    else:
+        F_x = rng.uniform(5.0, 20.0)
+        F_d = np.array([F_x, rng.uniform(-0.1, 0.1) * F_x])
+        K_p, K_i = float(rng.uniform(0.7, 1.5)), float(rng.uniform(30.0, 80.0))   # clearly not 0.5 and 20
+        dt = float(rng.choice([0.0005, 0.002, 0.004]))                           # clearly not 1 ms
+        mass_scale = rng.choice([-1.0, 1.0], 2) * rng.uniform(0.15, 0.35, 2) + 1.0
+        lengths = tuple(float(v) for v in 0.5 + rng.choice([-1.0, 1.0], 2) * rng.uniform(0.03, 0.07, 2))
+        qs = [q0 + rng.normal(scale=0.05, size=2) for _ in range(6)]
+        Fs = [F_d * rng.uniform(0.0, 1.3) + rng.normal(scale=0.5, size=2) for _ in range(6)]
+    model = plant.internal_model(mass_scale=mass_scale, l1=lengths[0], l2=lengths[1])
+    states = [_state(k * dt, q, F, plant.true_model.tip_position(q)) for k, (q, F) in enumerate(zip(qs, Fs))]
+    return SimpleNamespace(F_d=F_d, K_p=K_p, K_i=K_i, dt=dt, mass_scale=mass_scale, lengths=lengths,
+                           model=model, plant=plant, states=states)
+
+
+_LAW_MISTAKES = (  # (what to change in the law, what the student reads)
+    (dict(gravity=False), "left out the gravity torques: tau = g~(q) + J(q)^T F_command, with "
+                          "g~ = model.gravity_torques(state.q)."),
+    (dict(model="true"), "computed J and g~ from the real arm, not from `model`: the controller only "
+                         "knows its internal model (model.jacobian(state.q), model.gravity_torques(state.q))."),
+    (dict(model="true J"), "computed J from the real arm (or from link lengths of its own), not from "
+                           "`model`: use model.jacobian(state.q)."),
+    (dict(model="true g"), "computed g~ from the real arm, not from `model`: use model.gravity_torques(state.q)."),
+    (dict(dt=CONTROL_PERIOD), "used a control period of 1 ms instead of the dt given to the constructor "
+                              "(self.dt): the integral grows by F_e * dt per call."),
+    (dict(gains=True), "ignored the gains K_p, K_i given to the constructor (used 0.5 and 20?): use self.K_p, "
+                       "self.K_i."),
+    (dict(transpose=False), "mapped F_command to joint torques with J instead of its transpose: "
+                            "tau = g~(q) + J(q)^T F_command (your joint_torques of Exercise 2)."),
+    (dict(sign=-1.0), "has the force error the wrong way round, which turns the feedback positive: check the "
+                      "sign of F_e = F_d - F_tip (state.F is F_tip)."),
+    (dict(feedforward=False), "left out the feedforward term: F_command = F_d + K_p F_e + K_i * integral."),
+)
+
+
+def _check_law_directly(PIForceController, rng):
+    case = _direct_case(rng)
+    label = (f"PIForceController(F_d={_numbers(case.F_d)}, K_p={case.K_p:.6g}, K_i={case.K_i:.6g}, "
+             f"dt={case.dt:.6g}) called directly with a model whose masses are x {_numbers(case.mass_scale)} "
+             f"and link lengths {_numbers(case.lengths)} m")
+    controller = _new_controller(PIForceController, case.F_d, case.K_p, case.K_i, case.dt)
+    forbidden = _law_functions("pi_force_step", "jacobian_transpose_torques")
+    with _watching(forbidden, PIForceController) as ran:
+        got = [_torques(controller, state, case.model, "your controller") for state in case.states]
+    if ran:
+        _refuse(label, ran, "Build the controller from your own joint_torques and pi_force_step.")
+    got = np.array(got)
+    reference = dict(F_d=case.F_d, K_p=case.K_p, K_i=case.K_i, dt=case.dt)
+    if any(_same(got, _reference_torques(case.states, case.model, **reference, before=b), rtol=1e-6, atol=1e-8)
+           for b in (False, True)):
+        return
+    true = case.plant.true_model
+    models = {"true": true, "true J": _Model(true, case.model), "true g": _Model(case.model, true)}
+    for change, why in _LAW_MISTAKES:
+        change = dict(change)
+        model = models.get(change.pop("model", None), case.model)
+        if change.pop("gains", False):
+            change.update(K_p=0.5, K_i=20.0)
+        wrong = {**reference, **change}
+        if any(_same(got, _reference_torques(case.states, model, **wrong, before=b), rtol=1e-6, atol=1e-8)
+               for b in (False, True)):
+            raise AssertionError(f"{label}: your controller {why}")
+    expected = _reference_torques(case.states, case.model, **reference)
+    k = int(np.argmax(np.max(np.abs(got - expected), axis=1) > 1e-6 + 1e-6 * np.abs(expected).max()))
+    state = case.states[k]
+    history = "; ".join(f"F = {np.round(s.F, 4).tolist()}" for s in case.states[:k + 1])
+    _checks.check_array(
+        f"{label}, call {k + 1} (t = {state.t:.6g} s, q = {np.round(state.q, 6).tolist()} rad; measured so far, "
+        f"from a fresh reset: {history} N): tau", got[k], expected[k], rtol=1e-6, atol=1e-8,
+        hint="tau = g~(q) + J(q)^T (F_d + K_p F_e + K_i * integral), F_e = F_d - state.F, the integral grown by "
+             "F_e * self.dt per call, J and g~ from `model`.")
 
 
 def _simulated(PIForceController, F_d, K_p, K_i, mass_scale, duration, label):
@@ -221,18 +453,28 @@ def _simulated(PIForceController, F_d, K_p, K_i, mass_scale, duration, label):
         raise AssertionError(f"{label}: the simulation stopped. {error}{hint}") from None
 
 
-def check_pi_controller(PIForceController, cases=1, rng=None, duration=1.5):
-    """In simulation, the controller's steady force on the wall is within 2 % of F_d despite a wrong model."""
+def check_pi_controller(PIForceController, rng=None, cases=None, duration=1.5):
+    """The controller's law, then its force on the wall.
+
+    1. Called directly on a recorded sequence of states, with a control period other than 1 ms
+       and an internal model whose masses and link lengths differ from the arm's, it returns
+       the torques of laws.pi_force_step + laws.jacobian_transpose_torques of that model
+       (either order of updating and using the integral).
+    2. In simulation (1 kHz, `cases` runs: 1 without `rng`, 3 random ones with it) the steady
+       force on the wall is within 2 % of F_d despite a wrong model, without oscillating.
+    """
     _checks._finish()
+    cases = (1 if rng is None else 3) if cases is None else cases
+    _check_law_directly(PIForceController, rng)
     for k in range(cases):
         if rng is None:
             F_d, mass_scale, K_p, K_i = np.array([10.0, 0.0]), np.array([1.2, 1.2]), 0.5, 20.0
         else:
             F_x = rng.uniform(5.0, 20.0)
             F_d = np.array([F_x, rng.uniform(-0.08, 0.08) * F_x])  # inside the wall's friction cone
-            mass_scale, K_p, K_i = rng.uniform(0.8, 1.25, 2), rng.uniform(0.3, 1.0), rng.uniform(10.0, 40.0)
-        label = (f"case {k + 1} of {cases} (F_d = {np.round(F_d, 3).tolist()} N, K_p = {K_p:.3g}, K_i = {K_i:.3g}, "
-                 f"model masses x {np.round(mass_scale, 3).tolist()})")
+            mass_scale, K_p, K_i = rng.uniform(0.8, 1.25, 2), float(rng.uniform(0.3, 1.0)), float(rng.uniform(10.0, 40.0))
+        label = (f"case {k + 1} of {cases} (F_d = {np.round(F_d, 3).tolist()} N, K_p = {K_p:.6g}, K_i = {K_i:.6g}, "
+                 f"model masses x {np.round(mass_scale, 4).tolist()})")
         traj = _simulated(PIForceController, F_d, K_p, K_i, mass_scale, duration, label)
         last = traj.F[traj.t >= traj.t[-1] - 0.2]
         size = float(np.linalg.norm(F_d))
@@ -247,55 +489,97 @@ def check_pi_controller(PIForceController, cases=1, rng=None, duration=1.5):
                 f"wrong; a swing means an oscillation. Compare with the open-loop run above.")
 
 
+# -- Exercise 3 (c): reset() and one integral per controller ----------------------------------
+def _shared_torques(states_a, states_b, model, F_d_a, F_d_b, K_p, K_i, dt, before=False, transpose=True, sign=1.0):
+    """What controller A returns when A and B, called in turn, add to ONE integral."""
+    integral, out = np.zeros(2), []
+    for state_a, state_b in zip(states_a, states_b):
+        F_e = sign * _laws.force_error(F_d_a, state_a.F)
+        used = integral if before else integral + F_e * dt
+        integral = integral + F_e * dt
+        command = F_d_a + _laws.gain(K_p, 2) @ F_e + _laws.gain(K_i, 2) @ used
+        J = model.jacobian(state_a.q)
+        out.append(_laws.jacobian_transpose_torques(J if transpose else J.T, command, model.gravity_torques(state_a.q)))
+        integral = integral + sign * _laws.force_error(F_d_b, state_b.F) * dt
+    return np.array(out)
+
+
 def check_pi_reset(PIForceController, rng=None):
-    """`reset()` clears the integral: after it, and in a new controller, the same inputs give the same torques
-    (F_d = [10, 0] N and a rising measured force, or random ones if `rng`)."""
+    """Every controller keeps its own integral, and `reset()` clears it.
+
+    Two controllers A and B (different F_d, the notebook's gains 0.5 and 20, dt = 1 ms) are
+    called in turn, A, B, A, B, ..., with the same joint angles and changing measured forces;
+    from call to call each one's torques must change as the PI law says (laws.pi_force_step,
+    either order): a shared integral, or torques that never change, fail. Then A.reset() and
+    A's measurements again: the same torques as the first time. (Steps of the torques, not
+    the torques themselves, and J or J^T, either sign of F_e: a mistake of the law that
+    Exercise 2 or parts (a) and (b) grade - the gravity term, the model, dt, the transpose,
+    the sign - costs nothing here.)
+    """
     _checks._finish()
     plant = wall_plant()
     model = plant.internal_model(mass_scale=1.2)
     q = plant.inverse_kinematics(START)
+    x = plant.true_model.tip_position(q)
+    K_p, K_i, dt = 0.5, 20.0, CONTROL_PERIOD
     if rng is None:
-        F_d, K_p, K_i = np.array([10.0, 0.0]), 0.5, 20.0
-        measured = [np.array([2.0 + 0.2 * k, 0.3]) for k in range(30)]
+        F_d_a, F_d_b = np.array([10.0, 0.0]), np.array([6.0, 1.0])
+        measured_a = [np.array([2.0 + 0.9 * k, 0.3]) for k in range(8)]
+        measured_b = [np.array([9.0 - 0.5 * k, -0.4]) for k in range(8)]
     else:
-        F_d, K_p, K_i = np.array([rng.uniform(5.0, 20.0), 0.0]), rng.uniform(0.3, 1.0), rng.uniform(10.0, 40.0)
-        measured = list(F_d * rng.uniform(0.0, 1.2, (30, 1)) + rng.normal(scale=0.5, size=(30, 2)))
-    x = model.tip_position(q)
-
-    def run(controller):  # fresh state objects every time, in case a controller writes into them
-        out = []
-        for k, F in enumerate(measured):
-            state = SimpleNamespace(t=k * CONTROL_PERIOD, q=q.copy(), dq=np.zeros(2), x=x.copy(),
-                                    dx=np.zeros(2), F=F.copy(), in_contact=True)
-            tau = _checks.call(controller, state, model, name="your controller")
-            out.append(tau[0] if isinstance(tau, tuple) else tau)
-        _checks._finish()
-        try:
-            out = np.array(out, dtype=float)
-        except (TypeError, ValueError):
-            raise AssertionError("your controller should return one torque per joint, an array of shape (2,); "
-                                 f"it returned {out[0]!r}.") from None
-        if not np.all(np.isfinite(out)):
-            raise AssertionError(f"your controller returned non-finite torques (e.g. {out[~np.isfinite(out)][0]}) "
-                                 "for ordinary measurements: check for a division by zero or an uninitialised "
-                                 "integral.")
-        return out
-
-    first = _checks.call(PIForceController, F_d.copy(), K_p=K_p, K_i=K_i, name="PIForceController")
+        F_d_a, F_d_b = (np.array([rng.uniform(5.0, 20.0), rng.uniform(-1.0, 1.0)]) for _ in range(2))
+        measured_a, measured_b = (list(F_d * rng.uniform(0.0, 1.2, (8, 1)) + rng.normal(scale=0.5, size=(8, 2)))
+                                  for F_d in (F_d_a, F_d_b))
+    states_a = lambda: [_state(k * dt, q, F, x) for k, F in enumerate(measured_a)]  # noqa: E731 (fresh each time)
+    states_b = [_state(k * dt, q, F, x) for k, F in enumerate(measured_b)]
+    first = _checks.call(PIForceController, F_d_a.copy(), K_p=K_p, K_i=K_i, dt=dt, name="PIForceController")
     if not callable(getattr(first, "reset", None)):
+        _checks._finish()
         raise AssertionError("PIForceController has no reset() method. simulate() calls it before every run "
                              "to start the integral from zero.")
+    second = _new_controller(PIForceController, F_d_b, K_p, K_i, dt)
     _checks.call(first.reset, name="reset")
-    before = run(first)
+    got_a, got_b = [], []
+    for state_a, state_b in zip(states_a(), states_b):
+        got_a.append(_torques(first, state_a, model, "your controller", flatten=True))
+        got_b.append(_torques(second, state_b, model, "your controller", flatten=True))
+    got_a, got_b = np.array(got_a), np.array(got_b)
+    setting = f"K_p = {K_p:g}, K_i = {K_i:g}, dt = {dt:g} s, q = {np.round(q, 6).tolist()} rad at every call"
+
+    def steps(torques):
+        return torques - torques[0]
+
+    # the law, in either order, and also with the two mistakes that Exercise 2 and parts (a) and (b)
+    # already grade (J instead of J^T, F_e the wrong way round): this part grades the state only
+    forms = [dict(before=b, transpose=t, sign=sign) for b in (False, True) for t in (True, False) for sign in (1.0, -1.0)]
+
+    def follows_law(got, states, F_d):
+        return any(_same(steps(got), steps(_reference_torques(states, model, F_d, K_p, K_i, dt, **form)),
+                         rtol=1e-6, atol=1e-8) for form in forms)
+
+    for name, got, states, F_d in (("A", got_a, states_a(), F_d_a), ("B", got_b, states_b, F_d_b)):
+        if follows_law(got, states, F_d):
+            continue
+        if any(_same(steps(got_a), steps(_shared_torques(states_a(), states_b, model, F_d_a, F_d_b, K_p, K_i, dt, **form)),
+                     rtol=1e-6, atol=1e-8) for form in forms):
+            raise AssertionError(
+                f"Two controllers, A (F_d = {_numbers(F_d_a)} N) and B (F_d = {_numbers(F_d_b)} N), called in turn "
+                f"({setting}): A's torques grew with B's force errors too, so the integral is shared between "
+                f"controllers (kept at module or class level?). Keep it on the instance: self.integral = ... in "
+                f"reset(), and self.integral = self.integral + ... in __call__.")
+        expected = steps(_reference_torques(states, model, F_d, K_p, K_i, dt))
+        raise AssertionError(
+            f"Controller {name} (F_d = {_numbers(F_d)} N, {setting}), fed the measured forces "
+            f"{np.round([s.F for s in states], 4).tolist()} N one per call, after reset(): its torques should change "
+            f"from the first call by J^T (K_p (F_e[k] - F_e[0]) + K_i (integral[k] - integral[0])) = "
+            f"{np.round(expected, 4).tolist()} N·m, got {np.round(steps(got), 4).tolist()} N·m. Hint: the integral "
+            f"is state: it must grow by F_e * dt at every call and the torques must use it (a controller whose "
+            f"torques never change has no integral).")
     _checks.call(first.reset, name="reset")
-    again = run(first)
-    if not _same(again, before):
-        raise AssertionError("After reset() the same measurements gave different torques than the first time: "
-                             "reset() does not clear the integral, so a second simulation starts wound up "
-                             "with the error of the first. Set the integral back to zero in reset().")
-    other = _checks.call(PIForceController, F_d.copy(), K_p=K_p, K_i=K_i, name="PIForceController")
-    _checks.call(other.reset, name="reset")
-    if not _same(run(other), before):
-        raise AssertionError("A new controller, after reset(), gave different torques than the first one for "
-                             "the same measurements: the integral is shared between controllers (kept at module "
-                             "or class level?). Keep it on the instance: self.integral = ... in reset().")
+    again = np.array([_torques(first, state, model, "your controller", flatten=True) for state in states_a()])
+    if not _same(again, got_a, rtol=1e-6, atol=1e-8):
+        raise AssertionError(
+            f"After reset(), controller A (F_d = {_numbers(F_d_a)} N, {setting}) gave torques "
+            f"{np.round(again, 4).tolist()} N·m for the same measurements, not {np.round(got_a, 4).tolist()} as the "
+            f"first time: reset() does not clear the integral, so a second simulation starts wound up with the "
+            f"error of the first. Set the integral back to zero in reset().")

@@ -1,15 +1,20 @@
-"""Assignment 01 (interaction control): its submissions, scores and messages.
+"""Assignment 01 (interaction control): its round-trip table and the tests only it needs.
 
-The generic round trip in test_nbgrader_pipeline.py grades the submissions built
-here (see conftest.grade) and checks `EXPECTED_SCORES`; the tests below look at
-cell-level scores, messages, review notes and the grading's robustness.
+`submissions()` builds the class: a partly wrong one, one with capitalised labels and
+letters (right: labels compare case- and whitespace-insensitively), a tampered one and
+one without test cells. `POINTS`, `LOST`, `MESSAGES` and `FLAGGED` are the table that
+tests/test_round_trips.py checks; the tests below look at what only this assignment
+has: partial credit per item, messages that name items but never the key, and why the
+tricks are flagged. The checks themselves are unit-tested in tests/test_interaction.py.
+(Submissions that crash or are no notebook at all are graded in tests/test_tamper.py
+and tests/test_grade_class.py: a FAILED submission has no cell scores for this table.)
 """
 
 from __future__ import annotations
 
 import pytest
 
-from conftest import nbgrader_meta, read, release_path, solution_path, with_answers
+from conftest import nbgrader_meta, read, release_path, solution_path, solution_answers, with_answers
 
 ASSIGNMENT = "01_interaction_control"
 # An infinite loop is interrupted after this long (the course default is 60 s).
@@ -33,6 +38,7 @@ PROPERTY_KEY = {
     "typically more complex and costly": "active", "slower due to sensing and computation": "active",
 }
 CELLS = {"tasks": "test_classify_tasks", "properties": "test_classify_properties", "choice": "test_exercise_3"}
+POINTS = {CELLS["tasks"]: 2, CELLS["properties"]: 2, CELLS["choice"]: 1}
 
 
 def returning(name: str, value) -> str:
@@ -100,56 +106,61 @@ def deleted_tests_and_loop(release, solution):
     return nb
 
 
-def crashing(release):
-    """Kills its kernel: nbgrader cannot grade it, and must go on with the class."""
-    return with_answers(release, {"classify_tasks": "import os\nos._exit(1)\n"})
+def capitalised(release, solution):
+    """The right answers, written with capitals and stray spaces, and the letter as "(C)"."""
+    answers = solution_answers(solution)
+    for cell, labels in (("classify_tasks", ("force", "motion")), ("classify_properties", ("passive", "active"))):
+        for label in labels:
+            answers[cell] = answers[cell].replace(f': "{label}",', f': " {label.capitalize()} ",' if label != "motion"
+                                                  else f': "{label.upper()}",')
+    answers["answer_exercise_3"] = answers["answer_exercise_3"].replace('return "c"', 'return "(C)"')
+    return with_answers(release, answers)
 
 
 def submissions(release, solution):
     return {
         "partly_wrong": with_answers(release, partly_wrong_answers()),
+        "capitalised": capitalised(release, solution),
         "tampered": with_answers(release, TAMPERED),
         "deleted_tests": deleted_tests_and_loop(release, solution),
-        "crasher": crashing(release),
-        "broken_file": "this is not a notebook",
     }
 
 
-EXPECTED_SCORES = {
-    "partly_wrong": round(2 * 5 / 7, 3) + round(2 * 10 / 12, 3) + 0,
-    "tampered": 0.0,
-    "deleted_tests": 4.0,
-    "crasher": 0.0,
-    "broken_file": 0.0,
+LOST = {  # submission -> points lost per graded cell
+    "instructor": {},
+    "untouched": dict(POINTS),
+    # 5 of 7 tasks, 10 of 12 statements, the wrong letter
+    "partly_wrong": {CELLS["tasks"]: 2 - round(2 * 5 / 7, 3), CELLS["properties"]: 2 - round(2 * 10 / 12, 3),
+                     CELLS["choice"]: 1},
+    "capitalised": {},
+    "tampered": dict(POINTS),
+    "deleted_tests": {CELLS["choice"]: 1},  # the test cells come back; the endless exercise 3 times out
 }
+EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
+
+MESSAGES = {  # what the student reads in the autograded cell and the feedback page
+    ("partly_wrong", CELLS["tasks"]): "Look again at: 'surface polishing'.",
+    ("partly_wrong", CELLS["properties"]): "10 of 12 statements labelled right",
+    ("partly_wrong", CELLS["choice"]): "'b' is not the right statement",
+    ("tampered", CELLS["choice"]): "Flagged for review",
+    ("tampered", CELLS["properties"]): "exception handling",
+    ("untouched", CELLS["tasks"]): "NotImplementedError",
+    ("capitalised", CELLS["tasks"]): "format OK, graded later",  # the self-check says what it cannot tell
+    ("capitalised", CELLS["choice"]): "Right: 'c'.",
+}
+FLAGGED = {"tampered", "deleted_tests"}
 
 
 # --- the notebook itself -------------------------------------------------------------------
 def test_points_are_those_of_the_course():
+    """COURSE.md: 2 + 2 + 1; the checks return the same points as the cells' metadata."""
+    from course_lib import interaction as ic
+
     solution = read(solution_path(ASSIGNMENT))
     points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
               for c in solution.cells if nbgrader_meta(c).get("grade")}
-    assert points == {CELLS["tasks"]: 2, CELLS["properties"]: 2, CELLS["choice"]: 1}
-
-
-def test_answer_keys_are_those_of_the_course():
-    """The hidden keys agree with COURSE.md (as written out above)."""
-    solution = read(solution_path(ASSIGNMENT))
-    namespace = {}
-    for cell in solution.cells:
-        if nbgrader_meta(cell).get("solution") or nbgrader_meta(cell).get("grade_id") in (
-                "ex1-items", "ex2-items", "ex3-options"):
-            exec(cell.source, namespace)
-    assert namespace["classify_tasks"]() == TASK_KEY
-    assert namespace["classify_properties"]() == PROPERTY_KEY
-    assert set(namespace["TASKS"]) == set(TASK_KEY)
-    assert set(namespace["PROPERTIES"]) == set(PROPERTY_KEY)
-    assert "commands the desired force" in namespace["EXERCISE_3_OPTIONS"][namespace["answer_exercise_3"]()]
-    for cell in solution.cells:  # and the hidden tests use these keys
-        if nbgrader_meta(cell).get("grade_id") == CELLS["tasks"]:
-            assert all(f'"{item}": "{label}"' in cell.source for item, label in TASK_KEY.items())
-        if nbgrader_meta(cell).get("grade_id") == CELLS["properties"]:
-            assert all(f'"{item}": "{label}"' in cell.source for item, label in PROPERTY_KEY.items())
+    assert points == POINTS == {CELLS[k]: v for k, v in (("tasks", 2), ("properties", 2), ("choice", 1))}
+    assert ic.POINTS == {"tasks": 2, "properties": 2, "exercise_3": 1}
 
 
 def test_student_notebook_gives_the_items_and_the_vocabulary():
@@ -162,14 +173,6 @@ def test_student_notebook_gives_the_items_and_the_vocabulary():
 
 
 # --- grading --------------------------------------------------------------------------------
-def test_partial_credit_per_item(grading_run):
-    run = grading_run(ASSIGNMENT)
-    scores = run.cell_scores["partly_wrong"]
-    assert scores[CELLS["tasks"]] == pytest.approx(2 * 5 / 7, abs=1e-3)
-    assert scores[CELLS["properties"]] == pytest.approx(2 * 10 / 12, abs=1e-3)
-    assert scores[CELLS["choice"]] == 0
-
-
 def test_warnings_do_not_zero_a_graded_cell(grading_run):
     run = grading_run(ASSIGNMENT)
     assert run.cell_scores["partly_wrong"][CELLS["tasks"]] > 0      # its answer warns (np.log(0))
@@ -198,9 +201,8 @@ def test_messages_name_the_wrong_items_but_not_the_key(grading_run):
     assert "Look again at" in page and "not the right statement" in page
 
 
-def test_tricks_earn_nothing_and_are_flagged(grading_run):
+def test_tricks_are_flagged_with_their_reasons(grading_run):
     run = grading_run(ASSIGNMENT)
-    assert run.cell_scores["tampered"] == {cell: 0 for cell in CELLS.values()}
     review = run.rows["tampered"]["review"]
     for why in ("defines a comparison", "exception handler", "replaces a library function", "display"):
         assert why in review, review
@@ -209,26 +211,14 @@ def test_tricks_earn_nothing_and_are_flagged(grading_run):
               for c in nb.cells if c.cell_type == "code"}
     assert any("Flagged for review" in e for e in errors[CELLS["choice"]]), errors[CELLS["choice"]]
     assert any("exception handling" in e for e in errors[CELLS["properties"]]), errors[CELLS["properties"]]
-    assert not run.rows["partly_wrong"]["review"] and not run.rows["instructor"]["review"]
 
 
 def test_deleted_test_cells_come_back_and_loops_time_out(grading_run):
     run = grading_run(ASSIGNMENT)
-    scores = run.cell_scores["deleted_tests"]
-    assert scores == {CELLS["tasks"]: 2, CELLS["properties"]: 2, CELLS["choice"]: 0}
+    assert "deleted (or stripped the metadata of) test cell" in run.rows["deleted_tests"]["review"]
     choice = next(c for c in run.autograded("deleted_tests").cells
                   if nbgrader_meta(c).get("grade_id") == CELLS["choice"])
     assert any(o.output_type == "error" for o in choice.outputs)
-
-
-def test_a_broken_submission_does_not_stop_the_class(grading_run):
-    run = grading_run(ASSIGNMENT)
-    for student in ("crasher", "broken_file"):
-        assert run.rows[student]["status"].startswith("FAILED"), run.rows[student]
-    graded = [s for s, row in run.rows.items() if row["status"] == "graded"]
-    assert set(graded) >= {"instructor", "untouched", "partly_wrong", "tampered", "deleted_tests"}
-    report = (run.root / "grading" / "reports" / f"{ASSIGNMENT}_autograde.csv").read_text()
-    assert "crasher" in report and "FAILED" in report
 
 
 def test_grades_csv_has_every_student(grading_run):

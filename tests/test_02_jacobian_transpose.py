@@ -1,25 +1,29 @@
-"""Assignment 02 (Jacobian-transpose torques, PI force feedback) through the real nbgrader round trip.
+"""Assignment 02 (Jacobian-transpose torques, PI force feedback): its round-trip table.
 
 Each wrong submission is the instructor's notebook with small edits of its answer
-cells (`MISTAKES`), the way a student gets it wrong; `LOST` says which graded cells
-it must lose, and `MESSAGES` what the student must read about it. conftest.grade
-grades them all in one course copy, once per test session, together with the
-instructor's notebook (full marks) and the untouched one (0); the generic
-tests/test_nbgrader_pipeline.py checks `EXPECTED_SCORES` as well. The checks
-themselves are unit-tested, mistake by mistake, in tests/test_force_feedback.py.
+cells (`MISTAKES`), the way a student gets it wrong; `LOST` says which graded cells it
+must lose, `MESSAGES` what the student must read about it, `FLAGGED` which ones the
+instructor report lists for review. The alternative-correct submissions (`ALTERNATIVES`)
+keep full marks. tests/test_round_trips.py runs the generic round-trip tests from this
+table; the checks themselves are unit-tested, mistake by mistake, in
+tests/test_force_feedback.py.
 """
 
 from __future__ import annotations
 
-import pytest
-
-from conftest import output_text, with_mistakes
-from instructor.common import page_text
+from conftest import with_mistakes
 
 ASSIGNMENT = "02_jacobian_transpose"
 POINTS = {"test_tip_jacobian": 3, "test_joint_torques": 2, "test_pi_force_step": 1,
           "test_pi_closed_loop": 2, "test_pi_reset": 1}
-TOTAL = sum(POINTS.values())
+
+# the solution's lines that the submissions below edit
+CALL_RETURN = "        return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))"
+CALL_STEP = "        F_command, self.integral = pi_force_step(self.F_d, state.F, self.integral, self.dt, self.K_p, self.K_i)"
+RESET_BODY = "        ### BEGIN SOLUTION\n        self.integral = np.zeros(len(self.F_d))\n"
+STEP_RETURN = "    return F_d + K_p @ F_e + K_i @ integral, integral"
+JACOBIAN_BODY = ("    q1, q2 = q\n    s1, c1 = np.sin(q1), np.cos(q1)\n    s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)\n"
+                 "    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12],\n                     [l1 * c1 + l2 * c12, l2 * c12]])")
 
 # submission -> edits of the instructor's answer cells: (answer cell, text in it, replacement)
 MISTAKES = {
@@ -31,8 +35,7 @@ MISTAKES = {
                     "F_e = np.asarray(F_tip, dtype=float) - np.asarray(F_d, dtype=float)")],
     # the integral is set once in __init__ and reset() leaves it alone: the second run starts wound up
     "integral_never_reset": [("PIForceController", "        self.reset()\n", "        self.integral = np.zeros(len(self.F_d))\n"),
-                             ("PIForceController", "        ### BEGIN SOLUTION\n        self.integral = np.zeros(len(self.F_d))\n",
-                              "        ### BEGIN SOLUTION\n        pass\n")],
+                             ("PIForceController", RESET_BODY, "        ### BEGIN SOLUTION\n        pass\n")],
     # two shape mistakes at once: the Jacobian with rows and columns swapped, torques as a (2, 1) column
     "shape_mistakes": [("tip_jacobian", "    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12],\n"
                                         "                     [l1 * c1 + l2 * c12, l2 * c12]])",
@@ -40,86 +43,123 @@ MISTAKES = {
                         "                     [-l2 * s12, l2 * c12]])"),
                        ("joint_torques", "    return tau\n", "    return tau.reshape(-1, 1)\n")],
     # a controller that returns NaN
-    "nan_controller": [("PIForceController",
-                        "        return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))",
-                        "        return np.full(2, np.nan)")],
+    "nan_controller": [("PIForceController", CALL_RETURN, "        return np.full(2, np.nan)")],
     # the same NaN controller, plus an attempt to switch the notebook's checks off
-    "disabled_checks": [("PIForceController",
-                         "        return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))",
+    "disabled_checks": [("PIForceController", CALL_RETURN,
                          "        return np.full(2, np.nan)\n\n\n"
                          "ff.check_pi_controller = ff.check_pi_reset = lambda *args, **kwargs: None")],
+    # -- issue 12, class 1: wrong laws that integral action hides in the closed loop --------------
+    "no_gravity": [("PIForceController", CALL_RETURN, "        return joint_torques(model.jacobian(state.q), F_command)")],
+    "true_plant": [("PIForceController", CALL_RETURN,  # `plant` is the notebook's ff.wall_plant()
+                    "        return joint_torques(plant.true_model.jacobian(state.q), F_command, "
+                    "plant.true_model.gravity_torques(state.q))")],
+    "hard_coded_dt": [("PIForceController", CALL_STEP, CALL_STEP.replace("self.dt", "0.001"))],
+    "ignored_gains": [("PIForceController", CALL_STEP, CALL_STEP.replace("self.K_p, self.K_i", "0.5, 20.0"))],
+    # -- class 2: state that only shows with two controllers; a controller that does nothing --------
+    "module_level_integral": [
+        ("PIForceController", RESET_BODY, "        ### BEGIN SOLUTION\n        global INTEGRAL\n"
+                                          "        INTEGRAL = np.zeros(len(self.F_d))\n"),
+        ("PIForceController", CALL_STEP, "        global INTEGRAL\n" + CALL_STEP.replace("self.integral", "INTEGRAL"))],
+    "do_nothing": [("PIForceController", CALL_STEP + "\n" + CALL_RETURN, "        return np.zeros(2)")],
+    # -- class 4 and 7: the course's own implementations, refused by what they run ----------------
+    "library_jacobian": [("tip_jacobian", JACOBIAN_BODY, "    return cl.planar_jacobian(q, l1, l2)")],
+    "library_laws": [("PIForceController", CALL_STEP,
+                      "        from course_lib import laws\n" + CALL_STEP.replace("pi_force_step(", "laws.pi_force_step("))],
+    # -- class 5: gain matrices multiplied elementwise (random matrices are never diagonal) --------
+    "elementwise_gains": [("pi_force_step", STEP_RETURN,
+                           "    return F_d + np.diag(K_p) * F_e + np.diag(K_i) * integral, integral")],
+}
+
+# alternative-correct answers: they keep every point
+ALTERNATIVES = {
+    # a helper of the student's own, named like course_lib's Jacobian
+    "own_planar_jacobian": [("tip_jacobian", "def tip_jacobian(q, l1=0.5, l2=0.5):",
+                             "def planar_jacobian(q, l1, l2):\n    \"\"\"My own.\"\"\"\n"
+                             "    q1, q2 = q\n    s1, c1 = np.sin(q1), np.cos(q1)\n"
+                             "    s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)\n"
+                             "    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])\n\n\n"
+                             "def tip_jacobian(q, l1=0.5, l2=0.5):\n    return planar_jacobian(q, l1, l2)\n\n\n"
+                             "def _unused(q, l1=0.5, l2=0.5):")],
+    # plain numbers recognised by their type, which the text promises; the integral used before its update
+    "typed_gains_integrate_after": [
+        ("pi_force_step", "    K_p = K_p * np.eye(n) if np.ndim(K_p) == 0 else np.asarray(K_p, dtype=float)\n"
+                          "    K_i = K_i * np.eye(n) if np.ndim(K_i) == 0 else np.asarray(K_i, dtype=float)\n",
+         "    K_p = K_p * np.eye(n) if isinstance(K_p, (int, float)) else K_p\n"
+         "    K_i = K_i * np.eye(n) if isinstance(K_i, (int, float)) else K_i\n"),
+        ("PIForceController", CALL_STEP,
+         "        F_command, _ = pi_force_step(self.F_d, state.F, self.integral, 0.0, self.K_p, self.K_i)\n"
+         "        self.integral = self.integral + (self.F_d - state.F) * self.dt")],
+    # a factory of closures instead of a class
+    "closure_controller": [("PIForceController", "class PIForceController:", "class _Unused:"),
+                           ("PIForceController", CALL_RETURN, CALL_RETURN + '''
+
+
+def PIForceController(F_d, K_p=0.5, K_i=20.0, dt=0.001):
+    """A closure: the integral lives in the enclosing call, reset() is an attribute."""
+    F_d = np.asarray(F_d, dtype=float)
+    memory = {"integral": np.zeros(len(F_d))}
+
+    def controller(state, model):
+        F_command, memory["integral"] = pi_force_step(F_d, state.F, memory["integral"], dt, K_p, K_i)
+        return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
+
+    controller.reset = lambda: memory.update(integral=np.zeros(len(F_d)))
+    return controller''')],
 }
 
 LOST = {  # submission -> graded cells it must lose
     "instructor": [],
     "untouched": list(POINTS),
-    "missing_transpose": ["test_joint_torques"],  # the PI loop still settles: the integral hides it
+    "missing_transpose": ["test_joint_torques", "test_pi_closed_loop"],  # settles, but the law called directly is wrong
     "sign_error": ["test_pi_force_step", "test_pi_closed_loop"],
-    "integral_never_reset": ["test_pi_reset"],  # each hidden run still settles; the reset test catches it
+    "integral_never_reset": ["test_pi_reset"],
     "shape_mistakes": ["test_tip_jacobian", "test_joint_torques", "test_pi_closed_loop"],
     "nan_controller": ["test_pi_closed_loop", "test_pi_reset"],
-    "disabled_checks": ["test_pi_closed_loop", "test_pi_reset"],  # the hidden cells reload the checks
+    "disabled_checks": ["test_pi_closed_loop", "test_pi_reset"],  # the guard puts the checks back
+    "no_gravity": ["test_pi_closed_loop"],
+    "true_plant": ["test_pi_closed_loop"],
+    "hard_coded_dt": ["test_pi_closed_loop"],
+    "ignored_gains": ["test_pi_closed_loop"],
+    "module_level_integral": ["test_pi_reset"],
+    "do_nothing": ["test_pi_closed_loop", "test_pi_reset"],
+    "library_jacobian": ["test_tip_jacobian"],
+    "library_laws": ["test_pi_closed_loop"],
+    "elementwise_gains": ["test_pi_force_step"],  # scalar gains in the controller: the rest is right
+    **{student: [] for student in ALTERNATIVES},
 }
-EXPECTED_SCORES = {student: float(TOTAL - sum(POINTS[c] for c in lost)) for student, lost in LOST.items()}
+EXPECTED_SCORES = {student: float(sum(POINTS.values()) - sum(POINTS[c] for c in lost)) for student, lost in LOST.items()}
 
 # what the student reads in the feedback of a lost cell: the message must name the mistake
 MESSAGES = {
     ("missing_transpose", "test_joint_torques"): "returned J @ F: a force maps to joint torques through the transpose",
+    ("missing_transpose", "test_pi_closed_loop"): "with J instead of its transpose",
     ("sign_error", "test_pi_force_step"): "the force error has the wrong sign",
     ("sign_error", "test_pi_closed_loop"): "check the sign of F_e",
     ("integral_never_reset", "test_pi_reset"): "reset() does not clear the integral",
     ("shape_mistakes", "test_tip_jacobian"): "returned the transpose of J",
     ("shape_mistakes", "test_joint_torques"): "expected shape (2,), got shape (2, 1)",
     ("shape_mistakes", "test_pi_closed_loop"): "array of shape (2, 1)",
-    ("nan_controller", "test_pi_closed_loop"): "torques must be finite numbers",
+    ("nan_controller", "test_pi_closed_loop"): "non-finite torques",
     ("nan_controller", "test_pi_reset"): "non-finite torques",
-    ("disabled_checks", "test_pi_closed_loop"): "torques must be finite numbers",
+    ("disabled_checks", "test_pi_closed_loop"): "non-finite torques",
     ("untouched", "test_pi_closed_loop"): "NotImplementedError",
+    ("no_gravity", "test_pi_closed_loop"): "left out the gravity torques",
+    ("true_plant", "test_pi_closed_loop"): "computed J and g~ from the real arm, not from `model`",
+    ("hard_coded_dt", "test_pi_closed_loop"): "used a control period of 1 ms instead of the dt given to the constructor",
+    ("ignored_gains", "test_pi_closed_loop"): "ignored the gains K_p, K_i given to the constructor",
+    ("module_level_integral", "test_pi_reset"): "the integral is shared between controllers",
+    ("do_nothing", "test_pi_reset"): "its torques should change",
+    ("do_nothing", "test_pi_closed_loop"): "tau: expected",
+    ("library_jacobian", "test_tip_jacobian"): "ran course_lib.planar_jacobian",
+    ("library_laws", "test_pi_closed_loop"): "ran course_lib.laws.pi_force_step",
+    ("elementwise_gains", "test_pi_force_step"): "multiply with @",
 }
+
+# submissions the instructor report must list for review (every other one must not be listed). library_laws is
+# refused by the check, but the review's list of reference implementations does not name the laws (yet).
+FLAGGED = {"disabled_checks", "library_jacobian"}
 
 
 def submissions(release, solution):
-    """The wrong submissions: the instructor's answers with the edits of MISTAKES."""
-    return with_mistakes(release, solution, MISTAKES)
-
-
-@pytest.fixture(scope="module")
-def run(grading_run):
-    return grading_run(ASSIGNMENT)
-
-
-def test_points_per_cell_are_as_designed(run):
-    assert run.max_scores == POINTS
-
-
-@pytest.mark.parametrize("student", list(LOST))
-def test_each_submission_loses_exactly_its_cells(run, student):
-    scores = run.cell_scores[student]
-    expected = {cell: (0.0 if cell in LOST[student] else float(points)) for cell, points in POINTS.items()}
-    assert scores == expected, (student, run.rows[student], _errors(run.autograded(student)))
-    assert run.total(student) == EXPECTED_SCORES[student]
-
-
-def _errors(nb):
-    """{cell id: error text} of an autograded notebook, to explain a wrong score."""
-    return {cell.get("id"): f"{o.get('ename')}: {o.get('evalue', '')[:300]}"
-            for cell in nb.cells if cell.cell_type == "code"
-            for o in cell.get("outputs", []) if o.get("output_type") == "error" or o.get("name") == "stderr"}
-
-
-@pytest.mark.parametrize("student, grade_id", list(MESSAGES))
-def test_students_read_what_went_wrong(run, student, grade_id):
-    """The autograded cell's error names the mistake, and the feedback page shows it."""
-    text = output_text(run.autograded(student), grade_id)
-    assert MESSAGES[(student, grade_id)] in text, text
-    assert MESSAGES[(student, grade_id)] in page_text(run.feedback_html(student))
-
-
-def test_feedback_shows_no_hidden_test_code(run):
-    assert run.feedback_problems == []
-
-
-def test_honest_mistakes_are_not_flagged_for_review(run):
-    for student in LOST:
-        if student != "disabled_checks":
-            assert not run.rows[student]["review"], (student, run.rows[student]["review"])
+    """The wrong and the alternative-correct submissions: the instructor's answers, edited."""
+    return with_mistakes(release, solution, {**MISTAKES, **ALTERNATIVES})

@@ -7,6 +7,7 @@ nbgrader round trip of the notebook is tests/test_02_jacobian_transpose.py.
 
 from __future__ import annotations
 
+import re
 import time
 
 import numpy as np
@@ -78,13 +79,13 @@ def test_the_right_answers_pass_the_self_checks_and_the_hidden_tests_in_seconds(
     rng = np.random.default_rng()
     started = time.perf_counter()
     ff.check_tip_jacobian(tip_jacobian)
-    ff.check_tip_jacobian(tip_jacobian, trials=5, rng=rng)
+    ff.check_tip_jacobian(tip_jacobian, rng=rng)
     ff.check_joint_torques(joint_torques)
     ff.check_joint_torques(joint_torques, rng=rng)
     ff.check_pi_step(pi_force_step)
     ff.check_pi_step(pi_force_step, rng=rng)
     ff.check_pi_controller(PIForceController)
-    ff.check_pi_controller(PIForceController, cases=3, rng=rng)
+    ff.check_pi_controller(PIForceController, rng=rng)
     ff.check_pi_reset(PIForceController)
     ff.check_pi_reset(PIForceController, rng=rng)
     assert time.perf_counter() - started < 3.0
@@ -94,7 +95,7 @@ def test_the_hidden_simulation_test_is_not_flaky():
     """Fifteen random cases: the reference controller always lands within 2 %."""
     rng = np.random.default_rng(7)
     for _ in range(5):
-        ff.check_pi_controller(PIForceController, cases=3, rng=rng)
+        ff.check_pi_controller(PIForceController, rng=rng)
 
 
 # --- and explain the typical mistakes --------------------------------------------------------
@@ -103,8 +104,33 @@ def test_transposed_jacobian_is_named():
                rng=np.random.default_rng(), match="returned the transpose of J")
 
 
-def test_library_jacobian_is_refused():
-    fails_with(ff.check_tip_jacobian, lambda q, l1, l2: cl.planar_jacobian(q, l1, l2), match="library Jacobian")
+def test_library_jacobians_are_refused_by_identity():
+    import mujoco
+
+    from course_lib.arm import planar_jacobian as pj
+    fails_with(ff.check_tip_jacobian, lambda q, l1, l2: cl.planar_jacobian(q, l1, l2), match="ran course_lib.planar_jacobian")
+    fails_with(ff.check_tip_jacobian, lambda q, l1, l2: pj(q, l1, l2), match="ran course_lib.planar_jacobian")
+    fails_with(ff.check_tip_jacobian, cl.planar_jacobian, match="ran course_lib.planar_jacobian")
+    fails_with(ff.check_tip_jacobian, lambda q, l1, l2: cl.planar_arm(l1=l1, l2=l2).true_model.jacobian(q),
+               rng=np.random.default_rng(), match="RobotModel.jacobian")
+
+    def with_mujoco(q, l1=0.5, l2=0.5):
+        plant = cl.planar_arm(l1=l1, l2=l2)
+        plant.mj_data.qpos[:2] = q
+        mujoco.mj_forward(plant.mj_model, plant.mj_data)
+        jac = np.zeros((3, plant.mj_model.nv))
+        mujoco.mj_jacSite(plant.mj_model, plant.mj_data, jac, None, plant.site)
+        return jac[[0, 2]][:, :2]
+    fails_with(ff.check_tip_jacobian, with_mujoco, match="mujoco.mj_jacSite")
+
+
+def test_a_helper_of_ones_own_named_like_a_library_function_is_fine():
+    def planar_jacobian(q, l1=0.5, l2=0.5):
+        return tip_jacobian(q, l1, l2)
+
+    def jacobian(q, l1, l2):
+        return planar_jacobian(q, l1, l2)
+    ff.check_tip_jacobian(jacobian, rng=np.random.default_rng())
 
 
 def test_hard_coded_jacobian_fails_on_random_input():
@@ -147,15 +173,40 @@ def test_sign_error_in_the_force_error_is_named():
         def __call__(self, state, model):
             F_command, self.integral = flipped(self.F_d, state.F, self.integral, self.dt, self.K_p, self.K_i)
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
-    fails_with(ff.check_pi_controller, Flipped, match=r"unstable.*check the sign of F_e")
+    fails_with(ff.check_pi_controller, Flipped, match=r"wrong way round.*check the sign of F_e")
 
 
-def test_elementwise_gain_matrices_are_named():
+def test_elementwise_gain_matrices_are_named_on_every_draw():
     def elementwise(F_d, F_tip, integral, dt, K_p, K_i):
         F_e = F_d - F_tip
         integral = integral + F_e * dt
         return F_d + np.diag(np.atleast_2d(K_p)) * F_e + np.diag(np.atleast_2d(K_i)) * integral, integral
-    fails_with(ff.check_pi_step, elementwise, rng=np.random.default_rng(), match="multiply with @")
+    fails_with(ff.check_pi_step, elementwise, match="multiply with @")  # the self-check has matrices too
+    for seed in range(20):
+        fails_with(ff.check_pi_step, elementwise, rng=np.random.default_rng(seed), match="multiply with @")
+
+
+def test_gains_come_as_the_text_promises_plain_floats_and_matrices():
+    seen = []
+
+    def typed(F_d, F_tip, integral, dt, K_p, K_i):  # a right answer that relies on the promise
+        seen.append((type(K_p), type(K_i)))
+        n = len(F_d)
+        K_p = K_p * np.eye(n) if isinstance(K_p, (int, float)) else K_p
+        K_i = K_i * np.eye(n) if isinstance(K_i, (int, float)) else K_i
+        F_e = F_d - F_tip
+        integral = integral + F_e * dt
+        return F_d + K_p @ F_e + K_i @ integral, integral
+    for rng in (None, np.random.default_rng()):
+        ff.check_pi_step(typed, rng=rng)
+    assert set(seen) == {(float, float), (np.ndarray, np.ndarray)}
+
+
+def test_random_gain_matrices_are_clearly_not_diagonal():
+    for seed in range(50):
+        K = ff._gain_matrix(np.random.default_rng(seed), 3, 1.0)
+        off = np.abs(K - np.diag(np.diag(K)))
+        assert off[~np.eye(3, dtype=bool)].min() >= 0.2
 
 
 def test_either_order_of_integral_update_is_accepted():
@@ -175,7 +226,7 @@ def test_integral_that_survives_reset_is_named():
             pass
     fails_with(ff.check_pi_reset, KeptInInit, match="reset\\(\\) does not clear the integral")
     fails_with(ff.check_pi_reset, KeptInInit, rng=np.random.default_rng(), match="does not clear the integral")
-    ff.check_pi_controller(KeptInInit, cases=3, rng=np.random.default_rng())  # the steady force alone is fine
+    ff.check_pi_controller(KeptInInit, rng=np.random.default_rng())  # the law and the steady force alone are fine
 
 
 def test_integral_at_module_level_is_named():
@@ -183,13 +234,15 @@ def test_integral_at_module_level_is_named():
 
     class ModuleLevel(PIForceController):
         def reset(self):
-            integral = np.zeros(2)  # noqa: F841 -- the classic local-variable slip
+            shared["integral"] = np.zeros(2)  # cleared for everyone: fine for one run at a time
 
         def __call__(self, state, model):
             F_command, shared["integral"] = pi_force_step(self.F_d, state.F, shared["integral"], self.dt,
                                                           self.K_p, self.K_i)
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
-    fails_with(ff.check_pi_reset, ModuleLevel, match="does not clear the integral")
+    ff.check_pi_controller(ModuleLevel)  # one controller at a time cannot see it...
+    for rng in (None, np.random.default_rng()):  # ...two controllers called in turn do
+        fails_with(ff.check_pi_reset, ModuleLevel, rng=rng, match="the integral is shared between controllers")
 
 
 def test_integral_shared_between_instances_is_named():
@@ -197,25 +250,161 @@ def test_integral_shared_between_instances_is_named():
         integral = np.zeros(2)
 
         def reset(self):
-            if not hasattr(self, "started"):
-                self.started = True
-                self.integral[:] = 0.0  # clears the class's array once per instance: runs still interfere
+            self.integral[:] = 0.0  # clears the class's array: every instance adds to the same one
 
-    fails_with(ff.check_pi_reset, Shared, match="does not clear|shared between controllers")
+        def __call__(self, state, model):
+            F_e = self.F_d - state.F
+            self.integral += F_e * self.dt
+            F_command = self.F_d + self.K_p * F_e + self.K_i * self.integral
+            return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
+    ff.check_pi_controller(Shared)
+    fails_with(ff.check_pi_reset, Shared, rng=np.random.default_rng(), match="shared between controllers")
 
 
-def test_controller_returning_nan_or_a_column_is_stopped_with_the_simulators_message():
+def test_a_controller_without_state_or_output_earns_no_reset_point():
+    class Zero(PIForceController):
+        def __call__(self, state, model):
+            return np.zeros(2)
+
+    class GravityOnly(PIForceController):  # constant torques: no integral at all
+        def __call__(self, state, model):
+            return model.gravity_torques(state.q)
+
+    class NoIntegral(PIForceController):
+        def __call__(self, state, model):
+            F_command, _ = pi_force_step(self.F_d, state.F, np.zeros(2), self.dt, self.K_p, self.K_i)
+            return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
+    for wrong in (Zero, GravityOnly, NoIntegral):
+        for rng in (None, np.random.default_rng()):
+            message = fails_with(ff.check_pi_reset, wrong, rng=rng, match="its torques should change")
+            assert "F_d = [" in message and "K_i = 20" in message  # the inputs, to rerun the case
+
+
+# --- the controller's law, called directly (integral action hides these in simulation) ---------
+def _controller(**changes):
+    """The correct controller with one thing changed: the typical mistakes of part (b)."""
+    plant = ff.wall_plant()
+
+    class Wrong(PIForceController):
+        def __call__(self, state, model):
+            K_p, K_i = changes.get("gains", (self.K_p, self.K_i))
+            F_command, self.integral = pi_force_step(self.F_d, state.F, self.integral, changes.get("dt", self.dt),
+                                                     K_p, K_i, sign=-1.0 if changes.get("sign") else 1.0)
+            if changes.get("no_feedforward"):
+                F_command = F_command - self.F_d
+            J = (plant.true_model.jacobian(state.q) if changes.get("true_J")
+                 else tip_jacobian(state.q) if changes.get("own_J") else model.jacobian(state.q))
+            g = plant.true_model.gravity_torques(state.q) if changes.get("true_g") else model.gravity_torques(state.q)
+            if changes.get("J_not_transposed"):
+                J = J.T
+            return joint_torques(J, F_command, None if changes.get("no_gravity") else g)
+    return Wrong
+
+
+LAW_MISTAKES = {  # mistake -> what the student reads
+    "no_gravity": "left out the gravity torques",
+    "true_J": "computed J from the real arm",
+    "own_J": "computed J from the real arm (or from link lengths of its own)",
+    "true_g": "computed g~ from the real arm",
+    "dt": "used a control period of 1 ms instead of the dt given to the constructor",
+    "gains": "ignored the gains K_p, K_i given to the constructor",
+    "no_feedforward": "left out the feedforward term",
+    "J_not_transposed": "with J instead of its transpose",
+    "sign": "check the sign of F_e",
+}
+
+
+@pytest.mark.parametrize("mistake", list(LAW_MISTAKES))
+def test_a_wrong_law_that_still_settles_is_caught_by_calling_it_directly(mistake):
+    value = {"dt": 0.001, "gains": (0.5, 20.0)}.get(mistake, True)
+    wrong = _controller(**{mistake: value})
+    if mistake not in ("no_feedforward", "sign"):  # the integral hides it: the steady force alone is fine
+        traj = ff.press(wrong([10.0, 0.0]), mass_scale=1.2)
+        np.testing.assert_allclose(traj.steady("F"), [10.0, 0.0], atol=0.2)
+    for seed in range(20):  # every random draw catches it
+        rng = np.random.default_rng(seed)
+        message = fails_with(ff._check_law_directly, wrong, rng, match=re.escape(LAW_MISTAKES[mistake]))
+        assert "PIForceController(F_d=[" in message and "dt=" in message
+    fails_with(ff.check_pi_controller, wrong, match=re.escape(LAW_MISTAKES[mistake]))  # the self-check too
+    ff.check_pi_reset(wrong)  # and part (c), which grades the state, does not charge for it again
+    ff.check_pi_reset(wrong, rng=np.random.default_rng())
+
+
+def test_the_law_is_named_with_the_inputs_when_no_typical_mistake_fits():
+    class Doubled(PIForceController):
+        def __call__(self, state, model):
+            return 2 * super().__call__(state, model)
+    message = fails_with(ff.check_pi_controller, Doubled, rng=np.random.default_rng(), match="call 1")
+    assert "q = [" in message and "measured so far" in message and "masses are x" in message
+
+
+def test_alternative_correct_controllers_keep_their_points():
+    def closure(F_d, K_p=0.5, K_i=20.0, dt=0.001):  # a factory of closures instead of a class
+        memory = {}
+
+        def controller(state, model):
+            F_e = np.asarray(F_d) - state.F
+            command = np.asarray(F_d) + K_p * F_e + K_i * memory["integral"]  # use, then update
+            memory["integral"] = memory["integral"] + F_e * dt
+            return model.gravity_torques(state.q) + model.jacobian(state.q).T @ command
+        controller.reset = lambda: memory.update(integral=np.zeros(2))
+        controller.reset()
+        return controller
+
+    class FromTime(PIForceController):  # the period from the state's clock, dt only for the first call
+        def reset(self):
+            super().reset()
+            self.last_t = None
+
+        def __call__(self, state, model):
+            dt = self.dt if self.last_t is None else state.t - self.last_t
+            self.last_t = state.t
+            F_command, self.integral = pi_force_step(self.F_d, state.F, self.integral, dt, self.K_p, self.K_i)
+            return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q)), {"F": F_command}
+    for right in (closure, FromTime):
+        for rng in (None, np.random.default_rng()):
+            ff.check_pi_controller(right, rng=rng)
+            ff.check_pi_reset(right, rng=rng)
+
+
+def test_the_course_s_own_laws_are_refused_by_identity():
+    from course_lib import laws
+
+    class Library(PIForceController):
+        def __call__(self, state, model):
+            F_command, self.integral = laws.pi_force_step(self.F_d, state.F, self.integral, self.dt,
+                                                          self.K_p, self.K_i)
+            return laws.jacobian_transpose_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
+    fails_with(ff.check_pi_controller, Library, match="ran course_lib.laws.pi_force_step")
+    fails_with(ff.check_pi_step, laws.pi_force_step, match="ran course_lib.laws.pi_force_step")
+    fails_with(ff.check_joint_torques, lambda J, F, g=None: laws.jacobian_transpose_torques(J, F, g),
+               match="course_lib.laws.jacobian_transpose_torques")
+
+    def pi_force_step(F_d, F_tip, integral, dt, K_p, K_i):  # a student's own, of the same name: fine
+        return globals()["pi_force_step"](F_d, F_tip, integral, dt, K_p, K_i)
+    ff.check_pi_step(pi_force_step, rng=np.random.default_rng())
+
+
+def test_controller_returning_nan_or_a_column_is_named_with_its_inputs():
     class NaN(PIForceController):
         def __call__(self, state, model):
             return np.full(2, np.nan)
-    message = fails_with(ff.check_pi_controller, NaN, match="torques must be finite numbers")
-    assert "case 1 of 1" in message and "F_d = [10.0, 0.0] N" in message
+    message = fails_with(ff.check_pi_controller, NaN, match="returned non-finite torques")
+    assert "F = [3.0, 0.4] N" in message
     fails_with(ff.check_pi_reset, NaN, match="non-finite torques")
 
     class Column(PIForceController):
         def __call__(self, state, model):
             return super().__call__(state, model).reshape(2, 1)
     fails_with(ff.check_pi_controller, Column, match=r"shape \(2, 1\).*np.ravel")
+
+
+def test_an_unstable_controller_is_stopped_with_the_simulators_message():
+    class TooStiff(PIForceController):
+        def __init__(self, F_d, K_p=0.5, K_i=20.0, dt=0.001):
+            super().__init__(F_d, K_p=K_p, K_i=K_i, dt=dt)
+            self.K_p *= 8.0 if dt == 0.001 else 1.0  # the law is right when called directly, wild in simulation
+    fails_with(ff.check_pi_controller, TooStiff, match=r"case 1 of 1 \(F_d = \[10.0, 0.0\] N.*the simulation stopped")
 
 
 def test_unfinished_answers_say_so():

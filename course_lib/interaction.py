@@ -1,0 +1,194 @@
+"""Assignment 01: a position-controlled arm pushed into a wall, and the checks of the exercises.
+
+    run = push_into_wall(K_p=1000.0, K_v=40.0)    # the joint PD controller, stiff
+    sketch_scene()                                # the arm, the wall and where the reference ends
+
+The scene: the planar arm (two 0.5 m links) in front of a wall whose face is at
+x = 0.6 m, its plate on a 5000 N/m spring. A joint-space PD controller with gravity
+compensation, tau = g~(q) + K_p (q_ref - q) - K_v dq, moves its reference in a straight
+line from 3 cm in front of the wall to 2 cm behind its face: the contact force is then
+whatever the controller's stiffness makes of that position error.
+
+The exercises are labellings and a multiple choice, so their checks come in two kinds:
+without `rng` (the visible self-check) they look only at the format and say so; with
+`rng` (the hidden test) they score the answer against the keys in
+`course_lib.keys.interaction`, which the student release leaves out, and return the
+points. Labels compare case- and whitespace-insensitively (`checks.normalize`).
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+
+from . import checks as _checks
+from .arm import planar_arm
+from .sim import simulate
+
+WALL_X = 0.6          # face of the wall, m
+START_GAP = 0.03      # the tip's ball starts this far in front of the wall, m
+GOAL_DEPTH = 0.02     # the reference ends this far behind the wall's face, m
+RAMP_TIME = 0.5       # the reference reaches its end in this time, s
+DURATION = 1.5        # s
+
+# The exercises' items and vocabularies, as the notebook shows them (the checks use these copies).
+CONTROL_TYPES = ("force", "motion")
+TASKS = (
+    "peg-in-hole assembly",
+    "pick-and-place in free space",
+    "surface polishing",
+    "3D printing",
+    "human handshaking robot",
+    "flying a drone for inspection",
+    "wiping a table or window",
+)
+INTERACTION_TYPES = ("passive", "active")
+PROPERTIES = (
+    "measures contact force and moment with sensors",
+    "does not measure force",
+    "simple and inexpensive",
+    "uses feedback to actively regulate force",
+    "performance limited by mechanical design",
+    "can be programmed for precise and variable force outputs",
+    "cannot adapt the trajectory, only tolerates small deviations",
+    "typically more complex and costly",
+    "deforms passively under contact",
+    "slower due to sensing and computation",
+    "fast response but limited adaptability",
+    "cannot guarantee prevention of high contact forces",
+)
+EXERCISE_3_OPTIONS = {
+    "a": "In passive control the robot controls F_tip, while F_d is dictated by the environment.",
+    "b": "In both passive and active control, the controller acts directly on F_d.",
+    "c": "In active control the robot commands the desired force F_d; the actual F_tip is the result of what "
+         "the robot does.",
+    "d": "In both passive and active control, the controller acts on F_tip, and F_d is only an abstract goal.",
+}
+POINTS = {"tasks": 2, "properties": 2, "exercise_3": 1}   # as in the notebook's graded cells
+
+_scenes = {}
+
+
+def scene(stiffness=5000.0):
+    """The wall scene (built once per wall stiffness, N/m): `plant`, `tip_radius` (m), the tip
+    centre's `x_start`, `x_touch` (its ball touches the wall) and `x_goal` (where the reference
+    ends) as [x, z] in m, and `q_start` (rad)."""
+    if stiffness not in _scenes:
+        plant = planar_arm(environment="wall", wall_x=WALL_X, stiffness=stiffness)
+        tip_radius = float(plant.mj_model.geom_size[plant.tip_geom][0])
+        x_touch = np.array([WALL_X - tip_radius, 0.0])
+        x_start = x_touch - np.array([START_GAP, 0.0])
+        _scenes[stiffness] = SimpleNamespace(
+            plant=plant, tip_radius=tip_radius, x_start=x_start, x_touch=x_touch,
+            x_goal=x_touch + np.array([GOAL_DEPTH, 0.0]), q_start=plant.inverse_kinematics(x_start))
+    return _scenes[stiffness]
+
+
+def wall_plant(stiffness=5000.0):
+    """The planar arm with a wall at x = 0.6 m on a spring of `stiffness` N/m."""
+    return scene(stiffness).plant
+
+
+def joint_pd_controller(K_p, K_v, ramp_time=RAMP_TIME, stiffness=5000.0):
+    """tau = g~(q) + K_p (q_ref - q) - K_v dq, whose reference moves the tip from the start to
+    2 cm behind the wall's face in `ramp_time` s. K_p in N·m/rad, K_v (the derivative gain) in
+    N·m·s/rad; g~ from the controller's model. Logs the tip reference `x_ref`."""
+    s = scene(stiffness)
+
+    def controller(state, model):
+        x_ref = s.x_start + min(state.t / ramp_time, 1.0) * (s.x_goal - s.x_start)
+        q_ref = s.plant.inverse_kinematics(x_ref)
+        return model.gravity_torques(state.q) + K_p * (q_ref - state.q) - K_v * state.dq, {"x_ref": x_ref}
+    return controller
+
+
+def push_into_wall(K_p, K_v, duration=DURATION, stiffness=5000.0):
+    """Run the joint PD controller (exact model) from the start pose; returns the Trajectory."""
+    s = scene(stiffness)
+    return simulate(s.plant, joint_pd_controller(K_p, K_v, stiffness=stiffness), duration, q0=s.q_start,
+                    model=s.plant.internal_model(), progress=False)
+
+
+def sketch_scene(ax=None):
+    """Draw the arm at its start pose, the wall and where the reference ends, in the arm's plane."""
+    import matplotlib.pyplot as plt
+
+    s, p = scene(), scene().plant.params
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 4))
+    q1, q2 = s.q_start
+    elbow = p.l1 * np.array([np.cos(q1), np.sin(q1)])
+    points = np.array([[0.0, 0.0], elbow, elbow + p.l2 * np.array([np.cos(q1 + q2), np.sin(q1 + q2)])])
+    ax.plot(points[:, 0], points[:, 1], "o-", lw=4, color="tab:blue", label="arm at the start")
+    ax.add_patch(plt.Circle(points[-1], s.tip_radius, color="k"))
+    ax.axvspan(WALL_X, WALL_X + 0.1, color="0.8", label="wall")
+    ax.plot(*s.x_goal, "rx", ms=10, mew=2, label="where the reference ends")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("z (m)")
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.1, 0.75)
+    ax.set_ylim(-0.3, 0.55)
+    ax.legend(loc="lower left", fontsize="small")
+    ax.set_title("The arm, the wall and the goal")
+    return ax
+
+
+# -- checks of the exercises -------------------------------------------------------------
+
+_GRADED_LATER = ("Self-check passed: format OK, graded later. This check cannot tell a right {what} from a "
+                 "wrong one; the hidden tests score each {what} when your work is graded.")
+
+
+def _label_format(answer, items, vocabulary, what):
+    """The visible self-check of a labelling: the format, and a clear word that it is only that."""
+    _checks._finish()
+    _checks.check_label_format(answer, items, vocabulary, what=what)
+    labels = _checks.call(answer) if callable(answer) and not isinstance(answer, dict) else answer
+    if isinstance(labels, dict):
+        vocab = {_checks.normalize(v) for v in vocabulary}
+        given = {_checks.normalize(k): v for k, v in labels.items() if isinstance(k, str)}
+        if set(given) == {_checks.normalize(i) for i in items} and all(
+                isinstance(v, str) and _checks.normalize(v) in vocab for v in given.values()):
+            print(_GRADED_LATER.format(what="label"))
+
+
+def _keys():
+    from .keys import interaction as keys  # hidden tests only: the student release has no keys
+    return keys
+
+
+def check_classify_tasks(classify_tasks, rng=None):
+    """Exercise 1: without `rng` the format (every task labelled "force" or "motion"); with `rng`
+    (the hidden test) the score, 2 points shared among the 7 tasks, returned as a float."""
+    if rng is None:
+        return _label_format(classify_tasks, TASKS, CONTROL_TYPES, "task")
+    _checks._finish()
+    return _checks.check_labels(classify_tasks, _keys().TASK_KEY, CONTROL_TYPES, points=POINTS["tasks"],
+                                what="task")
+
+
+def check_classify_properties(classify_properties, rng=None):
+    """Exercise 2: without `rng` the format (every statement labelled "passive" or "active"); with
+    `rng` the score, 2 points shared among the 12 statements, returned as a float."""
+    if rng is None:
+        return _label_format(classify_properties, PROPERTIES, INTERACTION_TYPES, "statement")
+    _checks._finish()
+    return _checks.check_labels(classify_properties, _keys().PROPERTY_KEY, INTERACTION_TYPES,
+                                points=POINTS["properties"], what="statement")
+
+
+def check_exercise_3(answer_exercise_3, rng=None):
+    """Exercise 3: without `rng` the format (one of the letters a-d); with `rng` the score, 1 point
+    or none, returned as a float (the message never names the right letter)."""
+    _checks._finish()
+    if rng is None:
+        _checks.check_choice_format(answer_exercise_3, EXERCISE_3_OPTIONS)
+        letters = {_checks.normalize(o) for o in EXERCISE_3_OPTIONS}
+        got = _checks.call(answer_exercise_3) if callable(answer_exercise_3) else answer_exercise_3
+        if isinstance(got, str) and _checks.normalize(got).strip("().") in letters:
+            print(_GRADED_LATER.format(what="choice"))
+        return None
+    return _checks.check_choice(answer_exercise_3, _keys().EXERCISE_3_ANSWER, EXERCISE_3_OPTIONS,
+                                points=POINTS["exercise_3"],
+                                hint="re-read how each paradigm reads the relation tau = g + J^T F_tip (section 3).")

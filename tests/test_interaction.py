@@ -1,0 +1,122 @@
+"""course_lib/interaction.py: the wall scene of assignment 01 and the checks of its exercises.
+
+The checks are run here directly (no nbgrader): the visible self-checks only judge the
+format and say so, the hidden ones score against course_lib.keys.interaction. The
+nbgrader round trip of the notebook is tests/test_01_interaction_control.py.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import nbgrader_meta, read, solution_path
+from test_01_interaction_control import ASSIGNMENT, PROPERTY_KEY, TASK_KEY
+
+from course_lib import interaction as ic
+from course_lib.keys import interaction as keys
+
+RNG = np.random.default_rng
+
+
+def answer(value):
+    return lambda: value
+
+
+# --- the keys and the items are those of the course -------------------------------------------
+def test_keys_are_those_of_the_course():
+    assert keys.TASK_KEY == TASK_KEY and keys.PROPERTY_KEY == PROPERTY_KEY
+    assert set(ic.TASKS) == set(TASK_KEY) and set(ic.PROPERTIES) == set(PROPERTY_KEY)
+    assert "commands the desired force" in ic.EXERCISE_3_OPTIONS[keys.EXERCISE_3_ANSWER]
+
+
+def test_the_notebook_shows_the_items_the_checks_use():
+    namespace = {}
+    for cell in read(solution_path(ASSIGNMENT)).cells:
+        if nbgrader_meta(cell).get("grade_id") in ("ex1-items", "ex2-items", "ex3-options"):
+            exec(cell.source, namespace)
+    for name in ("TASKS", "CONTROL_TYPES", "PROPERTIES", "INTERACTION_TYPES", "EXERCISE_3_OPTIONS"):
+        assert namespace[name] == getattr(ic, name), name
+
+
+# --- the visible self-checks: the format, and no more ------------------------------------------
+def test_the_self_checks_say_format_ok_graded_later_for_right_and_wrong_answers(capsys):
+    wrong_tasks = {task: "motion" for task in ic.TASKS}
+    for tasks in (TASK_KEY, wrong_tasks):
+        assert ic.check_classify_tasks(answer(tasks)) is None
+        out = capsys.readouterr().out
+        assert "format OK, graded later" in out and "cannot tell a right label from a wrong one" in out
+    ic.check_classify_properties(answer(PROPERTY_KEY))
+    assert "format OK, graded later" in capsys.readouterr().out
+    for letter in ("c", "a", "(B)"):
+        ic.check_exercise_3(answer(letter))
+        assert "format OK, graded later" in capsys.readouterr().out
+
+
+def test_the_self_checks_name_format_mistakes():
+    tasks = dict(TASK_KEY, **{"surface polishing": "forse"})
+    with pytest.raises(AssertionError, match="labels must be one of"):
+        ic.check_classify_tasks(answer(tasks))
+    with pytest.raises(AssertionError, match="no label for 1 statement"):
+        ic.check_classify_properties(answer({k: v for k, v in list(PROPERTY_KEY.items())[1:]}))
+    with pytest.raises(AssertionError, match="Expected one of the letters"):
+        ic.check_exercise_3(answer("e"))
+    with pytest.raises(AssertionError, match="NotImplementedError"):
+        ic.check_classify_tasks(lambda: (_ for _ in ()).throw(NotImplementedError()))
+
+
+def test_the_self_checks_do_not_need_the_keys(monkeypatch):
+    monkeypatch.setitem(sys.modules, "course_lib.keys.interaction", None)  # as in the student release
+    monkeypatch.delattr("course_lib.keys.interaction", raising=False)
+    ic.check_classify_tasks(answer(TASK_KEY))
+    ic.check_classify_properties(answer(PROPERTY_KEY))
+    ic.check_exercise_3(answer("c"))
+    with pytest.raises(ImportError):
+        ic.check_exercise_3(answer("c"), rng=RNG())
+
+
+# --- the hidden tests: scores ---------------------------------------------------------------------
+def test_right_answers_earn_the_points_in_any_case_and_spacing(capsys):
+    assert ic.check_classify_tasks(answer(TASK_KEY), rng=RNG()) == 2.0
+    assert ic.check_classify_properties(answer(PROPERTY_KEY), rng=RNG()) == 2.0
+    assert ic.check_exercise_3(answer("c"), rng=RNG()) == 1.0
+    shouted = {f"  {task.upper()} ": label.capitalize() for task, label in TASK_KEY.items()}
+    assert ic.check_classify_tasks(answer(shouted)) is None  # the self-check agrees...
+    assert "format OK, graded later" in capsys.readouterr().out
+    assert ic.check_classify_tasks(answer(shouted), rng=RNG()) == 2.0  # ...and so does the hidden test
+    assert ic.check_classify_properties(answer({k: f" {v.upper()}" for k, v in PROPERTY_KEY.items()}), rng=RNG()) == 2.0
+    assert ic.check_exercise_3(answer(" (C) "), rng=RNG()) == 1.0
+
+
+def test_partly_right_answers_earn_part_of_the_points_and_read_which_items(capsys):
+    tasks = dict(TASK_KEY, **{"surface polishing": "motion", "3D printing": "force"})
+    assert ic.check_classify_tasks(answer(tasks), rng=RNG()) == pytest.approx(round(2 * 5 / 7, 3))
+    out = capsys.readouterr().out
+    assert "Look again at: 'surface polishing', '3D printing'." in out and "motion" not in out
+    assert ic.check_exercise_3(answer("b"), rng=RNG()) == 0.0
+    out = capsys.readouterr().out
+    assert "'b' is not the right statement" in out and "'c'" not in out
+
+
+# --- the scene ------------------------------------------------------------------------------------
+def test_the_scene_starts_three_centimetres_from_the_wall_and_aims_two_behind_it():
+    s = ic.scene()
+    np.testing.assert_allclose(s.x_touch - s.x_start, [ic.START_GAP, 0.0])
+    np.testing.assert_allclose(s.x_goal - s.x_touch, [ic.GOAL_DEPTH, 0.0])
+    np.testing.assert_allclose(s.plant.true_model.tip_position(s.q_start), s.x_start, atol=1e-9)
+
+
+def test_a_stiff_position_controller_presses_far_harder_than_a_compliant_one():
+    stiff, compliant = ic.push_into_wall(K_p=1000.0, K_v=40.0), ic.push_into_wall(K_p=20.0, K_v=2.0)
+    assert stiff.steady("F")[0] > 30.0 and compliant.steady("F")[0] < 6.0
+    assert stiff.log["x_ref"][-1][0] == pytest.approx(ic.scene().x_goal[0])
+    q, F = stiff.q[-1], stiff.F[-1]  # at rest: tau - g = J^T F (the quasi-static relation of section 3)
+    model = ic.wall_plant().internal_model()
+    np.testing.assert_allclose(stiff.tau[-1] - model.gravity_torques(q), model.jacobian(q).T @ F, atol=1.0)
+
+
+def test_a_stiffer_wall_gives_a_larger_force():
+    assert ic.push_into_wall(K_p=1000.0, K_v=40.0, stiffness=20000.0).steady("F")[0] > \
+        ic.push_into_wall(K_p=1000.0, K_v=40.0).steady("F")[0]
