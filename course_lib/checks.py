@@ -86,7 +86,7 @@ _np_default_rng = _np.random.default_rng
 #: kernel's environment (derived there from the course secret, which the kernel never sees).
 #: Read once, when setup() imports this module in the first cell, before any student code.
 SEED_ENV = "COURSE_GRADING_SEED"
-_GRADING_SEED = _os.environ.get(SEED_ENV) or None
+_GRADING_SEED = _os.environ.pop(SEED_ENV, None) or None   # taken out: student code need not see it
 _CELL = {"key": 0, "draws": 0}  # the running cell (a hash of its source) and its generators so far
 
 _WATCHED = {  # what the checks rely on, with the objects it must still be
