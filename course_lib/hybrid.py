@@ -342,7 +342,7 @@ def sketch_contact_frames():
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, FancyArrowPatch, Rectangle
 
-    fig, axes = plt.subplots(1, 3, figsize=(9.5, 3.4), layout="constrained")
+    fig, axes = plt.subplots(1, 3, figsize=(9.0, 3.3), layout="constrained")
     ax = axes[0]   # sliding: a block on a flat surface, z along the normal
     ax.add_patch(Rectangle((-1.2, -0.3), 2.4, 0.3, color="0.75"))
     ax.add_patch(Rectangle((-0.35, 0.0), 0.7, 0.35, color="tab:blue", alpha=0.7))
@@ -388,7 +388,7 @@ def plot_stroke(runs, F_d=F_D, title="The table stroke"):
     labelled run in `runs` ({label: traj})."""
     import matplotlib.pyplot as plt
 
-    fig, (ax_x, ax_f) = plt.subplots(1, 2, figsize=(9.5, 3.6), layout="constrained")
+    fig, (ax_x, ax_f) = plt.subplots(1, 2, figsize=(9.0, 3.5), layout="constrained")
     first = next(iter(runs.values()))
     ax_x.plot(first.t, 1000 * desired_x(first.t), "k--", lw=1, label="$x_d$")
     for label, traj in runs.items():
@@ -437,7 +437,7 @@ def stroke_widget():
                              "K_f": (0.0, 1.5, 0.05, K_F), "K_i": (0.0, 60.0, 1.0, K_I)},
                     panels={"tracking": dict(xlabel="time (s)", ylabel="x - x_d (mm)"),
                             "force": dict(xlabel="time (s)", ylabel="normal force (N)")},
-                    title="Table stroke: drag the tilt (rad) and the gains", figsize=(7.5, 5.6))
+                    title="Table stroke: drag the tilt (rad) and the gains", figsize=(7.5, 4.2))
     return live
 
 
