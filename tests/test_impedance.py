@@ -1,5 +1,6 @@
 """course_lib/impedance.py: the promised model against MuJoCo, the step metrics against
-theory, the hidden-test checks on right and wrong controllers, the delay demo, the widget."""
+theory, every graded cell's check on right, wrong and alternative-correct answers, the
+random draws of the hidden tests, the delay demo, the widget."""
 
 from __future__ import annotations
 
@@ -14,27 +15,98 @@ import pytest
 matplotlib.use("Agg")
 
 import course_lib as cl  # noqa: E402
-import course_lib.impedance as imp  # noqa: E402
+from course_lib import impedance as imp, laws  # noqa: E402
+from course_lib.keys import impedance as keys  # noqa: E402
 
 K_D = np.array([[500.0, 60.0], [60.0, 350.0]])
 B_D = np.diag([15.0, 20.0])
 X_R = np.array([0.6, 0.1])
 
 
-def impedance_controller(K_d, B_d, x_r, stiffness_sign=-1.0, damping=True, gravity=True):
-    """The form-1 law tau = g + J^T (-B_d dx - K_d (x - x_r)), with switches to break it."""
-    K_d, B_d, x_r = (np.asarray(a, dtype=float) for a in (K_d, B_d, x_r))
+def rng(seed=0):
+    return np.random.default_rng(seed)
 
+
+# --- controllers: right, wrong, and right in other forms -----------------------------------------------
+def impedance_controller(K_d, B_d, x_r):
+    """Form 1, from the course's law: tau = g + J^T laws.impedance_force(...)."""
     def controller(state, model):
-        force = stiffness_sign * K_d @ (state.x - x_r) - (B_d @ state.dx if damping else 0.0)
-        tau = model.jacobian(state.q).T @ force
-        return tau + model.gravity_torques(state.q) if gravity else tau
+        force = laws.impedance_force(state.x, state.dx, x_r, B_d, K_d)
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ force
 
     return controller
 
 
-def broken(**switches):
-    return lambda K_d, B_d, x_r: impedance_controller(K_d, B_d, x_r, **switches)
+def law_with(force=None, torques=None):
+    """A factory of a controller whose force or torques are computed by the given functions."""
+    def factory(K_d, B_d, x_r):
+        x_r = np.asarray(x_r, dtype=float)
+
+        def controller(state, model):
+            F = force(state, K_d, B_d, x_r) if force else -B_d @ state.dx - K_d @ (state.x - x_r)
+            J, g = model.jacobian(state.q), model.gravity_torques(state.q)
+            return torques(state, model, J, g, F) if torques else g + J.T @ F
+
+        return controller
+
+    return factory
+
+
+TRUE_ARM = imp.free_arm().true_model
+WRONG = {
+    "flipped spring": law_with(force=lambda s, K, B, x_r: -B @ s.dx + K @ (s.x - x_r)),
+    "no gravity": law_with(torques=lambda s, m, J, g, F: J.T @ F),
+    "true plant": law_with(torques=lambda s, m, J, g, F: cl.planar_gravity_torques(s.q) + cl.planar_jacobian(s.q).T @ F),
+    "true plant's model": law_with(torques=lambda s, m, J, g, F: TRUE_ARM.gravity_torques(s.q) + J.T @ F),
+    "diagonal K_d": law_with(force=lambda s, K, B, x_r: -B @ s.dx - np.diag(np.diag(K)) @ (s.x - x_r)),
+    "constant K_d": law_with(force=lambda s, K, B, x_r: -B @ s.dx - np.diag([500.0, 300.0]) @ (s.x - x_r)),
+}
+NO_DAMPING = law_with(force=lambda s, K, B, x_r: -K @ (s.x - x_r))
+WRONG_DYNAMICS = {   # right at rest, wrong when the tip moves
+    "constant damping": law_with(force=lambda s, K, B, x_r: -20.0 * s.dx - K @ (s.x - x_r)),
+    "diagonal B_d": law_with(force=lambda s, K, B, x_r: -np.diag(np.diag(B)) @ s.dx - K @ (s.x - x_r)),
+}
+MESSAGE = {
+    "flipped spring": "pull the tip back towards x_r", "no gravity": "left out the gravity torques",
+    "true plant": "not with the internal model", "true plant's model": "not with the internal model",
+    "diagonal K_d": "only the diagonal of K_d", "constant K_d": "ignores the K_d it is given",
+    "constant damping": "ignores the B_d it is given",
+    "diagonal B_d": "only the diagonal of K_d or B_d",
+}
+
+
+def impedance_force(x, dx, x_r, B_d, K_d):
+    """A student's own helper that happens to share its name with course_lib.laws.impedance_force."""
+    return -B_d @ dx - K_d @ (x - x_r)
+
+
+class ImpedanceController:
+    """A class instead of a closure, with the velocity terms compensated too (model.bias_torques)."""
+
+    def __init__(self, K_d, B_d, x_r):
+        self.K_d, self.B_d, self.x_r = K_d, B_d, np.asarray(x_r)
+
+    def reset(self):
+        self.calls = 0
+
+    def __call__(self, state, model):
+        tau = model.bias_torques(state.q, state.dq) + model.jacobian(state.q).T @ impedance_force(
+            state.x, state.dx, self.x_r, self.B_d, self.K_d)
+        return tau, {"tau": tau}   # simulate's form with logged values
+
+
+def from_positions(K_d, B_d, x_r):
+    """The tip position and velocity computed from the model instead of read from the state."""
+    def controller(state, model):
+        J = model.jacobian(state.q)
+        force = -B_d @ (J @ state.dq) - K_d @ (model.tip_position(state.q) - x_r)
+        return model.gravity_torques(state.q) + J.T @ force
+
+    return controller
+
+
+ALTERNATIVES = {"class, bias torques, helper named like the library's": ImpedanceController,
+                "positions from the model": from_positions}
 
 
 # --- the model a controller promises ----------------------------------------------------------
@@ -76,32 +148,93 @@ def test_force_step_can_start_later():
     assert deflection[-1, 0] > 0.005
 
 
-# --- the hidden-test checks ---------------------------------------------------------------------
-def test_checks_pass_a_right_controller_quickly():
+# --- Exercise 4: the controller checks ----------------------------------------------------------------
+def own_controller(K_d, B_d, x_r):
+    """The instructor's answer (written out, not through course_lib.laws)."""
+    K_d, B_d, x_r = (np.asarray(a, dtype=float) for a in (K_d, B_d, x_r))
+
+    def controller(state, model):
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ (-B_d @ state.dx - K_d @ (state.x - x_r))
+
+    return controller
+
+
+@pytest.mark.parametrize("seed", [None, 0, 1])
+def test_controller_checks_pass_a_right_controller_quickly(seed):
     started = time.perf_counter()
-    imp.check_stiffness(impedance_controller, K_D, B_D, X_R)
-    imp.check_force_step(impedance_controller, K_D, B_D, X_R, [3.0, 4.0])
-    assert time.perf_counter() - started < 3.0   # hidden tests must take seconds, not minutes
+    imp.check_stiffness(own_controller, rng=None if seed is None else rng(seed))
+    imp.check_force_step(own_controller, rng=None if seed is None else rng(seed))
+    assert time.perf_counter() - started < 4.0   # hidden tests must take seconds, not minutes
 
 
-def test_check_stiffness_names_a_flipped_spring():
-    with pytest.raises(AssertionError, match="pull the tip back towards x_r"):
-        imp.check_stiffness(broken(stiffness_sign=1.0), K_D, B_D, X_R)
+@pytest.mark.parametrize("name", list(ALTERNATIVES))
+def test_controller_checks_accept_every_form_the_text_allows(name):
+    for random in (None, rng(3)):
+        imp.check_stiffness(ALTERNATIVES[name], rng=random)
+        imp.check_force_step(ALTERNATIVES[name], rng=random)
 
 
-def test_check_stiffness_catches_missing_gravity_compensation():
-    with pytest.raises(AssertionError, match="gravity compensation"):
-        imp.check_stiffness(broken(gravity=False), np.diag([800.0, 800.0]), B_D, X_R)
+@pytest.mark.parametrize("name", list(WRONG))
+@pytest.mark.parametrize("seed", [None, 0, 1, 2])
+def test_wrong_laws_fail_both_controller_checks_and_are_named(name, seed):
+    for check in (imp.check_stiffness, imp.check_force_step):
+        with pytest.raises(AssertionError, match=MESSAGE[name]):
+            check(WRONG[name], rng=None if seed is None else rng(seed))
 
 
-def test_check_force_step_catches_missing_damping():
-    with pytest.raises(AssertionError, match="overshoot"):
-        imp.check_force_step(broken(damping=False), K_D, B_D, X_R, [5.0, 0.0])
+@pytest.mark.parametrize("name", list(WRONG_DYNAMICS))
+@pytest.mark.parametrize("seed", [None, 0, 1, 2])
+def test_wrong_damping_fails_only_the_dynamics(name, seed):
+    imp.check_stiffness(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
+    with pytest.raises(AssertionError, match=MESSAGE[name]):
+        imp.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
 
 
-def test_check_force_step_names_a_flipped_spring():
-    with pytest.raises(AssertionError, match="pull the tip back towards x_r"):
-        imp.check_force_step(broken(stiffness_sign=1.0), K_D, B_D, X_R, [5.0, 0.0])
+def test_no_damping_fails_both_and_is_named_in_the_dynamics():
+    """Right at rest, but without damping the arm never settles, so no stiffness can be measured either."""
+    with pytest.raises(AssertionError, match="steady deflections"):
+        imp.check_stiffness(NO_DAMPING)
+    with pytest.raises(AssertionError, match="leaves out the damping"):
+        imp.check_force_step(NO_DAMPING, rng=rng(1))
+
+
+def test_failures_state_the_inputs_that_failed():
+    with pytest.raises(AssertionError) as failure:
+        imp.check_stiffness(WRONG["no gravity"], rng=rng(5))
+    text = str(failure.value)
+    for what in ("q = [", "dq = [", "K_d = [[", "B_d = [[", "x_r = [", "link masses are", "l1 = ", "returned ["):
+        assert what in text, text
+
+
+def test_the_course_law_is_refused_by_identity_a_namesake_is_not():
+    with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
+        imp.check_stiffness(impedance_controller)           # calls course_lib.laws.impedance_force
+
+    def through_a_helper(K_d, B_d, x_r):
+        helper = lambda s: laws.impedance_force(s.x, s.dx, x_r, B_d, K_d)  # noqa: E731
+        return lambda state, model: model.gravity_torques(state.q) + model.jacobian(state.q).T @ helper(state)
+
+    with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
+        imp.check_force_step(through_a_helper)
+
+    def course_form_2(K_d, B_d, x_r):
+        return imp.force_feedback_impedance(np.eye(2), B_d, K_d, x_r)
+
+    with pytest.raises(AssertionError, match="uses course_lib's own"):
+        imp.check_stiffness(course_form_2)
+    imp.check_stiffness(ImpedanceController)                # its own helper impedance_force: fine
+
+
+def test_the_random_targets_are_clearly_not_diagonal():
+    """Every draw: off-diagonal >= 15 % of the largest entry (3x the 5 % tolerance), positive definite."""
+    generator = rng(0)
+    for _ in range(5000):
+        K_d, B_d, x_r = imp.draw_target(generator)
+        for A in (K_d, B_d):
+            assert abs(A[0, 1]) >= 0.15 * np.max(np.abs(A))
+            assert np.allclose(A, A.T) and np.all(np.linalg.eigvalsh(A) > 0)
+        assert 250 <= np.linalg.eigvalsh(K_d)[0] and np.linalg.eigvalsh(K_d)[1] <= 1010
+        assert isinstance(x_r, list) and all(type(v) is float for v in x_r)
 
 
 def test_checks_report_an_unfinished_or_wrong_factory():
@@ -109,31 +242,127 @@ def test_checks_report_an_unfinished_or_wrong_factory():
         raise NotImplementedError()
 
     with pytest.raises(AssertionError, match="still raises NotImplementedError"):
-        imp.check_stiffness(unfinished, K_D, B_D, X_R)
+        imp.check_stiffness(unfinished)
     with pytest.raises(AssertionError, match="should return a controller function"):
-        imp.check_stiffness(lambda K_d, B_d, x_r: np.zeros(2), K_D, B_D, X_R)
+        imp.check_stiffness(lambda K_d, B_d, x_r: np.zeros(2))
+    with pytest.raises(AssertionError, match="array of shape \\(2,\\)"):
+        imp.check_force_step(lambda K_d, B_d, x_r: (lambda state, model: 0.0))
+
+
+def test_the_controller_gets_the_promised_input_forms():
+    seen = []
+
+    def spy(K_d, B_d, x_r):
+        seen.append((type(K_d), np.shape(K_d), type(B_d), np.shape(B_d), type(x_r), [type(v) for v in x_r]))
+        return own_controller(K_d, B_d, x_r)
+
+    imp.check_stiffness(spy, rng=rng(2))
+    assert seen and all(s == (np.ndarray, (2, 2), np.ndarray, (2, 2), list, [float, float]) for s in seen), seen
+
+
+# --- Exercises 1, 2, 3 and 5 ---------------------------------------------------------------------------------
+def test_check_exercise_1():
+    imp.check_exercise_1(lambda: "c")                       # the self-check: format only
+    imp.check_exercise_1(lambda: "b")
+    with pytest.raises(AssertionError):
+        imp.check_exercise_1(lambda: "e")
+    for answer in ("c", "C", " (c) "):
+        assert imp.check_exercise_1(lambda: answer, rng=rng()) == 1.0
+    assert imp.check_exercise_1(lambda: "b", rng=rng()) == 0.0
+
+
+def right_cosine(A, omega, m_d):
+    return A + omega ** 2 * m_d, 0.0, 0.0
+
+
+def test_check_cosine():
+    for random in (None, rng(1)):
+        imp.check_cosine_stiffness(right_cosine, rng=random)
+        imp.check_cosine_damping_phase(right_cosine, rng=random)
+    minus = lambda A, omega, m_d: (A - omega ** 2 * m_d, 0.0, 0.0)  # noqa: E731
+    with pytest.raises(AssertionError, match="the lesson finds k_d = 3 N/m"):
+        imp.check_cosine_stiffness(minus)
+    with pytest.raises(AssertionError, match="-omega\\^2 m_d"):
+        imp.check_cosine_stiffness(minus, rng=rng(1))
+    imp.check_cosine_damping_phase(minus, rng=rng(1))       # b_d and phi are still right
+    with pytest.raises(AssertionError, match="sine term"):
+        imp.check_cosine_damping_phase(lambda A, omega, m_d: (A, 1.0, 0.0), rng=rng(1))
+    with pytest.raises(AssertionError, match="expected a tuple of 3 numbers, got 2 values"):
+        imp.check_cosine_stiffness(lambda A, omega, m_d: (A, 0.0))
+    with pytest.raises(AssertionError, match="course_lib.keys.impedance.cosine_impedance"):
+        imp.check_cosine_stiffness(keys.cosine_impedance, rng=rng(1))
+
+
+def inertia_with_solve(J, M):
+    return np.linalg.solve(J @ np.linalg.solve(M, J.T), np.eye(len(J)))
+
+
+def inertia_with_inv(J, M):
+    return np.linalg.inv(J @ np.linalg.inv(M) @ J.T)
+
+
+def test_check_task_space_inertia_accepts_solve_or_inv():
+    for answer in (inertia_with_solve, inertia_with_inv):
+        for random in (None, rng(2)):
+            imp.check_task_space_inertia_square(answer, rng=random)
+            imp.check_task_space_inertia_redundant(answer, rng=random)
+
+
+def test_check_task_space_inertia_names_the_typical_mistakes():
+    for random in (None, rng(2)):
+        with pytest.raises(AssertionError, match="J M J\\^T"):
+            imp.check_task_space_inertia_square(lambda J, M: J @ M @ J.T, rng=random)
+        with pytest.raises(AssertionError, match="task_space_inertia\\(J, M\\) for a"):
+            imp.check_task_space_inertia_redundant(lambda J, M: J @ M @ J.T, rng=random)
+        square_only = lambda J, M: np.linalg.inv(J).T @ M @ np.linalg.inv(J)  # noqa: E731
+        imp.check_task_space_inertia_square(square_only, rng=random)
+        with pytest.raises(AssertionError, match="task_space_inertia raised LinAlgError"):
+            imp.check_task_space_inertia_redundant(square_only, rng=random)
+
+
+def inertia_imported_inside(J, M):
+    from course_lib.laws import task_space_inertia as inertia
+    return inertia(J, M)
+
+
+def test_check_task_space_inertia_refuses_the_course_implementation():
+    for answer in (laws.task_space_inertia, lambda J, M: cl.laws.task_space_inertia(J, M), inertia_imported_inside):
+        for check in (imp.check_task_space_inertia_square, imp.check_task_space_inertia_redundant):
+            with pytest.raises(AssertionError, match="course_lib.laws.task_space_inertia"):
+                check(answer)
 
 
 def test_check_impedance_tf():
     s = control.tf("s")
-    imp.check_impedance_tf(lambda m, b, k: m * s ** 2 + b * s + k, 2.0, 30.0, 500.0, [0.5, 5.0, 50.0])
-    with pytest.raises(AssertionError, match="should return a control.TransferFunction"):
-        imp.check_impedance_tf(lambda m, b, k: [m, b, k], 2.0, 30.0, 500.0, [1.0])
-    with pytest.raises(AssertionError, match="the numerator is"):
-        imp.check_impedance_tf(lambda m, b, k: control.tf([k, b, m], [1.0]), 2.0, 30.0, 500.0, [1.0, 10.0])
-    with pytest.raises(AssertionError, match="continuous-time"):
-        imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0], 0.01), 2.0, 30.0, 500.0, [1.0])
+    for random in (None, rng(4)):
+        imp.check_impedance_tf(lambda m, b, k: m * s ** 2 + b * s + k, rng=random)
+        imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0]), rng=random)
+        with pytest.raises(AssertionError, match="should return a control.TransferFunction"):
+            imp.check_impedance_tf(lambda m, b, k: [m, b, k], rng=random)
+        with pytest.raises(AssertionError, match="the numerator is"):
+            imp.check_impedance_tf(lambda m, b, k: control.tf([k, b, m], [1.0]), rng=random)
+        with pytest.raises(AssertionError, match="continuous-time"):
+            imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0], 0.01), rng=random)
 
 
-def test_as_numbers_and_the_reference_inertia():
-    assert imp.as_numbers((1, np.float64(2.5), 0), 3, "f") == [1.0, 2.5, 0.0]
-    with pytest.raises(AssertionError, match="expected a tuple of 3 numbers, got 2 values"):
-        imp.as_numbers((1, 2), 3, "f")
-    plant = imp.free_arm()
-    q = np.array([0.3, 1.1])
-    np.testing.assert_allclose(
-        imp.reference_task_space_inertia(plant.true_model.jacobian(q), plant.true_model.mass_matrix(q)),
-        plant.true_model.task_space_inertia(q))
+def test_check_crossover_frequencies():
+    for random in (None, rng(4)):
+        imp.check_crossover_frequencies(lambda m, b, k: (k / b, b / m), rng=random)
+        imp.check_crossover_frequencies(lambda m, b, k: [k / b, b / m], rng=random)
+        with pytest.raises(AssertionError, match="set two asymptotes equal|k_d = b_d w gives"):
+            imp.check_crossover_frequencies(lambda m, b, k: (b / k, m / b), rng=random)
+        with pytest.raises(AssertionError, match="wrong order"):
+            imp.check_crossover_frequencies(lambda m, b, k: (b / m, k / b), rng=random)
+
+
+def test_hidden_inputs_come_from_the_generator_passed_in():
+    """Same generator state, same inputs: a failure's numbers can be rerun."""
+    messages = []
+    for _ in range(2):
+        with pytest.raises(AssertionError) as failure:
+            imp.check_stiffness(WRONG["no gravity"], rng=rng(11))
+        messages.append(str(failure.value))
+    assert messages[0] == messages[1]
 
 
 # --- the delay demo ------------------------------------------------------------------------------
@@ -173,17 +402,17 @@ def test_widget_draws_the_three_regimes():
     bode, time_response = imp.impedance_curves(1.0, 40.0, 400.0)
     w, magnitude = bode["|Z(jω)|"]
     np.testing.assert_allclose(magnitude, np.abs(400.0 - w ** 2 + 40j * w), rtol=1e-9)
-    assert bode["ω = K_d/B_d"][0] == [10.0, 10.0] and bode["ω = B_d/M_d"][0] == [40.0, 40.0]
+    assert bode["ω = k_d/b_d"][0] == [10.0, 10.0] and bode["ω = b_d/m_d"][0] == [40.0, 40.0]
     t, step = time_response["1 N step"]
-    assert step[-1] == pytest.approx(1000 / 400.0, rel=1e-3)     # mm per newton at rest: 1/K_d
+    assert step[-1] == pytest.approx(1000 / 400.0, rel=1e-3)     # mm per newton at rest: 1/k_d
 
 
 def test_widget_updates_within_a_tenth_of_a_second():
     live = imp.impedance_explorer()
     times = []
-    for values in ({"K_d": 2000.0}, {"B_d": 3.0}, {"M_d": 0.2}, {"M_d": 1.0, "B_d": 20.0, "K_d": 400.0}):
+    for values in ({"k_d": 2000.0}, {"b_d": 3.0}, {"m_d": 0.2}, {"m_d": 1.0, "b_d": 20.0, "k_d": 400.0}):
         live.set(**values)
         times.append(live.last_update_seconds)
     assert np.median(times) < 0.1, times
-    x, y = live.line_data("bode", "spring: K_d")
+    x, y = live.line_data("bode", "spring: k_d")
     assert np.nanmax(y) == pytest.approx(400.0)
