@@ -576,12 +576,6 @@ def _is_simulation(fn):
                          CommandPI, demo_law, simulate))
 
 
-def _simulated_beyond_wall(f_d, k_w, K_in, duration=0.6):
-    """Where x_com settles beyond the unloaded surface (m) in the simulation of the worked example's
-    law with these f_d (N), wall stiffness k_w (N/m) and inner-loop gain K_in (N/m)."""
-    return press_summary(run(demo_law(f_d), k_w, duration, inner_K_p=K_in))["x_com"] - gap()
-
-
 def _prediction_inputs(rng):
     """One random case of Exercise 3: the wall and the inner loop at least 1.3 times apart in stiffness, so
     that "only the wall" and "only the inner loop" never give the same number."""
@@ -620,14 +614,27 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
         if value is None or not math.isfinite(value):
             raise AssertionError(f"{where} returned {got!r}: expected one finite number, a distance in m.")
         if rng is None:
-            expected = _simulated_beyond_wall(f_d, k_w, K_in)
+            end = press_summary(run(demo_law(f_d), k_w, 0.6, inner_K_p=K_in))
+            foot, lead = end["x"] - gap(), end["x_com"] - end["x"]
+            expected = foot + lead
             if not abs(value - expected) <= 0.02 * abs(expected):
-                unit = " (in mm? return metres)" if abs(value - 1000 * expected) <= 0.02 * 1000 * abs(expected) else ""
+                diagnoses = [   # read off the simulation, so this check needs no answer key
+                    (foot, "that is only how far the yielding wall lets the foot in (the simulated x - x_wall); the "
+                           "command is further still, by the lead the inner loop needs to push with f_d."),
+                    (lead, "that is only the inner loop's lead x_com - x (simulated); the foot itself is already "
+                           "beyond the unloaded surface."),
+                    (foot - lead, "the command is beyond the foot, not short of it: the inner loop pushes down only "
+                                  "while x_com > x."),
+                    (expected + gap(), "that is measured from the leg's zero, x = 0; measure from the unloaded "
+                                       "wall surface (5 mm further down)."),
+                    (1000 * expected, "that is in mm: return metres."),
+                ]
+                why = next((text for wrong, text in diagnoses if abs(value - wrong) <= 0.02 * abs(wrong)),
+                           "split it as (x - x_wall) + (x_com - x) and ask, for each part, what holds it at the "
+                           "steady state, where the force is f_d and nothing moves.")
                 raise AssertionError(
-                    f"{where} returned {value:.6g} m{unit}; the simulation of the worked example's law with these "
-                    f"numbers ends with x_com {expected:.6g} m beyond the unloaded surface (2 % allowed). Hint: "
-                    "split it as (x - x_wall) + (x_com - x) and ask, for each part, what holds it at the steady "
-                    "state, where the force is f_d and nothing moves.")
+                    f"{where} returned {value:.6g} m; the simulation of the worked example's law with these numbers "
+                    f"ends with x_com {expected:.6g} m beyond the unloaded surface (2 % allowed): {why}")
             continue
         from .keys import direct_force as _keys
         expected = _keys.command_beyond_wall(f_d, k_w, K_in)

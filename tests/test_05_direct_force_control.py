@@ -121,7 +121,8 @@ MESSAGES = {
     ("absolute_command", "test_DirectForceLaw"): "x_com = x_e alone forgets the command the robot holds",
     ("absolute_command", "test_exercise_4"): "is not the right statement",
     ("wall_only", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
-    ("parallel_springs", "test_command_beyond_wall"): "not springs side by side",
+    # (the visible self-check fails first; it judges by the simulation, without the answer key)
+    ("parallel_springs", "test_command_beyond_wall"): "ends with x_com 0.00321346 m beyond the unloaded surface",
     ("simulated_prediction", "test_command_beyond_wall"): "runs the course's simulation",
     ("pid_answer", "test_exercise_4"): "is not the right statement",
     ("wrong_dt", "test_force_to_position"): "not by dt",

@@ -77,6 +77,11 @@ def test_with_the_lessons_pid_inner_loop_both_readings_reach_f_d_and_the_command
         assert abs(end["x_com"] - end["x"]) < 5e-7, reading                          # "|x_com - x| = 0.000 mm"
         assert end["x_com"] - df.gap() == pytest.approx(6.0 / 5000.0, abs=3e-5)      # f_d / k_w beyond the wall
     assert round(pid["command"]["force"], 3) == 6.0 and round(pid["measured"]["force"], 3) == 5.999
+    # "Going deeper": the full incremental law inside the PID loop, and a softer PD loop deeper in
+    end = df.press_summary(df.run(df.demo_law(6.0), 5000.0, 1.5, inner_K_i=3e5))
+    assert end["force"] == pytest.approx(6.0, abs=1e-3) and abs(end["x_com"] - end["x"]) < 1e-7
+    end = df.press_summary(df.run(df.demo_law(6.0), 5000.0, 0.6, inner_K_p=1500.0))
+    assert end["x_com"] - end["surface"] == pytest.approx(6.0 / 5000.0 + 6.0 / 1500.0, rel=1e-2)
 
 
 def test_the_incremental_law_is_a_pi_on_the_command_with_gains_per_period():
@@ -448,7 +453,8 @@ def test_command_beyond_wall_check_accepts_right_predictions(answer):
                                             (12.0, 2000.0, 1000.0)])
 def test_the_answer_key_of_the_prediction_is_the_simulation(f_d, k_w, K_in):
     from course_lib.keys import direct_force as keys
-    assert df._simulated_beyond_wall(f_d, k_w, K_in, duration=0.8) == pytest.approx(
+    simulated = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.8, inner_K_p=K_in))["x_com"] - df.gap()
+    assert simulated == pytest.approx(
         keys.command_beyond_wall(f_d, k_w, K_in), rel=1e-2)
 
 
@@ -471,9 +477,13 @@ def test_command_beyond_wall_check_names_the_mistake_on_every_single_draw(wrong,
         assert "command_beyond_wall(f_d=" in str(failure.value) and "K_in=" in str(failure.value)
 
 
-@pytest.mark.parametrize("wrong", [w for w, _ in WRONG_PREDICTIONS[:-1]])
-def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wrong):
-    with pytest.raises(AssertionError, match="the simulation"):
+@pytest.mark.parametrize("wrong, message", WRONG_PREDICTIONS)
+def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wrong, message):
+    """Without the answer key: the visible check names the same mistakes from the simulated x and x_com
+    (the sideways springs excepted, which need the formula)."""
+    if "side by side" in message or message == "expected":   # (a constant passes the first case, not the second)
+        message = "split it as"
+    with pytest.raises(AssertionError, match=f"the simulation.*{message}"):
         df.check_command_beyond_wall(wrong)
 
 
