@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test setup browser notebooks check-notebooks collect autograde feedback grades
+.PHONY: course test setup browser sandbox notebooks check-notebooks collect autograde feedback grades
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -15,7 +15,7 @@ course: setup           ## open JupyterLab on notebooks/, at the first assignmen
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=notebooks \
 	  --ServerApp.default_url=/lab/tree/$(FIRST)
 
-test: setup browser
+test: setup browser sandbox
 	$(BIN)/python -m pytest
 
 setup: $(VENV)/.installed $(LAB_SETTINGS)
@@ -27,7 +27,7 @@ check-notebooks: setup  ## fail if notebooks/ is not what solutions/ generates
 	$(BIN)/python instructor/regenerate.py --check
 collect: setup          ## file a folder or an LMS zip of submissions: make collect A=... FROM=...
 	$(BIN)/python instructor/collect.py $(A) $(FROM)
-autograde: setup        ## grade every submission of A on every core: make autograde A=...
+autograde: setup sandbox ## grade every submission of A on every core: make autograde A=...
 	$(BIN)/python instructor/grade_class.py $(A)
 feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...
 	$(BIN)/python instructor/feedback.py $(A)
@@ -53,5 +53,17 @@ browser:
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
 	  else \
 	    echo "Chromium not found: the browser tests will fail. Install it (Debian: apt-get install chromium) or set CHROMIUM=/path/to/chromium."; \
+	  fi; \
+	fi
+
+# Grading runs each student's kernel in a bubblewrap sandbox (instructor/sandbox.py).
+# Installed when missing and possible (root on Debian); otherwise grading refuses and says how.
+sandbox:
+	@if ! command -v bwrap >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "Installing Debian's bubblewrap for the grading sandbox..."; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq bubblewrap >/dev/null; \
+	  else \
+	    echo "bubblewrap not found: grading will refuse to start. Install it (Debian: apt-get install bubblewrap), or grade trusted submissions with --no-sandbox."; \
 	  fi; \
 	fi

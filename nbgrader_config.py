@@ -66,6 +66,21 @@ from nbgrader.preprocessors import (CheckCellMetadata, ClearOutput, OverwriteCel
 
 c.Autograde.sanitize_preprocessors = [ClearOutput, DropDuplicateIds, OverwriteKernelspec, OverwriteCells,
                                       CheckCellMetadata]
+# The student's code runs in a sandbox (instructor/sandbox.py, bubblewrap): the kernel sees
+# only the environment, course_lib and its own working folder, has no network, runs as an
+# unprivileged uid under memory, process, file-size and CPU-time limits, and leaves no
+# process behind. nbgrader itself (which writes the gradebook) is not sandboxed. Set
+# COURSE_NO_SANDBOX=1 (grade_class.py / autograde.py: --no-sandbox) for trusted submissions only.
+from nbconvert.preprocessors import ClearMetadataPreprocessor  # noqa: E402
+from nbgrader.preprocessors import (AssignLatePenalties, IgnorePattern, LimitOutput,  # noqa: E402
+                                    SaveAutoGrades)
+
+from instructor.sandbox import SandboxedExecute  # noqa: E402
+
+c.Autograde.autograde_preprocessors = [SandboxedExecute, IgnorePattern, ClearMetadataPreprocessor, LimitOutput,
+                                       SaveAutoGrades, AssignLatePenalties, CheckCellMetadata]
+# Limits of the sandboxed kernel (defaults in instructor/sandbox.py `Limits`), e.g.
+# c.SandboxedKernelManager.memory_limit = 8 * 2**30      # bytes of address space per process
 c.LimitOutput.max_lines = 200
 
 # --- feedback ------------------------------------------------------------------
