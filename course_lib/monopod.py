@@ -19,6 +19,11 @@ instead (touchdown starts compression, the leg's turning point starts thrust, li
 ends it): in a steady hop that gives the same phases. The reference answers of the
 exercises live in `course_lib.keys.monopod`, which only the hidden tests read.
 
+Exercise 2's two force loops: (a) the lesson's, on the estimate k (neutral - leg_length) + foot weight,
+which is the previous command plus the foot's weight and never senses the ground (with the foot pulled
+off the ground it reads 6.000 N while the ground carries 0.000 N); (b) the same PI law on the measured
+`state.ground_force`, which finds the ground again.
+
     hopping_leg()                          the free monopod with its friction
     passive_controller(k, thrust)          the course's hopper (a phase state machine), logs "phase"
     hop_metrics(traj)                      apex height, landing force, flight share
@@ -26,9 +31,11 @@ exercises live in `course_lib.keys.monopod`, which only the hidden tests read.
     hop_sweep(ks, thrusts)                 those metrics for a grid of k and thrust
     clamped_leg()                          the held-hip leg of exercise 2
     run_force_control(controller)          run a force controller on the clamped leg
+    run_lifted(controller, lift=LIFT)      the same with the foot pulled up by a hand (8 N): no ground under it
     standing_leg(), standing_start(k)      the free leg without friction (exercise 3)
     sensor_spring_damper(k, b)             a spring-damper on the leg's velocity sensor (a demo)
     run_impedance(controller, k)           run a leg controller on it, standing on its foot
+    damping_shown(k, b, rate, ground)      the damping that spring-damper shows (where the k T / 2 goes)
     apparent_impedance(traj)               stiffness and damping a run shows
     settling_report(traj, f_d)             one line on a force run
 
@@ -36,7 +43,7 @@ Grading checks, one per graded cell (`rng=None`: the visible self-check with fix
 numbers; `rng=<generator>`: the hidden test with random inputs):
 
     check_hop_phase, check_passive_leg_force, check_thrust_for_apex, check_soft_hop    exercise 1
-    check_ground_force_pi, check_tuned_pi_gains                                      exercise 2
+    check_ground_force_pi, check_measured_force_pi, check_tuned_pi_gains             exercise 2
     check_leg_impedance, check_leg_stiffness, check_leg_damping                      exercise 3
 """
 
@@ -189,10 +196,17 @@ def sensor_spring_damper(k, b):
     return lambda state, model: np.array([-k * state.leg_length - b * state.leg_velocity])
 
 
-def run_impedance(controller, k, control_rate=500.0, duration=1.5):
-    """Run a leg controller on the frictionless standing leg, from `standing_start(k)`."""
-    return simulate(standing_leg(), controller, duration, q0=standing_start(k),
-                    control_rate=control_rate, progress=False)
+def run_impedance(controller, k, control_rate=500.0, duration=1.5, ground_stiffness=None):
+    """Run a leg controller on the frictionless standing leg, from `standing_start(k)` (on a ground
+    of `ground_stiffness` N/m instead of the leg's 10 000 N/m, if given)."""
+    plant = standing_leg() if ground_stiffness is None else boom_leg(ground_stiffness=ground_stiffness)
+    return simulate(plant, controller, duration, q0=standing_start(k), control_rate=control_rate, progress=False)
+
+
+def damping_shown(k=K, b=B, control_rate=500.0, ground_stiffness=None):
+    """The damping (N·s/m) the standing leg shows under `sensor_spring_damper(k, b)`."""
+    run = run_impedance(sensor_spring_damper(k, b), k, control_rate, ground_stiffness=ground_stiffness)
+    return apparent_impedance(run)["damping"]
 
 
 def settling_report(traj, f_d, band=0.02):
@@ -231,8 +245,9 @@ def _references():
         keys = _keys()
     except ImportError:   # the student release has no keys: nothing there to borrow
         return found
-    return found + [keys.hop_phase, keys.passive_leg_force, keys.hopper, keys.GroundForcePI, keys.LegImpedance,
-                    keys.ground_force_pi_outputs, keys.leg_impedance_outputs]
+    return found + [keys.hop_phase, keys.passive_leg_force, keys.hopper, keys.GroundForcePI, keys.MeasuredForcePI,
+                    keys.LegImpedance, keys.ground_force_pi_outputs, keys.measured_force_pi_outputs,
+                    keys.leg_impedance_outputs]
 
 
 def _code_names(code):
@@ -337,14 +352,15 @@ def _scalar(out):
     return array.reshape(1) if array.size == 1 else array
 
 
-def _simulated(label, function, *args, **kwargs):
-    """Run a simulation of the student's controller; its failures become a failed check."""
+def _simulated(label, function, *args, name="your code", **kwargs):
+    """Run a simulation of the student's controller (`name`); its failures become a failed check,
+    an unanswered stub the course's message for it."""
     try:
         return function(*args, **kwargs)
     except SimulationError as error:
         _checks._finish()
         if isinstance(error.__cause__, NotImplementedError):
-            raise AssertionError(f"{label}: your code still raises NotImplementedError. Hint: replace "
+            raise AssertionError(f"{name}() still raises NotImplementedError. Hint: replace the line "
                                  "`raise NotImplementedError()` with your answer.") from None
         raise AssertionError(f"{label}: the simulation stopped. {error}") from None
 
@@ -358,11 +374,15 @@ def _complain(message):
         raise AssertionError(message)
 
 
-def _leg_state(t, leg_length, in_contact=True, leg_velocity=NAN):
-    """A controller's state for a direct call: what the law may read; the rest NaN."""
+def _leg_state(t, leg_length, in_contact=None, leg_velocity=NAN, ground_force=NAN):
+    """A controller's state for a direct call: what the law may read; the rest NaN. With a
+    `ground_force`, F = [-ground_force] (the force on the ground, world frame) and in_contact
+    follows it."""
+    if in_contact is None:
+        in_contact = bool(ground_force > 0) if not math.isnan(ground_force) else True
     return SimpleNamespace(t=t, q=np.array([leg_length]), dq=np.array([NAN]), x=np.array([NAN]), dx=np.array([NAN]),
-                           F=np.array([NAN]), in_contact=in_contact, leg_length=float(leg_length),
-                           leg_velocity=leg_velocity, ground_force=NAN, hip_height=NAN)
+                           F=np.array([-ground_force]), in_contact=in_contact, leg_length=float(leg_length),
+                           leg_velocity=leg_velocity, ground_force=float(ground_force), hip_height=NAN)
 
 
 # Exercise 1 (a) --------------------------------------------------------------------------------
@@ -445,7 +465,7 @@ def check_passive_leg_force(passive_leg_force, rng=None):
     def mine(state, model):
         return np.array([float(passive_leg_force(state, k, thrust))])
     label = f"your hopper (k = {k:.2f} N/m, thrust = {thrust:.4f} m)"
-    apex = _simulated(label, run_hop, controller=mine)[1]["apex"]
+    apex = _simulated(label, run_hop, controller=mine, name="passive_leg_force")[1]["apex"]
     reference = run_hop(controller=keys.hopper(k, thrust))[1]["apex"]
     _checks.check_array(f"apex hip height of {label}, m", apex, reference, rtol=0.0, atol=0.01,
                         hint="it should hop like the reference hopper of section 2.")
@@ -506,8 +526,8 @@ PI_EXAMPLE_MISTAKES = {PI_FOOT_HINT: [3.0114, 2.18646, 3.962184, 4.0200036, 4.63
                        PI_SIGN_HINT: [-2.89368, -3.192168, -2.8229088, -3.0428501, -3.2793857]}
 
 
-def _pi_label(f_d, K_p, K_i, k, period, foot_mass):
-    return (f"GroundForcePI(f_d={f_d:.4g}, K_p={K_p:.4g}, K_i={K_i:.4g}, k={k:.4g}, period={period:g}) "
+def _pi_label(name, f_d, K_p, K_i, k, period, foot_mass):
+    return (f"{name}(f_d={f_d:.4g}, K_p={K_p:.4g}, K_i={K_i:.4g}, k={k:.4g}, period={period:g}) "
             f"with a model foot mass of {foot_mass:.4g} kg")
 
 
@@ -534,7 +554,7 @@ LEG_FOOT_MASS = boom_leg().params.foot_mass
 
 
 def check_ground_force_pi(GroundForcePI, rng=None):
-    """The PI loop of exercise 2. Called directly with a sequence of leg lengths (NaN velocities and
+    """The PI loop of exercise 2 (a). Called directly with a sequence of leg lengths (NaN velocities and
     force readings), a model whose foot mass is not the robot's and a period other than 1 ms: alone,
     then in turn with a second controller, then after reset(), against the law (either order of the
     integral's update). With `rng` the gains, k, f_d, period, model and lengths are random. Then run on
@@ -546,7 +566,8 @@ def check_ground_force_pi(GroundForcePI, rng=None):
     if rng is None:
         p = PI_EXAMPLE
         params = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
-        first = (params, PI_EXAMPLE_LENGTHS, [np.asarray(PI_EXAMPLE_FORCES), np.asarray(PI_EXAMPLE_FORCES_LATE)])
+        steps = [(x, NAN) for x in PI_EXAMPLE_LENGTHS]
+        first = (params, steps, [np.asarray(PI_EXAMPLE_FORCES), np.asarray(PI_EXAMPLE_FORCES_LATE)])
         second, foot_mass, keys = first, p["foot_mass"], None   # a twin, so the same numbers are expected
         closed = [(6.0, 1000.0)]
     else:
@@ -554,59 +575,83 @@ def check_ground_force_pi(GroundForcePI, rng=None):
         foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
         first, second = [], []
         for run in (first, second):
-            params = (float(rng.uniform(3.0, 9.0)), float(rng.uniform(0.2, 0.9)), float(rng.uniform(20.0, 300.0)),
-                      float(rng.uniform(80.0, 200.0)), float(rng.choice([0.002, 0.004, 0.005])))
-            lengths = [float(x) for x in rng.uniform(-0.06, 0.01, 10)]
-            run.extend([params, lengths, [keys.ground_force_pi_outputs(lengths, foot_mass, *params, update_first=o)
-                                          for o in (True, False)]])
+            params = _pi_parameters(rng)
+            steps = [(float(x), NAN) for x in rng.uniform(-0.06, 0.01, 10)]
+            run.extend([params, steps, [keys.ground_force_pi_outputs([x for x, _ in steps], foot_mass, *params,
+                                                                     update_first=o) for o in (True, False)]])
         closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
     model = plant.internal_model(foot_mass=foot_mass)
-    _pi_feed(GroundForcePI, model, foot_mass, keys, [(None, *first)], "")
-    one, two = _pi_new(GroundForcePI, first[0]), _pi_new(GroundForcePI, second[0])
-    _pi_feed(GroundForcePI, model, foot_mass, keys, [(one, *first), (two, *second)], "interleaved")
-    _checks.call(one.reset, name="GroundForcePI.reset")
-    _pi_feed(GroundForcePI, model, foot_mass, keys, [(one, *first)], "reset")
+    law = SimpleNamespace(name="GroundForcePI", foot_mass=foot_mass,
+                          mistake=lambda values, steps, params: (
+                              _pi_mistake(values, [x for x, _ in steps], keys, params, foot_mass) if keys is not None
+                              else _listed_mistake(values, PI_EXAMPLE_MISTAKES)),
+                          hint="estimate = k (neutral - leg_length) + model.params.foot_mass * G with the neutral of "
+                               "the previous call, e = f_d - estimate, I += e * period, neutral = (K_p e + K_i I) / k, "
+                               "u = k (neutral - leg_length)",
+                          shape_hint="return np.array([u]); state.leg_velocity, state.F and state.ground_force are NaN "
+                                     "in this test: the law reads state.leg_length only.")
+    _pi_direct_calls(GroundForcePI, law, model, first, second)
     for f_d, rate in closed:
         label = (f"GroundForcePI(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
                  f"at {rate:.0f} Hz")
         controller = _checks.call(GroundForcePI, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name="GroundForcePI")
-        run = _simulated(label, run_force_control, controller, 1.0, rate)
+        run = _simulated(label, run_force_control, controller, 1.0, rate, name="GroundForcePI")
         _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02,
                             hint="e = f_d - estimate, estimate = k (neutral - leg_length) + foot weight, and the "
                                  "integral grows by e * period.")
 
 
-def _pi_new(GroundForcePI, params):
-    controller = _checks.call(GroundForcePI, *params, name="GroundForcePI")
+def _pi_parameters(rng):
+    """Random (f_d, K_p, K_i, k, period) of a direct call: periods other than 1 ms."""
+    return (float(rng.uniform(3.0, 9.0)), float(rng.uniform(0.2, 0.9)), float(rng.uniform(20.0, 300.0)),
+            float(rng.uniform(80.0, 200.0)), float(rng.choice([0.002, 0.004, 0.005])))
+
+
+def _listed_mistake(values, mistakes):
+    """The hint of the visible example's typical mistake these outputs are, else ''."""
+    return next((h for h, forces in mistakes.items() if np.allclose(values, forces[:len(values)], rtol=1e-6)), "")
+
+
+def _pi_direct_calls(cls, law, model, first, second):
+    """A PI class called directly: alone, in turn with a second controller, and after reset().
+    `first`, `second`: (params, steps [(leg_length, ground_force)], candidate outputs)."""
+    _pi_feed(cls, law, model, [(None, *first)], "")
+    one, two = _pi_new(cls, law.name, first[0]), _pi_new(cls, law.name, second[0])
+    _pi_feed(cls, law, model, [(one, *first), (two, *second)], "interleaved")
+    _checks.call(one.reset, name=f"{law.name}.reset")
+    _pi_feed(cls, law, model, [(one, *first)], "reset")
+
+
+def _pi_new(cls, name, params):
+    controller = _checks.call(cls, *params, name=name)
     if not callable(getattr(controller, "reset", None)):
         _checks._finish()
-        raise AssertionError("GroundForcePI has no reset() method: simulate() calls it before every run.")
-    _checks.call(controller.reset, name="GroundForcePI.reset")
+        raise AssertionError(f"{name} has no reset() method: simulate() calls it before every run.")
+    _checks.call(controller.reset, name=f"{name}.reset")
     return controller
 
 
-def _pi_feed(GroundForcePI, model, foot_mass, keys, runs, how):
-    """Feed each (controller, params, lengths, candidate outputs) its lengths, the controllers taking
+def _pi_feed(cls, law, model, runs, how):
+    """Feed each (controller, params, steps, candidate outputs) its steps, the controllers taking
     turns; compare every output with the law. `how`: "" (alone), "interleaved" or "reset"."""
-    runs = [(_pi_new(GroundForcePI, params) if c is None else c, params, lengths, candidates)
-            for c, params, lengths, candidates in runs]
+    runs = [(_pi_new(cls, law.name, params) if c is None else c, params, steps, candidates)
+            for c, params, steps, candidates in runs]
     outputs = [[] for _ in runs]
-    for n in range(max(len(lengths) for _, _, lengths, _ in runs)):
-        for out, (controller, params, lengths, _) in zip(outputs, runs):
-            if n < len(lengths):
-                out.append(_scalar(_checks.call(controller, _leg_state(n * params[4], lengths[n]), model,
-                                                name="your GroundForcePI")))
-    for out, (_, params, lengths, candidates) in zip(outputs, runs):
-        _pi_compare(out, candidates, lengths, params, foot_mass, keys, how)
+    for n in range(max(len(steps) for _, _, steps, _ in runs)):
+        for out, (controller, params, steps, _) in zip(outputs, runs):
+            if n < len(steps):
+                state = _leg_state(n * params[4], steps[n][0], ground_force=steps[n][1])
+                out.append(_scalar(_checks.call(controller, state, model, name=f"your {law.name}")))
+    for out, (_, params, steps, candidates) in zip(outputs, runs):
+        _pi_compare(out, candidates, steps, params, law, how)
 
 
-def _pi_compare(got, candidates, lengths, params, foot_mass, keys, how):
-    label = _pi_label(*params, foot_mass) + {"": "", "interleaved": ", called in turn with a second controller",
-                                             "reset": ", after reset()"}[how]
+def _pi_compare(got, candidates, steps, params, law, how):
+    label = _pi_label(law.name, *params, law.foot_mass) + {
+        "": "", "interleaved": ", called in turn with a second controller", "reset": ", after reset()"}[how]
     for n, value in enumerate(got):   # numbers of the right shape first
         _checks.check_array(f"{label}: call {n + 1}", value, [candidates[0][n]], rtol=1e9, atol=1e9,
-                            hint="return np.array([u]); state.leg_velocity, state.F and state.ground_force are NaN "
-                                 "in this test: the law reads state.leg_length only.")
+                            hint=law.shape_hint)
     values = np.array([float(np.ravel(v)[0]) for v in got])
     if any(np.allclose(values, c, rtol=1e-6, atol=1e-9) for c in candidates):
         return
@@ -618,19 +663,122 @@ def _pi_compare(got, candidates, lengths, params, foot_mass, keys, how):
     elif how == "reset":
         hint = "reset() must set the neutral and the integral back to 0"
     else:
-        hint = (_pi_mistake(values, lengths, keys, params, foot_mass) if keys is not None else next(
-            (h for h, forces in PI_EXAMPLE_MISTAKES.items() if np.allclose(values, forces[:len(values)], rtol=1e-6)),
-            "")) or (
-            "estimate = k (neutral - leg_length) + model.params.foot_mass * G with the neutral of the previous "
-            "call, e = f_d - estimate, I += e * period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length)")
+        hint = law.mistake(values, steps, params) or law.hint
+    measured = not math.isnan(steps[0][1])
+    now = f"leg_length = {steps[n][0]:.5f} m" + (f", ground_force = {steps[n][1]:.4f} N" if measured else "")
+    history = f"the leg lengths from reset: {[round(x, 5) for x, _ in steps[:n + 1]]}" + (
+        f" m, the ground forces {[round(f, 4) for _, f in steps[:n + 1]]} N" if measured else "")
     _checks._finish()
-    raise AssertionError(
-        f"{label}: call {n + 1} with leg_length = {lengths[n]:.5f} m (the leg lengths from reset: "
-        f"{[round(x, 5) for x in lengths[:n + 1]]}) returned u = {values[n]:.6g} N, expected "
-        f"{candidates[0][n]:.6g} N. Hint: {hint}.")
+    raise AssertionError(f"{label}: call {n + 1} with {now} ({history}) returned u = {values[n]:.6g} N, expected "
+                         f"{candidates[0][n]:.6g} N. Hint: {hint}.")
 
 
 # Exercise 2 (b) --------------------------------------------------------------------------------
+# The same law closed on the measured ground force. The visible direct call: PI_EXAMPLE's gains,
+# period and model, PI_EXAMPLE_LENGTHS, and these ground forces (N): the foot landing, then pressing.
+MEASURED_EXAMPLE_GROUND_FORCES = [0.0, 0.0, 3.0, 5.5, 6.4]
+MEASURED_EXAMPLE_FORCES = [3.6, 5.4, 5.4, 4.8, 4.91]
+MEASURED_EXAMPLE_FORCES_LATE = [3.0, 4.8, 5.1, 4.75, 4.95]   # the integral updated after its use
+MEASURED_ESTIMATE_HINT = ("this is the estimate loop of (a): here the error is e = f_d - state.ground_force, the "
+                          "force the sensor measures, not k (neutral - leg_length) + foot weight")
+MEASURED_FOOT_HINT = ("the sensor measures the whole ground force, the foot's weight included: e = f_d - "
+                      "state.ground_force, with no foot weight added")
+MEASURED_SIGN_HINT = ("state.F[0] is the force on the ground in the world frame, negative while the foot presses: "
+                      "use state.ground_force (= -state.F[0])")
+MEASURED_EXAMPLE_MISTAKES = {MEASURED_ESTIMATE_HINT: PI_EXAMPLE_FORCES,   # what they give
+                             MEASURED_FOOT_HINT: [2.89368, 4.57596, 4.45824, 3.74052, 3.7328],
+                             MEASURED_SIGN_HINT: [3.6, 5.4, 9.0, 12.0, 14.29],
+                             PI_PERIOD_HINT: [3.3, 4.8, 4.65, 4.025, 4.155]}
+LIFT = 8.0   # N, the upward pull on the foot that takes the ground away (more than the 6 N pressing it down)
+
+
+def run_lifted(controller, lift=LIFT, duration=1.0, control_rate=1000.0):
+    """A ground-force controller on the clamped leg while a hand pulls its foot up with `lift` N."""
+    return simulate(clamped_leg(), controller, duration, control_rate=control_rate, external_force=[lift],
+                    progress=False)
+
+
+def _measured_mistake(values, steps, keys, params, foot_mass):
+    """A hint naming a typical mistake of the measured-force loop whose outputs these are, else ''."""
+    f_d, K_p, K_i, k, period = params
+    lengths, forces = [x for x, _ in steps], np.array([f for _, f in steps])
+    variants = [(keys.ground_force_pi_outputs, (lengths, foot_mass, *params), MEASURED_ESTIMATE_HINT),
+                (keys.ground_force_pi_outputs, (lengths, LEG_FOOT_MASS, *params), MEASURED_ESTIMATE_HINT)]
+    variants += [(keys.measured_force_pi_outputs, (lengths, forces + m * G, *params), MEASURED_FOOT_HINT)
+                 for m in (foot_mass, LEG_FOOT_MASS)]
+    variants += [(keys.measured_force_pi_outputs, (lengths, -forces, *params), MEASURED_SIGN_HINT),
+                 (keys.measured_force_pi_outputs, (lengths, forces, f_d, -K_p, -K_i, k, period),
+                  "the error is e = f_d - state.ground_force (f_d minus the measurement)"),
+                 (keys.measured_force_pi_outputs, (lengths, forces, f_d, K_p, K_i, k, 0.001), PI_PERIOD_HINT),
+                 (keys.measured_force_pi_outputs, (lengths, forces, f_d, 0.5, 50.0, k, period),
+                  "use the gains self.K_p and self.K_i"),
+                 (keys.measured_force_pi_outputs, (lengths, forces, f_d, K_p, K_i, 120.0, period),
+                  "use the spring constant self.k")]
+    for outputs, args, hint in variants:
+        for order in (True, False):
+            if np.allclose(values, outputs(*args, update_first=order), rtol=1e-6, atol=1e-9):
+                return hint
+    return ""
+
+
+def check_measured_force_pi(MeasuredForcePI, rng=None):
+    """The PI loop of exercise 2 (b), closed on the measured `state.ground_force`. Called directly with a
+    recorded sequence of leg lengths and ground forces (NaN velocities; F = -ground_force), a model whose
+    foot mass is not the robot's and a period other than 1 ms: alone, in turn with a second controller and
+    after reset(), against the law (either order of the integral's update). With `rng` the gains, k, f_d,
+    period, model and the sequence are random. Then on the clamped leg: the steady ground force within 2 %
+    of f_d (6 N at 1 kHz; with `rng` random f_d at 1 kHz and 500 Hz), and with the foot pulled up by
+    LIFT = 8 N (f_d = 6 N, 1 kHz) back on the ground with f_d, where the estimate loop of (a) lets go."""
+    _checks._finish()
+    _refuse(MeasuredForcePI, "MeasuredForcePI")
+    plant = clamped_leg()
+    if rng is None:
+        p = PI_EXAMPLE
+        params = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
+        steps = list(zip(PI_EXAMPLE_LENGTHS, MEASURED_EXAMPLE_GROUND_FORCES))
+        first = (params, steps, [np.asarray(MEASURED_EXAMPLE_FORCES), np.asarray(MEASURED_EXAMPLE_FORCES_LATE)])
+        second, foot_mass, keys = first, p["foot_mass"], None
+        closed = [(6.0, 1000.0)]
+    else:
+        keys = _keys()
+        foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
+        first, second = [], []
+        for run in (first, second):
+            params = _pi_parameters(rng)
+            # the foot in the air (0 N) for a few calls, then on the ground: forces the estimate never gives
+            forces = np.concatenate([np.zeros(int(rng.integers(2, 4))), rng.uniform(1.0, 12.0, 7)])
+            steps = [(float(x), float(f)) for x, f in zip(rng.uniform(-0.06, 0.01, len(forces)), forces)]
+            run.extend([params, steps, [keys.measured_force_pi_outputs(
+                [x for x, _ in steps], [f for _, f in steps], *params, update_first=o) for o in (True, False)]])
+        closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
+    model = plant.internal_model(foot_mass=foot_mass)
+    law = SimpleNamespace(name="MeasuredForcePI", foot_mass=foot_mass,
+                          mistake=lambda values, steps, params: (
+                              _measured_mistake(values, steps, keys, params, foot_mass) if keys is not None
+                              else _listed_mistake(values, MEASURED_EXAMPLE_MISTAKES)),
+                          hint="e = f_d - state.ground_force, I += e * period, neutral = (K_p e + K_i I) / k, "
+                               "u = k (neutral - leg_length)",
+                          shape_hint="return np.array([u]); state.leg_velocity is NaN in this test: the law reads "
+                                     "state.ground_force and state.leg_length.")
+    _pi_direct_calls(MeasuredForcePI, law, model, first, second)
+    for f_d, rate in closed:
+        label = (f"MeasuredForcePI(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
+                 f"at {rate:.0f} Hz")
+        controller = _checks.call(MeasuredForcePI, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name="MeasuredForcePI")
+        run = _simulated(label, run_force_control, controller, 1.0, rate, name="MeasuredForcePI")
+        _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02,
+                            hint="e = f_d - state.ground_force, and the integral grows by e * period.")
+    label = (f"MeasuredForcePI(f_d=6, K_p=0.5, K_i=50, k=120, period=0.001) on the clamped leg with its foot "
+             f"pulled up by {LIFT:g} N")
+    controller = _checks.call(MeasuredForcePI, 6.0, 0.5, 50.0, 120.0, 0.001, name="MeasuredForcePI")
+    run = _simulated(label, run_lifted, controller, name="MeasuredForcePI")
+    _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], 6.0, rtol=0.02,
+                        hint="the loop must read the measured force: an estimate from the spring says 6 N while "
+                             "the foot hangs in the air.")
+    print(f"{label}: back on the ground with {-run.steady('F')[0]:.3f} N")
+
+
+# Exercise 2 (c) --------------------------------------------------------------------------------
 def _settling(run, f_d):
     force, late, settled = -run.F[:, 0], run.t >= 0.05, run.t >= 0.01
     return float(force[late].min()), float(force[late].max()), float(force[settled].max())
@@ -652,7 +800,7 @@ def check_tuned_pi_gains(tuned_pi_gains, rng=None, loop=None):
         if loop is not None:
             try:
                 run = _simulated("your GroundForcePI", run_force_control, _checks.call(
-                    loop, 6.0, K_p, K_i, name="GroundForcePI"), 0.5)
+                    loop, 6.0, K_p, K_i, name="GroundForcePI"), 0.5, name="GroundForcePI")
                 print(f"your GroundForcePI with these gains: {settling_report(run, 6.0)}")
             except AssertionError as error:
                 print(f"(your GroundForcePI could not be run with these gains: {error})")
@@ -751,7 +899,7 @@ def _impedance_hint(got, lengths, k, b, period):
 
 def _impedance_run(LegImpedance, k, b, label):
     controller = _checks.call(LegImpedance, k, b, 1 / 500, name="LegImpedance")
-    return apparent_impedance(_simulated(label, run_impedance, controller, k, 500.0))
+    return apparent_impedance(_simulated(label, run_impedance, controller, k, 500.0, name="LegImpedance"))
 
 
 def check_leg_stiffness(LegImpedance, rng=None):

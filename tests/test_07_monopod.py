@@ -15,7 +15,7 @@ from conftest import nbgrader_meta, read, solution_answers, solution_path, with_
 
 ASSIGNMENT = "07_monopod"
 POINTS = {"test_hop_phase": 1, "test_passive_leg_force": 1, "test_thrust_for_apex": 1, "test_soft_hop": 1,
-          "test_GroundForcePI": 2, "test_tuned_pi_gains": 1,
+          "test_GroundForcePI": 1, "test_MeasuredForcePI": 1, "test_tuned_pi_gains": 1,
           "test_LegImpedance_formula": 1, "test_LegImpedance_stiffness": 1, "test_LegImpedance_damping": 1}
 
 # the typical mistakes, as (answer cell, text in it, replacement)
@@ -43,6 +43,19 @@ SHARED_PREVIOUS = [("LegImpedance", "self.previous_leg_length = None", "LegImped
                     "LegImpedance.previous_leg_length = leg_length")]
 VELOCITY_FROM_SENSOR = ("LegImpedance", "velocity = (leg_length - self.previous_leg_length) / self.period",
                         "velocity = state.leg_velocity")
+# exercise 2 (b), the loop on the measured force: the estimate of (a) kept (blind to the ground), the foot's
+# weight added to a sensor that already includes it, the period hard-coded, the integral kept in the class
+ESTIMATE_ONLY = ("MeasuredForcePI", "measured = state.ground_force",
+                 "measured = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G   # the estimate")
+MEASURED_PLUS_FOOT = ("MeasuredForcePI", "measured = state.ground_force",
+                      "measured = state.ground_force + model.params.foot_mass * G")
+MEASURED_PERIOD_HARD_CODED = ("MeasuredForcePI", "self.integral += error * self.period",
+                              "self.integral += error * 0.001")
+MEASURED_SHARED = [("MeasuredForcePI", "        self.integral = 0.0\n", "        MeasuredForcePI.integral = 0.0\n"),
+                   ("MeasuredForcePI", "self.integral += error * self.period",
+                    "MeasuredForcePI.integral += error * self.period"),
+                   ("MeasuredForcePI", "(self.K_p * error + self.K_i * self.integral)",
+                    "(self.K_p * error + self.K_i * MeasuredForcePI.integral)")]
 ZERO_FORCE = ("GroundForcePI", "        foot_weight = model.params.foot_mass * G\n",
               "        return np.array([0.0])\n        foot_weight = model.params.foot_mass * G\n")
 
@@ -55,11 +68,14 @@ MISTAKES = {
     # difference (the velocity is always 0); gains that are too slow; a stiff, high-thrust "soft" hop
     "phases_swapped": [PHASES_SWAPPED, VELOCITY_STALE, SLOW_GAINS, HARD_LANDING],
     # the real robot's foot mass instead of the model's; the previous leg length kept in the class
-    "robot_foot_mass": [FOOT_MASS_OF_THE_ROBOT, *SHARED_PREVIOUS],
-    # the integral's period hard-coded to 1 ms; the velocity read from the sensor
-    "period_hard_coded": [PERIOD_HARD_CODED, VELOCITY_FROM_SENSOR],
+    # (and the foot's weight added to the measured force)
+    "robot_foot_mass": [FOOT_MASS_OF_THE_ROBOT, *SHARED_PREVIOUS, MEASURED_PLUS_FOOT],
+    # the integral's period hard-coded to 1 ms (in both loops); the velocity read from the sensor
+    "period_hard_coded": [PERIOD_HARD_CODED, VELOCITY_FROM_SENSOR, MEASURED_PERIOD_HARD_CODED],
+    # the measured-force loop written as the estimate loop of (a): it never senses the ground
+    "estimate_only": [ESTIMATE_ONLY],
     # a controller that returns 0 N whatever happens
-    "zero_force": [ZERO_FORCE],
+    "zero_force": [ZERO_FORCE, *MEASURED_SHARED],
 }
 
 # The course's own implementations handed in (they live in course_lib.keys, which the grading has).
@@ -67,6 +83,7 @@ BORROWED = {
     "hop_phase": "from course_lib.keys.monopod import hop_phase\n",
     "GroundForcePI": ("G = 9.81\nfrom course_lib.keys.monopod import GroundForcePI as _Reference\n\n\n"
                       "class GroundForcePI(_Reference):\n    pass\n"),
+    "MeasuredForcePI": "from course_lib.keys.monopod import MeasuredForcePI\n",
     "LegImpedance": ("from course_lib.keys import monopod as _keys\n\n\n"
                      "class LegImpedance:\n    def __init__(self, k=120.0, b=5.0, period=0.001):\n"
                      "        self.inner = _keys.LegImpedance(k, b, period)\n\n"
@@ -98,6 +115,19 @@ ALTERNATIVES = {
                       '        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k\n'
                       '        self.integral = self.integral + error * self.period\n'
                       '        return np.array([self.k * (self.neutral - state.leg_length)]), {"estimate": estimate}\n'),
+    # the measurement read as -F[0], the integral updated after its use, a closure-free helper named like
+    # the course's, and a log returned with the force
+    "MeasuredForcePI": ('G = 9.81\n\n\ndef run_force_control(state):\n    return -state.F[0]\n\n\n'
+                        'class MeasuredForcePI:\n'
+                        '    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):\n'
+                        '        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period\n'
+                        '        self.reset()\n\n'
+                        '    def reset(self):\n        self.neutral, self.integral = 0.0, 0.0\n\n'
+                        '    def __call__(self, state, model):\n'
+                        '        error = self.f_d - run_force_control(state)\n'
+                        '        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k\n'
+                        '        self.integral = self.integral + error * self.period\n'
+                        '        return [self.k * (self.neutral - state.leg_length)], {"error": error}\n'),
     # the history in a list, a plain float returned as a one-element list
     "LegImpedance": ('class LegImpedance:\n'
                      '    def __init__(self, k=120.0, b=5.0, period=0.001):\n'
@@ -120,12 +150,13 @@ LOST = {  # submission -> points lost per graded cell
     "phases_swapped": {"test_hop_phase": 1 - round(6 / 15, 3), "test_passive_leg_force": 1,
                        "test_tuned_pi_gains": 1, "test_soft_hop": 1, "test_LegImpedance_formula": 1,
                        "test_LegImpedance_damping": 1},
-    "robot_foot_mass": ["test_GroundForcePI", "test_LegImpedance_formula"],
-    "period_hard_coded": ["test_GroundForcePI", "test_LegImpedance_formula"],
-    "zero_force": ["test_GroundForcePI"],
+    "robot_foot_mass": ["test_GroundForcePI", "test_MeasuredForcePI", "test_LegImpedance_formula"],
+    "period_hard_coded": ["test_GroundForcePI", "test_MeasuredForcePI", "test_LegImpedance_formula"],
+    "estimate_only": ["test_MeasuredForcePI"],
+    "zero_force": ["test_GroundForcePI", "test_MeasuredForcePI"],
     # (passive_leg_force calls the borrowed hop_phase, so it is refused too)
-    "borrowed": ["test_hop_phase", "test_passive_leg_force", "test_GroundForcePI", "test_LegImpedance_formula",
-                 "test_LegImpedance_stiffness", "test_LegImpedance_damping"],
+    "borrowed": ["test_hop_phase", "test_passive_leg_force", "test_GroundForcePI", "test_MeasuredForcePI",
+                 "test_LegImpedance_formula", "test_LegImpedance_stiffness", "test_LegImpedance_damping"],
     "alternatives": [],
 }
 FLAGGED = {"borrowed"}
@@ -145,6 +176,11 @@ MESSAGES = {
     ("period_hard_coded", "test_GroundForcePI"): "not by e * 1 ms",
     ("period_hard_coded", "test_LegImpedance_formula"): "state.leg_velocity is NaN in this test",
     ("zero_force", "test_GroundForcePI"): "returned u = 0 N",
+    ("zero_force", "test_MeasuredForcePI"): "not in the class or the module",
+    ("estimate_only", "test_MeasuredForcePI"): "this is the estimate loop of (a)",
+    ("robot_foot_mass", "test_MeasuredForcePI"): "the foot's weight included",
+    ("period_hard_coded", "test_MeasuredForcePI"): "not by e * 1 ms",
+    ("borrowed", "test_MeasuredForcePI"): "the course's own implementation",
     ("borrowed", "test_GroundForcePI"): "the course's own implementation",
     ("borrowed", "test_hop_phase"): "the course's own implementation",
     ("borrowed", "test_LegImpedance_damping"): "the course's own implementation",
@@ -161,19 +197,21 @@ def submissions(release, solution):
 
 
 def test_points_are_those_of_the_course():
-    """Exercise 1: 4 points, exercise 2: 3, exercise 3: 3 (COURSE.md)."""
+    """Exercise 1: 4 points, exercise 2: 3 (1 each for the estimate loop, the measured-force loop and the
+    gains), exercise 3: 3 (COURSE.md)."""
     solution = read(solution_path(ASSIGNMENT))
     points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
               for c in solution.cells if nbgrader_meta(c).get("grade")}
     assert points == POINTS
     assert sum(points[c] for c in list(POINTS)[:4]) == 4
-    assert sum(points[c] for c in list(POINTS)[4:6]) == 3
-    assert sum(points[c] for c in list(POINTS)[6:]) == 3
+    assert sum(points[c] for c in list(POINTS)[4:7]) == 3
+    assert sum(points[c] for c in list(POINTS)[7:]) == 3
 
 
 def test_no_reference_implementation_is_shown_before_its_exercise():
     """The demos use other laws (the phase state machine, the velocity sensor) or the student's own code."""
     solution = read(solution_path(ASSIGNMENT))
     given = "\n".join(c.source for c in solution.cells if c.cell_type == "code" and not nbgrader_meta(c).get("solution"))
-    for name in ("ReferenceImpedance", "monopod.GroundForcePI", "monopod.hop_phase", "course_lib.keys"):
+    for name in ("ReferenceImpedance", "monopod.GroundForcePI", "monopod.MeasuredForcePI", "monopod.hop_phase",
+                 "course_lib.keys"):
         assert name not in given

@@ -340,3 +340,152 @@ def test_the_visible_mistake_numbers_are_those_mistakes():
         assert np.allclose(monopod.PI_EXAMPLE_MISTAKES[hint], keys.ground_force_pi_outputs(L, *args), rtol=1e-7)
     _fails(monopod.check_ground_force_pi, PIRobotFoot, match="the foot weight is the model's")
     _fails(monopod.check_ground_force_pi, PIOneMillisecond, match="not by e \\* 1 ms")
+
+
+# --- exercise 2 (b): the loop on the measured force -----------------------------------------------
+class Measured(PI):
+    def measured(self, state, model):
+        return state.ground_force
+
+    def __call__(self, state, model):
+        error = self.f_d - self.measured(state, model)
+        self.integral += error * self.dt()
+        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+        return np.array([self.k * (self.neutral - state.leg_length)])
+
+
+class MeasuredFromF(Measured):   # -F[0] instead of ground_force, the integral after its use, a log: accepted
+    def __call__(self, state, model):
+        error = self.f_d - (-state.F[0])
+        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+        self.integral = self.integral + error * self.period
+        return [float(self.k * (self.neutral - state.leg_length))], {"error": error}
+
+
+class MeasuredPlusFoot(Measured):
+    def measured(self, state, model):
+        return state.ground_force + model.params.foot_mass * G_
+
+
+class MeasuredRawF(Measured):
+    def measured(self, state, model):
+        return state.F[0]
+
+
+class MeasuredOneMillisecond(Measured):
+    def dt(self):
+        return 0.001
+
+
+class MeasuredShared(Measured):
+    state = {"integral": 0.0}
+
+    def reset(self):
+        MeasuredShared.state["integral"] = 0.0
+
+    def __call__(self, state, model):
+        error = self.f_d - state.ground_force
+        MeasuredShared.state["integral"] += error * self.period
+        return np.array([self.K_p * error + self.K_i * MeasuredShared.state["integral"] - self.k * state.leg_length])
+
+
+class MeasuredBorrowed(keys.MeasuredForcePI):
+    pass
+
+
+def test_the_visible_measured_example_and_its_mistakes_are_the_law():
+    p, L, F = monopod.PI_EXAMPLE, monopod.PI_EXAMPLE_LENGTHS, np.array(monopod.MEASURED_EXAMPLE_GROUND_FORCES)
+    args = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
+    for update_first, forces in ((True, monopod.MEASURED_EXAMPLE_FORCES), (False, monopod.MEASURED_EXAMPLE_FORCES_LATE)):
+        assert np.allclose(forces, keys.measured_force_pi_outputs(L, F, *args, update_first), rtol=1e-7)
+    mistakes = monopod.MEASURED_EXAMPLE_MISTAKES
+    assert np.allclose(mistakes[monopod.MEASURED_ESTIMATE_HINT], keys.ground_force_pi_outputs(L, p["foot_mass"], *args))
+    assert np.allclose(mistakes[monopod.MEASURED_FOOT_HINT],
+                       keys.measured_force_pi_outputs(L, F + p["foot_mass"] * G, *args))
+    assert np.allclose(mistakes[monopod.MEASURED_SIGN_HINT], keys.measured_force_pi_outputs(L, -F, *args))
+    assert np.allclose(mistakes[monopod.PI_PERIOD_HINT], keys.measured_force_pi_outputs(L, F, *args[:4], 0.001))
+
+
+def test_check_measured_force_pi_calls_the_law_on_a_recorded_sequence():
+    monopod.check_measured_force_pi(Measured)
+    monopod.check_measured_force_pi(MeasuredFromF)
+    for seed in range(3):   # every draw catches every mistake, with its hint
+        monopod.check_measured_force_pi(Measured, rng=RNG(seed))
+        monopod.check_measured_force_pi(MeasuredFromF, rng=RNG(seed + 10))
+        _fails(monopod.check_measured_force_pi, PI, RNG(seed), match="this is the estimate loop of")
+        _fails(monopod.check_measured_force_pi, MeasuredPlusFoot, RNG(seed), match="the foot's weight included")
+        _fails(monopod.check_measured_force_pi, MeasuredRawF, RNG(seed), match="negative while the foot presses")
+        _fails(monopod.check_measured_force_pi, MeasuredOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
+        _fails(monopod.check_measured_force_pi, MeasuredShared, RNG(seed), match="called in turn with a second")
+        _fails(monopod.check_measured_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
+    # the visible self-check names the same mistakes, with the inputs that failed
+    _fails(monopod.check_measured_force_pi, PI,
+           match=r"call 1 with leg_length = 0\.00000 m, ground_force = 0\.0000 N .* this is the estimate loop")
+    _fails(monopod.check_measured_force_pi, MeasuredPlusFoot, match="the foot's weight included")
+    _fails(monopod.check_measured_force_pi, MeasuredRawF, match="negative while the foot presses")
+    _fails(monopod.check_measured_force_pi, MeasuredOneMillisecond, match="not by e \\* 1 ms")
+    for borrowed in (MeasuredBorrowed, keys.MeasuredForcePI):
+        _fails(monopod.check_measured_force_pi, borrowed, match="course's own implementation")
+        _fails(monopod.check_measured_force_pi, borrowed, RNG(0), match="course's own implementation")
+
+
+def test_when_the_foot_is_pulled_off_the_ground_the_estimate_loop_lets_go_and_the_measured_one_does_not():
+    """The clamped leg with its foot pulled up by LIFT = 8 N (more than the 6 N pressing it down): the
+    numbers the notebook states."""
+    estimate = monopod.run_lifted(keys.GroundForcePI())
+    measured = monopod.run_lifted(keys.MeasuredForcePI())
+    numbers = {"estimate_true": -estimate.F[-1, 0], "estimate_estimate": estimate.log["estimate"][-1],
+               "measured_true": -measured.F[-1, 0], "measured_u": measured.tau[-1, 0],
+               "measured_peak": np.max(-measured.F[:, 0])}
+    assert abs(numbers["estimate_true"]) < 5e-4 and not estimate.in_contact[-1]
+    assert numbers["estimate_estimate"] == pytest.approx(6.0, abs=5e-4)
+    assert estimate.q[-1, 0] < -0.19, "the foot hangs from the leg's end stop"
+    assert numbers["measured_true"] == pytest.approx(6.0, abs=5e-4) and measured.in_contact[-1]
+    assert numbers["measured_u"] == pytest.approx(6.0 - 0.1 * G + monopod.LIFT, abs=1e-3)   # 13.02 N
+    # both loops hold 6 N while nothing pulls: they part only when the ground is taken away
+    for controller in (keys.GroundForcePI(), keys.MeasuredForcePI()):
+        assert -monopod.run_force_control(controller).steady("F")[0] == pytest.approx(6.0, abs=5e-3)
+    text = _notebook_text()
+    for stated in (f"{abs(numbers['estimate_true']):.3f} N", f"{numbers['estimate_estimate']:.3f} N",
+                   f"{numbers['measured_true']:.3f} N", f"{numbers['measured_u']:.2f} N", f"{monopod.LIFT:g} N",
+                   f"{numbers['measured_peak']:.0f} N"):
+        assert stated in text, stated
+
+
+def test_the_damping_a_held_spring_damper_loses_and_where_it_goes():
+    """Item 6: the sensor spring-damper (k = 120 N/m, b = 5 N·s/m) standing on the leg. At 500 Hz it
+    loses about k T / 2, but most of that is lost at 1 kHz already, through the ground spring in series
+    (a ground 10 times stiffer shows no loss there); the hold from 1 to 2 ms adds the rest."""
+    at_500, at_1000 = monopod.damping_shown(control_rate=500.0), monopod.damping_shown(control_rate=1000.0)
+    stiff_1000 = monopod.damping_shown(control_rate=1000.0, ground_stiffness=1e5)
+    stiff_500 = monopod.damping_shown(control_rate=500.0, ground_stiffness=1e5)
+    total, series, hold = 5.0 - at_500, 5.0 - at_1000, at_1000 - at_500
+    assert total == pytest.approx(120.0 * 0.002 / 2, rel=0.15)      # "k T / 2" matches the total ...
+    assert 0.5 < series / total < 0.65                               # ... but most of it is there at 1 kHz
+    assert abs(5.0 - stiff_1000) < 0.01                              # and it is the ground's: stiffer, none
+    assert (5.0 - stiff_500) == pytest.approx(hold, abs=0.01)        # the hold's own share
+    text = _notebook_text()
+    for stated in (f"{at_500:.3f}", f"{total:.3f}", f"{series:.3f}", f"{hold:.3f}", f"{stiff_1000:.3f}",
+                   f"{5.0 - stiff_500:.3f}"):
+        assert stated in text, stated
+
+
+def test_an_unanswered_stub_fails_with_the_course_s_message():
+    class Stub(PI):
+        def __call__(self, state, model):
+            raise NotImplementedError()
+    expected = r"still raises NotImplementedError\. Hint: replace the line `raise NotImplementedError\(\)`"
+    for check in (monopod.check_ground_force_pi, monopod.check_measured_force_pi):
+        _fails(check, Stub, match="Force.*PI\\(\\) " + expected)
+    class ImpedanceStub(Impedance):
+        def __call__(self, state, model):
+            raise NotImplementedError()
+    for check in (monopod.check_leg_impedance, monopod.check_leg_stiffness, monopod.check_leg_damping):
+        _fails(check, ImpedanceStub, match="LegImpedance\\(\\) " + expected)
+
+
+def _notebook_text():
+    import nbformat
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "solutions/07_monopod/07_monopod.ipynb"
+    return "\n".join(c.source for c in nbformat.read(path, 4).cells if c.cell_type == "markdown")

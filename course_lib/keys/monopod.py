@@ -9,6 +9,8 @@ course leaves this package out, and the checks refuse these objects as answers.
     hopper(k, thrust)                            a controller for cl.simulate built from it
     GroundForcePI                                exercise 2 (a), the PI loop on the estimated ground force
     ground_force_pi_outputs(...)                 what that law commands for a recorded sequence (both orders)
+    MeasuredForcePI                              exercise 2 (b), the same PI loop on the measured ground force
+    measured_force_pi_outputs(...)               what that law commands for a recorded sequence (both orders)
     LegImpedance                                 exercise 3, the spring-damper with a backward difference
 """
 
@@ -67,6 +69,42 @@ def ground_force_pi_outputs(leg_lengths, foot_mass, f_d, K_p, K_i, k, period, up
     neutral, integral, out = 0.0, 0.0, []
     for leg_length in leg_lengths:
         error = f_d - (k * (neutral - leg_length) + foot_mass * G)
+        if update_first:
+            integral += error * period
+            neutral = (K_p * error + K_i * integral) / k
+        else:
+            neutral = (K_p * error + K_i * integral) / k
+            integral += error * period
+        out.append(k * (neutral - leg_length))
+    return np.array(out)
+
+
+class MeasuredForcePI:
+    """The same PI loop closed on the measured ground force (state.ground_force = -state.F[0]).
+
+    e = f_d - ground_force, I <- I + e period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length).
+    """
+
+    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):
+        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period
+        self.reset()
+
+    def reset(self):
+        self.neutral, self.integral = 0.0, 0.0
+
+    def __call__(self, state, model):
+        error = self.f_d - state.ground_force
+        self.integral += error * self.period
+        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+        return np.array([self.k * (self.neutral - state.leg_length)])
+
+
+def measured_force_pi_outputs(leg_lengths, ground_forces, f_d, K_p, K_i, k, period, update_first=True):
+    """The leg forces (N) the measured-force PI law commands for recorded leg lengths and ground
+    forces, from reset (`update_first` as in `ground_force_pi_outputs`)."""
+    integral, out = 0.0, []
+    for leg_length, force in zip(leg_lengths, ground_forces):
+        error = f_d - force
         if update_first:
             integral += error * period
             neutral = (K_p * error + K_i * integral) / k
