@@ -34,17 +34,28 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from instructor import sandbox
 from instructor.common import ROOT, check_assignments, ensure_assignment, nbgrader_api
-from instructor.grading_state import (GRADED, autograde_table_path, failure_status, is_failed, submission_hash,
-                                      submission_score, submitted_students, write_log, write_marker)
+from instructor.grading_state import (GRADED, autograde_table_path, backup_gradebook, check_gradebook, failure_status,
+                                      instructor_lock, is_failed, submission_hash, submission_score,
+                                      submitted_students, unsafe_id, work_dir, write_log, write_marker)
+from instructor.integrity import Guard
 from instructor.report import write_autograde_table
 from instructor.review import submission_review
 from instructor.seeds import course_secret, grading_seed, seeded_environment
 
 
-def autograde_student(api, assignment: str, student: str, secret: str, root: Path = ROOT) -> str:
+def autograde_student(api, assignment: str, student: str, secret: str, root: Path = ROOT, guard=None,
+                      sandboxed: bool = True) -> str:
     """nbgrader's autograde of one student, with that student's grading seed; record the
     outcome (log and marker) and return the status."""
+    from instructor.grade_class import refusal
+
+    refused = refusal(root, assignment, student)
+    if refused:
+        if not unsafe_id(student):
+            write_marker(root, assignment, student, {"submission": "", "status": refused})
+        return refused
     digest = submission_hash(root, assignment, student)
     start = time.monotonic()
     with seeded_environment(grading_seed(secret, student, assignment)):
@@ -53,27 +64,53 @@ def autograde_student(api, assignment: str, student: str, secret: str, root: Pat
     log = result.get("log", "") + (result.get("error", "") or "")
     write_log(root, assignment, student, log)
     status = failure_status(log, returncode=0 if result["success"] else 1) or GRADED
+    tampered = guard.check(student) if guard is not None else []
+    if tampered:
+        print(f"WARNING: grading {student} changed what grading must not change (undone): {tampered[0]}",
+              flush=True)
     write_marker(root, assignment, student, {"submission": digest, "status": status, "seconds": round(seconds, 2),
-                                             "returncode": 0 if result["success"] else 1})
+                                             "returncode": 0 if result["success"] else 1, "tampered": tampered,
+                                             "sandboxed": sandboxed})
+    if guard is not None:
+        guard.accept(assignment, student)
     return status
 
 
-def autograde_all(assignment: str, students=(), root: Path = ROOT, api=None) -> list[dict]:
+def autograde_all(assignment: str, students=(), root: Path = ROOT, api=None, sandboxed: bool = True) -> list[dict]:
     """Autograde each student separately; return one row per student (also written to
-    grading/reports/<assignment>_autograde.csv)."""
+    grading/reports/<assignment>_autograde.csv). `sandboxed=False`: trusted submissions only."""
+    with instructor_lock(root, "autograde.py"), sandbox.mode(sandboxed):
+        return _autograde_all(assignment, students, Path(root), api, sandboxed)
+
+
+def _autograde_all(assignment, students, root, api, sandboxed) -> list[dict]:
     from nbgrader.api import Gradebook
 
+    from instructor.report import NO_SANDBOX_WARNING
+
     api = api or nbgrader_api(root)
+    db = Path(api.coursedir.db_url[len("sqlite:///"):])
+    check_gradebook(root, db)
+    backup_gradebook(root)
+    if not sandboxed:
+        print(f"WARNING: {NO_SANDBOX_WARNING}", flush=True)
     ensure_assignment(api, assignment)
     secret = course_secret(root)
+    guard = Guard(root, db, work_dir(root, assignment))
     rows = []
     for student in (list(students) or submitted_students(assignment, root)):
-        status = autograde_student(api, assignment, student, secret, root)
+        status = autograde_student(api, assignment, student, secret, root, guard, sandboxed)
         with Gradebook(api.coursedir.db_url) as gb:
             score, max_score, status = submission_score(gb, assignment, student, status)
+        from instructor.grading_state import read_marker
+
+        marker = read_marker(root, assignment, student) or {}
+        notes = [f"changed what grading must not change (undone): {t}" for t in marker.get("tampered") or []]
+        notes += [NO_SANDBOX_WARNING] if marker.get("sandboxed") is False else []
         rows.append({"student": student, "score": "" if score is None else score,
                      "max_score": "" if score is None else max_score, "status": status,
-                     "review": " | ".join(submission_review(root, assignment, student))})
+                     "review": " | ".join(notes + (submission_review(root, assignment, student)
+                                                   if not unsafe_id(student) else []))})
     if rows:
         write_autograde_table(assignment, rows, root)
     return rows
@@ -84,9 +121,11 @@ def main(argv=None):
     parser.add_argument("assignment")
     parser.add_argument("--student", action="append", default=[], help="only this student (repeatable)")
     parser.add_argument("--strict", action="store_true", help="exit 1 when any submission has review notes")
+    parser.add_argument("--no-sandbox", action="store_true",
+                        help="run the kernels without the bubblewrap sandbox: TRUSTED submissions only")
     args = parser.parse_args(argv)
     check_assignments([args.assignment])
-    rows = autograde_all(args.assignment, args.student)
+    rows = autograde_all(args.assignment, args.student, sandboxed=not args.no_sandbox)
     if not rows:
         print(f"no submissions in grading/submitted/*/{args.assignment}/ (see instructor/collect.py)")
         return 1

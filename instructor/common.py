@@ -108,12 +108,31 @@ def page_text(html_text: str) -> str:
 _TRACEBACK_PREFIX = re.compile(r"^(?:-*>\s*)?\d+\s+")  # "----> 4 code" or "      3 code"
 
 
+_BASE64_RUN = re.compile(r"[A-Za-z0-9+/]{24,}={0,2}")
+
+
+def decoded_runs(text: str) -> list[str]:
+    """The text hidden in base64 runs of `text` (what a student may print to smuggle code out)."""
+    import base64
+    import binascii
+
+    found = []
+    for run in _BASE64_RUN.findall(text):
+        for candidate in (run, run + "=" * (-len(run) % 4)):
+            try:
+                found.append(base64.b64decode(candidate, validate=True).decode("utf-8"))
+                break
+            except (binascii.Error, ValueError, UnicodeDecodeError):
+                continue
+    return found
+
+
 def leaked_lines(html_text: str, hidden_lines) -> list[str]:
     """The hidden-test lines that can be read in a feedback page (as a line of its
-    own, or quoted in a traceback)."""
+    own, quoted in a traceback, or base64-encoded)."""
     text = page_text(html_text)
     shown = set()
-    for line in text.splitlines():
+    for line in [*text.splitlines(), *(l for d in decoded_runs(text) for l in d.splitlines())]:
         line = line.strip()
         shown.add(line)
         shown.add(_TRACEBACK_PREFIX.sub("", line).strip())

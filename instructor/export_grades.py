@@ -18,7 +18,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, load_config
-from instructor.grading_state import grades_csv_path
+from instructor.grading_state import check_gradebook, grades_csv_path, instructor_lock
 
 
 def export_grades(to: Path | None = None, assignments=(), students=(), root: Path = ROOT) -> Path:
@@ -30,8 +30,11 @@ def export_grades(to: Path | None = None, assignments=(), students=(), root: Pat
     to = Path(to) if to else grades_csv_path(root)
     to.parent.mkdir(parents=True, exist_ok=True)
     plugin = CsvExportPlugin(config=config, to=str(to), assignment=list(assignments), student=list(students))
-    with Gradebook(CourseDirectory(config=config).db_url) as gb:
-        plugin.export(gb)
+    url = CourseDirectory(config=config).db_url
+    with instructor_lock(root, "export_grades.py"):
+        check_gradebook(root, Path(url[len("sqlite:///"):]))
+        with Gradebook(url) as gb:
+            plugin.export(gb)
     return to
 
 

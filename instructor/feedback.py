@@ -7,8 +7,9 @@ This is `nbgrader generate_feedback`: one HTML page per student in
 grading/feedback/<student>/<assignment>/, made from the autograded notebook.
 nbgrader_config.py removes hidden tests and their tracebacks from these pages
 (instructor/nbgrader_hooks.py); as a second line of defence this script reads
-every page it made and deletes any that still contains a line of a hidden test
-(or the course secret of instructor/seeds.py), and exits 1 if it had to.
+every page it made and deletes any that still contains a line of a hidden test of ANY
+assignment (also base64-encoded), or the course secret of instructor/seeds.py, and
+exits 1 if it had to.
 """
 
 from __future__ import annotations
@@ -20,28 +21,36 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import (ROOT, check_assignments, hidden_test_lines, leaked_lines, nbgrader_api,
-                               solution_notebooks)
-from instructor.grading_state import feedback_pages
+from instructor.common import (ROOT, assignments, check_assignments, hidden_test_lines, leaked_lines,
+                               nbgrader_api, solution_notebooks)
+from instructor.grading_state import check_gradebook, feedback_pages, instructor_lock
 from instructor.seeds import read_secret
 
 
 def generate_feedback(assignment: str, students=(), root: Path = ROOT, api=None) -> list[str]:
     """Run nbgrader generate_feedback; return problems (failed runs, leaking pages removed)."""
-    api = api or nbgrader_api(root)
+    with instructor_lock(root, "feedback.py"):
+        api = api or nbgrader_api(root)
+        check_gradebook(root, Path(api.coursedir.db_url[len("sqlite:///"):]))
+        return _generate_feedback(assignment, students, root, api)
+
+
+def _generate_feedback(assignment, students, root, api) -> list[str]:
     problems = []
     for student in (list(students) or [None]):
         result = api.generate_feedback(assignment, student, force=True)
         if not result["success"]:
             problems.append(f"generate_feedback failed for {student or 'the class'}:\n"
                             + result.get("log", "") + result.get("error", ""))
-    hidden = {nb.stem: hidden_test_lines(nb) for nb in solution_notebooks(assignment, root)}
+    # every assignment's hidden tests: a page must show none, not only its own assignment's
+    hidden = list(dict.fromkeys(line for other in assignments(root) for nb in solution_notebooks(other, root)
+                                for line in hidden_test_lines(nb)))
     secret = read_secret(root)
     for page in feedback_pages(root, assignment):
         if students and page.parts[-3] not in students:
             continue
         text = page.read_text(encoding="utf-8")
-        leaks = leaked_lines(text, hidden.get(page.stem, []))
+        leaks = leaked_lines(text, hidden)
         if leaks:
             page.unlink()
             problems.append(f"removed {page.relative_to(root)}: it showed hidden test code, e.g. {leaks[0]!r}")

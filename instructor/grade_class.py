@@ -43,7 +43,6 @@ Exit status: 0 when every submission was graded (--strict: and nothing flagged),
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
 import select
@@ -61,10 +60,13 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from instructor import sandbox
 from instructor.common import ROOT, check_assignments, ensure_assignment, load_config, nbgrader_api, use_venv_tools
-from instructor.grading_state import (FAILED, GRADED, failure_status, is_failed, is_up_to_date, lock_path, read_log,
-                                      read_marker, submission_hash, submitted_students, work_dir, write_log,
-                                      write_marker)
+from instructor.grading_state import (FAILED, GRADED, backup_gradebook, check_gradebook, failure_status,
+                                      instructor_lock, is_failed, is_up_to_date, read_log, read_marker,
+                                      submission_hash, submitted_dir, submitted_students, symlinks_in, unsafe_id,
+                                      work_dir, write_log, write_marker)
+from instructor.integrity import Guard
 from instructor.seeds import course_secret, environment_without_seed, grading_seed, seeded_environment
 
 #: Environment variable for the tests: a worker for this student raises (a simulated crash).
@@ -123,9 +125,40 @@ def add_students(api, students) -> None:
                 gb.add_student(student)
 
 
+def refusal(root: Path, assignment: str, student: str) -> str:
+    """Why a student's submission is not graded at all ('' if it is): an unsafe id (nbgrader
+    would match it as a pattern: `*` grades everyone), symbolic links (nbgrader would copy
+    what they point to, e.g. the solutions)."""
+    why = unsafe_id(student)
+    if why:
+        return f"{FAILED}: {why}"
+    links = symlinks_in(submitted_dir(root, assignment, student))
+    if links:
+        return f"{FAILED}: the submission holds symbolic links, which are not graded: {', '.join(links[:5])}"
+    return ""
+
+
+def graded_in_gradebook(api, assignment: str, students) -> set[str]:
+    """The students whose submission of `assignment` has grades in the gradebook."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    found = set()
+    with Gradebook(api.coursedir.db_url) as gb:
+        for student in students:
+            try:
+                submission = gb.find_submission(assignment, student)
+            except MissingEntry:
+                continue
+            if any(nb.grades for nb in submission.notebooks):
+                found.add(student)
+    return found
+
+
 def plan(assignments, students, root: Path, api, force=False, say=print):
     """(tasks, statuses): what to grade, and the recorded status of the students skipped
-    because their current submission was graded already."""
+    because their current submission was graded already (a marker whose grades are missing
+    from the gradebook is not believed: that student is graded again), or refused (unsafe id,
+    symbolic links: `refusal`)."""
     secret = course_secret(root)
     tasks, statuses = [], {}
     for assignment in check_assignments(list(assignments), root):
@@ -134,17 +167,35 @@ def plan(assignments, students, root: Path, api, force=False, say=print):
         if not who:
             say(f"{assignment}: no submissions in grading/submitted/*/{assignment}/")
             continue
-        ensure_assignment(api, assignment)
-        add_students(api, who)
-        todo = []
+        usable = []
         for student in who:
+            why = refusal(root, assignment, student)
+            if why:
+                statuses[assignment][student] = why
+                say(f"{assignment} {student!r}: {why}")
+                if not unsafe_id(student):
+                    write_marker(root, assignment, student, {"submission": "", "status": why})
+            else:
+                usable.append(student)
+        if not usable:
+            continue
+        ensure_assignment(api, assignment)
+        add_students(api, usable)
+        in_gradebook = graded_in_gradebook(api, assignment, usable)
+        todo, distrusted = [], []
+        for student in usable:
             digest, marker = submission_hash(root, assignment, student), read_marker(root, assignment, student)
             if not force and is_up_to_date(marker, digest):
-                statuses[assignment][student] = marker.get("status", GRADED)
-            else:
-                todo.append((student, digest))
-        if len(todo) < len(who):
-            say(f"{assignment}: {len(who) - len(todo)} student(s) already graded, skipped (--force regrades them)")
+                if student in in_gradebook:
+                    statuses[assignment][student] = marker.get("status", GRADED)
+                    continue
+                distrusted.append(student)
+            todo.append((student, digest))
+        if distrusted:
+            say(f"WARNING: {assignment}: {len(distrusted)} student(s) marked as graded have no grades in the "
+                f"gradebook (was it replaced or deleted?); grading them again: {', '.join(distrusted[:10])}")
+        if len(todo) < len(usable):
+            say(f"{assignment}: {len(usable) - len(todo)} student(s) already graded, skipped (--force regrades them)")
         snap = snapshot(api.coursedir.db_url, work_dir(root, assignment) / "snapshot.db")
         tasks += [Task(assignment, student, digest, snap, grading_seed(secret, student, assignment))
                   for student, digest in todo]
@@ -258,10 +309,24 @@ def worker_main(root: Path) -> int:
 
 
 _WORKERS = threading.local()
+#: (assignment, student) being graded right now, for naming who else may have changed something.
+IN_FLIGHT: set = set()
+_IN_FLIGHT_LOCK = threading.Lock()
 
 
 def grade_student(task: Task, root: Path, timeout: float, workers: list) -> WorkerResult:
     """Grade one student in this thread's worker, against a private copy of the gradebook."""
+    with _IN_FLIGHT_LOCK:
+        IN_FLIGHT.add((task.assignment, task.student))
+    try:
+        return _grade_student(task, root, timeout, workers)
+    except BaseException:
+        with _IN_FLIGHT_LOCK:
+            IN_FLIGHT.discard((task.assignment, task.student))
+        raise
+
+
+def _grade_student(task: Task, root: Path, timeout: float, workers: list) -> WorkerResult:
     private = work_dir(root, task.assignment) / f"{task.student}.db"
     shutil.copyfile(task.snapshot, private)
     write_log(root, task.assignment, task.student, "")
@@ -366,7 +431,8 @@ class CourseLibWatch:
         return changed
 
 
-def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_changed=()) -> str:
+def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_changed=(), tampered=(),
+           sandboxed: bool = True) -> str:
     """Merge the student's grades into the main gradebook and write the marker; the status."""
     status = failure_status(read_log(root, task.assignment, task.student), result.returncode,
                             result.timed_out, result.seconds)
@@ -376,7 +442,7 @@ def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_ch
     write_marker(root, task.assignment, task.student, {
         "submission": task.submission, "status": status, "seconds": round(result.seconds, 2),
         "returncode": result.returncode, "timed_out": result.timed_out, "files_changed": list(files_changed),
-        "worker": result.worker})
+        "tampered": list(tampered), "sandboxed": sandboxed, "worker": result.worker})
     try:
         result.private_db.unlink()
     except FileNotFoundError:
@@ -403,31 +469,34 @@ def _fmt_time(seconds: float) -> str:
 
 
 def grade_class(assignments, students=(), root: Path = ROOT, jobs: int | None = None, force=False,
-                student_timeout: float | None = None, quiet=False, report=True) -> dict[str, dict[str, str]]:
-    """Grade every (assignment, student) in parallel; return {assignment: {student: status}}."""
+                student_timeout: float | None = None, quiet=False, report=True,
+                sandboxed: bool = True) -> dict[str, dict[str, str]]:
+    """Grade every (assignment, student) in parallel; return {assignment: {student: status}}.
+    `sandboxed=False` (--no-sandbox): the kernels run unconfined, for trusted submissions only."""
     use_venv_tools()
     root = Path(root).resolve()
-    lock = lock_path(root)
-    lock.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock, "w") as held:
-        try:   # one run at a time merges into a gradebook
-            fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            raise SystemExit("another instructor/grade_class.py run is grading this course; wait for it") from None
-        return _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report)
+    with instructor_lock(root, "grade_class.py"), sandbox.mode(sandboxed):
+        return _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report, sandboxed)
 
 
-def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, write_report):
+def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, write_report, sandboxed=True):
     jobs = jobs or cpu_count()
     config = load_config(root)
+    check_gradebook(root, Path(config.CourseDirectory.db_url[len("sqlite:///"):]))
+    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+    if not sandboxed:
+        say(f"WARNING: {sandbox.NO_SANDBOX_WARNING}")
+    backup_gradebook(root)
     api = nbgrader_api(root, config)
     if student_timeout is None:   # generous: several cells may each run up to the cell timeout
         student_timeout = max(600.0, 10.0 * float(config.Execute.get("timeout", 60) or 60))
-    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
 
     tasks, statuses = plan(assignments, students, root, api, force, say)
     total, done, failed = len(tasks), 0, 0
     watch = CourseLibWatch()
+    todo = {(t.assignment, t.student) for t in tasks}
+    guard = Guard(root, _db_path(api.coursedir.db_url), work_dir(root, tasks[0].assignment) if tasks else
+                  work_dir(root, "_"), [(a, s) for a, per in statuses.items() for s in per if (a, s) not in todo])
     start = time.monotonic()
     if total:
         say(f"grading {total} submission(s) with {min(jobs, total)} worker(s) ({cpu_count()} core(s) available)")
@@ -436,8 +505,19 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
         if files_changed:
             say(f"WARNING: course_lib files changed on disk while grading {task.student}: {files_changed}; "
                 "check them (git diff course_lib/) and regrade the students graded meanwhile with --force")
+        with _IN_FLIGHT_LOCK:
+            IN_FLIGHT.discard((task.assignment, task.student))
+            others = sorted(s for a, s in IN_FLIGHT)
+        tampered = guard.check(task.student)
+        if tampered:
+            if others:
+                tampered = [f"{t} (or by a student graded at the same time: {', '.join(others[:5])})"
+                            for t in tampered]
+            say(f"WARNING: while grading {task.student}, something that grading must not change was changed "
+                f"and undone: {tampered[0]}" + (f" (+{len(tampered) - 1} more)" if len(tampered) > 1 else ""))
         status = statuses[task.assignment][task.student] = record(task, result, root, api.coursedir.db_url,
-                                                                  files_changed)
+                                                                  files_changed, tampered, sandboxed)
+        guard.accept(task.assignment, task.student)
         done += 1
         failed += is_failed(status)
         elapsed = time.monotonic() - start
@@ -463,9 +543,12 @@ def main(argv=None):
     parser.add_argument("--student-timeout", type=float, default=None,
                         help="stop grading one student after this many seconds (default: 10 x the cell timeout)")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a submission is flagged for review")
+    parser.add_argument("--no-sandbox", action="store_true",
+                        help="run the kernels without the bubblewrap sandbox: TRUSTED submissions only "
+                             "(the report warns for every student)")
     args = parser.parse_args(argv)
     statuses = grade_class(args.assignments, args.student, jobs=args.jobs, force=args.force,
-                           student_timeout=args.student_timeout)
+                           student_timeout=args.student_timeout, sandboxed=not args.no_sandbox)
     failed = [s for per in statuses.values() for s in per.values() if is_failed(s)]
     flagged = False
     if args.strict:

@@ -8,7 +8,8 @@ grading state through these functions only:
     grading/autograded/<student>/<NN>/              nbgrader's executed copy
     grading/feedback/<student>/<NN>/*.html          the feedback pages
     grading/grades.csv                              nbgrader's export of the gradebook
-    grading/.grade_class/lock                       one grading run at a time
+    grading/.grade_class/lock                       one instructor command that writes at a time
+    grading/backups/gradebook-<time>.db             the gradebook as it was before each grading run
     grading/.grade_class/<NN>/<student>.json        the marker: hash of the graded submission,
                                                     status, seconds, worker, ...
     grading/.grade_class/<NN>/work/                 gradebook snapshot and private copies
@@ -24,8 +25,15 @@ check or a stub crashed.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import hashlib
 import json
+import os
+import re
+import sqlite3
+import sys
+import time
 from pathlib import Path
 
 from instructor.common import ROOT
@@ -89,6 +97,132 @@ def grades_csv_path(root: Path = ROOT) -> Path:
 
 def lock_path(root: Path) -> Path:
     return grading_dir(root) / ".grade_class" / "lock"
+
+
+def gradebook_path(root: Path = ROOT) -> Path:
+    return grading_dir(root) / "gradebook.db"
+
+
+def backups_dir(root: Path = ROOT) -> Path:
+    return grading_dir(root) / "backups"
+
+
+# --- one instructor command that writes at a time ------------------------------------------
+_HELD: dict[str, list] = {}   # lock file -> [open file, depth]: re-entrant within one process
+
+
+@contextlib.contextmanager
+def instructor_lock(root: Path, command: str = ""):
+    """Hold the course's one lock for instructor commands that write grading state
+    (collect, grade_class, autograde, feedback, report, export); SystemExit naming the
+    command that holds it. Re-entrant: a command may call another inside."""
+    path = lock_path(Path(root).resolve())
+    key = str(path)
+    if key in _HELD:
+        _HELD[key][1] += 1
+        try:
+            yield
+        finally:
+            _HELD[key][1] -= 1
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    held = open(path, "a+")
+    try:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        held.seek(0)
+        who = held.read().strip() or "another instructor command"
+        held.close()
+        raise SystemExit(f"another instructor command is writing this course's grading state ({who}); "
+                         "wait for it to finish") from None
+    held.seek(0)
+    held.truncate()
+    held.write(f"{command or Path(sys.argv[0]).name} (pid {os.getpid()}, since {time.strftime('%H:%M:%S')})\n")
+    held.flush()
+    _HELD[key] = [held, 1]
+    try:
+        yield
+    finally:
+        del _HELD[key]
+        held.close()
+
+
+# --- the gradebook: corrupt, backed up ------------------------------------------------------
+def gradebook_problem(db: Path) -> str:
+    """'' when the sqlite file can be read (or does not exist yet), else what is wrong with it."""
+    db = Path(db)
+    if not db.exists():
+        return ""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+        try:
+            result = con.execute("pragma quick_check").fetchone()
+            con.execute("select count(*) from sqlite_master").fetchone()
+        finally:
+            con.close()
+    except sqlite3.Error as exc:
+        return str(exc)
+    return "" if result and result[0] == "ok" else f"integrity check: {result[0] if result else 'no answer'}"
+
+
+def latest_backup(root: Path = ROOT) -> Path | None:
+    backups = sorted(backups_dir(root).glob("gradebook-*.db"))
+    return backups[-1] if backups else None
+
+
+def check_gradebook(root: Path = ROOT, db: Path | None = None) -> None:
+    """SystemExit with ONE line when the gradebook is damaged: how to restore the backup."""
+    db = Path(db) if db else gradebook_path(root)
+    why = gradebook_problem(db)
+    if not why:
+        return
+    backup = latest_backup(root)
+    how = (f"restore the automatic backup taken before the last grading run: cp {backup} {db}" if backup else
+           f"no backup exists: move it away (mv {db} {db}.damaged) and regrade everyone with --force")
+    raise SystemExit(f"the gradebook {db} is damaged ({why.splitlines()[0][:120]}); {how}")
+
+
+def backup_gradebook(root: Path = ROOT, keep: int = 20) -> Path | None:
+    """A copy of the gradebook in grading/backups/ (sqlite's backup API), before a grading run;
+    the `keep` newest copies are kept."""
+    db = gradebook_path(root)
+    if not db.exists():
+        return None
+    folder = backups_dir(root)
+    folder.mkdir(parents=True, exist_ok=True)
+    dest = folder / f"gradebook-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}.db"
+    src, out = sqlite3.connect(f"file:{db}?mode=ro", uri=True), sqlite3.connect(str(dest))
+    try:
+        with out:
+            src.backup(out)
+    finally:
+        out.close()
+        src.close()
+    for old in sorted(folder.glob("gradebook-*.db"))[:-keep]:
+        old.unlink(missing_ok=True)
+    return dest
+
+
+# --- student ids and submitted files ----------------------------------------------------------
+#: A student id the scripts accept: letters, digits and . _ @ - (nbgrader matches ids as glob
+#: patterns and paths: `*`, `?`, `[`, `/`, spaces would grade or hit other students).
+SAFE_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._@-]{0,99}$")
+
+
+def unsafe_id(student: str) -> str:
+    """'' for a usable student id, else why it is refused."""
+    if SAFE_ID.match(student) and ".." not in student:
+        return ""
+    return (f"unsafe student id {student!r}: only letters, digits and . _ @ - are accepted "
+            "(rename the folder)")
+
+
+def symlinks_in(folder: Path) -> list[str]:
+    """The symbolic links in a student's folder (names relative to it)."""
+    folder = Path(folder)
+    if folder.is_symlink():
+        return ["."]
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_symlink())
 
 
 def state_dir(root: Path, assignment: str) -> Path:
@@ -204,9 +338,28 @@ def failure_status(log_text: str, returncode: int = 0, timed_out: bool = False, 
     if returncode and returncode < 0:
         return f"{FAILED}: the grader process was killed (signal {-returncode}), e.g. by the student's code"
     if returncode:
-        errors = [line for line in log_text.splitlines() if "ERROR" in line or "Error" in line]
+        cause = real_cause(log_text)
+        if cause:
+            return f"{FAILED}: {cause}"[:240]
+        errors = [line for line in log_text.splitlines() if ("ERROR" in line or "Error" in line)
+                  and not _GENERIC.search(line)]
         return f"{FAILED}: " + (errors[-1] if errors else f"nbgrader exited with status {returncode}")[:200]
     return ""
+
+
+_EXCEPTION_LINE = re.compile(r"^\s*(?:[A-Za-z_][\w]*\.)*([A-Za-z_]\w*(?:Error|Exception|Exit|Interrupt)):\s*(.*)$")
+_GENERIC = re.compile(r"see the( the)? above traceback|NbGraderException|There was an error processing", re.I)
+
+
+def real_cause(log_text: str) -> str:
+    """The exception that made nbgrader fail (e.g. "NotJSONError: Notebook does not appear to be
+    JSON: ..."), not nbgrader's generic "see the above traceback" ('' if the log names none)."""
+    found = ""
+    for line in log_text.splitlines():     # the last one: the exception the others led to
+        match = _EXCEPTION_LINE.match(line)
+        if match and not _GENERIC.search(line):
+            found = f"{match.group(1)}: {match.group(2).strip()}".rstrip(": ")
+    return found
 
 
 def kernel_died(status: str, log_text: str) -> bool:

@@ -29,14 +29,48 @@ class HideHiddenTests(ClearHiddenTests):
                                   "image/png", "image/jpeg", "text/plain"]).tag(config=True)
 
     def preprocess_cell(self, cell, resources, cell_index):
+        meta = cell.get("metadata", {}).get("nbgrader", {})
+        is_test = isinstance(meta, dict) and meta.get("grade") and not meta.get("solution")
+        if not is_test:
+            # the student's own cell: the marker text in it (or printed by it) is the student's,
+            # not a hidden test; defuse it so that neither nbgrader nor the leak check trips
+            _defuse(cell, self.begin_test_delimeter, self.end_test_delimeter)
+            return cell, resources
         if cell.cell_type != "code" or self.begin_test_delimeter not in cell.source:
             return cell, resources
-        self._remove_hidden_test_region(cell)
+        try:
+            self._remove_hidden_test_region(cell)
+        except Exception:     # an unbalanced region: show none of the cell's code
+            cell.source = "# (hidden tests)"
+        _defuse(cell, self.begin_test_delimeter, self.end_test_delimeter)   # a student's text in the output
         for output in cell.get("outputs", []):
             if output.get("output_type") == "error":
                 output["traceback"] = [f"{output.get('ename', 'Error')}: {output.get('evalue', '')}",
                                        "(details hidden: this cell holds hidden tests)"]
         return cell, resources
+
+
+def _defuse(cell, *markers) -> None:
+    """Rewrite the marker lines in a cell's source and printed output ("### BEGIN HIDDEN
+    TESTS" becomes "### (student text) BEGIN HIDDEN TESTS")."""
+    def clean(text):
+        for marker in markers:
+            text = text.replace(marker, marker.replace("### ", "### (student text) ", 1))
+        return text
+
+    if any(m in cell.get("source", "") for m in markers):
+        cell.source = clean(cell.source)
+    for output in cell.get("outputs", []):
+        if "text" in output:
+            output["text"] = clean(output["text"] if isinstance(output["text"], str) else "".join(output["text"]))
+        data = output.get("data", {})
+        for kind in ("text/plain", "text/html", "text/markdown"):
+            if kind in data:
+                value = data[kind] if isinstance(data[kind], str) else "".join(data[kind])
+                data[kind] = clean(value)
+        if output.get("output_type") == "error":
+            output["evalue"] = clean(str(output.get("evalue", "")))
+            output["traceback"] = [clean(line) for line in output.get("traceback", [])]
 
 
 class CourseZipCollector(FileNameCollectorPlugin):

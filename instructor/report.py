@@ -17,7 +17,10 @@ assignment, with the columns
                                                     time, and the review notes of instructor/review.py
                                                     (lines touching the grading machinery, calls of
                                                     course_lib's reference implementations, edited,
-                                                    deleted, retyped or duplicated test cells)
+                                                    deleted, retyped or duplicated test cells), what the
+                                                    student's grading changed of the course, other
+                                                    students' folders or the gradebook (undone), and
+                                                    "graded WITHOUT the sandbox" under --no-sandbox
 
 Cells are named by grade_id (or "cell N"). In the CSV, list columns are joined by
 " | "; the JSON keeps them as lists. `instructor/grade_class.py` writes this report
@@ -39,9 +42,10 @@ import nbformat
 
 from instructor.common import ROOT, load_config
 from instructor.grading_state import (GRADED, autograde_table_path, autograded_notebooks, cell_failures,
-                                      kernel_died, read_log, recorded_status, reports_dir, submission_score,
+                                      check_gradebook, instructor_lock, kernel_died, read_log, recorded_status, reports_dir, submission_score,
                                       submitted_students)
 from instructor.review import runtime_flags, submission_review
+from instructor.sandbox import NO_SANDBOX_WARNING
 from instructor.seeds import read_secret
 
 COLUMNS = ["assignment", "student", "score", "max_score", "status", "kernel_died",
@@ -79,6 +83,10 @@ def student_row(gb, root: Path, assignment: str, student: str, secret: str | Non
     if info.get("files_changed"):
         row["flags"].append("course_lib files changed on disk while this student was graded "
                             "(by its code, or by someone editing course_lib): " + ", ".join(info["files_changed"]))
+    for note in info.get("tampered") or []:
+        row["flags"].append(f"changed what grading must not change (undone): {note}")
+    if info.get("sandboxed") is False:
+        row["flags"].append(NO_SANDBOX_WARNING)
     if info.get("timed_out"):
         row["timed_out_cells"].append("(the whole notebook: stopped at the per-student limit)")
     row["flags"] += submission_review(root, assignment, student)
@@ -94,7 +102,9 @@ def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
 
     root = Path(root).resolve()
     secret = read_secret(root)
-    with Gradebook(CourseDirectory(config=load_config(root)).db_url) as gb:
+    url = CourseDirectory(config=load_config(root)).db_url
+    check_gradebook(root, Path(url[len("sqlite:///"):]))
+    with Gradebook(url) as gb:
         names = list(assignments) or [a.name for a in gb.assignments]
         return [student_row(gb, root, assignment, student, secret)
                 for assignment in names for student in (list(students) or submitted_students(assignment, root))]
@@ -142,8 +152,9 @@ def main(argv=None):
     parser.add_argument("assignments", nargs="*", help="assignments (default: every one in the gradebook)")
     parser.add_argument("--student", action="append", default=[], help="only this student (repeatable)")
     args = parser.parse_args(argv)
-    rows = build_report(args.assignments, args.student)
-    paths = write_reports(rows)
+    with instructor_lock(ROOT, "report.py"):
+        rows = build_report(args.assignments, args.student)
+        paths = write_reports(rows)
     for row in rows:
         score = f"{row['score']}/{row['max_score']}" if row["score"] is not None else "-"
         print(f"{row['assignment']}  {row['student']:<16} {score:>10}  {row['status']}")

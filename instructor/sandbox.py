@@ -38,6 +38,7 @@ trusted submissions only; the report then says so for every student.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.util
 import json
@@ -136,6 +137,26 @@ def require() -> None:
     why = problem()
     if why:
         raise SystemExit(why)
+
+
+@contextlib.contextmanager
+def mode(sandboxed: bool = True):
+    """Grade sandboxed (SystemExit saying how to install bubblewrap when it cannot be used),
+    or, with `sandboxed=False`, not: COURSE_NO_SANDBOX=1 meanwhile (the workers and kernel
+    managers read it), and afterwards what was there before."""
+    before = os.environ.get(NO_SANDBOX_ENV)
+    if sandboxed:
+        os.environ.pop(NO_SANDBOX_ENV, None)
+        require()
+    else:
+        os.environ[NO_SANDBOX_ENV] = "1"
+    try:
+        yield
+    finally:
+        if before is None:
+            os.environ.pop(NO_SANDBOX_ENV, None)
+        else:
+            os.environ[NO_SANDBOX_ENV] = before
 
 
 def course_lib_folder() -> Path | None:
