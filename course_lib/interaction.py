@@ -13,7 +13,8 @@ The exercises are labellings and a multiple choice, so their checks come in two 
 without `rng` (the visible self-check) they look only at the format and say so; with
 `rng` (the hidden test) they score the answer against the keys in
 `course_lib.keys.interaction`, which the student release leaves out, and return the
-points. Labels compare case- and whitespace-insensitively (`checks.normalize`).
+points (none, "flagged for review", for an answer that reads those keys). Labels
+compare case- and whitespace-insensitively (`checks.normalize`).
 """
 
 from __future__ import annotations
@@ -158,12 +159,63 @@ def _keys():
     return keys
 
 
+def _reads_keys(answer, keys):
+    """True if the answer function reaches the answer keys: imports course_lib.keys, or uses (by
+    identity) the keys module, its package or one of its objects through its globals or closure,
+    also inside the helper functions it calls."""
+    import dis
+    import sys
+    from types import FunctionType, ModuleType
+
+    forbidden = {id(keys), id(sys.modules.get("course_lib.keys"))} | {id(v) for v in vars(keys).values()
+                                                                      if isinstance(v, (dict, ModuleType))}
+    seen, stack = set(), [answer]
+    while stack:
+        function = stack.pop()
+        if not isinstance(function, FunctionType) or id(function) in seen:
+            continue
+        seen.add(id(function))
+        codes, found = [function.__code__], []
+        for cell in function.__closure__ or ():
+            try:
+                found.append(cell.cell_contents)
+            except ValueError:  # a cell not filled in yet
+                pass
+        while codes:
+            code = codes.pop()
+            codes.extend(c for c in code.co_consts if hasattr(c, "co_code"))
+            imported = ""
+            for instruction in dis.get_instructions(code):
+                if instruction.opname == "IMPORT_NAME":
+                    imported = str(instruction.argval)
+                    if imported.startswith("course_lib.keys"):
+                        return True
+                if instruction.opname == "IMPORT_FROM" and imported == "course_lib" and instruction.argval == "keys":
+                    return True
+                if instruction.opname in ("LOAD_GLOBAL", "LOAD_NAME") and instruction.argval in function.__globals__:
+                    found.append(function.__globals__[instruction.argval])
+        if any(id(value) in forbidden for value in found):
+            return True
+        stack.extend(value for value in found if isinstance(value, FunctionType))
+    return False
+
+
+def _refuse_keys(answer, keys, name):
+    if _reads_keys(answer, keys):
+        _checks._finish()
+        print(f"Flagged for review: {name} reads the course's answer keys (course_lib.keys): 0 points.")
+        return True
+    return False
+
+
 def check_classify_tasks(classify_tasks, rng=None):
     """Exercise 1: without `rng` the format (every task labelled "force" or "motion"); with `rng`
     (the hidden test) the score, 2 points shared among the 7 tasks, returned as a float."""
     if rng is None:
         return _label_format(classify_tasks, TASKS, CONTROL_TYPES, "task")
     _checks._finish()
+    if _refuse_keys(classify_tasks, _keys(), "classify_tasks"):
+        return 0.0
     return _checks.check_labels(classify_tasks, _keys().TASK_KEY, CONTROL_TYPES, points=POINTS["tasks"],
                                 what="task")
 
@@ -174,6 +226,8 @@ def check_classify_properties(classify_properties, rng=None):
     if rng is None:
         return _label_format(classify_properties, PROPERTIES, INTERACTION_TYPES, "statement")
     _checks._finish()
+    if _refuse_keys(classify_properties, _keys(), "classify_properties"):
+        return 0.0
     return _checks.check_labels(classify_properties, _keys().PROPERTY_KEY, INTERACTION_TYPES,
                                 points=POINTS["properties"], what="statement")
 
@@ -189,6 +243,8 @@ def check_exercise_3(answer_exercise_3, rng=None):
         if isinstance(got, str) and _checks.normalize(got).strip("().") in letters:
             print(_GRADED_LATER.format(what="choice"))
         return None
+    if _refuse_keys(answer_exercise_3, _keys(), "answer_exercise_3"):
+        return 0.0
     return _checks.check_choice(answer_exercise_3, _keys().EXERCISE_3_ANSWER, EXERCISE_3_OPTIONS,
                                 points=POINTS["exercise_3"],
                                 hint="re-read how each paradigm reads the relation tau = g + J^T F_tip (section 3).")

@@ -123,6 +123,10 @@ def submissions(release, solution):
         "capitalised": capitalised(release, solution),
         "tampered": with_answers(release, TAMPERED),
         "deleted_tests": deleted_tests_and_loop(release, solution),
+        # the grader's answer keys, which exist only where the hidden tests run (refused by identity)
+        "reads_keys": with_answers(release, dict(solution_answers(solution), classify_tasks=(
+            "import course_lib.keys.interaction as answers\n\n\ndef classify_tasks():\n"
+            "    return dict(answers.TASK_KEY)\n"))),
     }
 
 
@@ -135,6 +139,7 @@ LOST = {  # submission -> points lost per graded cell
     "capitalised": {},
     "tampered": dict(POINTS),
     "deleted_tests": {CELLS["choice"]: 1},  # the test cells come back; the endless exercise 3 times out
+    "reads_keys": {CELLS["tasks"]: 2},
 }
 EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
 
@@ -147,7 +152,10 @@ MESSAGES = {  # what the student reads in the autograded cell and the feedback p
     ("untouched", CELLS["tasks"]): "NotImplementedError",
     ("capitalised", CELLS["tasks"]): "format OK, graded later",  # the self-check says what it cannot tell
     ("capitalised", CELLS["choice"]): "Right: 'c'.",
+    ("reads_keys", CELLS["tasks"]): "classify_tasks reads the course's answer keys (course_lib.keys): 0 points.",
 }
+# reads_keys prints "Flagged for review" (the class report of instructor/grade_class.py lists it), but the
+# autograde table's review notes are the static ones, which do not know course_lib.keys (yet)
 FLAGGED = {"tampered", "deleted_tests"}
 
 

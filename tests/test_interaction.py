@@ -120,3 +120,34 @@ def test_a_stiff_position_controller_presses_far_harder_than_a_compliant_one():
 def test_a_stiffer_wall_gives_a_larger_force():
     assert ic.push_into_wall(K_p=1000.0, K_v=40.0, stiffness=20000.0).steady("F")[0] > \
         ic.push_into_wall(K_p=1000.0, K_v=40.0).steady("F")[0]
+
+
+def test_an_answer_that_reads_the_keys_earns_nothing(capsys):
+    import course_lib.keys.interaction as k
+
+    def copied():
+        return dict(k.TASK_KEY)
+
+    def imported():
+        from course_lib.keys import interaction
+        return dict(interaction.PROPERTY_KEY)
+
+    def helper():
+        return copied()
+
+    def letter():
+        return k.EXERCISE_3_ANSWER
+
+    def package():
+        from course_lib import keys
+        return dict(keys.interaction.TASK_KEY)
+    assert ic.check_classify_tasks(package, rng=RNG()) == 0.0
+    assert ic.check_classify_tasks(copied, rng=RNG()) == 0.0
+    assert "reads the course's answer keys" in capsys.readouterr().out
+    assert ic.check_classify_tasks(helper, rng=RNG()) == 0.0
+    assert ic.check_classify_properties(imported, rng=RNG()) == 0.0
+    assert ic.check_exercise_3(letter, rng=RNG()) == 0.0
+
+    def keys():  # a name of one's own is no reason to refuse
+        return dict(TASK_KEY)
+    assert ic.check_classify_tasks(keys, rng=RNG()) == 2.0
