@@ -1,22 +1,33 @@
 """The course as students meet it: JupyterLab in a real (headless) Chromium.
 
 Starts JupyterLab on loopback from the project's environment, on a copy of the
-course, and drives Debian's Chromium with Playwright. For every assignment: the
-solution runs top to bottom with no error output, its plots and animations
-appear, and its first widget redraws after a real drag; the student notebook opens
-in the course's kernel and fails only at its stubs; a student fills an exercise in
-the page and nbgrader's Validate button judges it. A deliberately broken widget
-proves the widget check can fail.
+course, and drives Debian's Chromium with Playwright, at a laptop's 1366x768 with
+only the settings the course ships and the file browser open, as JupyterLab opens.
+For every assignment: the solution runs top to bottom with no error output, its
+plots and animations appear, every figure fits its cell, and its first widget
+redraws after a real drag; the student notebook opens in the course's kernel,
+fails only at its stubs, and its page after Run All has no prompt over it, the
+course's short message as its first error, figures that fit their cells and
+animations that show a frame before Play. A student fills an exercise in the page
+and nbgrader's Validate button judges it, in a dialog whose text fits and starts
+with the course's message. A deliberately broken widget proves the widget check
+can fail.
 
-Screenshots of failures land in test-artifacts/browser/. Chromium comes from
-Debian's `chromium` package (`make test` installs it where it can); point
-CHROMIUM=/path/to/chromium at another build if needed. Without a browser these
-tests fail and say so: they do not skip.
+One page per notebook serves all the tests of that notebook (pytest groups them).
+Every run leaves screenshots of what a student sees in test-artifacts/browser/:
+<assignment>-first-error.png, <assignment>-first-figure.png,
+<assignment>-solution-first-figure.png, <assignment>-validate.png, the numbers
+measured (<assignment>-student-page.json, <assignment>-solution-page.json), and a
+full-page screenshot of any failure. Chromium comes from Debian's `chromium`
+package (`make test` installs it where it can); point CHROMIUM=/path/to/chromium
+at another build if needed. Without a browser these tests fail and say so: they
+do not skip.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import secrets
 import shutil
@@ -35,6 +46,8 @@ ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts" / "browser"
 CHROMIUM = os.environ.get("CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
 ASSIGNMENTS = sorted(p.name for p in (ROOT / "solutions").glob("[0-9][0-9]_*") if p.is_dir())
+STUDENT_NOTEBOOKS = sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*") if p.is_dir())
+VIEWPORT = {"width": 1366, "height": 768}   # a student's laptop
 BROWSER_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 STDERR = "[data-mime-type='application/vnd.jupyter.stderr']"
@@ -113,7 +126,7 @@ def browser():
 
 @pytest.fixture
 def page(browser, request):
-    context = browser.new_context(viewport={"width": 1366, "height": 768})   # a student's laptop
+    context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.set_default_timeout(TIMEOUT_MS)
     yield page
@@ -204,15 +217,208 @@ def notebook_calls(assignment, *names) -> bool:
     code = "\n".join(c.source for c in nb.cells if c.cell_type == "code")
     return any(name in code for name in names)
 
+# -- what a student sees: measured in the page ------------------------------------------------
+
+class PageProblem(AssertionError):
+    """A content problem of a notebook's page (a figure too wide, a long message, ...): the
+    only failure that a known-problem xfail accepts, so that it cannot hide another one."""
+
+
+def expect(condition, message):
+    if not condition:
+        raise PageProblem(message)
+
+
+# Every figure a notebook shows: ipympl's canvases, static images, and the frames of
+# course_lib.animation.animate; each measured against the output area of its cell (the
+# outermost one, as widgets nest output areas) and the notebook's own box.
+FIGURES_JS = r"""() => {
+  const cells = [...document.querySelectorAll('.jp-Notebook .jp-Cell')];
+  const found = document.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure,'
+      + ' .jp-OutputArea-output .jp-RenderedImage img, .jp-OutputArea-output .animation img');
+  return [...found].map((f, order) => {
+    const kind = f.matches('.jupyter-matplotlib-figure') ? 'ipympl' : f.closest('.animation') ? 'animation' : 'image';
+    const rects = (kind === 'ipympl' ? [...f.querySelectorAll('canvas')] : [f])
+        .map(e => e.getBoundingClientRect()).filter(r => r.width > 0 && r.height > 0);
+    let area = f.closest('.jp-OutputArea-output');
+    for (let up = area; up; up = up.parentElement && up.parentElement.closest('.jp-OutputArea-output')) area = up;
+    const a = area.getBoundingClientRect(), notebook = f.closest('.jp-Notebook').getBoundingClientRect();
+    const right = Math.min(a.right, notebook.right);
+    const left = rects.length ? Math.min(...rects.map(r => r.left)) : 0;
+    const box_right = rects.length ? Math.max(...rects.map(r => r.right)) : 0;
+    const top = rects.length ? Math.min(...rects.map(r => r.top)) : 0;
+    const bottom = rects.length ? Math.max(...rects.map(r => r.bottom)) : 0;
+    return {order, kind, cell: cells.indexOf(f.closest('.jp-Cell')),
+            width: Math.round(box_right - left), height: Math.round(bottom - top),
+            area_width: Math.round(right - a.left), overflow: Math.max(0, Math.round(box_right - right)),
+            drawn: kind === 'ipympl' ? rects.length > 0
+                   : f.complete && f.naturalWidth > 0 && rects.length > 0,
+            natural_width: kind === 'ipympl' ? null : f.naturalWidth};
+  });
+}"""
+
+FIRST_ERROR_JS = r"""() => {
+  const e = document.querySelector(".jp-OutputArea-output[data-mime-type='application/vnd.jupyter.stderr']");
+  if (!e) return null;
+  const cells = [...document.querySelectorAll('.jp-Notebook .jp-Cell')];
+  const pre = e.querySelector('pre') || e;
+  const style = getComputedStyle(pre);
+  const line = parseFloat(style.lineHeight) || 1.2 * parseFloat(style.fontSize);
+  const text = e.innerText;
+  return {cell: cells.indexOf(e.closest('.jp-Cell')), text,
+          lines: text.split('\n').filter(l => l.trim()).length,
+          visual_lines: Math.round(pre.getBoundingClientRect().height / line),
+          width: pre.clientWidth, scroll_width: pre.scrollWidth};
+}"""
+
+PROMPTS_JS = r"""() => ({
+  toasts: [...document.querySelectorAll('.Toastify__toast')].map(e => e.innerText.trim()),
+  dialogs: [...document.querySelectorAll('.jp-Dialog')].map(e => e.innerText.trim().slice(0, 300)),
+  news: document.body.innerText.includes('official Jupyter news'),
+})"""
+
+LAYOUT_JS = r"""() => {
+  const browser = document.querySelector('.jp-FileBrowser');
+  const shown = e => !!e && e.offsetWidth > 0 && !e.closest('.lm-mod-hidden');
+  return {file_browser_open: shown(browser), file_browser_width: browser ? browser.offsetWidth : 0,
+          cells_in_page: document.querySelectorAll('.jp-Notebook .jp-Cell').length,
+          viewport: [innerWidth, innerHeight]};
+}"""
+
+FIGURES_PENDING_JS = r"""() => {
+  const figures = [...document.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure,'
+                                                + ' .jp-OutputArea-output .jp-RenderedImage img')];
+  const pending = figures.filter(f => f.matches('img') ? !(f.complete && f.naturalWidth > 0)
+      : ![...f.querySelectorAll('canvas')].some(c => c.width > 0 && c.getBoundingClientRect().width > 0));
+  return [figures.length, pending.length];
+}"""
+
+
+def settle_figures(page, timeout=45.0):
+    """Wait until figures stop appearing and each is drawn (widgets render after the run).
+    Animations are left out: whether they draw by themselves is what a test looks at."""
+    deadline, last, stable = time.monotonic() + timeout, None, 0
+    while time.monotonic() < deadline:
+        state = page.evaluate(FIGURES_PENDING_JS)
+        stable = stable + 1 if state == last and state[1] == 0 else 0
+        if stable >= 3:
+            return
+        last = state
+        time.sleep(0.4)
+
+
+def save_view(page, element, path):
+    """A screenshot of the viewport with `element` scrolled to the middle, as a student sees it."""
+    element.evaluate("e => e.scrollIntoView({block: 'center'})")
+    time.sleep(0.3)
+    page.screenshot(path=str(path))
+
+
+def look_at_page(page, lab, folder, assignment):
+    """Open a notebook, Run All, and measure what is in the page; screenshots of the first error and
+    the first figure on every run."""
+    kind = "student" if folder == "notebooks" else "solution"
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    prefix = assignment if kind == "student" else f"{assignment}-solution"
+    for stale in ("first-error", "first-figure"):
+        (ARTIFACTS / f"{prefix}-{stale}.png").unlink(missing_ok=True)
+    started = time.monotonic()
+    open_notebook(page, lab, f"{folder}/{assignment}/{assignment}.ipynb")
+    run_all(page)
+    settle_figures(page)
+    time.sleep(1.0)   # animations: their player draws the first frame as it loads, if it does
+    seen = SimpleNamespace(
+        page=page, assignment=assignment, kind=kind,
+        notebook=nbformat.read(str(lab.root / folder / assignment / f"{assignment}.ipynb"), as_version=4),
+        seconds=round(time.monotonic() - started, 1), errors=error_outputs(page),
+        first_error=page.evaluate(FIRST_ERROR_JS), figures=page.evaluate(FIGURES_JS),
+        prompts=page.evaluate(PROMPTS_JS), layout=page.evaluate(LAYOUT_JS))
+    if seen.first_error is not None:
+        save_view(page, page.locator(f".jp-OutputArea-output{STDERR}").first, ARTIFACTS / f"{prefix}-first-error.png")
+    figures = page.locator(".jp-OutputArea-output .jupyter-matplotlib-figure, .jp-OutputArea-output "
+                           ".jp-RenderedImage img, .jp-OutputArea-output .animation img")
+    if figures.count():
+        save_view(page, figures.first, ARTIFACTS / f"{prefix}-first-figure.png")
+    record = {k: v for k, v in vars(seen).items() if k not in ("page", "notebook")}
+    (ARTIFACTS / f"{prefix}-page.json" if kind == "solution" else ARTIFACTS / f"{prefix}-student-page.json"
+     ).write_text(json.dumps(record, indent=1, ensure_ascii=False))
+    return seen
+
+
+def cell_name(seen, index):
+    """'cell 10 (demo-plot)': the cell's index in the notebook and its id."""
+    cells = seen.notebook.cells
+    return f"cell {index} ({cells[index].get('id', '?')})" if 0 <= index < len(cells) else f"cell {index}"
+
+
+def wide_figures(seen):
+    return [f"{cell_name(seen, f['cell'])}: a {f['kind']} figure {f['width']}x{f['height']} px in an output "
+            f"area {f['area_width']} px wide ({f['overflow']} px cut at the right)"
+            for f in seen.figures if f["overflow"] > 0]
+
+
+def known(problems, names):
+    """Parameters for `names`, each known content problem an xfail that turns red once it is fixed."""
+    return [pytest.param(name, id=name, marks=pytest.mark.xfail(strict=True, raises=PageProblem,
+                                                                 reason=problems[name]))
+            if name in problems else pytest.param(name, id=name) for name in names]
+
+
+@pytest.fixture(scope="module")
+def student(request, browser, lab):
+    """A student notebook's page after Run All, shared by the tests of that notebook
+    (parametrized indirectly, so pytest runs them together and opens one page per notebook)."""
+    context = browser.new_context(viewport=VIEWPORT)
+    page = context.new_page()
+    page.set_default_timeout(TIMEOUT_MS)
+    try:
+        with screenshot_on_failure(page, f"{request.param}-student"):
+            seen = look_at_page(page, lab, "notebooks", request.param)
+        yield seen
+    finally:
+        context.close()
+
+
+@pytest.fixture(scope="module")
+def solution(request, browser, lab):
+    """A solution notebook's page after Run All, shared by the tests of that notebook."""
+    context = browser.new_context(viewport=VIEWPORT)
+    page = context.new_page()
+    page.set_default_timeout(TIMEOUT_MS)
+    try:
+        with screenshot_on_failure(page, f"{request.param}-solution"):
+            seen = look_at_page(page, lab, "solutions", request.param)
+        yield seen
+    finally:
+        context.close()
+
 
 # -- the tests -----------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("assignment", ASSIGNMENTS)
-def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignment):
+# Known content problems, each an xfail(strict=True) naming the cell: it turns red once fixed.
+WIDE_STUDENT_FIGURES = {   # measured at 1366x768, the file browser open: output areas 934 px wide
+    "01_interaction_control": "cell 10 (demo-plot): ipympl figure 1000 px wide, 70 px cut at the right",
+    "02_jacobian_transpose": "cell 9 (worked-plot): ipympl figure 1000 px wide, 70 px cut at the right",
+    "05_direct_force_control": "cell 13 (example-plot): ipympl figure 1100 px wide, 170 px cut at the right",
+    "07_monopod": "cell 13 (734f7749, the k/thrust sweep): ipympl figure 1100 px wide, 170 px cut at the right",
+}
+WIDE_SOLUTION_FIGURES = {
+    "01_interaction_control": "cell 10 (demo-plot): ipympl figure 1000 px wide, 70 px cut at the right",
+    "02_jacobian_transpose": "cell 9 (worked-plot): ipympl figure 1000 px wide, 70 px cut at the right",
+    "05_direct_force_control": "cell 13 (example-plot): ipympl figure 1100 px wide, 170 px cut at the right",
+    "07_monopod": "cells 13 (hop-sweep), 46 (ex2a-demo), 56 (ex2b-compare): ipympl figures 1000 px wide, "
+                  "70 px cut at the right",
+}
+LONG_FIRST_ERRORS = {}
+BLANK_ANIMATIONS = {}
+PROMPTS = {}
+
+
+@pytest.mark.parametrize("solution", known({}, ASSIGNMENTS), indirect=True)
+def test_solution_runs_in_the_browser_and_its_widget_answers(solution):
+    page, assignment = solution.page, solution.assignment
     with screenshot_on_failure(page, f"{assignment}-solution"):
-        open_notebook(page, lab, f"solutions/{assignment}/{assignment}.ipynb")
-        run_all(page)
-        assert error_outputs(page) == [], "the solution showed an error output in the browser"
+        assert solution.errors == [], "the solution showed an error output in the browser"
         figures = page.locator(".jupyter-matplotlib-figure canvas, .jp-RenderedImage img")
         figures.first.wait_for(state="attached", timeout=60_000)  # widgets render after the run
         assert figures.count() > 0, "no plot appeared"
@@ -231,19 +437,81 @@ def test_solution_runs_in_the_browser_and_its_widget_answers(page, lab, assignme
                 assert drag_changes_figure(page, slider, figure), "dragging the slider did not redraw"
 
 
-@pytest.mark.parametrize("assignment", ASSIGNMENTS)
-def test_student_notebook_fails_only_at_its_stubs(page, lab, assignment):
+@pytest.mark.parametrize("solution", known(WIDE_SOLUTION_FIGURES, ASSIGNMENTS), indirect=True)
+def test_solution_figures_fit_their_cells(solution):
+    """Every figure of the solution within its cell's output area, with the file browser open."""
+    assert solution.layout["file_browser_open"], "JupyterLab should open with its file browser, as for a student"
+    assert solution.figures, "no figure appeared"
+    wide = wide_figures(solution)
+    expect(wide == [], "figures wider than their cells:\n" + "\n".join(wide))
+
+
+@pytest.mark.parametrize("student", known({}, STUDENT_NOTEBOOKS), indirect=True)
+def test_student_notebook_fails_only_at_its_stubs(student):
     """Run All stops at the first unfinished exercise (the full check, every cell, is nbclient's
     in test_nbgrader_pipeline); here: the course's kernel starts and the first failure is a stub."""
-    with screenshot_on_failure(page, f"{assignment}-student"):
-        open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
-        run_all(page)
-        errors = error_outputs(page)
-        first = page.locator(".jp-CodeCell").first.locator(f".jp-OutputArea-output{STDERR}")
-        assert first.count() == 0, "the set-up cell failed: the kernel lacks the course's environment"
-        unexpected = [e for e in errors if "NotImplementedError" not in e]
-        assert unexpected == [], "a cell failed for a reason other than an unfinished exercise"
-        assert page.get_by_text("official Jupyter news").count() == 0, "JupyterLab's news prompt covers the page"
+    page = student.page
+    first = page.locator(".jp-CodeCell").first.locator(f".jp-OutputArea-output{STDERR}")
+    assert first.count() == 0, "the set-up cell failed: the kernel lacks the course's environment"
+    unexpected = [e for e in student.errors if "NotImplementedError" not in e]
+    assert unexpected == [], "a cell failed for a reason other than an unfinished exercise"
+
+
+@pytest.mark.parametrize("student", known(PROMPTS, STUDENT_NOTEBOOKS), indirect=True)
+def test_student_page_has_no_prompt_over_it(student):
+    """No news prompt, notification or dialog over the notebook, once the page has been open
+    for the whole Run All (JupyterLab asks about news shortly after it starts)."""
+    prompts = student.prompts
+    expect(not prompts["news"], "JupyterLab's news prompt covers the page")
+    expect(prompts["toasts"] == [], f"notifications over the page: {prompts['toasts']}")
+    expect(prompts["dialogs"] == [], f"a dialog over the page: {prompts['dialogs']}")
+
+
+@pytest.mark.parametrize("student", known(LONG_FIRST_ERRORS, STUDENT_NOTEBOOKS), indirect=True)
+def test_student_first_error_is_the_course_message(student):
+    """Run All stops at the first stub: what shows there is the course's message, in a few lines
+    that fit the cell, not a traceback (see <assignment>-first-error.png)."""
+    error = student.first_error
+    assert error is not None, "Run All met no error, although the student notebook has stubs"
+    where = cell_name(student, error["cell"])
+    text = error["text"]
+    expect("still raises NotImplementedError" in text and "Hint" in text,
+           f"{where}: the first error is not the course's message:\n{text[:1500]}")
+    expect(error["lines"] <= 6 and error["visual_lines"] <= 6,
+           f"{where}: the first error takes {error['lines']} lines ({error['visual_lines']} on screen):\n{text[:1500]}")
+    expect(error["scroll_width"] <= error["width"] + 1,
+           f"{where}: the first error is cut at the right ({error['scroll_width']} px of text in {error['width']} px)")
+
+
+@pytest.mark.parametrize("student", known(WIDE_STUDENT_FIGURES, STUDENT_NOTEBOOKS), indirect=True)
+def test_student_figures_fit_their_cells(student):
+    """Every figure shown before the first stub within its cell's output area, at 1366x768 with
+    the file browser open (see <assignment>-first-figure.png)."""
+    assert student.layout["file_browser_open"], "JupyterLab should open with its file browser, as for a student"
+    stop = student.first_error["cell"] if student.first_error else len(student.notebook.cells)
+    plotting = [i for i, c in enumerate(student.notebook.cells[:stop])
+                if c.cell_type == "code" and any(k in c.source for k in ("plt.", "plot", "animate(", "_widget(",
+                                                                           "explorer(", "LivePlot(", "sketch"))]
+    if plotting:
+        assert student.figures, f"no figure appeared, although cells {plotting} draw before the first stub"
+    wide = wide_figures(student)
+    expect(wide == [], "figures wider than their cells:\n" + "\n".join(wide))
+
+
+@pytest.mark.parametrize("student", known(BLANK_ANIMATIONS, STUDENT_NOTEBOOKS), indirect=True)
+def test_student_animations_draw_a_frame_before_play(student):
+    """Every animation shown before the first stub has a frame on screen before Play, in the
+    windowing mode the course ships (jupyter/overrides.json)."""
+    stop = student.first_error["cell"] if student.first_error else len(student.notebook.cells)
+    animating = [i for i, c in enumerate(student.notebook.cells[:stop])
+                 if c.cell_type == "code" and "animate(" in c.source]
+    animations = [f for f in student.figures if f["kind"] == "animation"]
+    shown = {f["cell"] for f in animations}
+    missing = [cell_name(student, i) for i in animating if i not in shown]
+    expect(missing == [], f"no animation appeared in {missing}")
+    blank = [f"{cell_name(student, f['cell'])}: {f['width']}x{f['height']} px, natural width {f['natural_width']}"
+             for f in animations if not f["drawn"]]
+    expect(blank == [], "animations with no frame before Play:\n" + "\n".join(blank))
 
 
 def test_a_broken_widget_callback_fails_the_widget_check(page, lab):
@@ -318,9 +586,98 @@ def test_student_validates_exercises_in_the_page(page, lab):
                 fill_cell(page, f"def {grade_id}", source)
         fill_cell(page, "def answer_exercise_3", 'def answer_exercise_3():\n    return "e"\n')
         report = validate(page)
-        assert "check_choice_format(answer_exercise_3" in report, report
+        assert "(answer_exercise_3)" in report, report   # the failing self-check cell is shown
         assert "Expected one of the letters" in report and "got 'e'" in report, report
         assert "classify_tasks" not in report.split("failed", 1)[-1], "the filled exercises should pass"
         fill_cell(page, "def answer_exercise_3", answers["answer_exercise_3"])
         report = validate(page)
         assert "passes all the tests" in report or "Success" in report, report
+
+
+# The Validate dialog's text: every element that would cut a line (its text wider than its box),
+# each line nbgrader shortened to its width with "...", and where the dialog's box ends.
+DIALOG_JS = r"""() => {
+  const dialog = document.querySelector('.jp-Dialog-content');
+  const body = dialog.querySelector('.jp-Dialog-body') || dialog;
+  const cut = [...[body, ...body.querySelectorAll('*')]]
+      .filter(e => e.clientWidth > 0 && e.scrollWidth > e.clientWidth + 1)
+      .map(e => ({element: e.tagName.toLowerCase() + (e.className ? '.' + String(e.className).split(' ')[0] : ''),
+                  scroll_width: e.scrollWidth, client_width: e.clientWidth}));
+  const right = dialog.getBoundingClientRect().right;
+  const outside = [...body.querySelectorAll('*')].filter(e => e.getBoundingClientRect().right > right + 1).length;
+  // nbgrader lists each failed cell as "The following cell failed:", its source, its error
+  const errors = [];
+  for (const failed of [body, ...body.querySelectorAll('*')].filter(e => e.matches('.validation-failed'))) {
+    let texts = 0;
+    for (const child of failed.children) {
+      if (!child.matches('.jp-RenderedText')) { texts = 0; continue; }
+      if (++texts === 2) errors.push(child.innerText);
+    }
+  }
+  return {text: body.innerText, cut, outside, errors, width: Math.round(dialog.getBoundingClientRect().width),
+          body_width: body.clientWidth, body_scroll_width: body.scrollWidth};
+}"""
+
+WRONG_FIRST_ANSWERS = {   # assignment: (the exercise's marker, a wrong answer, the function it defines)
+    "02_jacobian_transpose": ("def tip_jacobian", '''def tip_jacobian(q, l1=0.5, l2=0.5):
+    q1, q2 = q
+    s1, c1 = np.sin(q1), np.cos(q1)
+    s12, c12 = np.sin(q1 + q2), np.cos(q1 + q2)
+    return np.array([[l1 * s1 + l2 * s12, l2 * s12],
+                     [l1 * c1 + l2 * c12, l2 * c12]])
+''', "tip_jacobian"),
+    "07_monopod": ("def hop_phase", '''def hop_phase(in_contact, leg_velocity):
+    if not in_contact:
+        return "flight"
+    if leg_velocity < 0:
+        return "thrust"
+    return "compression"
+''', "hop_phase"),
+}
+WRONG_ANSWER_DIALOGS = {   # known content problems of the dialog: xfail(strict=True)
+    "07_monopod": "test_hop_phase: check_hop_phase fails through course_lib.monopod._complain, a plain "
+                  "AssertionError, not CheckFailed: a traceback first, and its 430-character message line "
+                  "is cut at the dialog's right edge (pre 3370 px of text in 919 px); LegImpedance's two "
+                  "self-checks (test_LegImpedance_*) show a traceback and a 135-character line too",
+}
+TRACEBACK_SIGNS = ("Traceback", 'File "', "---------", "Cell In[", "<ipython-input")
+
+
+@pytest.mark.parametrize("assignment", known(WRONG_ANSWER_DIALOGS, list(WRONG_FIRST_ANSWERS)))
+def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab, assignment):
+    """A wrong answer in the first exercise: Validate's dialog says so with the course's message,
+    first (before any traceback), and no line of it is cut at the dialog's right edge
+    (see <assignment>-validate.png)."""
+    marker, wrong, name = WRONG_FIRST_ANSWERS[assignment]
+    with screenshot_on_failure(page, f"{assignment}-validate-failure"):
+        open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
+        fill_cell(page, marker, wrong)
+        page.keyboard.press("Control+s")
+        page.wait_for_selector(".jp-mod-dirty", state="detached")
+        page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
+        page.locator(".jp-Dialog").wait_for()
+        page.wait_for_function(
+            "() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+        seen = page.evaluate(DIALOG_JS)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / f"{assignment}-validate.png"))
+        text = seen["text"]
+        lines = text.splitlines()
+        seen["lines"], seen["longest_line"] = len(lines), max(map(len, lines), default=0)
+        seen["shortened"] = [line.strip() for line in lines if line.rstrip().endswith("...") and len(line) >= 80]
+        (ARTIFACTS / f"{assignment}-validate.json").write_text(json.dumps(seen, indent=1, ensure_ascii=False))
+        assert seen["errors"], f"Validate did not report the wrong {name}:\n{text[:3000]}"
+        # the wrong exercise's self-check is the first failing cell: its error, message first
+        first = seen["errors"][0]
+        lines = [line.strip() for line in first.splitlines() if line.strip()]
+        head = "\n".join(lines[:6])
+        assert "NotImplementedError" not in head, f"the first failure is a stub, not the wrong {name}:\n{head}"
+        expect(name in lines[0] and not any(sign in lines[0] for sign in TRACEBACK_SIGNS),
+               f"the first error does not start with the course's message about {name}:\n{head}")
+        expect("Hint" in first and not any(sign in first for sign in TRACEBACK_SIGNS),
+               f"the message about {name} comes with a traceback or without a hint:\n{first[:1500]}")
+        expect("\x1b" not in text and "[0;31m" not in text, "terminal colour codes in the dialog")
+        expect(seen["cut"] == [] and seen["outside"] == 0,
+               f"lines cut at the dialog's right edge: {seen['cut']} ({seen['outside']} elements past it)")
+        expect(seen["shortened"] == [], "lines nbgrader cut to its width with '...':\n" + "\n".join(seen["shortened"]))
+        page.locator(".jp-Dialog button").last.click()
