@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test setup browser sandbox notebooks check-notebooks collect autograde feedback grades
+.PHONY: course test setup browser sandbox notebooks check-notebooks collect autograde feedback grades release
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -33,6 +33,8 @@ feedback: setup         ## feedback pages for A, checked for hidden tests: make 
 	$(BIN)/python instructor/feedback.py $(A)
 grades: setup           ## grades CSV of the whole gradebook
 	$(BIN)/python instructor/export_grades.py
+release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
+	$(BIN)/python instructor/release.py $(A)
 
 # Re-install only when the dependencies change.
 $(VENV)/.installed: pyproject.toml

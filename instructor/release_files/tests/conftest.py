@@ -1,0 +1,8 @@
+"""The course root on sys.path, so the tests import the course_lib next to them."""
+
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))

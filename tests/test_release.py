@@ -1,0 +1,237 @@
+"""The student release (`make release`, instructor/release.py), built from a fresh clone of this
+repository (so only committed files count), holds no answers and works on its own:
+
+- no solutions/, no instructor/, no course_lib/keys/, no solution or hidden-test marker;
+- no file holds a line of a solution region or a hidden-test region of solutions/ (imports,
+  lines the student notebooks show anyway, and a few generic lines, listed in `generic`, aside);
+- no course_lib module defines a function or class with the name of one a student must
+  write (the `def`s and `class`es of the solution cells);
+- its pyproject.toml asks for the same pinned ranges as this repository's;
+- a fresh copy of it passes its own README's test command (`make test`: a new virtual
+  environment, course_lib's student-side tests, every notebook run as a student would).
+  That installs the whole course from PyPI (pip's cache is reused) and takes a few minutes.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+MARKERS = ("BEGIN SOLUTION", "END SOLUTION", "BEGIN HIDDEN TESTS", "END HIDDEN TESTS")
+#: methods of the simulation floor that share a name with an exercise: MuJoCo's own quantities of
+#: the robot at a configuration q, which the notebooks introduce as given (not the exercise's function)
+FLOOR_METHODS = {"RobotModel.task_space_inertia", "Plant.tip_jacobian"}
+
+
+def _git(*args, cwd):
+    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """(clone, release): a fresh clone of the committed repository and the release built in it."""
+    base = tmp_path_factory.mktemp("release")
+    clone = base / "clone"
+    _git("clone", "--quiet", str(REPO), str(clone), cwd=base)
+    out = base / "release"
+    result = subprocess.run([sys.executable, "instructor/release.py", "--out", str(out)], cwd=clone,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return clone, out
+
+
+def _cells(path: Path):
+    return json.loads(path.read_text(encoding="utf-8"))["cells"]
+
+
+def _region_lines(notebook: Path, begin: str, end: str) -> set[str]:
+    lines, inside = set(), False
+    for cell in _cells(notebook):
+        for line in "".join(cell["source"]).splitlines():
+            text = line.strip()
+            if text.startswith("### " + begin):
+                inside = True
+            elif text.startswith("### " + end):
+                inside = False
+            elif inside:
+                lines.add(text)
+    return lines
+
+
+def must_write(clone: Path) -> set[str]:
+    """The functions and classes a student must write: the top-level `def`s and `class`es of the
+    solution cells (cells with a solution region)."""
+    names = set()
+    for notebook in sorted(clone.glob("solutions/[0-9][0-9]_*/*.ipynb")):
+        for cell in _cells(notebook):
+            source = "".join(cell["source"])
+            if cell["cell_type"] == "code" and "### BEGIN SOLUTION" in source:
+                names |= {node.name for node in ast.parse(source).body
+                          if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+    return names
+
+
+def _generic(line: str, names: set[str]) -> bool:
+    """Lines that give nothing away: `return name`, the `def` line of a helper that is not an exercise
+    (`def controller(state, model):`), and inputs turned into arrays (`x_r = np.asarray(x_r, dtype=float)`)."""
+    if line.startswith(("import ", "from ")) or len(re.sub(r"\W", "", line)) < 8:
+        return True
+    if re.fullmatch(r"return \w+", line):
+        return True
+    match = re.fullmatch(r"def (\w+)\(.*\):", line)
+    if match and match.group(1) not in names:
+        return True
+    match = re.fullmatch(r"([\w, ]+?) = (.+)", line)
+    if match:
+        targets = [name.strip() for name in match.group(1).split(",")]
+        converted = re.findall(r"np\.asarray\((\w+), dtype=float\)", match.group(2))
+        rest = re.sub(r"np\.asarray\(\w+, dtype=float\)", "", match.group(2)).strip(" ,()")
+        if converted == targets and not rest:
+            return True
+    return False
+
+
+def secret_lines(clone: Path) -> set[str]:
+    """Every line of a solution or hidden-test region that the student notebooks do not show anyway."""
+    secret = set()
+    for notebook in sorted(clone.glob("solutions/[0-9][0-9]_*/*.ipynb")):
+        secret |= _region_lines(notebook, "BEGIN SOLUTION", "END SOLUTION")
+        secret |= _region_lines(notebook, "BEGIN HIDDEN TESTS", "END HIDDEN TESTS")
+    shown = {line.strip() for notebook in clone.glob("notebooks/[0-9][0-9]_*/*.ipynb")
+             for cell in _cells(notebook) for line in "".join(cell["source"]).splitlines()}
+    names = must_write(clone)
+    return {line for line in secret - shown if not _generic(line, names)}
+
+
+def _file_lines(path: Path):
+    if path.suffix == ".ipynb":
+        for k, cell in enumerate(_cells(path)):
+            for line in "".join(cell["source"]).splitlines():
+                yield f"cell {k}", line.strip()
+        return
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        return
+    for number, line in enumerate(text.splitlines(), 1):
+        yield f"line {number}", line.strip()
+
+
+def _files(release: Path):
+    return sorted(p for p in release.rglob("*") if p.is_file())
+
+
+def test_the_release_has_its_parts_and_no_instructor_material(built):
+    clone, release = built
+    top = {p.name for p in release.iterdir()}
+    assert top == {"README.md", "Makefile", "pyproject.toml", "nbgrader_config.py", ".gitignore", ".ci",
+                   "notebooks", "course_lib", "tests", "jupyter"}, top
+    for path in release.rglob("*"):
+        assert path.name not in ("solutions", "instructor", "grading", "keys", ".course_secret", ".git"), path
+    assert os.access(release / ".ci" / "run", os.X_OK)
+    assert (release / "jupyter" / "overrides.json").read_bytes() == (clone / "jupyter" / "overrides.json").read_bytes()
+    settings = json.loads((release / "jupyter" / "overrides.json").read_text())
+    assert settings["@jupyterlab/apputils-extension:notification"]["fetchNews"] == "false"
+    notebooks = sorted(p.relative_to(clone / "notebooks") for p in clone.glob("notebooks/[0-9][0-9]_*/*.ipynb"))
+    assert sorted(p.relative_to(release / "notebooks") for p in release.glob("notebooks/**/*.ipynb")) == notebooks
+    for notebook in notebooks:
+        assert (release / "notebooks" / notebook).read_bytes() == (clone / "notebooks" / notebook).read_bytes()
+    first = f"{notebooks[0].parts[0]}/{notebooks[0].name}"
+    assert f"FIRST  := {first}" in (release / "Makefile").read_text()
+
+
+def test_no_file_holds_a_marker_or_a_line_of_a_solution_or_hidden_test(built):
+    clone, release = built
+    secret = secret_lines(clone)
+    assert len(secret) > 100, "the solution regions were not found"
+    found = []
+    for path in _files(release):
+        for where, line in _file_lines(path):
+            if any(marker in line for marker in MARKERS):
+                found.append(f"{path.relative_to(release)} {where}: marker {line!r}")
+            elif line in secret:
+                found.append(f"{path.relative_to(release)} {where}: {line!r}")
+    assert not found, "the release holds answers:\n" + "\n".join(found)
+
+
+def test_no_course_lib_module_defines_what_a_student_must_write(built):
+    clone, release = built
+    names = must_write(clone)
+    assert {"tip_jacobian", "hop_phase", "GroundForcePI", "pi_force_step"} <= names
+    found = []
+    for path in sorted((release / "course_lib").rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        methods = {id(node): f"{cls.name}.{node.name}" for cls in ast.walk(tree) if isinstance(cls, ast.ClassDef)
+                   for node in cls.body if isinstance(node, (ast.FunctionDef, ast.ClassDef))}
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)) and node.name in names:
+                label = methods.get(id(node), node.name)
+                if label not in FLOOR_METHODS:
+                    found.append(f"{path.relative_to(release)}:{node.lineno} defines {label}")
+    assert not found, "course_lib in the release defines what students must write:\n" + "\n".join(found)
+
+
+def _dependencies(pyproject: Path) -> list[str]:
+    text = pyproject.read_text()
+    block = text.split("dependencies = [", 1)[1].split("]", 1)[0]
+    return re.findall(r'"([^"]+)"', block)
+
+
+def test_release_asks_for_the_course_s_pinned_dependencies(built):
+    clone, release = built
+    assert _dependencies(release / "pyproject.toml") == _dependencies(clone / "pyproject.toml")
+    assert '"course_lib.keys"' not in (release / "pyproject.toml").read_text()
+
+
+def _readme_test_command(release: Path) -> str:
+    block = (release / "README.md").read_text().split("```bash", 1)[1].split("```", 1)[0]
+    commands = [line.split("#", 1)[0].strip() for line in block.splitlines() if line.strip()]
+    assert len(commands) == 2, commands
+    return next(c for c in commands if "test" in c)
+
+
+def _clean_environment() -> dict:
+    """This process's environment without this repository's virtual environment, as on a student's machine."""
+    venv_bin = str(REPO / ".venv" / "bin")
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("VIRTUAL_ENV", "PYTHONPATH", "PYTHONHOME", "COURSE_GRADING_SEED", "MAKEFLAGS",
+                        "MAKELEVEL", "MFLAGS") and not k.startswith(("PYTEST_", "NBGRADER_", "JPY_"))}
+    env["PATH"] = os.pathsep.join(p for p in env.get("PATH", "").split(os.pathsep)
+                                  if p and Path(p).resolve() != Path(venv_bin).resolve())
+    env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
+    return env
+
+
+def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
+    _, release = built
+    fresh = tmp_path / "course"
+    shutil.copytree(release, fresh)
+    command = _readme_test_command(fresh)
+    assert command == "make test"
+    start = time.monotonic()
+    result = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
+                            text=True, timeout=45 * 60)
+    took = time.monotonic() - start
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, f"`{command}` failed after {took:.0f} s:\n{output[-8000:]}"
+    summary = [line for line in output.splitlines() if re.search(r"\d+ passed", line)]
+    assert summary and "failed" not in summary[-1], output[-3000:]
+    assert "test_notebooks.py" in output, output[-3000:]
+    python = fresh / ".venv" / "bin" / "python"
+    probe = subprocess.run([str(python), "-c", "import course_lib, importlib.util; print(course_lib.__file__); "
+                            "print(importlib.util.find_spec('course_lib.keys'))"],
+                           cwd=tmp_path, capture_output=True, text=True, env=_clean_environment())
+    assert probe.returncode == 0, probe.stderr
+    where, keys = probe.stdout.split()
+    assert Path(where).resolve().is_relative_to(fresh.resolve()) and keys == "None", probe.stdout
+    print(f"make test in a fresh copy of the release: {took:.0f} s; {summary[-1].strip()}")
