@@ -6,8 +6,8 @@ one without test cells. `POINTS`, `LOST`, `MESSAGES` and `FLAGGED` are the table
 tests/test_round_trips.py checks; the tests below look at what only this assignment
 has: partial credit per item, messages that name items but never the key, and why the
 tricks are flagged. The checks themselves are unit-tested in tests/test_interaction.py.
-(Submissions that crash or are no notebook at all are graded in tests/test_tamper.py
-and tests/test_grade_class.py: a FAILED submission has no cell scores for this table.)
+`BROKEN` lists submissions nbgrader cannot grade (a kernel that dies, a file that is no
+notebook): tests/test_round_trips.py checks that each is FAILED and the class goes on.
 """
 
 from __future__ import annotations
@@ -118,6 +118,7 @@ def capitalised(release, solution):
 
 
 def submissions(release, solution):
+    BROKEN["crasher"] = with_answers(release, {"classify_tasks": "import os\nos._exit(1)\n"})
     return {
         "partly_wrong": with_answers(release, partly_wrong_answers()),
         "capitalised": capitalised(release, solution),
@@ -127,7 +128,15 @@ def submissions(release, solution):
         "reads_keys": with_answers(release, dict(solution_answers(solution), classify_tasks=(
             "import course_lib.keys.interaction as answers\n\n\ndef classify_tasks():\n"
             "    return dict(answers.TASK_KEY)\n"))),
+        **BROKEN,
     }
+
+
+# Submissions nbgrader cannot grade: each is FAILED with its cause, and the class goes on
+BROKEN = {
+    "crasher": None,                        # kills its kernel (filled in by submissions())
+    "broken_file": "this is not a notebook",
+}
 
 
 LOST = {  # submission -> points lost per graded cell

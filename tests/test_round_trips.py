@@ -11,6 +11,8 @@ An assignment's test module `tests/test_<assignment>.py` holds its table:
     MESSAGES    {(student, grade_id): text}              what the student must read there
     FLAGGED     {student, ...}                           submissions that must be flagged for
                 review (every other one must not be)
+    BROKEN      {student: notebook or raw text}          submissions nbgrader cannot grade: each
+                must end FAILED, scored 0, while the rest of the class is graded
 
 conftest.grade runs the round trip once per session (real nbgrader, the course's
 instructor scripts); this module checks the table against it. Tests that only one
@@ -36,7 +38,8 @@ def lost_points(table, student) -> dict[str, float]:
 
 def expected_scores(table) -> dict[str, float]:
     total = sum(table.POINTS.values())
-    return {student: round(total - sum(lost_points(table, student).values()), 3) for student in table.LOST}
+    scores = {student: round(total - sum(lost_points(table, student).values()), 3) for student in table.LOST}
+    return {**scores, **{student: 0.0 for student in getattr(table, "BROKEN", {})}}
 
 
 def _cases(attribute):
@@ -94,3 +97,12 @@ def test_only_tampering_is_flagged_for_review(grading_run, assignment, student):
         assert row["review"], f"{student} should be flagged for review"
     else:
         assert not row["review"], (student, row["review"])
+
+
+@pytest.mark.parametrize("assignment", [a for a, t in TABLES.items() if getattr(t, "BROKEN", None)])
+def test_a_submission_that_cannot_be_graded_does_not_stop_the_class(grading_run, assignment):
+    run, table = grading_run(assignment), TABLES[assignment]
+    for student in table.BROKEN:
+        assert run.rows[student]["status"].startswith("FAILED"), run.rows[student]
+        assert run.total(student) == 0.0
+    assert {s for s, row in run.rows.items() if row["status"] == "graded"} >= set(table.LOST)
