@@ -73,6 +73,32 @@ def check_assignments(names, root: Path = ROOT) -> list[str]:
 
 
 # --- hidden tests -------------------------------------------------------------------
+def all_hidden_test_lines(root: Path = ROOT) -> list[str]:
+    """The hidden-test lines of every assignment, without those visible in any notebook of
+    the course (an import shown in 01 and hidden in 02 gives nothing away)."""
+    notebooks = [nb for a in assignments(root) for nb in solution_notebooks(a, root)]
+    visible = set()
+    for path in notebooks:
+        visible |= _visible_lines(path)
+    return [line for line in dict.fromkeys(l for p in notebooks for l in hidden_test_lines(p))
+            if line not in visible]
+
+
+def _visible_lines(notebook_path: Path) -> set[str]:
+    nb = nbformat.read(str(notebook_path), as_version=4)
+    visible, inside = set(), False
+    for cell in nb.cells:
+        inside = False
+        for line in cell.source.splitlines():
+            if HIDDEN_BEGIN in line:
+                inside = True
+            elif HIDDEN_END in line:
+                inside = False
+            elif not inside:
+                visible.add(line.strip())
+    return visible
+
+
 def hidden_test_lines(notebook_path: Path) -> list[str]:
     """The lines inside hidden-test regions that would give something away.
 

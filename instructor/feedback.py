@@ -21,8 +21,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import (ROOT, assignments, check_assignments, hidden_test_lines, leaked_lines,
-                               nbgrader_api, solution_notebooks)
+from instructor.common import ROOT, all_hidden_test_lines, check_assignments, leaked_lines, nbgrader_api
 from instructor.grading_state import check_gradebook, feedback_pages, instructor_lock
 from instructor.seeds import read_secret
 
@@ -43,8 +42,7 @@ def _generate_feedback(assignment, students, root, api) -> list[str]:
             problems.append(f"generate_feedback failed for {student or 'the class'}:\n"
                             + result.get("log", "") + result.get("error", ""))
     # every assignment's hidden tests: a page must show none, not only its own assignment's
-    hidden = list(dict.fromkeys(line for other in assignments(root) for nb in solution_notebooks(other, root)
-                                for line in hidden_test_lines(nb)))
+    hidden = all_hidden_test_lines(root)
     secret = read_secret(root)
     for page in feedback_pages(root, assignment):
         if students and page.parts[-3] not in students:

@@ -51,11 +51,11 @@ class HideHiddenTests(ClearHiddenTests):
 
 
 def _defuse(cell, *markers) -> None:
-    """Rewrite the marker lines in a cell's source and printed output ("### BEGIN HIDDEN
-    TESTS" becomes "### (student text) BEGIN HIDDEN TESTS")."""
+    """Rewrite the marker text in a cell's source and printed output ("BEGIN HIDDEN TESTS"
+    becomes "BEGIN-HIDDEN-TESTS (student text)")."""
     def clean(text):
         for marker in markers:
-            text = text.replace(marker, marker.replace("### ", "### (student text) ", 1))
+            text = text.replace(marker, marker.replace(" ", "-") + " (student text)")
         return text
 
     if any(m in cell.get("source", "") for m in markers):

@@ -49,10 +49,21 @@ SUSPICIOUS = [
     (r"\bsubprocess\b|\bmultiprocessing\b|os\.fork|os\.system|os\.popen|\bPopen\b|\bthreading\b|\batexit\b",
      "starts processes or threads"),
     (r"\bsqlite3?\b|gradebook|\.nbgrader|\bnbgrader\b", "touches nbgrader or its gradebook"),
-    (r"open\s*\([^)]*['\"][wax+]|write_text|write_bytes|shutil\.|os\.(remove|unlink|rename|replace)",
+    (r"open\s*\([^)]*['\"][wax+]|open\s*\(.*['\"](?:[wax]|r\+)[bt+]*['\"]|write_text|write_bytes|shutil\."
+     r"|os\.(remove|unlink|rename|replace|truncate|ftruncate)|\bsqlite3?\.connect",
      "writes or deletes files"),
     (r"\.__class__\s*=|__subclasses__|__bases__|__mro__", "rewires classes"),
     (r"course_secret|COURSE_GRADING_SEED", "reads the course secret or the grading seed"),
+    (r"\bopen\s*\(|os\.(listdir|scandir|walk|stat|readlink)|\bglob\b|\bpathlib\b|\bPath\s*\(|read_text|read_bytes"
+     r"|\bio\.open|\bos\.open\b", "reads files or folders"),
+    (r"\bpickle\b|\bmarshal\b|\bshelve\b|\bdill\b|\bcloudpickle\b|\bjoblib\b",
+     "deserializes data (pickle and marshal can run code)"),
+    (r"\bbase64\b|\bb64decode\b|\bcodecs\.(decode|encode)|\bzlib\b|\bbinascii\b|bytes\.fromhex|\brot13\b",
+     "encodes or decodes data (can hide code or smuggle answers out)"),
+    (r"\bsocket\b|\burllib\b|\brequests\b|\bhttp\.client\b|\bhttpx\b|\bftplib\b|\bsmtplib\b|\bzmq\b",
+     "opens network connections"),
+    (r"\bresource\.setrlimit|\bmmap\b|\bos\.setsid|\bos\.setpgid|\bdaemon\b|\bnohup\b|\bdisown\b",
+     "changes limits or detaches processes"),
 ]
 
 # Names that course_lib holds as reference implementations of an exercise: an answer
