@@ -192,7 +192,8 @@ def first_live_plot(page):
 
 
 def drag_changes_figure(page, slider, figure, distance=120):
-    """Drag a slider as a person would; True if the figure's pixels changed."""
+    """Drag a slider as a person would; True if the figure's pixels changed and the widget
+    shows no error (LivePlot blanks its curves and marks the failure when compute raises)."""
     slider.scroll_into_view_if_needed()
     figure.wait_for()
     time.sleep(0.5)  # let the first draw land
@@ -204,10 +205,13 @@ def drag_changes_figure(page, slider, figure, distance=120):
     page.mouse.move(x - distance if x > 400 else x + distance, y, steps=8)
     page.mouse.up()
     deadline = time.monotonic() + 10
+    # the LivePlot around the slider: a redraw that only shows "could not be simulated" is no answer
+    widget = slider.locator("xpath=ancestor::div[contains(@class, 'widget-vbox')][last()]")
     while time.monotonic() < deadline:
         time.sleep(0.3)
         if figure.screenshot() != before:
-            return True
+            time.sleep(0.3)
+            return "could not be simulated" not in widget.inner_text()
     return False
 
 
