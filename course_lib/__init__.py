@@ -12,7 +12,7 @@ lesson's control laws, one function per equation), `plotting`, `animation`,
 `force_feedback`, `impedance`, `admittance`, `direct_force`, `hybrid`, `monopod`).
 """
 
-from .arm import ArmParameters, planar_arm, planar_jacobian, planar_mass_matrix, planar_gravity_torques
+from .arm import ArmParameters, planar_arm, planar_mass_matrix, planar_gravity_torques
 from .arm import forward_kinematics, inverse_kinematics
 from .leg import LegParameters, boom_leg
 from .robot import ParameterError, ParameterTypeError, Plant, RobotModel
@@ -21,7 +21,7 @@ from .sim import ControllerError, SimulationError, Trajectory, UnstableSimulatio
 __all__ = [
     "ArmParameters", "LegParameters", "Plant", "RobotModel", "Trajectory",
     "planar_arm", "boom_leg", "simulate",
-    "planar_jacobian", "planar_mass_matrix", "planar_gravity_torques",
+    "planar_mass_matrix", "planar_gravity_torques",
     "forward_kinematics", "inverse_kinematics",
     "SimulationError", "ControllerError", "UnstableSimulationError", "ParameterError", "ParameterTypeError",
 ]
@@ -31,3 +31,12 @@ from .animation import animate, render  # noqa: E402
 from .widgets import LivePlot  # noqa: E402
 
 __all__ += ["plot_contact_force", "plot_hopping", "plot_trajectory", "animate", "render", "LivePlot"]
+
+
+def __getattr__(name):
+    """`cl.planar_jacobian` where course_lib.keys exists (the instructor's machine; the checks refuse it by
+    identity); the student build has none."""
+    if name == "planar_jacobian":
+        from . import arm
+        return arm.planar_jacobian
+    raise AttributeError(f"module 'course_lib' has no attribute {name!r}")

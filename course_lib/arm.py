@@ -5,9 +5,11 @@ The arm moves in the vertical x-z plane under gravity. Task space is `[x, z]`;
 turning it towards +z. Each link is a uniform rod: centre of mass at half its
 length, inertia `m l² / 12` about it. The MJCF file is `models/planar_arm.xml`.
 
-The analytic functions below (`planar_jacobian`, `planar_mass_matrix`,
-`planar_gravity_torques`) are the formulas of the lesson; the tests check them
-against MuJoCo, which computes the same quantities from the model.
+The analytic functions below (`planar_mass_matrix`, `planar_gravity_torques`) are the
+formulas of the lesson; the tests check them against MuJoCo, which computes the same
+quantities from the model. The controllers use MuJoCo's Jacobian (`RobotModel.jacobian`);
+the analytic one is assignment 02's exercise, so it lives with the answer keys
+(`course_lib.keys.laws.planar_jacobian`, instructor only).
 """
 
 from __future__ import annotations
@@ -269,15 +271,6 @@ def forward_kinematics(q, l1=0.5, l2=0.5):
                      l1 * math.sin(q1) + l2 * math.sin(q1 + q2)])
 
 
-def planar_jacobian(q, l1=0.5, l2=0.5):
-    """`J(q)` of the tip `[x, z]`: rows x and z, columns q1 and q2."""
-    q1, q2 = as_vector("q", q, 2)
-    s1, c1 = math.sin(q1), math.cos(q1)
-    s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
-    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12],
-                     [l1 * c1 + l2 * c12, l2 * c12]])
-
-
 def planar_mass_matrix(q, p: ArmParameters = ArmParameters()):
     """`M(q)` of two uniform rods (centre of mass at l/2, inertia m l²/12)."""
     _, q2 = as_vector("q", q, 2)
@@ -312,3 +305,16 @@ def inverse_kinematics(x, l1=0.5, l2=0.5, elbow="up"):
     q2 = math.acos(c2) * (-1.0 if elbow == "up" else 1.0)
     q1 = math.atan2(pz, px) - math.atan2(l2 * math.sin(q2), l1 + l2 * math.cos(q2))
     return np.array([q1, q2])
+
+
+def __getattr__(name):
+    """`arm.planar_jacobian` on the instructor's machine (from course_lib.keys.laws); the student
+    build has none: it is assignment 02's exercise."""
+    if name == "planar_jacobian":
+        try:
+            from .keys.laws import planar_jacobian
+        except ImportError:
+            raise AttributeError("course_lib has no planar_jacobian: the arm's Jacobian is an exercise of the "
+                                 "course (02), yours to write; controllers use model.jacobian(q).") from None
+        return planar_jacobian
+    raise AttributeError(f"module 'course_lib.arm' has no attribute {name!r}")

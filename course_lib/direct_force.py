@@ -59,6 +59,7 @@ import numpy as np
 
 from . import checks as _checks
 from . import laws as _laws
+from . import recorded as _recorded
 from .leg import boom_leg
 from .sim import SimulationError, simulate
 from .widgets import LivePlot
@@ -359,7 +360,7 @@ def check_force_to_position(force_to_position, rng=None, cases=8):
     nearly cancel, so a missing or wrong-signed derivative, or a hard-coded period, fails every draw.
     """
     _checks._finish()
-    if _reaches(force_to_position, (_laws.direct_force_offset,)):
+    if _reaches(force_to_position, tuple(getattr(_laws, name) for name in ("direct_force_offset",) if hasattr(_laws, name))):
         raise AssertionError("force_to_position is (or calls) the course's own course_lib.laws.direct_force_offset, "
                              "not yours: write the law yourself, from f_e = f_d - f and its backward difference.")
     if rng is None:
@@ -371,7 +372,7 @@ def check_force_to_position(force_to_position, rng=None, cases=8):
         where = (f"force_to_position(f_d={f_d!r}, f={f!r}, f_previous={f_previous!r}, K_p={K_p!r}, "
                  f"K_v={K_v!r}, dt={dt!r})")
         got = _checks.call(force_to_position, f_d, f, f_previous, K_p, K_v, dt, name="force_to_position")
-        expected = _laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
+        expected = _recorded.law("direct_force_offset", rng)(f_d, f, f_previous, K_p, K_v, dt)
         if not _same(got, expected):
             e, e_previous = f_d - f, f_d - f_previous
             proportional, derivative = K_p * e, K_v * (e - e_previous) / dt
@@ -449,6 +450,7 @@ def _check_calls(law_class, rng, offset):
     between, and compare every command with x_com_previous + laws.direct_force_offset (or with x_com_previous + the
     student's own `offset`, their force_to_position)."""
     plans = _call_sequences(rng)
+    offset_law = _recorded.law("direct_force_offset", rng)
     laws_, names = [], []
     for (f_d, K_p, K_v, dt), _, _ in plans:
         name = f"DirectForceLaw(f_d={f_d!r}, K_p={K_p!r}, K_v={K_v!r}, dt={dt!r})"
@@ -483,7 +485,7 @@ def _check_calls(law_class, rng, offset):
         got = _one_number(_checks.call(law, x[which], f, name=f"{name}(x_com_previous, f)"), f"{name}(x_com_previous, f)")
 
         def command(f_previous=f_previous, K_p=K_p, K_v=K_v, dt=dt, at=x[which]):
-            return at + _laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
+            return at + offset_law(f_d, f, f_previous, K_p, K_v, dt)
         expected = command()
         accepted = [expected]
         if offset is not None:

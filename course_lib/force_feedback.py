@@ -30,7 +30,8 @@ import numpy as np
 
 from . import checks as _checks
 from . import laws as _laws
-from .arm import planar_arm, planar_jacobian
+from . import recorded as _recorded
+from .arm import planar_arm
 from .robot import Plant, RobotModel
 from .sim import SimulationError, simulate
 from .widgets import LivePlot
@@ -114,7 +115,12 @@ _MUJOCO_JACOBIANS = ("mj_jac", "mj_jacSite", "mj_jacBody", "mj_jacBodyCom", "mj_
 
 def _library_jacobians():
     """{label: object} of every Jacobian course_lib and MuJoCo compute."""
-    found = {"course_lib.planar_jacobian": planar_jacobian, "course_lib's RobotModel.jacobian": RobotModel.jacobian}
+    found = {"course_lib's RobotModel.jacobian": RobotModel.jacobian}
+    try:  # the analytic Jacobian is the exercise: only the instructor's course_lib (keys) has it
+        from .keys.laws import planar_jacobian
+        found["course_lib.planar_jacobian"] = planar_jacobian
+    except ImportError:
+        pass
     if callable(getattr(Plant, "tip_jacobian", None)):
         found["course_lib's Plant.tip_jacobian"] = Plant.tip_jacobian
     found.update({f"mujoco.{name}": getattr(mujoco, name) for name in _MUJOCO_JACOBIANS if hasattr(mujoco, name)})
@@ -122,7 +128,12 @@ def _library_jacobians():
 
 
 def _law_functions(*names):
-    return {f"course_lib.laws.{name}": getattr(_laws, name) for name in names}
+    """The course's own laws of these names where they exist (the instructor's course_lib), and the
+    checks' references of the controller (run by an answer, they are refused too)."""
+    found = {f"course_lib.laws.{name}": getattr(_laws, name) for name in names if hasattr(_laws, name)}
+    found.update({"course_lib.force_feedback's reference law": _reference_torques,
+                  "course_lib.force_feedback's reference of a shared integral": _shared_torques})
+    return found
 
 
 @contextlib.contextmanager
@@ -202,9 +213,10 @@ def check_joint_torques(joint_torques, rng=None):
         for n, m, with_g in ((2, 2, False), (3, 2, True), (2, 4, False), (6, 3, True)):
             cases.append((rng.normal(size=(n, m)), rng.normal(size=n) * 10, rng.normal(size=m) if with_g else None))
     forbidden = _law_functions("jacobian_transpose_torques")
+    law = _recorded.law("jacobian_transpose_torques", rng)
     for J, F, g in cases:
         n, m = J.shape
-        expected = _laws.jacobian_transpose_torques(J, F, g)
+        expected = law(J, F, g)
         args = (J.copy(), F.copy()) if g is None else (J.copy(), F.copy(), g.copy())
         where = f"joint_torques(J={np.round(J, 4).tolist()}, F={np.round(F, 4).tolist()}" + \
                 ("" if g is None else f", g={np.round(g, 4).tolist()}") + ")"
@@ -257,9 +269,10 @@ def check_pi_step(pi_force_step, rng=None):
             cases.append((rng.normal(size=n) * 10, rng.normal(size=n) * 10, rng.normal(size=n),
                           float(rng.uniform(1e-4, 1e-2)), *gains))
     forbidden = _law_functions("pi_force_step")
+    law = _recorded.law("pi_force_step", rng)
     for F_d, F_tip, integral, dt, K_p, K_i in cases:
-        command, new = _laws.pi_force_step(F_d, F_tip, integral, dt, K_p, K_i)
-        command_before = _laws.pi_force_step(F_d, F_tip, integral, 0.0, K_p, K_i)[0]
+        command, new = law(F_d, F_tip, integral, dt, K_p, K_i)
+        command_before = law(F_d, F_tip, integral, 0.0, K_p, K_i)[0]
         where = (f"pi_force_step(F_d={np.round(F_d, 4).tolist()}, F_tip={np.round(F_tip, 4).tolist()}, "
                  f"integral={np.round(integral, 4).tolist()}, dt={dt:.6g}, K_p={_numbers(K_p)}, K_i={_numbers(K_i)})")
         given = [K if isinstance(K, float) else np.array(K) for K in (K_p, K_i)]  # fresh copies, same form
@@ -272,7 +285,7 @@ def check_pi_step(pi_force_step, rng=None):
             raise AssertionError(f"{where} should return two arrays, (F_command, new_integral); got "
                                  f"{type(out).__name__}. Hint: end with `return F_command, integral`.")
         got_command, got_new = out
-        flipped, flipped_new = _laws.pi_force_step(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
+        flipped, flipped_new = law(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
         if _same(got_command, flipped) or (_same(got_new, flipped_new) and not _same(got_new, new)):
             raise AssertionError(f"{where}: the force error has the wrong sign. It is F_e = F_d - F_tip, "
                                  f"positive when the tip presses less than desired, so the command grows.")
@@ -297,25 +310,18 @@ class _Model:
 
 def _reference_torques(states, model, F_d, K_p, K_i, dt, before=False, sign=1.0, gravity=True, feedforward=True,
                        transpose=True):
-    """The lesson's law over a recorded sequence of states, from a zero integral:
-    laws.pi_force_step, then laws.jacobian_transpose_torques with J and g~ of `model`
-    (`before`: the integral used before this step's update; the other switches make the
-    typical wrong laws, to name them)."""
+    """The lesson's law over a recorded sequence of states, from a zero integral, with J and g~
+    of `model` (`before`: the integral used before this step's update; the other switches make
+    the typical wrong laws, to name them). The checks' reference: an answer that runs it is refused."""
     integral, out = np.zeros(len(F_d)), []
     for state in states:
-        if sign == 1.0 and feedforward:
-            command, updated = _laws.pi_force_step(F_d, state.F, integral, dt, K_p, K_i)
-            if before:
-                command = _laws.pi_force_step(F_d, state.F, integral, 0.0, K_p, K_i)[0]
-        else:
-            F_e = sign * _laws.force_error(F_d, state.F)
-            updated = integral + F_e * dt
-            command = ((F_d if feedforward else 0.0) + _laws.gain(K_p, len(F_d)) @ F_e
-                       + _laws.gain(K_i, len(F_d)) @ (integral if before else updated))
+        F_e = sign * _laws.force_error(F_d, state.F)
+        updated = integral + F_e * dt
+        command = ((F_d if feedforward else 0.0) + _laws.gain(K_p, len(F_d)) @ F_e
+                   + _laws.gain(K_i, len(F_d)) @ (integral if before else updated))
         integral = updated
         J = model.jacobian(state.q)
-        out.append(_laws.jacobian_transpose_torques(J if transpose else J.T, command,
-                                                    model.gravity_torques(state.q) if gravity else None))
+        out.append((J if transpose else J.T).T @ command + (model.gravity_torques(state.q) if gravity else 0.0))
     return np.array(out)
 
 
@@ -499,7 +505,7 @@ def _shared_torques(states_a, states_b, model, F_d_a, F_d_b, K_p, K_i, dt, befor
         integral = integral + F_e * dt
         command = F_d_a + _laws.gain(K_p, 2) @ F_e + _laws.gain(K_i, 2) @ used
         J = model.jacobian(state_a.q)
-        out.append(_laws.jacobian_transpose_torques(J if transpose else J.T, command, model.gravity_torques(state_a.q)))
+        out.append((J if transpose else J.T).T @ command + model.gravity_torques(state_a.q))
         integral = integral + sign * _laws.force_error(F_d_b, state_b.F) * dt
     return np.array(out)
 

@@ -40,6 +40,7 @@ import numpy as np
 
 from . import checks as _checks
 from . import laws as _laws
+from . import recorded as _recorded
 from .arm import planar_arm
 from .robot import ParameterError, as_number, as_vector
 from .sim import SimulationError, simulate
@@ -215,13 +216,12 @@ class HybridController:
         if dynamics is None:
             dynamics = self._dynamics[id(model)] = _Dynamics(model)
         g, J = dynamics(state.q)
-        x_d, dx_d = self.reference(state.t)
-        s = self.s
-        F_motion = self.K_p * (x_d - state.x) + self.K_v * (dx_d - state.dx)
-        F_e = self.F_d - state.F
-        self.integral = self.integral + s * F_e * self.dt
-        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral
-        return g + J.T @ ((1.0 - s) * F_motion + s * F_force)
+        x_d, dx_d = self.reference(float(state.t))
+        error = _laws.force_error(self.F_d, state.F)
+        self.integral = self.integral + self.s * error * self.dt
+        along_motion = _laws.position_loop_force(x_d, state.x, state.dx, self.K_p, self.K_v, dx_d)
+        along_force = self.F_d + self.K_f * error + self.K_i * self.integral
+        return g + J.T @ (self.s * along_force + (1.0 - self.s) * along_motion)
 
 
 def reference_torques(state, model, reference, F_d, s, K_p, K_v, K_f, K_i, dt, integral):
@@ -229,12 +229,13 @@ def reference_torques(state, model, reference, F_d, s, K_p, K_v, K_f, K_i, dt, i
 
     The grading's reference: the student's controller is compared with this, call by call."""
     x_d, dx_d = reference(state.t)
-    s = np.asarray(s, dtype=float)
-    F_motion = _laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
-    F_force, integral = _laws.pi_force_step(F_d, state.F, integral, dt, K_f, K_i)
-    integral = s * integral          # kept for the force-controlled axes only (the others are not used)
-    F_command = (1.0 - s) * F_motion + s * F_force
-    return _laws.jacobian_transpose_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q)), integral
+    selected = np.array(s, dtype=float)
+    along_motion = _laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
+    error = _laws.force_error(F_d, state.F)
+    integral = selected * (np.asarray(integral, dtype=float) + error * dt)   # the force-controlled axes only
+    along_force = np.asarray(F_d, dtype=float) + _laws.gain(K_f, 2) @ error + _laws.gain(K_i, 2) @ integral
+    command = selected * along_force + (1.0 - selected) * along_motion
+    return model.gravity_torques(state.q) + model.jacobian(state.q).T @ command, integral
 
 
 def series_stiffness(K_p=K_P, stiffness=TABLE_STIFFNESS):
@@ -681,7 +682,7 @@ def check_hybrid_errors(selection_vector, hybrid_errors, rng=None):
     without `rng` the lesson's drawing exercise and one planar case, with `rng` random sizes 2-6,
     plain-float lists and arrays, s as ints, an int array or a float array."""
     _checks._finish()
-    if _reaches(hybrid_errors, (_laws.hybrid_errors,)):
+    if _reaches(hybrid_errors, tuple(getattr(_laws, name) for name in ("hybrid_errors",) if hasattr(_laws, name))):
         _fail("hybrid_errors is (or calls) the course's own course_lib.laws.hybrid_errors, not yours: write the "
               "per-axis errors yourself, from s, x - x_d and f - f_d.")
     for force_axes, axes, expected in _selection_cases(rng):
@@ -695,7 +696,7 @@ def check_hybrid_errors(selection_vector, hybrid_errors, rng=None):
     for x, x_d, f, f_d, s in _errors_cases(rng):
         where = f"hybrid_errors(x={_shown(x)}, x_d={_shown(x_d)}, f={_shown(f)}, f_d={_shown(f_d)}, s={_shown(s)})"
         got = _checks.call(hybrid_errors, x, x_d, f, f_d, s, name="hybrid_errors")
-        expected = _laws.hybrid_errors(x, x_d, f, f_d, s)
+        expected = _recorded.law("hybrid_errors", rng)(x, x_d, f, f_d, s)
         if not _same(got, expected):
             S = np.asarray(s, dtype=float)
             X, XD, FF, FD = (np.asarray(v, dtype=float) for v in (x, x_d, f, f_d))
@@ -716,7 +717,7 @@ def check_hybrid_errors(selection_vector, hybrid_errors, rng=None):
                                                        "one number per axis.")
     if rng is None:
         print("Self-check passed: the lesson's drawing exercise gives "
-              f"{np.round(_laws.hybrid_errors(*_errors_cases(None)[0]), 4).tolist()} (m, m, N).")
+              f"{np.round(_recorded.law('hybrid_errors')(*_errors_cases(None)[0]), 4).tolist()} (m, m, N).")
 
 
 def _shown(value):
@@ -781,8 +782,7 @@ def _variants(state, model, plan, integrals, s=np.array([0.0, 1.0])):
         F_e = force_sign * (F_d - state.F)
         I = (integrals["right"] if integral is None else integral) + s * F_e * dt
         F_force = feedforward * F_d + K_f * F_e + K_i * I
-        F_command = (1 - s) * F_motion + s * F_force
-        return (g if gravity else 0.0) + (J.T if transpose else J) @ F_command
+        return (g if gravity else 0.0) + (J.T if transpose else J) @ ((1 - s) * F_motion + s * F_force)
 
     return [
         (torques(s=1 - s, integral=integrals["swapped"]),

@@ -19,18 +19,18 @@ Symbols, one meaning each (as in every notebook):
 
 Gains and target parameters may be plain numbers (the same on every axis) or matrices.
 
-    jacobian_transpose_torques(J, F, g=None)             tau = g + J^T F
     force_error(F_d, F)                                  F_e = F_d - F
-    pi_force_step(F_d, F, integral, dt, K_p, K_i)        one step of the PI force law
-    task_space_inertia(J, M)                             Lambda = (J M^-1 J^T)^-1
     target_force(x, dx, ddx, x_r, M_d, B_d, K_d)         M_d ddx + B_d dx + K_d (x - x_r)
     impedance_torques(J, Lambda, eta, x, dx, ddx, x_r, M_d, B_d, K_d)   the lesson's full law
-    impedance_force(x, dx, x_r, B_d, K_d)                form 1: -B_d dx - K_d (x - x_r)
     force_feedback_impedance_force(F, Lambda, x, dx, x_r, M_d, B_d, K_d)  form 2, with a sensor
-    admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt)   one step of the outer loop
     position_loop_force(x_c, x, dx, K_p, K_v, dx_c=0)    the inner position loop
-    direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)     x_e of direct force control
-    hybrid_errors(x, x_d, F, F_d, s)                     s (F - F_d) + (1 - s) (x - x_d), per axis
+
+The laws that are the answer to a graded exercise (tau = g + J^T F, the PI force step, the
+task-space inertia, the impedance force of form 1, the admittance step, the direct force
+offset, the hybrid errors, and the arm's analytic Jacobian) are the students' to write: they
+live in `course_lib.keys.laws`, which the student release of the course leaves out. On the
+instructor's machine `laws.<name>` still finds them there (for the checks' hidden tests and
+their refusals by identity); in the student build the name is not there.
 """
 
 from __future__ import annotations
@@ -38,10 +38,12 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "gain", "jacobian_transpose_torques", "force_error", "pi_force_step", "task_space_inertia",
-    "target_force", "impedance_torques", "impedance_force", "force_feedback_impedance_force",
-    "admittance_step", "position_loop_force", "direct_force_offset", "hybrid_errors",
+    "gain", "force_error", "target_force", "impedance_torques", "force_feedback_impedance_force",
+    "position_loop_force",
 ]
+#: the laws students write, in course_lib.keys.laws (instructor only)
+EXERCISES = ("jacobian_transpose_torques", "pi_force_step", "task_space_inertia", "impedance_force",
+             "admittance_step", "direct_force_offset", "hybrid_errors")
 
 
 def _vector(name, value):
@@ -88,19 +90,6 @@ def _solve(A, b, name):
 
 
 # --- 02: Jacobian-transpose torques and PI force feedback ---------------------------------------
-def jacobian_transpose_torques(J, F, g=None):
-    """Joint torques that make the tip apply the force F: tau = g + J^T F (N·m).
-
-    J is n x m (n task directions, m joints), F has n entries (N), g has m (N·m) or is None.
-    The lesson's Exercise 2, J = [[1, 2], [0, 1]]:
-
-    >>> jacobian_transpose_torques([[1, 2], [0, 1]], [3, 1])
-    array([3., 7.])
-    >>> jacobian_transpose_torques([[1, 2], [0, 1]], [2, 0.5])
-    array([2. , 4.5])
-    """
-    tau = np.asarray(J, dtype=float).T @ np.asarray(F, dtype=float)
-    return tau if g is None else tau + np.asarray(g, dtype=float)
 
 
 def force_error(F_d, F):
@@ -112,32 +101,9 @@ def force_error(F_d, F):
     return np.asarray(F_d, dtype=float) - np.asarray(F, dtype=float)
 
 
-def pi_force_step(F_d, F, integral, dt, K_p, K_i):
-    """One control period of the PI force law; returns (F_command, new integral).
-
-        F_e = F_d - F,   integral <- integral + F_e dt,   F_command = F_d + K_p F_e + K_i integral
-
-    (N, N·s). The torques are then tau = g + J^T F_command. Updating the integral after
-    using it is the same law one period later; the checks accept both orders.
-
-    >>> F_command, integral = pi_force_step([10.0, 0.0], [9.0, 0.5], [0.1, -0.2], 0.001, 0.5, 20.0)
-    >>> F_command, integral
-    (array([12.52, -4.26]), array([ 0.101 , -0.2005]))
-    """
-    F_e = force_error(F_d, F)
-    integral = np.asarray(integral, dtype=float) + F_e * dt
-    return np.asarray(F_d, dtype=float) + _apply(K_p, F_e, "K_p") + _apply(K_i, integral, "K_i"), integral
 
 
 # --- 03: impedance -------------------------------------------------------------------------------
-def task_space_inertia(J, M):
-    """The task-space inertia Lambda = (J M^-1 J^T)^-1 (kg), for any n x m J with n <= m.
-
-    >>> task_space_inertia([[1.0, 0.0]], [[2.0, 0.0], [0.0, 1.0]])
-    array([[2.]])
-    """
-    J, M = np.asarray(J, dtype=float), np.asarray(M, dtype=float)
-    return np.linalg.inv(J @ np.linalg.solve(M, J.T))
 
 
 def target_force(x, dx, ddx, x_r, M_d, B_d, K_d):
@@ -167,15 +133,6 @@ def impedance_torques(J, Lambda, eta, x, dx, ddx, x_r, M_d, B_d, K_d):
                                            + np.asarray(eta, float) - virtual)
 
 
-def impedance_force(x, dx, x_r, B_d, K_d):
-    """Form 1 (M_d = the robot's own inertia, no force sensor): the force to command,
-    F = -B_d dx - K_d (x - x_r) (N); the torques are tau = g + J^T F.
-
-    >>> impedance_force([0.61, 0.1], [0.0, 0.0], [0.6, 0.1], 30.0, 500.0)
-    array([-5., -0.])
-    """
-    x, dx = np.asarray(x, dtype=float), np.asarray(dx, dtype=float)
-    return -_apply(B_d, dx, "B_d") - _apply(K_d, x - np.asarray(x_r, dtype=float), "K_d")
 
 
 def force_feedback_impedance_force(F, Lambda, x, dx, x_r, M_d, B_d, K_d):
@@ -189,31 +146,13 @@ def force_feedback_impedance_force(F, Lambda, x, dx, x_r, M_d, B_d, K_d):
     >>> force_feedback_impedance_force([5.0, 0.0], 2 * np.eye(2), [0.6, 0.0], [0.0, 0.0], [0.6, 0.0], 1.0, 10.0, 100.0)
     array([-5.,  0.])
     """
-    F = np.asarray(F, dtype=float)
-    ddx_d = _solve(M_d, -F + impedance_force(x, dx, x_r, B_d, K_d), "M_d")
+    F, x, dx = (np.asarray(v, dtype=float) for v in (F, x, dx))
+    spring_damper = _apply(B_d, dx, "B_d") + _apply(K_d, x - np.asarray(x_r, dtype=float), "K_d")
+    ddx_d = _solve(M_d, -F - spring_damper, "M_d")
     return np.asarray(Lambda, dtype=float) @ ddx_d + F
 
 
 # --- 04: admittance --------------------------------------------------------------------------------
-def admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
-    """One control period of the admittance outer loop; returns the new (x_c, dx_c).
-
-    The target M_d ddx_c + B_d dx_c + K_d (x_c - x_r) = f_e, integrated over dt by the
-    semi-implicit Euler step (velocity first, then position with the new velocity):
-
-        ddx_c = M_d^-1 (f_e - B_d dx_c - K_d (x_c - x_r)),  dx_c += ddx_c dt,  x_c += dx_c dt
-
-    A 10 N push on a 1 kg, 20 N·s/m, 100 N/m target at rest, 1 ms:
-
-    >>> x_c, dx_c = admittance_step(0.0, 0.0, 10.0, 0.0, 1.0, 20.0, 100.0, 0.001)
-    >>> float(x_c), float(dx_c)
-    (1e-05, 0.01)
-    """
-    x_c, dx_c = np.asarray(x_c, dtype=float), np.asarray(dx_c, dtype=float)
-    ddx_c = _solve(M_d, np.asarray(f_e, dtype=float) - _apply(B_d, dx_c, "B_d")
-                   - _apply(K_d, x_c - np.asarray(x_r, dtype=float), "K_d"), "M_d").reshape(x_c.shape)
-    dx_c = dx_c + ddx_c * dt
-    return x_c + dx_c * dt, dx_c
 
 
 def position_loop_force(x_c, x, dx, K_p, K_v, dx_c=0.0):
@@ -230,30 +169,19 @@ def position_loop_force(x_c, x, dx, K_p, K_v, dx_c=0.0):
             + _apply(K_v, np.asarray(dx_c, dtype=float) - dx, "K_v"))
 
 
-# --- 05: direct force control ---------------------------------------------------------------------
-def direct_force_offset(f_d, f, f_previous, K_p, K_v, dt):
-    """The PD law from force error to position offset: x_e = K_p e + K_v (e - e_previous) / dt (m).
-
-    e = f_d - f now, e_previous = f_d - f_previous one control period dt earlier; K_p in m/N,
-    K_v in m·s/N. The command is then x_com[n] = x_com[n-1] + x_e[n].
-
-    >>> round(direct_force_offset(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001), 9)
-    -6e-05
-    """
-    e, e_previous = f_d - f, f_d - f_previous
-    return K_p * e + K_v * (e - e_previous) / dt
 
 
 # --- 06: hybrid force/motion control ------------------------------------------------------------------
-def hybrid_errors(x, x_d, F, F_d, s):
-    """The per-axis errors of the hybrid objective, s (F - F_d) + (1 - s) (x - x_d) (N or m by axis).
 
-    s_j = 1 makes axis j force-controlled, s_j = 0 motion-controlled. The lesson's drawing
-    exercise:
 
-    >>> hybrid_errors([0.3, 0.5, 0.1], [0.35, 0.55, 0.0], [0.0, 1.0, 8.0], [0.0, 0.0, 10.0], [0, 0, 1])
-    array([-0.05, -0.05, -2.  ])
-    """
-    s = np.asarray(s, dtype=float)
-    x, x_d, F, F_d = (np.asarray(v, dtype=float) for v in (x, x_d, F, F_d))
-    return s * (F - F_d) + (1.0 - s) * (x - x_d)
+def __getattr__(name):
+    """`laws.pi_force_step` and the other exercises' laws: from course_lib.keys.laws where it exists
+    (the instructor's machine), never in the student build."""
+    if name in EXERCISES:
+        try:
+            from .keys import laws as _keys_laws
+        except ImportError:
+            raise AttributeError(f"course_lib.laws has no {name}: it is an exercise of the course, yours to "
+                                 f"write.") from None
+        return getattr(_keys_laws, name)
+    raise AttributeError(f"module 'course_lib.laws' has no attribute {name!r}")

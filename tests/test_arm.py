@@ -14,13 +14,20 @@ def random_arm():
                 m1=rng.uniform(0.3, 3.0), m2=rng.uniform(0.3, 3.0))
 
 
+def numeric_jacobian(q, l1=0.5, l2=0.5, h=1e-6):
+    """dx/dq of the forward kinematics by central differences (the analytic J is exercise 02)."""
+    q = np.asarray(q, dtype=float)
+    return np.column_stack([(cl.forward_kinematics(q + h * e, l1, l2) - cl.forward_kinematics(q - h * e, l1, l2))
+                            / (2 * h) for e in np.eye(2)])
+
+
 def test_jacobian_matches_mujoco_at_random_configurations():
     for _ in range(25):
         params = random_arm()
         model = cl.planar_arm(**params).true_model
         q = rng.uniform(-np.pi, np.pi, 2)
-        np.testing.assert_allclose(model.jacobian(q), cl.planar_jacobian(q, params["l1"], params["l2"]),
-                                   atol=1e-12)
+        np.testing.assert_allclose(model.jacobian(q), numeric_jacobian(q, params["l1"], params["l2"]),
+                                   atol=1e-7)
         np.testing.assert_allclose(model.tip_position(q), cl.forward_kinematics(q, params["l1"], params["l2"]),
                                    atol=1e-12)
 
@@ -46,7 +53,7 @@ def test_bias_torques_hold_coriolis_terms():
 def test_task_space_inertia_and_tip_velocity():
     model = cl.planar_arm().true_model
     q, dq = np.array([0.4, -1.1]), np.array([0.3, -0.2])
-    J, M = cl.planar_jacobian(q), cl.planar_mass_matrix(q)
+    J, M = model.jacobian(q), cl.planar_mass_matrix(q)
     np.testing.assert_allclose(model.task_space_inertia(q), np.linalg.inv(J @ np.linalg.inv(M) @ J.T), rtol=1e-6)
     np.testing.assert_allclose(model.tip_velocity(q, dq), J @ dq, atol=1e-12)
 

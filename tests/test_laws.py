@@ -1,4 +1,5 @@
-"""course_lib/laws.py: every docstring example runs, and each law agrees with the physics it promises."""
+"""The lesson's laws, course_lib/laws.py, and the exercises' laws, course_lib/keys/laws.py (instructor
+only): every docstring example runs, and each law agrees with the physics it promises."""
 
 from __future__ import annotations
 
@@ -7,12 +8,31 @@ import doctest
 import numpy as np
 import pytest
 
+import course_lib as cl
 from course_lib import laws
+from course_lib.keys import laws as keys_laws
 
 
 def test_docstring_examples():
-    result = doctest.testmod(laws, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.attempted >= len(laws.__all__) and result.failed == 0
+    for module in (laws, keys_laws):
+        result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
+        assert result.attempted >= len(module.__all__) and result.failed == 0, module.__name__
+
+
+def test_the_exercises_laws_are_in_the_keys_only():
+    for name in laws.EXERCISES:
+        assert name not in vars(laws) and name in keys_laws.__all__
+        assert getattr(laws, name) is getattr(keys_laws, name)     # on the instructor's machine
+    assert "planar_jacobian" not in vars(cl.arm) and cl.planar_jacobian is keys_laws.planar_jacobian
+
+
+def test_analytic_jacobian_matches_mujoco_at_random_configurations():
+    rng = np.random.default_rng(20261216)
+    for _ in range(25):
+        l1, l2 = rng.uniform(0.2, 1.0, 2)
+        q = rng.uniform(-np.pi, np.pi, 2)
+        np.testing.assert_allclose(cl.planar_arm(l1=l1, l2=l2).true_model.jacobian(q),
+                                   keys_laws.planar_jacobian(q, l1, l2), atol=1e-12)
 
 
 @pytest.mark.parametrize("K", [2.0, np.float32(2.0), np.array(2.0), [2.0, 2.0], np.diag([2.0, 2.0])])

@@ -45,8 +45,15 @@ def test_interactive_only_in_a_jupyter_session(monkeypatch):
 
 
 def test_interactive_figures_have_no_numbered_title_bar():
-    from ipympl.backend_nbagg import Canvas
-    from matplotlib.figure import Figure
+    import matplotlib
+    import matplotlib.pyplot as plt
 
-    notebook.hide_figure_headers()
-    assert Canvas(Figure()).header_visible is False
+    backend = matplotlib.get_backend()      # importing ipympl's back end switches to it: put it back after
+    try:
+        from ipympl.backend_nbagg import Canvas
+        from matplotlib.figure import Figure
+
+        notebook.hide_figure_headers()
+        assert Canvas(Figure()).header_visible is False
+    finally:
+        plt.switch_backend(backend)

@@ -223,7 +223,8 @@ def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
                             text=True, timeout=45 * 60)
     took = time.monotonic() - start
     output = result.stdout + result.stderr
-    assert result.returncode == 0, f"`{command}` failed after {took:.0f} s:\n{output[-8000:]}"
+    assert result.returncode == 0, (f"`{command}` failed after {took:.0f} s:\n{result.stdout[-8000:]}\n"
+                                    f"--- stderr:\n{result.stderr[-2000:]}")
     summary = [line for line in output.splitlines() if re.search(r"\d+ passed", line)]
     assert summary and "failed" not in summary[-1], output[-3000:]
     assert "test_notebooks.py" in output, output[-3000:]
