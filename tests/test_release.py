@@ -1,7 +1,8 @@
 """The student release (`make release`, instructor/release.py), built from a fresh clone of this
 repository (so only committed files count), holds no answers and works on its own:
 
-- no solutions/, no instructor/, no course_lib/keys/, no solution or hidden-test marker;
+- no solutions/, no instructor/, no course_lib/keys/, no solution or hidden-test marker in a notebook
+  (course_lib.checks names the hidden-test marker: its guard looks for it);
 - no file holds a line of a solution region or a hidden-test region of solutions/ (imports,
   lines the student notebooks show anyway, and a few generic lines, listed in `generic`, aside);
 - no course_lib module defines a function or class with the name of one a student must
@@ -157,7 +158,7 @@ def test_no_file_holds_a_marker_or_a_line_of_a_solution_or_hidden_test(built):
     found = []
     for path in _files(release):
         for where, line in _file_lines(path):
-            if any(marker in line for marker in MARKERS):
+            if path.suffix == ".ipynb" and any(marker in line for marker in MARKERS):
                 found.append(f"{path.relative_to(release)} {where}: marker {line!r}")
             elif line in secret:
                 found.append(f"{path.relative_to(release)} {where}: {line!r}")
