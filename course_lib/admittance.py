@@ -34,11 +34,12 @@ import warnings
 from types import FunctionType, MethodType, ModuleType, SimpleNamespace
 
 import control
+import mujoco
 import numpy as np
 
 from . import checks as _checks
 from . import laws as _laws
-from .arm import planar_arm, planar_gravity_torques, planar_jacobian
+from .arm import planar_arm, planar_gravity_torques
 from .robot import ParameterError, ParameterTypeError, as_number, as_vector
 from .sim import SimulationError, Trajectory, simulate
 
@@ -134,18 +135,39 @@ def inner_velocity_gain(K_p, damping_ratio=INNER_DAMPING_RATIO, tip_mass=0.8):
     return 2.0 * damping_ratio * math.sqrt(tip_mass * K_p)
 
 
+_DATA = {}
+
+
+def _fast_model(model, q):
+    """(g(q), J(q)) of the controller's model, quickly: the arm's gravity formula with the model's own
+    parameters, and MuJoCo's Jacobian of the tip from the kinematics alone (the widget re-simulates on
+    every drag; `RobotModel.jacobian` and `gravity_torques` give the same numbers)."""
+    m = model.mj_model
+    entry = _DATA.get(id(m))
+    if entry is None or entry[0] is not m:
+        entry = _DATA[id(m)] = (m, mujoco.MjData(m), np.zeros((3, m.nv)))
+    _, d, jac = entry
+    d.qpos[:] = q
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)          # the Jacobian needs the joint axes in the com frame (cdof)
+    mujoco.mj_jacSite(m, d, jac, None, model._site)
+    return planar_gravity_torques(q, model.params), jac[model.task_axes]
+
+
 class AdmittanceArm:
     """The course's admittance controller of the arm (`laws.admittance_step` around
     `laws.position_loop_force`), logging `x_c`. Gains are numbers (each axis alike) or 2x2 matrices.
 
-    Gravity and the Jacobian come from the arm's formulas with the internal model's
-    parameters (the same numbers MuJoCo gives, faster: the widget re-simulates on every drag)."""
+    The outer loop is the semi-implicit Euler step written as one linear map of the state
+    (`semi_implicit_map`); gravity and the Jacobian come from the controller's model."""
 
     def __init__(self, x_r=X_R, M_d=M_D, B_d=B_D, K_d=K_D, K_p=INNER_K_P, K_v=INNER_K_V, dt=DT):
         self.x_r = as_vector("x_r", x_r, 2)
         self.M_d, self.B_d, self.K_d = (_laws.gain(v, 2, name) for v, name in ((M_d, "M_d"), (B_d, "B_d"),
                                                                               (K_d, "K_d")))
         self.K_p, self.K_v, self.dt = _laws.gain(K_p, 2, "K_p"), _laws.gain(K_v, 2, "K_v"), float(dt)
+
+        self._map = semi_implicit_map(self.M_d, self.B_d, self.K_d, self.dt)
         self.reset()
 
     def reset(self):
@@ -153,12 +175,12 @@ class AdmittanceArm:
 
     def __call__(self, state, model):
         f_e = -np.asarray(state.F, dtype=float)
-        self.x_c, self.dx_c = _laws.admittance_step(self.x_c, self.dx_c, f_e, self.x_r,
-                                                    self.M_d, self.B_d, self.K_d, self.dt)
+        Phi, Gamma = self._map
+        new = Phi @ np.concatenate([self.x_c - self.x_r, self.dx_c]) + Gamma @ f_e
+        self.x_c, self.dx_c = self.x_r + new[:2], new[2:]
         F = _laws.position_loop_force(self.x_c, state.x, state.dx, self.K_p, self.K_v, self.dx_c)
-        p = model.params
-        tau = planar_gravity_torques(state.q, p) + planar_jacobian(state.q, p.l1, p.l2).T @ F
-        return tau, {"x_c": self.x_c.copy()}
+        g, J = _fast_model(model, state.q)
+        return g + J.T @ F, {"x_c": self.x_c.copy()}
 
 
 class ImpedanceArm:
@@ -170,9 +192,9 @@ class ImpedanceArm:
         self.B_d, self.K_d = _laws.gain(B_d, 2, "B_d"), _laws.gain(K_d, 2, "K_d")
 
     def __call__(self, state, model):
-        F = _laws.impedance_force(state.x, state.dx, self.x_r, self.B_d, self.K_d)
-        p = model.params
-        return planar_gravity_torques(state.q, p) + planar_jacobian(state.q, p.l1, p.l2).T @ F
+        F = -_laws.target_force(state.x, state.dx, np.zeros(2), self.x_r, 0.0, self.B_d, self.K_d)
+        g, J = _fast_model(model, state.q)
+        return g + J.T @ F
 
 
 # -- runs ----------------------------------------------------------------------------------------------
@@ -256,7 +278,7 @@ def push_summary(traj, window=(0.7, 0.8)):
 
 
 #: The walls and inner gains of the boundary map (N/m); `quick` takes every other one.
-GRID_WALLS = (3000.0, 7000.0, 15000.0, 35000.0, 80000.0, 180000.0)
+GRID_WALLS = (3000.0, 6000.0, 12000.0, 25000.0, 50000.0, 100000.0)
 GRID_GAINS = (5000.0, 10000.0, 20000.0, 50000.0, 100000.0)
 
 
@@ -305,16 +327,31 @@ def integrate(step, M_d, B_d, K_d, x_r, x0, dx0, t, f, name="admittance_step"):
     return np.array(out)
 
 
+def semi_implicit_map(M_d, B_d, K_d, dt):
+    """(Phi, Gamma): one semi-implicit Euler period of the target as a linear map,
+    [x_c - x_r, ẋ_c] <- Phi [x_c - x_r, ẋ_c] + Gamma f_e (1 axis or n×n matrices)."""
+    M_d, B_d, K_d = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (M_d, B_d, K_d))
+    n = M_d.shape[0]
+    a_x, a_v, a_f = -_solve(M_d, K_d), -_solve(M_d, B_d), _inv(M_d)
+    eye = np.eye(n)
+    velocity = np.hstack([a_x * dt, eye + a_v * dt])                   # v' = v + dt (a_x x + a_v v + a_f f)
+    position = np.hstack([eye, np.zeros((n, n))]) + dt * velocity      # x' = x + dt v'
+    Gamma = np.vstack([a_f * dt * dt, a_f * dt])
+    return np.vstack([position, velocity]), Gamma
+
+
+def _own_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    """The semi-implicit step through `semi_implicit_map` (the self-checks' reference, in any build)."""
+    x_c, dx_c, f_e, x_r = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_c, dx_c, f_e, x_r))
+    Phi, Gamma = semi_implicit_map(M_d, B_d, K_d, dt)
+    new = Phi @ np.concatenate([x_c - x_r, dx_c]) + Gamma @ f_e
+    return x_r + new[:x_c.size], new[x_c.size:]
+
+
 def step_growth(M_d, B_d, K_d, dt):
     """Spectral radius of one semi-implicit Euler step of the target (1 axis or matrices): below 1
     the discrete outer loop settles, above 1 it blows up, however the target was meant."""
-    M_d, B_d, K_d = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (M_d, B_d, K_d))
-    n = M_d.shape[0]
-    a_x, a_v = -_solve(M_d, K_d), -_solve(M_d, B_d)
-    eye = np.eye(n)
-    velocity = np.hstack([a_x * dt, eye + a_v * dt])                   # v' = v + dt (a_x x + a_v v)
-    position = np.hstack([eye, np.zeros((n, n))]) + dt * velocity      # x' = x + dt v'
-    return float(np.max(np.abs(_eigvals(np.vstack([position, velocity])))))
+    return float(np.max(np.abs(_eigvals(semi_implicit_map(M_d, B_d, K_d, dt)[0]))))
 
 
 #: The two targets of section 2 of the notebook: (M_d, B_d, K_d), one axis.
@@ -332,7 +369,7 @@ def stable_period(M_d, B_d, K_d, longest=0.5):
 
 
 def discretisation_errors(rates=(1000.0, 100.0), force=5.0, duration=0.6):
-    """The example target under a `force` step from rest, stepped by `laws.admittance_step` at each
+    """The example target under a `force` step from rest, stepped by the semi-implicit step at each
     rate, against the exact solution: {"runs": {rate: (t, x_c)}, "errors": {rate: largest error (m)},
     "exact": (t, x_c), "limits": {target name: stable_period}}."""
     M_d, B_d, K_d = DISCRETE_TARGETS["example: M_d = 1 kg, K_d = 400 N/m"]
@@ -341,8 +378,8 @@ def discretisation_errors(rates=(1000.0, 100.0), force=5.0, duration=0.6):
         t = np.arange(int(round(duration * rate)) + 1) / rate
         x_c, dx_c, out = 0.0, 0.0, [0.0]
         for _ in t[1:]:
-            x_c, dx_c = _laws.admittance_step(x_c, dx_c, force, 0.0, M_d, B_d, K_d, 1.0 / rate)
-            out.append(float(x_c))
+            x_c, dx_c = _own_step(x_c, dx_c, force, 0.0, M_d, B_d, K_d, 1.0 / rate)
+            out.append(float(x_c[0]))
         exact = exact_response(M_d, B_d, K_d, 0.0, 0.0, 0.0, t, np.full((len(t), 1), force))[:, 0]
         runs[rate], errors[rate] = (t, np.array(out)), float(np.max(np.abs(np.array(out) - exact)))
     fine = np.linspace(0.0, duration, 1201)
@@ -564,6 +601,27 @@ def _reaches(answer, targets, depth=4):
     return found(answer, depth)
 
 
+def _course_steps():
+    """The course's own outer steps: its map and step here, and `laws.admittance_step` where the
+    answer keys exist (the instructor's machine; the student build has none)."""
+    try:
+        law = _laws.admittance_step
+    except AttributeError:
+        law = None
+    return (_own_step, semi_implicit_map) + ((law,) if law is not None else ())
+
+
+def _reference_step(rng):
+    """The law a check compares with: the lesson's `laws.admittance_step` in a hidden test, the same
+    step through `semi_implicit_map` in a self-check (which must run without the answer keys)."""
+    if rng is not None:
+        try:
+            return _laws.admittance_step
+        except AttributeError:
+            pass
+    return _own_step
+
+
 def _fail(message):
     _checks._finish()
     raise _checks.CheckFailed(message)
@@ -666,9 +724,9 @@ def _step_case(rng, n, profile, dt):
 
 
 def _fixed_step_case():
-    """The self-check: the laws' example, 1 kg, 20 N·s/m, 100 N/m, a 10 N step from rest at x_r = 0."""
+    """The self-check: a 10 N step on a 2 kg, 20 N·s/m, 100 N/m target from rest at x_r = 0, 1 ms."""
     t = np.arange(601) * DT
-    return dict(M_d=1.0, B_d=20.0, K_d=100.0, x_r=0.0, x0=0.0, dx0=0.0, t=t, f=np.full((len(t), 1), 10.0),
+    return dict(M_d=2.0, B_d=20.0, K_d=100.0, x_r=0.0, x0=0.0, dx0=0.0, t=t, f=np.full((len(t), 1), 10.0),
                 profile="step")
 
 
@@ -709,9 +767,7 @@ def _step_diagnosis(step, case):
         return x_c + dx_c + a, dx_c + a
 
     def fixed_dt(x_c, dx_c, f_e, x_r_, M_d, B_d, K_d, dt_):
-        return _laws.admittance_step(np.atleast_1d(x_c), np.atleast_1d(dx_c), np.atleast_1d(f_e),
-                                     np.atleast_1d(x_r_), np.atleast_2d(M_d), np.atleast_2d(B_d),
-                                     np.atleast_2d(K_d), 0.001)
+        return _own_step(x_c, dx_c, f_e, x_r_, M_d, B_d, K_d, 0.001)
 
     candidates = [
         (wrong(lambda x, v, f, r, M, B, K: f - B @ v - K @ (x - r)),
@@ -753,13 +809,13 @@ def check_admittance_step(step, rng=None, cases=None):
     """`step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt) -> (x_c, dx_c)`: a trajectory built from the
     student's steps against the exact solution of the target.
 
-    Without `rng` the laws' example (1 axis, plain numbers, a 10 N step at 1 ms). With `rng`: one
+    Without `rng` one fixed case (1 axis, plain numbers, a 10 N step on 2 kg at 1 ms). With `rng`: one
     axis with plain floats and 2 and 3 axes with clearly coupled matrices, M_d never near 1 kg,
     step, ramp and sinusoid forces, from a random start, at 0.5, 1 and 2 ms. Accepted: within
     STEP_TOLERANCE of the response's size (scaled with dt): any consistent first-order or better
     integrator; refused: a missing M_d, a sign error, a missing or hard-coded dt."""
     _checks._finish()
-    if _reaches(step, (_laws.admittance_step,)):
+    if _reaches(step, _course_steps()):
         _fail("admittance_step is (or calls) the course's own course_lib.laws.admittance_step, not yours: "
               "write the step yourself, from the target's acceleration.")
     if rng is None:
@@ -818,7 +874,7 @@ class _Reference:
     def __init__(self, x_r, M_d, B_d, K_d, K_p, K_v, dt, step=None, order="new", variant=None):
         self.x_r, self.M_d, self.B_d, self.K_d = x_r, M_d, B_d, K_d
         self.K_p, self.K_v, self.dt, self.order, self.variant = K_p, K_v, dt, order, variant
-        self.step = step or _laws.admittance_step
+        self.step = step or _own_step
         self.x_c, self.dx_c = np.array(x_r, dtype=float), np.zeros(2)
 
     def __call__(self, state, model):
@@ -900,7 +956,7 @@ def _check_law(make, rng, step, own_step_failed=False):
     name = (f"AdmittanceController(x_r={_round(x_r)}, M_d={_round(M_d)}, B_d={_round(B_d, 1)}, "
             f"K_d={_round(K_d, 1)}, K_p={K_p!r}, K_v={K_v!r}, dt={dt!r})")
     controller = _make_controller(make, args, name)
-    steps = [_laws.admittance_step] + ([step] if step is not None else [])
+    steps = [_reference_step(rng)] + ([step] if step is not None else [])
     accepted = [_Reference(*args, step=s, order=o) for s in steps for o in ("new", "old")]
     wrong = {v: _Reference(*args, variant=v) for v in _VARIANTS}
     history = []
@@ -992,7 +1048,7 @@ def check_admittance_controller(make, rng=None, step=None, runs=None):
     within 5 % of K_d⁻¹ f, the return to x_r after the release, and no more oscillation than the
     target model has (SHAPE_TOLERANCE). Gains K_p, K_v are plain floats; M_d, B_d, K_d 2x2 matrices."""
     _checks._finish()
-    if _reaches(make, (_laws.admittance_step, AdmittanceArm)):
+    if _reaches(make, _course_steps() + (AdmittanceArm,)):
         _fail("AdmittanceController uses the course's own outer loop (course_lib.laws.admittance_step or "
               "adm.AdmittanceArm), not yours: step x_c with your admittance_step. (The inner loop "
               "course_lib.laws.position_loop_force is welcome.)")
@@ -1059,7 +1115,7 @@ def _prediction_cases(rng):
         return [(SOFT_WALL, INNER_K_P), (STIFF_WALL, INNER_K_P)]
     cases = []
     traps = [
-        lambda: (K_STAR * rng.uniform(1.7, 6.0), K_STAR * rng.uniform(0.35, 0.55)),   # stiff wall, soft loop
+        lambda: (K_STAR * rng.uniform(1.7, 6.0), K_STAR * rng.uniform(0.35, 0.45)),   # stiff wall, soft loop
         lambda: (K_STAR * rng.uniform(0.35, 0.55), K_STAR * rng.uniform(1.7, 6.0)),   # soft wall, stiff loop
         lambda: (K_STAR * rng.uniform(0.7, 0.9), K_STAR * rng.uniform(0.7, 0.9)),      # each below, their sum above
         lambda: (K_STAR * rng.uniform(2.6, 6.6), K_STAR * rng.uniform(2.6, 6.6)),      # both stiff: rings

@@ -1,0 +1,565 @@
+"""course_lib/admittance.py: the scenes and the course's controllers, every number the notebook states,
+the checks on right and wrong answers (the law judged directly, on every random draw), the widget."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import control
+import matplotlib
+import numpy as np
+import pytest
+
+matplotlib.use("Agg")
+
+import course_lib as cl  # noqa: E402
+from course_lib import admittance as adm  # noqa: E402
+from course_lib import laws  # noqa: E402
+from conftest import read, solution_path  # noqa: E402
+
+ASSIGNMENT = "04_admittance_control"
+
+
+def notebook_text():
+    return "\n".join(c.source for c in read(solution_path(ASSIGNMENT)).cells if c.cell_type == "markdown")
+
+
+# --- every number the notebook states ------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def stated():
+    """The notebook's markdown, to find the numbers it states."""
+    return notebook_text()
+
+
+def test_the_lessons_example_and_the_corners(stated):
+    assert "$K_d = 10\\,\\text{N} / 1\\,\\text{mm} = 10^4$ N/m" in stated and 10.0 / 0.001 == 1e4
+    assert "for the example 10 and 40 rad/s" in stated
+    assert (adm.K_D / adm.B_D, adm.B_D / adm.M_D) == (10.0, 40.0)
+
+
+def test_discretisation_numbers(stated):
+    result = adm.discretisation_errors()
+    e1, e100 = result["errors"][1000.0], result["errors"][100.0]
+    size = 5.0 / adm.K_D
+    assert f"{1000 * e1:.2f}" == "0.08" and f"{100 * e1 / size:.1f}" == "0.6"
+    assert f"{1000 * e100:.2f}" == "0.81" and f"{100 * e100 / size:.1f}" == "6.5"
+    assert "is 0.08 mm (0.6 %); at 100 Hz it is ten times\nlarger, 0.81 mm (6.5 %)" in stated
+    limits = list(result["limits"].values())
+    assert f"{1000 * limits[0]:.0f}" == "41" and f"{1000 * limits[1]:.2f}" == "1.04"
+    assert "up to\n41 ms" in stated and "only up to\n1.04 ms" in stated
+    M, B, K = adm.DISCRETE_TARGETS["stiff: M_d = 0.1 kg, K_d = 1e5 N/m"]
+    assert math.sqrt(K / M) == pytest.approx(1000.0) and B / (2 * math.sqrt(K * M)) == pytest.approx(0.7)
+    assert adm.step_growth(M, B, K, 0.001) < 1 < adm.step_growth(M, B, K, 0.002)      # 1 kHz survives, 500 Hz not
+    zeta, omega = 0.7, 1000.0
+    assert limits[1] == pytest.approx(2 / (omega * (zeta + math.sqrt(1 + zeta ** 2))), rel=1e-6)
+    # B_d = 0: neither growth nor decay while omega_n dt < 2, growth beyond
+    assert adm.step_growth(1.0, 0.0, 400.0, 0.099) == pytest.approx(1.0, abs=1e-9)
+    assert adm.step_growth(1.0, 0.0, 400.0, 0.101) > 1.0
+
+
+def test_the_push_yields_by_F_over_K_d_and_returns(stated):
+    run = adm.push_and_release(adm.AdmittanceArm())
+    summary = adm.push_summary(run)
+    assert f"{1000 * summary['yield']:.1f}" == "12.6"
+    assert summary["yield"] == pytest.approx(5.0 / adm.K_D + 5.0 / adm.INNER_K_P, rel=2e-3)
+    assert f"{1000 * 5.0 / adm.INNER_K_P:.1f}" == "0.1"
+    assert summary["left"] < 1e-5
+    assert "it yields by 12.6 mm\n— the target's $F/K_d = 12.5$ mm plus the stiff inner loop's own $F/K_p = 0.1$ mm" in stated
+    target = adm.exact_response(adm.M_D, adm.B_D, adm.K_D, 0.0, 0.0, 0.0, run.t, run.hand[:, 0])[:, 0]
+    assert np.max(np.abs(run.x[:, 0] - adm.X_R[0] - target)) < 0.02 * 5.0 / adm.K_D     # "the lines overlap"
+    masses = np.linalg.eigvalsh(run.plant.true_model.task_space_inertia(run.plant.inverse_kinematics(adm.X_R)))
+    assert f"{masses[0]:.1f}" == "0.3" and f"{masses[1]:.1f}" == "1.5"
+    assert "between 0.3 and 1.5 kg depending on the direction" in stated
+
+
+def test_friction_makes_impedance_stop_short_but_not_admittance(stated):
+    rough = adm.free_arm(joint_friction=adm.JOINT_FRICTION)
+    assert np.all(rough.mj_model.dof_frictionloss[rough.dof_index] == 0.3)
+    assert np.all(adm.free_arm().mj_model.dof_frictionloss == 0.0)     # the friction-free arm keeps none
+    impedance = adm.settle_after_release(adm.ImpedanceArm(), rough)
+    admittance = adm.settle_after_release(adm.AdmittanceArm(), rough)
+    short = np.linalg.norm(impedance.x[-1] - np.asarray(adm.X_R))
+    assert f"{1000 * short:.2f}" == "0.86" and "still 0.86 mm short of $x_r$" in stated
+    assert np.linalg.norm(admittance.x[-1] - np.asarray(adm.X_R)) < 1e-5    # "within hundredths of a millimetre"
+    assert f"{100 * np.linalg.norm([0.03, 0.02]):.1f}" == "3.6" and "at rest 3.6 cm from $x_r$" in stated
+    assert f"{adm.JOINT_FRICTION / 0.5:.1f}" == "0.6" and "0.5\\,\\text{m} \\approx 0.6$ N" in stated
+    smooth = adm.settle_after_release(adm.ImpedanceArm(), adm.free_arm())
+    assert np.linalg.norm(smooth.x[-1] - np.asarray(adm.X_R)) < 0.1 * short      # it is the friction
+
+
+def _press(controller, stiffness):
+    run = adm.press_wall(controller, adm.wall_arm(stiffness))
+    late = run.F[run.t > 1.0, 0]
+    return float(late.mean()), float(late.max() - late.min())
+
+
+def test_the_stiff_wall_makes_admittance_ring_and_impedance_settles(stated):
+    x_r = adm.X_WALL_REFERENCE
+    soft_adm, soft_imp = _press(adm.AdmittanceArm(x_r=x_r), adm.SOFT_WALL), _press(adm.ImpedanceArm(x_r=x_r), adm.SOFT_WALL)
+    stiff_adm, stiff_imp = (_press(adm.AdmittanceArm(x_r=x_r), adm.STIFF_WALL),
+                            _press(adm.ImpedanceArm(x_r=x_r), adm.STIFF_WALL))
+    assert abs(soft_adm[0] - 9.2) < 0.1 and abs(soft_imp[0] - 9.2) < 0.1 and max(soft_adm[1], soft_imp[1]) < 0.01
+    assert "both settle, on about 9.2 N" in stated
+    assert f"{stiff_imp[0]:.1f}" == "9.9" and stiff_imp[1] < 0.01 and "still\nsettles (9.9 N)" in stated
+    assert f"{stiff_adm[1]:.0f}" == "39" and "swings by about 39 N peak to peak" in stated
+    assert adm.ring_amplitude(adm.press_wall(adm.AdmittanceArm(x_r=x_r), adm.wall_arm(adm.STIFF_WALL), delay=0.0)) < 0.01
+    assert f"{adm.contact_stiffness(adm.STIFF_WALL, adm.INNER_K_P):.0f}" == "25000"
+    assert f"{adm.contact_stiffness(adm.SOFT_WALL, adm.INNER_K_P):.0f}" == "4545"
+    assert "$k_c$ = 25 000 N/m" in stated and "$k_c$ = 4500 N/m" in stated
+
+
+def test_the_ringing_boundary_is_K_STAR_and_the_estimate_is_on_the_safe_side(stated):
+    """On the map's whole grid: below 0.8 k* every press settles, above 1.5 k* every press rings."""
+    grid = adm.ringing_grid()
+    decided = 0
+    for (k_wall, K_p), rang in grid.items():
+        ratio = adm.contact_stiffness(k_wall, K_p) / adm.K_STAR
+        if ratio < 0.8 or ratio > 1.5:
+            assert rang == (ratio > 1), (k_wall, K_p, ratio)
+            decided += 1
+    assert decided >= 20 and any(grid.values()) and not all(grid.values())
+    assert "boundary near $k^* =$ 15 000 N/m" in stated and adm.K_STAR == 15000.0
+    estimate = adm.estimated_k_star()
+    assert f"{round(estimate, -2):.0f}" == "11300" and "that estimate gives 11 300 N/m" in stated
+    assert estimate < adm.K_STAR
+
+
+def test_the_prediction_draws_agree_with_the_simulation():
+    """The hidden test's pairs are decided by the simple rule, and MuJoCo agrees with it on each."""
+    from course_lib.keys import admittance as keys
+    for seed in (0, 1, 2):
+        for k_wall, K_p in adm._prediction_cases(np.random.default_rng(seed)):
+            assert 5000 <= k_wall <= 100000 and 5000 <= K_p <= 100000
+            expected = keys.choose_controller(k_wall, K_p, adm.K_STAR)
+            assert adm.rings(adm.admittance_presses(k_wall, K_p)) == (expected == "impedance"), (k_wall, K_p)
+
+
+def test_impedance_settles_on_every_wall_of_the_map():
+    for k_wall in adm.GRID_WALLS:
+        run = adm.press_wall(adm.ImpedanceArm(x_r=adm.X_WALL_REFERENCE), adm.wall_arm(k_wall))
+        assert not adm.rings(run), k_wall
+
+
+def test_the_wrist_sensor_feels_the_hand_with_the_sign_of_the_course():
+    seen = []
+
+    def spy(state, model):
+        seen.append((state.t, np.array(state.F)))
+        return model.gravity_torques(state.q)
+    hand = adm.Hand((3.0, -1.0), 0.01, 0.02)
+    adm.push_and_release(spy, hand=hand, duration=0.03, delay=0.004)
+    F = {round(t, 4): f for t, f in seen}
+    np.testing.assert_allclose(F[0.015 + 0.004], [-3.0, 1.0])     # the tip pushes back on the hand, 4 ms late
+    np.testing.assert_allclose(F[0.012], [0.0, 0.0])
+
+
+def test_bad_inputs_name_the_parameter():
+    with pytest.raises(cl.robot.ParameterError, match="joint_friction"):
+        adm.free_arm(joint_friction=-1.0)
+    with pytest.raises(cl.robot.ParameterError, match="stiffness"):
+        adm.wall_arm("stiff")
+    with pytest.raises(cl.robot.ParameterError, match="force"):
+        adm.Hand(force=[1.0, 2.0, 3.0])
+    with pytest.raises(cl.robot.ParameterError, match="end"):
+        adm.Hand(start=0.5, end=0.2)
+    with pytest.raises(cl.robot.ParameterError, match="x_r"):
+        adm.AdmittanceArm(x_r=[0.5])
+    with pytest.raises(ValueError, match="K_d"):
+        adm.AdmittanceArm(K_d=np.eye(3))
+
+
+def test_target_model_and_exact_response():
+    model = adm.target_model(2.0, 10.0, 800.0)
+    assert control.dcgain(model) == pytest.approx(1 / 800.0)
+    t = np.linspace(0, 3, 3001)
+    x = adm.exact_response(2.0, 10.0, 800.0, 0.1, 0.1, 0.0, t, np.full((len(t), 1), 8.0))
+    assert x[-1, 0] == pytest.approx(0.1 + 8.0 / 800.0, rel=1e-4)
+
+
+# --- Exercise 3: the step ---------------------------------------------------------------------------------
+def _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d):
+    return ([np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_c, dx_c, f_e, x_r)]
+            + [np.atleast_2d(np.asarray(v, dtype=float)) for v in (M_d, B_d, K_d)])
+
+
+def semi_implicit(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+    v = v + np.linalg.solve(M, f - B @ v - K @ (x - r)) * dt
+    return x + v * dt, v
+
+
+def explicit(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+    return x + v * dt, v + np.linalg.inv(M) @ (f - B @ v - K @ (x - r)) * dt
+
+
+def implicit(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+    v = np.linalg.solve(M + B * dt + K * dt * dt, M @ v + dt * (f - K @ (x - r)))
+    return x + v * dt, v
+
+
+def runge_kutta(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+
+    def d(x, v):
+        return v, np.linalg.solve(M, f - B @ v - K @ (x - r))
+    k1 = d(x, v)
+    k2 = d(x + dt / 2 * k1[0], v + dt / 2 * k1[1])
+    k3 = d(x + dt / 2 * k2[0], v + dt / 2 * k2[1])
+    k4 = d(x + dt * k3[0], v + dt * k3[1])
+    return (x + dt / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            v + dt / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]))
+
+
+def scalar_only_when_scalar(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):   # returns floats for one axis
+    x, v = semi_implicit(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt)
+    return (float(x[0]), float(v[0])) if np.ndim(x_c) == 0 else (list(x), list(v))
+
+
+RIGHT_STEPS = [semi_implicit, explicit, implicit, runge_kutta, scalar_only_when_scalar]
+
+
+@pytest.mark.parametrize("step", RIGHT_STEPS)
+def test_the_step_check_accepts_every_consistent_integrator(step):
+    adm.check_admittance_step(step)
+    for seed in range(3):
+        adm.check_admittance_step(step, rng=np.random.default_rng(seed))
+
+
+def _wrong(acceleration):
+    def step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+        x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+        v = v + acceleration(x, v, f, r, M, B, K) * dt
+        return x + v * dt, v
+    return step
+
+
+def no_dt(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    x, v, f, r, M, B, K = _arrays(x_c, dx_c, f_e, x_r, M_d, B_d, K_d)
+    v = v + np.linalg.solve(M, f - B @ v - K @ (x - r))
+    return x + v, v
+
+
+def fixed_dt(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+    return semi_implicit(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, 0.001)
+
+
+WRONG_STEPS = [
+    (_wrong(lambda x, v, f, r, M, B, K: f - B @ v - K @ (x - r)), "as if M_d were 1 kg"),
+    (_wrong(lambda x, v, f, r, M, B, K: M @ (f - B @ v - K @ (x - r))), "multiplies by M_d"),
+    (_wrong(lambda x, v, f, r, M, B, K: np.linalg.solve(M, -f - B @ v - K @ (x - r))), "force has the wrong sign"),
+    (_wrong(lambda x, v, f, r, M, B, K: np.linalg.solve(M, f - B @ v + K @ (x - r))), "spring has the wrong sign"),
+    (_wrong(lambda x, v, f, r, M, B, K: np.linalg.solve(M, f + B @ v - K @ (x - r))), "damper has the wrong sign"),
+    (_wrong(lambda x, v, f, r, M, B, K: np.linalg.solve(M, f - K @ (x - r))), "damping term − B_d ẋ_c is missing"),
+    (no_dt, "forgets the period dt"),
+    (fixed_dt, "uses dt = 0.001 s instead"),
+    (_wrong(lambda x, v, f, r, M, B, K: np.linalg.solve(M, f - 0.5 * B @ v - K @ (x - r))), "Hint"),
+]
+
+
+@pytest.mark.parametrize("wrong, message", WRONG_STEPS)
+def test_the_step_check_names_the_mistake_on_every_single_draw(wrong, message):
+    for seed in range(12):                   # each draw alone catches it (a draw at 1 ms skips the fixed dt)
+        rng = np.random.default_rng(seed)
+        with pytest.raises(AssertionError, match=message) as failure:
+            adm.check_admittance_step(wrong, rng=rng)
+        assert "M_d = " in str(failure.value) and "dt = " in str(failure.value)
+    if wrong is not fixed_dt:
+        with pytest.raises(AssertionError, match=message):
+            adm.check_admittance_step(wrong)
+
+
+def test_the_step_check_passes_genuine_floats_for_one_axis_and_matrices_for_more():
+    seen = []
+
+    def spy(*args):
+        seen.append(args)
+        return semi_implicit(*args)
+    adm.check_admittance_step(spy, rng=np.random.default_rng(3))
+    one_axis = [a for a in seen if np.ndim(a[0]) == 0]
+    assert one_axis and all(type(v) is float for a in one_axis for v in a)
+    shapes = {np.shape(a[4]) for a in seen}
+    assert {(), (2, 2), (3, 3)} <= shapes
+    for a in seen:
+        if np.ndim(a[4]) == 2:
+            M = a[4]
+            assert np.abs(M - np.diag(np.diag(M))).max() > 0       # coupled, not diagonal
+    assert {a[7] for a in seen} == {0.0005, 0.001, 0.002}
+
+
+def test_the_step_check_refuses_the_course_law_by_identity():
+    from course_lib.laws import admittance_step as imported
+
+    def through_the_package(*args):
+        return cl.laws.admittance_step(*args)
+
+    def imports_it(*args):
+        from course_lib.laws import admittance_step as law
+        return law(*args)
+
+    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a)):
+        with pytest.raises(AssertionError, match="course's own"):
+            adm.check_admittance_step(refused)
+
+    def admittance_step(*args):          # a student's own function named like the course's: fine
+        return semi_implicit(*args)
+    adm.check_admittance_step(admittance_step)
+
+
+def test_the_step_check_reports_unfinished_and_malformed_answers():
+    def unfinished(*args):
+        raise NotImplementedError()
+    with pytest.raises(AssertionError, match="NotImplementedError"):
+        adm.check_admittance_step(unfinished)
+    with pytest.raises(AssertionError, match="pair"):
+        adm.check_admittance_step(lambda *a: semi_implicit(*a)[0])
+
+
+# --- Exercise 4: the controller ---------------------------------------------------------------------------
+class Own:
+    def __init__(self, x_r, M_d, B_d, K_d, K_p, K_v, dt, step=semi_implicit):
+        self.x_r = np.asarray(x_r, dtype=float)
+        self.M_d, self.B_d, self.K_d, self.K_p, self.K_v, self.dt = M_d, B_d, K_d, K_p, K_v, dt
+        self.step = step
+        self.reset()
+
+    def reset(self):
+        self.x_c, self.dx_c = self.x_r.copy(), np.zeros(2)
+
+    def outer(self, f_e):
+        return self.step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, self.K_d, self.dt)
+
+    def __call__(self, state, model):
+        self.x_c, self.dx_c = self.outer(-state.F)
+        F = self.K_p * (self.x_c - state.x) + self.K_v * (self.dx_c - state.dx)
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F
+
+
+class StepsAfter(Own):   # the inner loop tracks the reference of the last period, then steps: right too
+    def __call__(self, state, model):
+        F = laws.position_loop_force(self.x_c, state.x, state.dx, self.K_p, self.K_v, self.dx_c)
+        self.x_c, self.dx_c = self.outer(-state.F)
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F
+
+
+def closure(x_r, M_d, B_d, K_d, K_p, K_v, dt):
+    memory = [np.array(x_r, dtype=float), np.zeros(2)]
+
+    def controller(state, model):
+        memory[:] = semi_implicit(memory[0], memory[1], -state.F, x_r, M_d, B_d, K_d, dt)
+        F = laws.position_loop_force(memory[0], state.x, state.dx, K_p, K_v, memory[1])
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F, {"x_c": memory[0].copy()}
+    return controller
+
+
+def with_explicit(*args):
+    return Own(*args, step=explicit)
+
+
+@pytest.mark.parametrize("make, step", [(Own, semi_implicit), (StepsAfter, None), (closure, None),
+                                        (with_explicit, explicit)])
+def test_the_controller_check_accepts_right_controllers(make, step):
+    adm.check_admittance_controller(make, step=step)
+    adm.check_admittance_controller(make, rng=np.random.default_rng(5), step=step)
+
+
+def variant(**changes):
+    class Variant(Own):
+        def __call__(self, state, model):
+            f_e = changes.get("sign", -1.0) * np.asarray(state.F)
+            K_outer = self.K_p * np.eye(2) if changes.get("inner_gain") else self.K_d
+            dt = 0.001 if changes.get("fixed_dt") else self.dt
+            if not changes.get("frozen"):
+                self.x_c, self.dx_c = self.step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, K_outer, dt)
+            dx_c = 0.0 if changes.get("no_feed_forward") else self.dx_c
+            F = self.K_p * (self.x_c - state.x) + self.K_v * (dx_c - state.dx)
+            g = 0.0 if changes.get("no_gravity") else (cl.planar_gravity_torques(state.q)
+                                                       if changes.get("true_gravity") else model.gravity_torques(state.q))
+            return g + model.jacobian(state.q).T @ F
+    return Variant
+
+
+WRONG_CONTROLLERS = [
+    (variant(sign=1.0), "the force has the wrong sign"),
+    (variant(inner_gain=True), "the outer loop's stiffness is the inner loop's K_p"),
+    (variant(fixed_dt=True), "dt = 0.001 s instead of the controller's own"),
+    (variant(frozen=True), "never moves"),
+    (variant(no_feed_forward=True), "leaves out ẋ_c"),
+    (variant(no_gravity=True), "gravity torques"),
+    (variant(true_gravity=True), "not from the controller's model"),
+]
+
+
+@pytest.mark.parametrize("wrong, message", WRONG_CONTROLLERS)
+def test_the_controller_check_names_the_mistake_on_every_draw(wrong, message):
+    for rng in [None] + [np.random.default_rng(seed) for seed in range(6)]:
+        with pytest.raises(AssertionError, match=message) as failure:
+            adm.check_admittance_controller(wrong, rng=rng, step=semi_implicit)
+        assert "AdmittanceController(x_r=" in str(failure.value) and "dt=" in str(failure.value)
+
+
+def test_a_wrong_own_step_costs_the_controller_too_and_says_so():
+    missing_M = _wrong(lambda x, v, f, r, M, B, K: f - B @ v - K @ (x - r))
+    with pytest.raises(AssertionError, match="does not pass Exercise 3"):
+        adm.check_admittance_controller(lambda *a: Own(*a, step=missing_M), rng=np.random.default_rng(1),
+                                        step=missing_M)
+
+
+def test_the_simulation_catches_what_calls_alone_cannot():
+    """Consistent with the promised law at the calls' states, wrong in the loop: judged by the push."""
+    class SoftInner(Own):            # the inner loop a hundred times softer: yields the wrong amount
+        def __call__(self, state, model):
+            self.x_c, self.dx_c = self.outer(-state.F)
+            F = 0.01 * self.K_p * (self.x_c - state.x) + 0.1 * self.K_v * (self.dx_c - state.dx)
+            return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F
+    with pytest.raises(AssertionError):
+        adm.check_admittance_controller(SoftInner, rng=np.random.default_rng(2))
+    for seed in range(3):
+        x_r, M_d, B_d, K_d, hand = adm._push_case(np.random.default_rng(seed))
+        assert np.abs(M_d - np.diag(np.diag(M_d))).max() > 0 and np.abs(K_d - np.diag(np.diag(K_d))).max() > 0
+        adm._check_push(Own, np.random.default_rng(seed), 1)
+
+
+def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inner_loop():
+    class UsesLaws(Own):
+        def outer(self, f_e):
+            return laws.admittance_step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, self.K_d, self.dt)
+    for refused in (UsesLaws, adm.AdmittanceArm, lambda *a: adm.AdmittanceArm(*a)):
+        with pytest.raises(AssertionError, match="course's own outer loop"):
+            adm.check_admittance_controller(refused)
+    adm.check_admittance_controller(closure)      # laws.position_loop_force inside: fine
+
+
+def test_the_controller_check_passes_genuine_floats_and_matrices():
+    seen = []
+
+    def spy(*args):
+        seen.append(args)
+        return Own(*args)
+    adm.check_admittance_controller(spy, rng=np.random.default_rng(8))
+    for x_r, M_d, B_d, K_d, K_p, K_v, dt in seen:
+        assert type(K_p) is float and type(K_v) is float and type(dt) is float
+        assert all(np.shape(m) == (2, 2) for m in (M_d, B_d, K_d))
+    assert any(dt != 0.001 for *_, dt in seen)
+
+
+def test_the_course_controller_is_the_promised_law():
+    """AdmittanceArm (analytic model) gives the torques of the law with MuJoCo's model."""
+    rng = np.random.default_rng(0)
+    model = adm.free_arm().internal_model(mass_scale=1.3)
+    ours = adm.AdmittanceArm()
+    reference = adm._Reference(np.asarray(adm.X_R), np.eye(2) * adm.M_D, np.eye(2) * adm.B_D, np.eye(2) * adm.K_D,
+                               adm.INNER_K_P, adm.INNER_K_V, adm.DT)
+    for state in adm._call_states(rng, model):
+        tau, _ = ours(state, model)
+        np.testing.assert_allclose(tau, reference(state, model), rtol=1e-7, atol=1e-7)
+
+
+# --- Exercises 1, 2, 5 and 6 ---------------------------------------------------------------------------------
+def test_the_questions_score_from_the_keys(capsys):
+    for answer in ("b", "B", "(b)"):
+        adm.check_outer_loop_role(lambda: answer)
+        assert adm.check_outer_loop_role(lambda: answer, rng=np.random.default_rng()) == 1.0
+    assert adm.check_outer_loop_role(lambda: "a", rng=np.random.default_rng()) == 0.0
+    assert adm.check_larger_damping(lambda: "d", rng=np.random.default_rng()) == 1.0
+    assert adm.check_larger_damping(lambda: "a", rng=np.random.default_rng()) == 0.0
+    with pytest.raises(AssertionError, match="one of the letters"):
+        adm.check_larger_damping(lambda: "e")
+
+
+def test_the_self_checks_need_no_answer_key(monkeypatch):
+    import sys
+    monkeypatch.setitem(sys.modules, "course_lib.keys.admittance", None)    # the student release has no keys
+    adm.check_outer_loop_role(lambda: "a")
+    adm.check_larger_damping(lambda: "a")
+    adm.check_choose_controller(lambda k_wall, K_p: "impedance")
+
+
+def test_the_transfer_function_check():
+    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M),
+                            rng=np.random.default_rng(1))
+    adm.check_admittance_tf(lambda M, B, K: 1 / control.tf([M, B, K], [1]), lambda M, B, K: [K / B, B / M])
+    with pytest.raises(AssertionError, match="That is Z"):
+        adm.check_admittance_tf(lambda M, B, K: control.tf([M, B, K], [1.0]), lambda M, B, K: (K / B, B / M))
+    with pytest.raises(AssertionError, match="corner_frequencies"):
+        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B),
+                                rng=np.random.default_rng(2))
+    with pytest.raises(AssertionError, match="continuous-time"):
+        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K], 0.001), lambda M, B, K: (K / B, B / M))
+    with pytest.raises(AssertionError, match="TransferFunction"):
+        adm.check_admittance_tf(lambda M, B, K: "Y", lambda M, B, K: (K / B, B / M))
+
+
+def series(k_wall, K_p):
+    return "admittance" if adm.contact_stiffness(k_wall, K_p) < adm.K_STAR else "impedance"
+
+
+@pytest.mark.parametrize("wrong", [
+    lambda k_wall, K_p: "admittance" if k_wall < adm.K_STAR else "impedance",          # the wall alone
+    lambda k_wall, K_p: "admittance" if K_p < adm.K_STAR else "impedance",             # the inner loop alone
+    lambda k_wall, K_p: "admittance" if k_wall + K_p < adm.K_STAR else "impedance",    # in parallel
+    lambda k_wall, K_p: "admittance",
+    lambda k_wall, K_p: "impedance",
+])
+def test_the_prediction_check_catches_each_wrong_rule_on_every_draw(wrong):
+    adm.check_choose_controller(series, rng=np.random.default_rng(0))
+    for seed in range(20):
+        with pytest.raises(AssertionError, match="not the right choice") as failure:
+            adm.check_choose_controller(wrong, rng=np.random.default_rng(seed))
+        assert "k_wall=" in str(failure.value) and "K_p=" in str(failure.value)
+
+
+def test_the_prediction_check_wants_one_of_the_two_words():
+    with pytest.raises(AssertionError, match="expected \"admittance\" or \"impedance\""):
+        adm.check_choose_controller(lambda k_wall, K_p: True)
+
+
+# --- the widget ------------------------------------------------------------------------------------------------
+def test_the_widget_draws_Y_and_the_push():
+    curves = adm.admittance_curves(1.0, 40.0, 400.0)
+    w, magnitude = curves["|Y(jω)|"]
+    np.testing.assert_allclose(magnitude, 1000 / np.abs(400.0 - w ** 2 + 40j * w), rtol=1e-9)
+    assert curves["ω = K_d/B_d"][0] == [10.0, 10.0] and curves["ω = B_d/M_d"][0] == [40.0, 40.0]
+    traj, predicted = adm.explorer_run(1.0, 40.0, 400.0)
+    steady = (traj.t > 0.6) & (traj.t < 0.7)
+    assert np.mean(predicted[steady]) == pytest.approx(5.0 / 400.0, rel=2e-3)
+    assert np.mean(traj.x[steady, 0] - adm.X_R[0]) == pytest.approx(5.0 / 400.0 + 5.0 / adm.INNER_K_P, rel=5e-3)
+
+
+def test_the_widget_redraws_within_a_tenth_of_a_second():
+    live = adm.admittance_explorer()
+    times = []
+    for values in ({"K_d": 2000.0}, {"B_d": 5.0}, {"M_d": 0.3}, {"M_d": 1.0, "B_d": 40.0, "K_d": 400.0}):
+        started = time.perf_counter()
+        live.set(**values)
+        times.append(time.perf_counter() - started)
+    assert np.median(times) < 0.1, times
+    x, y = live.line_data("bode", "spring: 1/K_d")
+    assert np.nanmax(y) == pytest.approx(1000 / 400.0)
+
+
+# --- the student build: no answer keys -------------------------------------------------------------------------
+def test_the_course_step_is_the_lessons_law():
+    rng = np.random.default_rng(0)
+    for n in (1, 2, 3):
+        M, B, K = (adm._random_spd(rng, n, 0.5, 2.0), adm._random_spd(rng, n, 5.0, 20.0), adm._random_spd(rng, n, 50.0, 200.0))
+        x, v, f, r = rng.normal(size=(4, n))
+        for got, expected in zip(adm._own_step(x, v, f, r, M, B, K, 0.002), laws.admittance_step(x, v, f, r, M, B, K, 0.002)):
+            np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_demos_and_self_checks_run_without_the_answer_keys(monkeypatch):
+    """The student release has no course_lib.keys: laws.admittance_step is not there, the notebook still runs."""
+    import sys
+    for name in ("course_lib.keys", "course_lib.keys.laws", "course_lib.keys.admittance"):
+        monkeypatch.setitem(sys.modules, name, None)
+    with pytest.raises(AttributeError):
+        laws.admittance_step
+    adm.push_and_release(adm.AdmittanceArm(), duration=0.3)
+    adm.press_wall(adm.ImpedanceArm(x_r=adm.X_WALL_REFERENCE), duration=0.3)
+    adm.discretisation_errors()
+    adm.check_admittance_step(semi_implicit)
+    adm.check_admittance_controller(Own, step=semi_implicit)
+    adm.check_choose_controller(series)
