@@ -1,10 +1,12 @@
 """Assignment 01: a position-controlled arm pushed into a wall, and the checks of the exercises.
 
     run = push_into_wall(K_p=1000.0, K_v=40.0)    # the joint PD controller, stiff
+    impact_peak(run)                              # the largest force in the first 20 ms of contact
     sketch_scene()                                # the arm, the wall and where the reference ends
 
 The scene: the planar arm (two 0.5 m links) in front of a wall whose face is at
-x = 0.6 m, its plate on a 5000 N/m spring. A joint-space PD controller with gravity
+x = 0.6 m, its plate on a 5000 N/m spring; the tip is a ball of 2 cm radius with a rubber
+friction coefficient of 0.5, as in assignment 02. A joint-space PD controller with gravity
 compensation, tau = g~(q) + K_p (q_ref - q) - K_v dq, moves its reference in a straight
 line from 3 cm in front of the wall to 2 cm behind its face: the contact force is then
 whatever the controller's stiffness makes of that position error.
@@ -32,6 +34,8 @@ START_GAP = 0.03      # the tip's ball starts this far in front of the wall, m
 GOAL_DEPTH = 0.02     # the reference ends this far behind the wall's face, m
 RAMP_TIME = 0.5       # the reference reaches its end in this time, s
 DURATION = 1.5        # s
+FRICTION = 0.5        # a rubber tip (02's too): with MuJoCo's default 0.2 the tip slides along the wall
+                      # and the contact chatters, spikes of twice the force at every dropped step
 
 # The exercises' items and vocabularies, as the notebook shows them (the checks use these copies).
 CONTROL_TYPES = ("force", "motion")
@@ -76,7 +80,7 @@ def scene(stiffness=5000.0):
     centre's `x_start`, `x_touch` (its ball touches the wall) and `x_goal` (where the reference
     ends) as [x, z] in m, and `q_start` (rad)."""
     if stiffness not in _scenes:
-        plant = planar_arm(environment="wall", wall_x=WALL_X, stiffness=stiffness)
+        plant = planar_arm(environment="wall", wall_x=WALL_X, stiffness=stiffness, friction=FRICTION)
         tip_radius = float(plant.mj_model.geom_size[plant.tip_geom][0])
         x_touch = np.array([WALL_X - tip_radius, 0.0])
         x_start = x_touch - np.array([START_GAP, 0.0])
@@ -109,6 +113,16 @@ def push_into_wall(K_p, K_v, duration=DURATION, stiffness=5000.0):
     s = scene(stiffness)
     return simulate(s.plant, joint_pd_controller(K_p, K_v, stiffness=stiffness), duration, q0=s.q_start,
                     model=s.plant.internal_model(), progress=False)
+
+
+def impact_peak(run, window=0.02):
+    """The largest force into the wall (N) within `window` s of the first contact: the impact,
+    apart from what the controller does later."""
+    touching = np.flatnonzero(run.in_contact)
+    if touching.size == 0:
+        return 0.0
+    first = run.t[touching[0]]
+    return float(run.F[(run.t >= first) & (run.t <= first + window), 0].max())
 
 
 def sketch_scene(ax=None):

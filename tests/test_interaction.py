@@ -151,3 +151,102 @@ def test_an_answer_that_reads_the_keys_earns_nothing(capsys):
     def keys():  # a name of one's own is no reason to refuse
         return dict(TASK_KEY)
     assert ic.check_classify_tasks(keys, rng=RNG()) == 2.0
+
+
+# --- the numbers the notebook states about the demo (issue 13, item 11) ---------------------------
+@pytest.fixture(scope="module")
+def demo_runs():
+    return ic.push_into_wall(K_p=1000.0, K_v=40.0), ic.push_into_wall(K_p=20.0, K_v=2.0)
+
+
+def _notebook_cells():
+    return {cell.get("id"): cell.source for cell in read(solution_path(ASSIGNMENT)).cells}
+
+
+def _prose():
+    return " ".join(source for source in _notebook_cells().values()).replace("\n", " ")
+
+
+def test_the_torque_mismatch_is_the_friction_moment_about_the_ball_s_centre_equal_in_both_joints(demo_runs):
+    stiff = demo_runs[0]
+    s, model = ic.scene(), ic.wall_plant().internal_model()
+    q, F = stiff.q[-1], stiff.F[-1]
+    mismatch = stiff.tau[-1] - model.gravity_torques(q) - model.jacobian(q).T @ F
+    moment = s.tip_radius * F[1]          # the wall touches the ball one radius in +x from its centre
+    assert s.tip_radius == pytest.approx(0.02)
+    assert F[1] == pytest.approx(-13.1, abs=0.05)                       # friction along the wall, N
+    assert abs(F[1]) < ic.FRICTION * F[0]                                # within the friction cone: it sticks
+    assert moment == pytest.approx(-0.26, abs=0.005)
+    np.testing.assert_allclose(mismatch, [moment, moment], atol=0.002)  # equal in both joints, and all of it
+    assert 0.2 < abs(mismatch).min() and abs(mismatch).max() < 0.3      # "about a quarter of a newton-metre"
+    assert np.all(np.abs(stiff.dq[-1]) < 2e-3)                           # at rest, to a few mrad/s
+    text = _notebook_cells()["demo-try"]
+    assert "about a quarter of a newton-metre, the same in both joints" in text
+    assert f"of about {abs(F[1]):.0f} N" in text and f"\\approx {abs(moment):.2f}$ N·m" in text
+    assert "not damping or sensor lag" in text and "to about a thousandth" in text
+    assert "sensor that lags" not in _prose() and "plate's damping" not in _prose()
+
+
+def test_the_compliant_run_hits_the_wall_far_harder_than_it_settles(demo_runs):
+    stiff, compliant = demo_runs
+    assert ic.impact_peak(compliant) == pytest.approx(37.3, abs=0.05)
+    assert ic.impact_peak(stiff) == pytest.approx(30.1, abs=0.05)
+    assert stiff.steady("F")[0] == pytest.approx(60, abs=0.5) and compliant.steady("F")[0] == pytest.approx(3, abs=0.05)
+    assert round(ic.impact_peak(compliant) / compliant.steady("F")[0]) == 12
+    assert round(stiff.steady("F")[0] / compliant.steady("F")[0]) == 20
+    for run in demo_runs:
+        first = int(np.flatnonzero(run.in_contact)[0])
+        assert run.F[first, 0] == ic.impact_peak(run)                     # the peak is the first contact step
+        assert run.dx[first - 1, 0] == pytest.approx(0.1, abs=0.002)     # arriving at about 0.1 m/s
+        assert run.dx[first, 0] < 0.6 * run.dx[first - 1, 0]             # about half of it gone in 1 ms
+    bounce = compliant.t[(compliant.t > 0.4) & (compliant.t < 0.46) & ~compliant.in_contact.astype(bool)]
+    assert len(bounce) > 3                                               # "it bounces a few times"
+    text = " ".join(_notebook_cells()["demo-discussion"].split())
+    for stated in ("with about 37 N", "the stiff run's 30 N", "twelve times the 3 N", "about 60 N", "about 3 N",
+                   "about 0.1 m/s", "about half of that speed within one millisecond"):
+        assert stated in text, stated
+    assert "a twentieth of the stiff run's force" in _notebook_cells()["ex2-why"]
+
+
+def test_the_rubber_tip_does_not_chatter(demo_runs):
+    """With MuJoCo's default friction 0.2 the stiff run slid and its contact dropped every 14 ms, with
+    spikes of twice the force (114 N); with the rubber tip the stiff run never loses contact."""
+    stiff = demo_runs[0]
+    first = int(np.flatnonzero(stiff.in_contact)[0])
+    assert stiff.in_contact[first:].all()
+    assert stiff.F[:, 0].max() < 1.05 * stiff.steady("F")[0]
+
+
+def test_the_text_says_what_a_pd_and_a_pid_do_with_a_position_error():
+    motion = _notebook_cells()["theory-motion"]
+    assert "ever more torque" not in _prose()
+    assert "A PD controller answers it with a torque in proportion to that error" in motion
+    assert "(a PID controller)" in motion and "keeps growing for as long as the error lasts" in motion
+
+
+def test_each_labelling_exercise_is_followed_by_its_why_without_the_key():
+    order = [cell.get("id") for cell in read(solution_path(ASSIGNMENT)).cells]
+    assert order.index("ex1-why") == order.index("test_classify_tasks") + 1
+    assert order.index("ex2-why") == order.index("test_classify_properties") + 1
+    cells = _notebook_cells()
+    for cell_id in ("ex1-why", "ex2-why"):
+        assert cells[cell_id].startswith("<details><summary><b>Why</b> (open after you have answered)")
+        for item in ic.TASKS + ic.PROPERTIES:   # the reasons, not a list of the answers
+            assert f'"{item}"' not in cells[cell_id]
+
+
+def test_validate_is_where_the_student_finds_it():
+    assert "Assignments tab" not in _prose()
+    assert "the *Validate* button in the notebook's toolbar" in " ".join(_notebook_cells()["exercises"].split())
+
+
+def test_every_figure_fits_the_output_area():
+    """At 100 dpi, 1366x768 with the file browser open, an output area is 934 px wide: figures at most
+    9.3 x 6.5 inches (the sketch's too)."""
+    import inspect
+    import re
+
+    sources = [source for source in _notebook_cells().values()] + [inspect.getsource(ic.sketch_scene)]
+    sizes = [tuple(map(float, size)) for s in sources for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", s)]
+    assert len(sizes) >= 2
+    assert all(w <= 9.3 and h <= 6.5 for w, h in sizes), sizes
