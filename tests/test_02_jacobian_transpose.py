@@ -163,3 +163,51 @@ FLAGGED = {"disabled_checks", "library_jacobian"}
 def submissions(release, solution):
     """The wrong and the alternative-correct submissions: the instructor's answers, edited."""
     return with_mistakes(release, solution, {**MISTAKES, **ALTERNATIVES})
+
+
+# --- the notebook as a student meets it (issue 19, items 4 and 7) ---------------------------------
+def _cells(which="solution"):
+    from conftest import read, release_path, solution_path
+
+    path = solution_path(ASSIGNMENT) if which == "solution" else release_path(ASSIGNMENT)
+    return read(path).cells
+
+
+def test_every_figure_fits_the_output_area():
+    """At 100 dpi, 1366x768 with the file browser open, an output area is 934 px wide: figures at most
+    9.3 x 6.5 inches (the widget's too)."""
+    import inspect
+    import re
+
+    from course_lib.widgets import LivePlot
+
+    sources = [c.source for c in _cells() if c.cell_type == "code"] + [inspect.getsource(LivePlot.__init__)]
+    sizes = [tuple(map(float, size)) for s in sources for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", s)]
+    sizes += [(7.0, 2.8)]   # LivePlot's default for force_widget's single panel
+    assert len(sizes) >= 3
+    assert all(w <= 9.3 and h <= 6.5 for w, h in sizes), sizes
+
+
+def test_section_6_says_how_to_run_it_after_run_all_stopped():
+    text = " ".join(next(c.source for c in _cells() if c.get("id") == "compare-text").split())
+    assert "*Run All* stops at the first self-check that fails" in text
+    assert "*Run → Run Selected Cell and All Below*" in text
+
+
+def test_section_6_runs_in_a_student_notebook_whose_exercise_cells_never_ran():
+    """What "Run Selected Cell and All Below" from section 6 gives after Run All stopped at Exercise 1:
+    the cells above the exercises ran, the exercise cells did not (PIForceController is not even
+    defined). Every cell of section 6 runs: the open-loop plot and animation, and a word on the sliders."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    cells = _cells("release")
+    ids = [c.get("id") for c in cells]
+    nb = nbformat.v4.new_notebook(cells=cells[:ids.index("exercises")] + cells[ids.index("compare-text"):])
+    NotebookClient(nb, timeout=600, kernel_name="python3").execute()   # raises on an error in any cell
+    outputs = {c.get("id"): c.outputs for c in nb.cells if c.cell_type == "code"}
+    text = lambda cell_id: "".join(o.get("text", "") for o in outputs[cell_id])  # noqa: E731
+    assert "PIForceController does not run yet (NameError" in text("compare-plot")
+    assert any("image/png" in o.get("data", {}) for o in outputs["compare-plot"])
+    assert "they appear here once it runs" in text("widget")
+    assert any("text/html" in o.get("data", {}) for o in outputs["animation"])
