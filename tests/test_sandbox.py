@@ -322,9 +322,14 @@ def test_resources_are_contained(hostile_class):
 
 
 def test_no_kernel_left_behind(hostile_class):
-    """No process of a sandboxed kernel's uid, no private folder left."""
+    """No process left with the uid of a kernel of this class (BASE_UID + the worker's pid;
+    other courses grading on the machine have kernels of their own)."""
+    from instructor.grading_state import read_marker
     from instructor.sandbox import BASE_UID
 
+    uids = {BASE_UID + m["worker"]["pid"] for m in (read_marker(hostile_class["root"], A1, s)
+                                                     for s in hostile_class["students"]) if m and m.get("worker")}
+    assert uids
     left = []
     for proc in Path("/proc").iterdir():
         if proc.name.isdigit():
@@ -332,7 +337,7 @@ def test_no_kernel_left_behind(hostile_class):
                 uid = proc.stat().st_uid
             except OSError:
                 continue
-            if uid >= BASE_UID:
+            if uid in uids:
                 left.append(proc.name)
     assert left == [], left
 

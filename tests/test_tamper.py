@@ -178,8 +178,10 @@ def test_report_files_next_to_nbgrader_export(tamper_run):
     assert {r["student"] for r in rows} >= set(CASES)
     assert list(rows[0]) == ["assignment", "student", "score", "max_score", "status", "kernel_died",
                              "timed_out_cells", "crashed_cells", "flags"]
-    killer = next(r for r in rows if r["student"] == "t01_kill_grader")
+    killer = next(r for r in rows if r["student"] == "t01_os_exit")
     assert killer["kernel_died"] == "True" and killer["status"].startswith("FAILED")
+    # in the sandbox, killing the grader (the kernel's parent, its process group) fails
+    assert next(r for r in rows if r["student"] == "t01_kill_grader")["status"] == "graded"
     assert (reports / "01_interaction_control_autograde.csv").is_file()
     for log in ("t01_os_exit", "honest_01"):
         assert (reports / "logs" / "01_interaction_control" / f"{log}.log").is_file()
