@@ -56,10 +56,23 @@ def autograde_student(api, assignment: str, student: str, secret: str, root: Pat
         if not unsafe_id(student):
             write_marker(root, assignment, student, {"submission": "", "status": refused})
         return refused
+    from instructor.grade_class import add_students, merge, snapshot
+
     digest = submission_hash(root, assignment, student)
+    # nbgrader writes into a private copy of the gradebook, as the parallel workers do: the guard
+    # then sees only what the student's code changed, and the results are merged afterwards
+    main_url = api.coursedir.db_url
+    add_students(api, [student])              # the main gradebook knows the student (merge needs it)
+    if guard is not None:
+        guard.refresh()
+    private = snapshot(main_url, work_dir(root, assignment) / f"{student}.serial.db")
     start = time.monotonic()
-    with seeded_environment(grading_seed(secret, student, assignment)):
-        result = api.autograde(assignment, student, force=True, create=True)
+    api.coursedir.db_url = f"sqlite:///{private}"
+    try:
+        with seeded_environment(grading_seed(secret, student, assignment)):
+            result = api.autograde(assignment, student, force=True, create=True)
+    finally:
+        api.coursedir.db_url = main_url
     seconds = time.monotonic() - start
     log = result.get("log", "") + (result.get("error", "") or "")
     write_log(root, assignment, student, log)
@@ -68,6 +81,9 @@ def autograde_student(api, assignment: str, student: str, secret: str, root: Pat
     if tampered:
         print(f"WARNING: grading {student} changed what grading must not change (undone): {tampered[0]}",
               flush=True)
+    if not merge(assignment, student, private, main_url) and status == GRADED:
+        status = "FAILED: nbgrader recorded no submission"
+    private.unlink(missing_ok=True)
     write_marker(root, assignment, student, {"submission": digest, "status": status, "seconds": round(seconds, 2),
                                              "returncode": 0 if result["success"] else 1, "tampered": tampered,
                                              "sandboxed": sandboxed})

@@ -218,6 +218,10 @@ class Guard:
             notes.append("the gradebook was restored from the copy taken before")
         return notes
 
+    def refresh(self) -> None:
+        """The gradebook as it is now is the copy (after the grader itself added a student)."""
+        self._take_copy()
+
     def accept(self, assignment: str, student: str) -> None:
         """After `student`'s grades were merged: the gradebook as it is now is the copy."""
         self._take_copy()
