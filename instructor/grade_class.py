@@ -378,6 +378,7 @@ def merge(assignment: str, student: str, private_db: Path, main_url: str) -> boo
             } for nb in theirs.notebooks},
         }
     with Gradebook(main_url) as gb:
+        gb.update_or_create_student(student)   # the private copy may know a student the main one does not
         gb.update_or_create_submission(assignment, student, timestamp=rows["timestamp"]) \
             if rows["timestamp"] is not None else gb.update_or_create_submission(assignment, student)
         for nb_name, data in rows["notebooks"].items():
