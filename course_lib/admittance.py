@@ -475,7 +475,7 @@ def admittance_explorer():
                             "bode": dict(xlabel="frequency ω (rad/s)", ylabel="|Y(jω)| (mm/N)",
                                          xscale="log", yscale="log")},
                     title="Admittance Y(s) = 1/(M_d s² + B_d s + K_d): a 5 N push, then release",
-                    figsize=(7.5, 6.0))
+                    figsize=(7.5, 5.0))
     response = live.axes["response"].get_lines()
     response[1].set_linestyle("--")
     response[1].set_color("k")
@@ -492,8 +492,8 @@ def admittance_explorer():
         ax.legend(loc="upper right", fontsize="small")
         ax.minorticks_off()
     live.figure.set_layout_engine("none")
-    live.axes["response"].set_position([0.12, 0.57, 0.84, 0.35])
-    live.axes["bode"].set_position([0.12, 0.08, 0.84, 0.38])
+    live.axes["response"].set_position([0.12, 0.60, 0.84, 0.31])
+    live.axes["bode"].set_position([0.12, 0.11, 0.84, 0.36])
     live.update()
     return live
 
