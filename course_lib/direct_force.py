@@ -361,7 +361,7 @@ def check_force_to_position(force_to_position, rng=None, cases=8):
     """
     _checks._finish()
     if _reaches(force_to_position, tuple(getattr(_laws, name) for name in ("direct_force_offset",) if hasattr(_laws, name))):
-        raise AssertionError("force_to_position is (or calls) the course's own course_lib.laws.direct_force_offset, "
+        raise _checks.CheckFailed("force_to_position is (or calls) the course's own course_lib.laws.direct_force_offset, "
                              "not yours: write the law yourself, from f_e = f_d - f and its backward difference.")
     if rng is None:
         inputs = [(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001), (8.0, 9.0, 7.0, 3e-5, 1e-7, 0.002)]
@@ -389,7 +389,7 @@ def check_force_to_position(force_to_position, rng=None, cases=8):
             ]
             for wrong, why in diagnoses:
                 if _same(got, wrong):
-                    raise AssertionError(f"{where} returned {float(np.asarray(got, dtype=float).reshape(-1)[0]):.6g} m, "
+                    raise _checks.CheckFailed(f"{where} returned {float(np.asarray(got, dtype=float).reshape(-1)[0]):.6g} m, "
                                          f"expected {expected:.6g} m: {why}")
         _checks.check_array(where, got, expected, rtol=1e-6, atol=1e-12,
                             hint="x_e = K_p f_e + K_v (f_e - f_e_previous) / dt, with f_e = f_d - f and "
@@ -423,7 +423,7 @@ def _one_number(got, name):
         value = None
     _checks._finish()
     if value is None or value.size != 1:
-        raise AssertionError(f"{name} returned {type(got).__name__} {got!r}: expected one number, the new command "
+        raise _checks.CheckFailed(f"{name} returned {type(got).__name__} {got!r}: expected one number, the new command "
                              "x_com in m.")
     return float(value.reshape(()))
 
@@ -456,9 +456,9 @@ def _check_calls(law_class, rng, offset):
         name = f"DirectForceLaw(f_d={f_d!r}, K_p={K_p!r}, K_v={K_v!r}, dt={dt!r})"
         law = _checks.call(law_class, f_d, K_p, K_v, dt, name=name)
         if _is_demo(law):
-            raise AssertionError("DirectForceLaw makes the course's demo law, not yours: write the law yourself.")
+            raise _checks.CheckFailed("DirectForceLaw makes the course's demo law, not yours: write the law yourself.")
         if not callable(law):
-            raise AssertionError(f"{name} should make an object you can call as law(x_com_previous, f), got a "
+            raise _checks.CheckFailed(f"{name} should make an object you can call as law(x_com_previous, f), got a "
                                  f"{type(law).__name__}.")
         if callable(getattr(law, "reset", None)):
             _checks.call(law.reset, name=f"{name}.reset")
@@ -521,7 +521,7 @@ def _check_calls(law_class, rng, offset):
             why = next((text for wrong, text in diagnoses if wrong is not None and _same(got, wrong, 1e-9, 1e-13)),
                        "x_com = x_com_previous + x_e, with x_e from force_to_position(self.f_d, f, f_previous, self.K_p, "
                        "self.K_v, self.dt) and f_previous the force of the previous call (f itself at the first).")
-            raise AssertionError(
+            raise _checks.CheckFailed(
                 f"{name}: the calls {', '.join(history[which])} (interleaved with a second object's calls) "
                 f"returned {got:.9g} m at the last one, expected x_com_previous + x_e = {expected:.9g} m "
                 f"(f_previous = {f_previous!r}). {why}")
@@ -539,7 +539,7 @@ def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0
     """
     _checks._finish()
     if _is_demo(law_class):
-        raise AssertionError("DirectForceLaw is the course's demo law, not yours: write the law yourself.")
+        raise _checks.CheckFailed("DirectForceLaw is the course's demo law, not yours: write the law yourself.")
     _check_calls(law_class, rng, offset)
     for k in range(cases):
         if rng is None:
@@ -555,16 +555,16 @@ def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0
         except SimulationError as error:
             _checks._finish()
             if isinstance(error.__cause__, NotImplementedError):
-                raise AssertionError(f"{label}: your law still raises NotImplementedError. Hint: replace "
+                raise _checks.CheckFailed(f"{label}: your law still raises NotImplementedError. Hint: replace "
                                      "`raise NotImplementedError()` with your code.") from None
-            raise AssertionError(f"{label}: the simulation stopped. {error} Hint: with these moderate gains a "
+            raise _checks.CheckFailed(f"{label}: the simulation stopped. {error} Hint: with these moderate gains a "
                                  "run-away usually means the force error has the wrong sign (f_e = f_d - f).") from None
         _checks._finish()
         f = force(traj)
         last = f[traj.t >= traj.t[-1] - 0.1]
         mean, swing = float(last.mean()), float(np.abs(last - f_d).max())
         if not (math.isfinite(mean) and abs(mean - f_d) <= 0.01 * f_d and swing <= 0.03 * f_d):
-            raise AssertionError(
+            raise _checks.CheckFailed(
                 f"{label}: over the last 0.1 s of {duration} s the ground force was {mean:.3f} N on average, "
                 f"{100 * (mean / f_d - 1):+.1f} % from f_d (at most 1 % allowed), and up to {swing:.3f} N away at "
                 f"times (at most 3 %). Hint: the command is x_com[n] = x_com[n-1] + x_e[n], the previous command "
@@ -599,7 +599,7 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
     """
     _checks._finish()
     if _is_simulation(command_beyond_wall):
-        raise AssertionError("command_beyond_wall runs the course's simulation (df.run, df.press_summary, "
+        raise _checks.CheckFailed("command_beyond_wall runs the course's simulation (df.run, df.press_summary, "
                              "cl.simulate, ...): predict the position from the steady state instead.")
     if rng is None:
         inputs = [(6.0, 5000.0, 3000.0), (8.0, 12000.0, 1500.0)]
@@ -614,7 +614,7 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
             value = None
         _checks._finish()
         if value is None or not math.isfinite(value):
-            raise AssertionError(f"{where} returned {got!r}: expected one finite number, a distance in m.")
+            raise _checks.CheckFailed(f"{where} returned {got!r}: expected one finite number, a distance in m.")
         if rng is None:
             end = press_summary(run(demo_law(f_d), k_w, 0.6, inner_K_p=K_in))
             foot, lead = end["x"] - gap(), end["x_com"] - end["x"]
@@ -634,7 +634,7 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
                 why = next((text for wrong, text in diagnoses if abs(value - wrong) <= 0.02 * abs(wrong)),
                            "split it as (x - x_wall) + (x_com - x) and ask, for each part, what holds it at the "
                            "steady state, where the force is f_d and nothing moves.")
-                raise AssertionError(
+                raise _checks.CheckFailed(
                     f"{where} returned {value:.6g} m; the simulation of the worked example's law with these numbers "
                     f"ends with x_com {expected:.6g} m beyond the unloaded surface (2 % allowed): {why}")
             continue
@@ -644,7 +644,7 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
             why = next((text for wrong, text in _keys.command_beyond_wall_mistakes(f_d, k_w, K_in)
                         if abs(value - wrong) <= 5e-3 * abs(wrong)),
                        "split it as (x - x_wall) + (x_com - x): what holds each part at the steady state?")
-            raise AssertionError(f"{where} returned {value:.6g} m, expected {expected:.6g} m: {why}")
+            raise _checks.CheckFailed(f"{where} returned {value:.6g} m, expected {expected:.6g} m: {why}")
 
 
 EXERCISE_4_OPTIONS = {

@@ -166,7 +166,7 @@ def _watched_call(function, forbidden, *args, name):
 
 def _refuse(where, ran, task):
     _checks._finish()
-    raise AssertionError(f"{where} ran {' and '.join(ran)}, the course's (or MuJoCo's) own implementation: "
+    raise _checks.CheckFailed(f"{where} ran {' and '.join(ran)}, the course's (or MuJoCo's) own implementation: "
                          f"0 points for this part. {task} Helper functions of your own are fine, whatever "
                          f"their names.")
 
@@ -195,7 +195,7 @@ def check_tip_jacobian(tip_jacobian, rng=None, trials=None):
                                 hint="row 0 is dx/dq, row 1 is dz/dq; column j is the derivative by q_j.")
         except AssertionError:
             if _same(got, expected.T) and not _same(got, expected):
-                raise AssertionError(f"{where} returned the transpose of J: rows must be the task directions "
+                raise _checks.CheckFailed(f"{where} returned the transpose of J: rows must be the task directions "
                                      f"(x, z), columns the joints (q1, q2), so that tip velocity = J @ dq.") from None
             raise
 
@@ -225,7 +225,7 @@ def check_joint_torques(joint_torques, rng=None):
         except AssertionError as failure:
             if "NotImplementedError" in str(failure):
                 raise
-            raise AssertionError(f"{failure} With J of shape ({n}, {m}) ({n} task directions, {m} joints), "
+            raise _checks.CheckFailed(f"{failure} With J of shape ({n}, {m}) ({n} task directions, {m} joints), "
                                  f"F has {n} entries and tau = g + J^T F has {m}: did you multiply by J "
                                  f"instead of J.T? (inputs: {where})") from None
         if ran:
@@ -235,10 +235,10 @@ def check_joint_torques(joint_torques, rng=None):
                                 hint=f"expected one torque per joint, a flat array of {m} numbers.")
         except AssertionError:
             if n == m and _same(got, J @ F + (0.0 if g is None else g)):
-                raise AssertionError(f"{where} returned J @ F: a force maps to joint torques through the "
+                raise _checks.CheckFailed(f"{where} returned J @ F: a force maps to joint torques through the "
                                      f"transpose, tau = g + J.T @ F.") from None
             if g is not None and _same(got, J.T @ F):
-                raise AssertionError(f"{where} left out the gravity torques g: tau = g + J^T F.") from None
+                raise _checks.CheckFailed(f"{where} left out the gravity torques g: tau = g + J^T F.") from None
             raise
 
 
@@ -282,16 +282,16 @@ def check_pi_step(pi_force_step, rng=None):
             _refuse(where, ran, "Write the PI step yourself.")
         if not (isinstance(out, (tuple, list)) and len(out) == 2):
             _checks._finish()
-            raise AssertionError(f"{where} should return two arrays, (F_command, new_integral); got "
+            raise _checks.CheckFailed(f"{where} should return two arrays, (F_command, new_integral); got "
                                  f"{type(out).__name__}. Hint: end with `return F_command, integral`.")
         got_command, got_new = out
         flipped, flipped_new = law(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
         if _same(got_command, flipped) or (_same(got_new, flipped_new) and not _same(got_new, new)):
-            raise AssertionError(f"{where}: the force error has the wrong sign. It is F_e = F_d - F_tip, "
+            raise _checks.CheckFailed(f"{where}: the force error has the wrong sign. It is F_e = F_d - F_tip, "
                                  f"positive when the tip presses less than desired, so the command grows.")
         if np.ndim(K_p) and not _same(got_command, command) and _same(
                 got_command, F_d + np.diag(K_p) * (F_d - F_tip) + np.diag(K_i) * new):
-            raise AssertionError(f"{where}: with gain matrices, multiply with @ (K_p @ F_e), not elementwise.")
+            raise _checks.CheckFailed(f"{where}: with gain matrices, multiply with @ (K_p @ F_e), not elementwise.")
         _checks.check_array(f"{where}, new_integral", got_new, new, rtol=1e-6, atol=1e-9,
                             hint="add this step's error times dt to the integral: integral + F_e * dt.")
         if not _same(got_command, command_before):  # either order of update and use is fine
@@ -345,11 +345,11 @@ def _torques(controller, state, model, what, flatten=False):
     if tau is None or tau.shape != (2,):
         shape = "" if tau is None else f" of shape {tau.shape}" + (
             ": return a flat array (np.ravel), as joint_torques should" if tau.size == 2 else "")
-        raise AssertionError(f"{what} should return one torque per joint, an array of shape (2,); it returned "
+        raise _checks.CheckFailed(f"{what} should return one torque per joint, an array of shape (2,); it returned "
                              f"{type(out).__name__}{shape} for the state t = {state.t:.4g} s, F = "
                              f"{np.round(state.F, 4).tolist()} N ({tau if tau is None else tau.tolist()}).")
     if not np.all(np.isfinite(tau)):
-        raise AssertionError(f"{what} returned non-finite torques {tau.tolist()} for ordinary measurements "
+        raise _checks.CheckFailed(f"{what} returned non-finite torques {tau.tolist()} for ordinary measurements "
                              f"(t = {state.t:.4g} s, F = {state.F.tolist()} N): check for a division by zero "
                              f"or an uninitialised integral.")
     return tau
@@ -433,7 +433,7 @@ def _check_law_directly(PIForceController, rng):
         wrong = {**reference, **change}
         if any(_same(got, _reference_torques(case.states, model, **wrong, before=b), rtol=1e-6, atol=1e-8)
                for b in (False, True)):
-            raise AssertionError(f"{label}: your controller {why}")
+            raise _checks.CheckFailed(f"{label}: your controller {why}")
     expected = _reference_torques(case.states, case.model, **reference)
     k = int(np.argmax(np.max(np.abs(got - expected), axis=1) > 1e-6 + 1e-6 * np.abs(expected).max()))
     state = case.states[k]
@@ -452,11 +452,11 @@ def _simulated(PIForceController, F_d, K_p, K_i, mass_scale, duration, label):
     except SimulationError as error:
         cause = error.__cause__
         if isinstance(cause, NotImplementedError):
-            raise AssertionError(f"{label}: your controller still raises NotImplementedError. Hint: replace "
+            raise _checks.CheckFailed(f"{label}: your controller still raises NotImplementedError. Hint: replace "
                                  f"`raise NotImplementedError()` with your code.") from None
         hint = (" If it diverges even with small gains, check the sign of F_e = F_d - F_tip: the wrong sign "
                 "turns the feedback positive." if "unstable" in str(error) else "")
-        raise AssertionError(f"{label}: the simulation stopped. {error}{hint}") from None
+        raise _checks.CheckFailed(f"{label}: the simulation stopped. {error}{hint}") from None
 
 
 def check_pi_controller(PIForceController, rng=None, cases=None, duration=1.5):
@@ -488,7 +488,7 @@ def check_pi_controller(PIForceController, rng=None, cases=None, duration=1.5):
         swing = float(np.max(np.linalg.norm(last - F_d, axis=1))) / size
         _checks._finish()
         if not (math.isfinite(error) and error <= 0.02 and swing <= 0.05):
-            raise AssertionError(
+            raise _checks.CheckFailed(
                 f"{label}: over the last 0.2 s the force on the wall was {np.round(last.mean(axis=0), 3).tolist()} N "
                 f"on average, {100 * error:.1f} % away from F_d (at most 2 % allowed), and up to {100 * swing:.1f} % "
                 f"away at times (at most 5 %). Hint: a steady offset means the integral term is missing or "
@@ -541,7 +541,7 @@ def check_pi_reset(PIForceController, rng=None):
     first = _checks.call(PIForceController, F_d_a.copy(), K_p=K_p, K_i=K_i, dt=dt, name="PIForceController")
     if not callable(getattr(first, "reset", None)):
         _checks._finish()
-        raise AssertionError("PIForceController has no reset() method. simulate() calls it before every run "
+        raise _checks.CheckFailed("PIForceController has no reset() method. simulate() calls it before every run "
                              "to start the integral from zero.")
     second = _new_controller(PIForceController, F_d_b, K_p, K_i, dt)
     _checks.call(first.reset, name="reset")
@@ -568,13 +568,13 @@ def check_pi_reset(PIForceController, rng=None):
             continue
         if any(_same(steps(got_a), steps(_shared_torques(states_a(), states_b, model, F_d_a, F_d_b, K_p, K_i, dt, **form)),
                      rtol=1e-6, atol=1e-8) for form in forms):
-            raise AssertionError(
+            raise _checks.CheckFailed(
                 f"Two controllers, A (F_d = {_numbers(F_d_a)} N) and B (F_d = {_numbers(F_d_b)} N), called in turn "
                 f"({setting}): A's torques grew with B's force errors too, so the integral is shared between "
                 f"controllers (kept at module or class level?). Keep it on the instance: self.integral = ... in "
                 f"reset(), and self.integral = self.integral + ... in __call__.")
         expected = steps(_reference_torques(states, model, F_d, K_p, K_i, dt))
-        raise AssertionError(
+        raise _checks.CheckFailed(
             f"Controller {name} (F_d = {_numbers(F_d)} N, {setting}), fed the measured forces "
             f"{np.round([s.F for s in states], 4).tolist()} N one per call, after reset(): its torques should change "
             f"from the first call by J^T (K_p (F_e[k] - F_e[0]) + K_i (integral[k] - integral[0])) = "
@@ -584,7 +584,7 @@ def check_pi_reset(PIForceController, rng=None):
     _checks.call(first.reset, name="reset")
     again = np.array([_torques(first, state, model, "your controller", flatten=True) for state in states_a()])
     if not _same(again, got_a, rtol=1e-6, atol=1e-8):
-        raise AssertionError(
+        raise _checks.CheckFailed(
             f"After reset(), controller A (F_d = {_numbers(F_d_a)} N, {setting}) gave torques "
             f"{np.round(again, 4).tolist()} N·m for the same measurements, not {np.round(got_a, 4).tolist()} as the "
             f"first time: reset() does not clear the integral, so a second simulation starts wound up with the "

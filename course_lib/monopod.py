@@ -321,7 +321,7 @@ def _refuse(answer, name):
     found = _borrowed(answer)
     if found is not None:
         _checks._finish()
-        raise AssertionError(f"{name} " + REFUSED.format(what=f"{found.__module__}.{found.__qualname__}"))
+        raise _checks.CheckFailed(f"{name} " + REFUSED.format(what=f"{found.__module__}.{found.__qualname__}"))
 
 
 def _between(name, value, low, high, unit="", hint=""):
@@ -334,10 +334,10 @@ def _between(name, value, low, high, unit="", hint=""):
         number = None
     _checks._finish()
     if number is None:
-        raise AssertionError(f"{name}: expected one number between {low:g} and {high:g}{unit}, got "
+        raise _checks.CheckFailed(f"{name}: expected one number between {low:g} and {high:g}{unit}, got "
                              f"{_checks._a(type(value).__name__)} ({value!r:.60}).{hint}")
     if not (math.isfinite(number) and low <= number <= high):
-        raise AssertionError(f"{name}: expected a value between {low:g} and {high:g}{unit}, got {number:.6g}.{hint}")
+        raise _checks.CheckFailed(f"{name}: expected a value between {low:g} and {high:g}{unit}, got {number:.6g}.{hint}")
     return number
 
 
@@ -360,9 +360,9 @@ def _simulated(label, function, *args, name="your code", **kwargs):
     except SimulationError as error:
         _checks._finish()
         if isinstance(error.__cause__, NotImplementedError):
-            raise AssertionError(f"{name}() still raises NotImplementedError. Hint: replace the line "
+            raise _checks.CheckFailed(f"{name}() still raises NotImplementedError. Hint: replace the line "
                                  "`raise NotImplementedError()` with your answer.") from None
-        raise AssertionError(f"{label}: the simulation stopped. {error}") from None
+        raise _checks.CheckFailed(f"{label}: the simulation stopped. {error}") from None
 
 
 def _complain(message):
@@ -371,7 +371,7 @@ def _complain(message):
     if _checks.nbgrader_mode() == "autograde":
         print("Self-check: " + message)
     else:
-        raise AssertionError(message)
+        raise _checks.CheckFailed(message)
 
 
 def _leg_state(t, leg_length, in_contact=None, leg_velocity=NAN, ground_force=NAN):
@@ -497,7 +497,7 @@ def check_soft_hop(soft_hop, rng=None):
     answer = _checks.call(soft_hop, bound, name="soft_hop")
     if not (isinstance(answer, (tuple, list, np.ndarray)) and len(answer) == 2):
         _checks._finish()
-        raise AssertionError(f"soft_hop({bound:.2f}) should return two numbers (k, thrust), got "
+        raise _checks.CheckFailed(f"soft_hop({bound:.2f}) should return two numbers (k, thrust), got "
                              f"{_checks._a(type(answer).__name__)}.")
     k = _between(f"the k of soft_hop({bound:.2f})", answer[0], 20.0, 400.0, "N/m")
     thrust = _between(f"the thrust of soft_hop({bound:.2f})", answer[1], 0.0, 0.2, "m")
@@ -626,7 +626,7 @@ def _pi_new(cls, name, params):
     controller = _checks.call(cls, *params, name=name)
     if not callable(getattr(controller, "reset", None)):
         _checks._finish()
-        raise AssertionError(f"{name} has no reset() method: simulate() calls it before every run.")
+        raise _checks.CheckFailed(f"{name} has no reset() method: simulate() calls it before every run.")
     _checks.call(controller.reset, name=f"{name}.reset")
     return controller
 
@@ -669,7 +669,7 @@ def _pi_compare(got, candidates, steps, params, law, how):
     history = f"the leg lengths from reset: {[round(x, 5) for x, _ in steps[:n + 1]]}" + (
         f" m, the ground forces {[round(f, 4) for _, f in steps[:n + 1]]} N" if measured else "")
     _checks._finish()
-    raise AssertionError(f"{label}: call {n + 1} with {now} ({history}) returned u = {values[n]:.6g} N, expected "
+    raise _checks.CheckFailed(f"{label}: call {n + 1} with {now} ({history}) returned u = {values[n]:.6g} N, expected "
                          f"{candidates[0][n]:.6g} N. Hint: {hint}.")
 
 
@@ -792,7 +792,7 @@ def check_tuned_pi_gains(tuned_pi_gains, rng=None, loop=None):
     gains = _checks.call(tuned_pi_gains, name="tuned_pi_gains")
     if not isinstance(gains, dict) or not {"K_p", "K_i"} <= set(gains):
         _checks._finish()
-        raise AssertionError(f"tuned_pi_gains() should return a dict {{'K_p': ..., 'K_i': ...}}, got "
+        raise _checks.CheckFailed(f"tuned_pi_gains() should return a dict {{'K_p': ..., 'K_i': ...}}, got "
                              f"{gains!r:.80}.")
     K_p = _between("K_p", gains["K_p"], 0.0, 5.0)
     K_i = _between("K_i", gains["K_i"], 0.0, 5000.0, "1/s")
@@ -830,7 +830,7 @@ def _impedance_controller(LegImpedance, k, b, period):
     controller = _checks.call(LegImpedance, k, b, period, name="LegImpedance")
     if not callable(getattr(controller, "reset", None)):
         _checks._finish()
-        raise AssertionError("LegImpedance has no reset() method: simulate() calls it before every run.")
+        raise _checks.CheckFailed("LegImpedance has no reset() method: simulate() calls it before every run.")
     _checks.call(controller.reset, name="LegImpedance.reset")
     return controller
 

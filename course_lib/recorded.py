@@ -17,9 +17,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import recorded_values as _values
+from .checks import CheckFailed
 
 
-class NotRecorded(AssertionError):
+class NotRecorded(CheckFailed):
     """A self-check asked for a value that was not recorded: only the usual mistakes on the
     self-check's own inputs are named; the answer differs from the expected value anyway."""
 

@@ -188,14 +188,15 @@ def first_live_plot(page):
     canvas.wait_for(state="attached")
     # ipympl sizes its canvas once the first image arrives from the kernel
     page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle())
-    return box.locator(".noUi-handle").first, canvas
+    return box.locator(".noUi-handle").last, canvas   # the slider nearest the figure: in view with it
 
 
 def drag_changes_figure(page, slider, figure, distance=120):
     """Drag a slider as a person would; True if the figure's pixels changed and the widget
     shows no error (LivePlot blanks its curves and marks the failure when compute raises)."""
-    slider.scroll_into_view_if_needed()
     figure.wait_for()
+    # to the middle of the page: at 768 px a handle near the top edge hides under the toolbar
+    slider.evaluate("e => e.scrollIntoView({block: 'center'})")
     time.sleep(0.5)  # let the first draw land
     before = figure.screenshot()
     box = slider.bounding_box()
@@ -400,19 +401,8 @@ def solution(request, browser, lab):
 # -- the tests -----------------------------------------------------------------------------------
 
 # Known content problems, each an xfail(strict=True) naming the cell: it turns red once fixed.
-WIDE_STUDENT_FIGURES = {   # measured at 1366x768, the file browser open: output areas 934 px wide
-    "01_interaction_control": "cell 10 (demo-plot): ipympl figure 1000 px wide, 70 px cut at the right",
-    "02_jacobian_transpose": "cell 9 (worked-plot): ipympl figure 1000 px wide, 70 px cut at the right",
-    "05_direct_force_control": "cell 13 (example-plot): ipympl figure 1100 px wide, 170 px cut at the right",
-    "07_monopod": "cell 13 (734f7749, the k/thrust sweep): ipympl figure 1100 px wide, 170 px cut at the right",
-}
-WIDE_SOLUTION_FIGURES = {
-    "01_interaction_control": "cell 10 (demo-plot): ipympl figure 1000 px wide, 70 px cut at the right",
-    "02_jacobian_transpose": "cell 9 (worked-plot): ipympl figure 1000 px wide, 70 px cut at the right",
-    "05_direct_force_control": "cell 13 (example-plot): ipympl figure 1100 px wide, 170 px cut at the right",
-    "07_monopod": "cells 13 (hop-sweep), 46 (ex2a-demo), 56 (ex2b-compare): ipympl figures 1000 px wide, "
-                  "70 px cut at the right",
-}
+WIDE_STUDENT_FIGURES = {}   # measured at 1366x768, the file browser open: output areas 934 px wide
+WIDE_SOLUTION_FIGURES = {}
 LONG_FIRST_ERRORS = {}
 BLANK_ANIMATIONS = {}
 PROMPTS = {}
@@ -638,12 +628,7 @@ WRONG_FIRST_ANSWERS = {   # assignment: (the exercise's marker, a wrong answer, 
     return "compression"
 ''', "hop_phase"),
 }
-WRONG_ANSWER_DIALOGS = {   # known content problems of the dialog: xfail(strict=True)
-    "07_monopod": "test_hop_phase: check_hop_phase fails through course_lib.monopod._complain, a plain "
-                  "AssertionError, not CheckFailed: a traceback first, and its 430-character message line "
-                  "is cut at the dialog's right edge (pre 3370 px of text in 919 px); LegImpedance's two "
-                  "self-checks (test_LegImpedance_*) show a traceback and a 135-character line too",
-}
+WRONG_ANSWER_DIALOGS = {}   # known content problems of the dialog: xfail(strict=True)
 TRACEBACK_SIGNS = ("Traceback", 'File "', "---------", "Cell In[", "<ipython-input")
 
 
