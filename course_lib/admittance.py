@@ -27,20 +27,19 @@ SENSOR_DELAY, and K_STAR, the contact-loop stiffness above which admittance ring
 
 from __future__ import annotations
 
-import dis
 import math
-import sys
 import warnings
-from types import FunctionType, MethodType, ModuleType, SimpleNamespace
+from types import SimpleNamespace
 
 import control
 import mujoco
 import numpy as np
 
 from . import checks as _checks
+from .identity import reaches as _reaches
 from . import laws as _laws
 from .arm import planar_arm, planar_gravity_torques
-from .robot import ParameterError, ParameterTypeError, as_number, as_vector
+from .robot import as_number, as_vector
 from .sim import SimulationError, Trajectory, simulate
 
 # Captured at import (the notebook's first cell): a student's cell that replaces them changes no check.
@@ -506,101 +505,6 @@ def for_animation(traj):
 
 
 # -- telling the course's own code from a student's (by identity, never by name) ---------------------------
-def _is_course(obj, target):
-    if obj is target:
-        return True
-    module = getattr(target, "__module__", None)
-    return (isinstance(obj, (FunctionType, type)) and module is not None and module.startswith("course_lib")
-            and getattr(obj, "__module__", None) == module
-            and getattr(obj, "__qualname__", None) == getattr(target, "__qualname__", None))
-
-
-def _codes(code):
-    stack = [code]
-    while stack:
-        code = stack.pop()
-        yield code
-        stack.extend(c for c in code.co_consts if hasattr(c, "co_code"))
-
-
-def _cell(cell):
-    try:
-        return cell.cell_contents
-    except ValueError:
-        return None
-
-
-def _used_objects(function):
-    """The objects a function's code names (globals, closure cells, attributes of modules and
-    classes, imports, defaults), read from its bytecode."""
-    space = function.__globals__
-    closure = dict(zip(function.__code__.co_freevars, [_cell(c) for c in function.__closure__ or ()]))
-    out = list(function.__defaults__ or ()) + list((function.__kwdefaults__ or {}).values())
-    out += [v for v in closure.values() if v is not None]
-    for code in _codes(function.__code__):
-        bases, modules, local = [], [], {}
-        for ins in dis.get_instructions(code):
-            name = ins.argval
-            if ins.opname in ("LOAD_GLOBAL", "LOAD_NAME"):
-                bases = [space[name]] if name in space else []
-            elif ins.opname in ("LOAD_DEREF", "LOAD_CLASSDEREF") and code is function.__code__:
-                bases = [closure[name]] if closure.get(name) is not None else []
-            elif ins.opname == "LOAD_FAST":
-                bases = local.get(name, [])
-            elif ins.opname in ("STORE_FAST", "STORE_NAME"):
-                local[name] = bases
-                bases = []
-                continue
-            elif ins.opname == "IMPORT_NAME" and isinstance(name, str):
-                modules = [m for m in (sys.modules.get(name), sys.modules.get(name.split(".")[0])) if m is not None]
-                bases = modules
-            elif ins.opname == "IMPORT_FROM":
-                bases = [v for v in (getattr(m, name, None) for m in modules) if v is not None]
-                out.extend(bases)
-                continue
-            elif ins.opname in ("LOAD_ATTR", "LOAD_METHOD") and bases:
-                bases = [v for v in (getattr(b, name, None) for b in bases if isinstance(b, (ModuleType, type)))
-                         if v is not None]
-            else:
-                bases = []
-            out.extend(bases)
-    return out
-
-
-def _reaches(answer, targets, depth=4):
-    """True if `answer` is one of `targets` (or a subclass), or its code uses one, directly or
-    through functions and classes of the student's own module (followed `depth` levels)."""
-    seen = set()
-
-    def found(obj, depth):
-        if any(_is_course(obj, t) for t in targets):
-            return True
-        if isinstance(obj, type) and any(_is_course(c, t) for c in obj.__mro__ for t in targets):
-            return True
-        if id(obj) in seen or depth < 0 or isinstance(obj, ModuleType):
-            return False
-        seen.add(id(obj))
-        if isinstance(obj, (MethodType, staticmethod, classmethod)):
-            return found(obj.__func__, depth)
-        if isinstance(obj, type):
-            return any(found(v, depth - 1) for c in obj.__mro__ if c is not object for v in vars(c).values()
-                       if callable(v) or isinstance(v, (staticmethod, classmethod)))
-        if not isinstance(obj, FunctionType):
-            inner = getattr(obj, "func", None)   # functools.partial
-            if inner is not None:
-                return found(inner, depth - 1)
-            return callable(obj) and found(type(obj), depth)
-        for used in _used_objects(obj):
-            if any(_is_course(used, t) or (isinstance(t, type) and isinstance(used, t)) for t in targets):
-                return True
-            if isinstance(used, (FunctionType, MethodType, type)) \
-                    and getattr(used, "__module__", None) == obj.__module__ and found(used, depth - 1):
-                return True
-        return False
-
-    return found(answer, depth)
-
-
 def _course_steps():
     """The course's own outer steps: its map and step here, and `laws.admittance_step` where the
     answer keys exist (the instructor's machine; the student build has none)."""
