@@ -341,7 +341,7 @@ def semi_implicit_map(M_d, B_d, K_d, dt):
 
 def _own_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
     """The semi-implicit step through `semi_implicit_map` (the self-checks' reference, in any build)."""
-    x_c, dx_c, f_e, x_r = (np.atleast_1d(np.asarray(v, dtype=float)) for v in (x_c, dx_c, f_e, x_r))
+    x_c, dx_c, f_e, x_r = [np.atleast_1d(np.asarray(value, dtype=float)) for value in (x_c, dx_c, f_e, x_r)]
     Phi, Gamma = semi_implicit_map(M_d, B_d, K_d, dt)
     new = Phi @ np.concatenate([x_c - x_r, dx_c]) + Gamma @ f_e
     return x_r + new[:x_c.size], new[x_c.size:]
@@ -361,9 +361,9 @@ DISCRETE_TARGETS = {"example: M_d = 1 kg, K_d = 400 N/m": (1.0, 40.0, 400.0),
 def stable_period(M_d, B_d, K_d, longest=0.5):
     """The longest control period (s) for which the semi-implicit step of the target settles."""
     low, high = 1e-6, longest
-    for _ in range(60):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if step_growth(M_d, B_d, K_d, middle) < 1.0 else (low, middle)
+    for _ in range(60):   # bisection on the period
+        period = (low + high) / 2
+        low, high = (period, high) if step_growth(M_d, B_d, K_d, period) < 1.0 else (low, period)
     return low
 
 
