@@ -109,3 +109,11 @@ def test_hybrid_errors_select_force_or_motion_per_axis():
     x, x_d, F, F_d = [0.3, 0.5, 0.1], [0.35, 0.55, 0.0], [0.0, 1.0, 8.0], [0.0, 0.0, 10.0]
     np.testing.assert_allclose(laws.hybrid_errors(x, x_d, F, F_d, [1, 1, 1]), [0.0, 1.0, -2.0])
     np.testing.assert_allclose(laws.hybrid_errors(x, x_d, F, F_d, [0, 0, 0]), [-0.05, -0.05, 0.1])
+
+
+def test_jacobian_transpose_torques_add_the_gravity_torques_for_any_shape():
+    rng = np.random.default_rng(3)
+    for n, m in ((2, 2), (3, 2), (2, 4)):
+        J, F, g = rng.normal(size=(n, m)), rng.normal(size=n), rng.normal(size=m)
+        np.testing.assert_allclose(keys_laws.jacobian_transpose_torques(J, F, g), J.T @ F + g)
+        np.testing.assert_allclose(keys_laws.jacobian_transpose_torques(J, F), J.T @ F)
