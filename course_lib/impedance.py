@@ -20,8 +20,8 @@ The checks at the bottom, one per graded cell of the notebook, are its self-chec
 for students (the inputs, expected, got, a hint), or return the points (Exercise 1):
 
     check_exercise_1(answer_exercise_1, rng)                 the letter of Exercise 1
-    check_cosine_stiffness(cosine_impedance, rng)            Exercise 2: k_d
-    check_cosine_damping_phase(cosine_impedance, rng)        Exercise 2: b_d and phi
+    check_cosine_impedance(cosine_impedance, rng)            Exercise 2 (b): any passive (k_d, b_d, phi)
+    check_cosine_phase(cosine_impedance_for_phase, rng)      Exercise 2 (c): (k_d, b_d) for a given phi
     check_task_space_inertia_square(task_space_inertia, rng)     Exercise 3, square J
     check_task_space_inertia_redundant(task_space_inertia, rng)  Exercise 3, n x m J, n < m
     check_stiffness(impedance_controller, rng)               Exercise 4: the static law, steady pushes
@@ -146,8 +146,10 @@ def force_feedback_impedance(M_d, B_d, K_d, x_r):
         ẍ_d = M_d⁻¹ (-F - B_d ẋ - K_d (x - x_r))
         τ   = g + Jᵀ (Λ ẍ_d + F)          (Coriolis terms neglected: slow motion)
 
-    so the force measurement is fed back with a gain `Λ M_d⁻¹`; a slow sensor
-    (`simulate(..., force_delay=...)`) makes that loop ring against a stiff wall.
+    so the measured force reaches the motors with the net gain `I - Λ M_d⁻¹` (its own `+F`
+    and the `-Λ M_d⁻¹ F` of the target): zero for `M_d = Λ` (form 1), `-I` for a robot asked
+    to feel half as heavy. A slow sensor (`simulate(..., force_delay=...)`) makes that loop
+    ring against a stiff wall (`delay_demo_numbers`).
     """
     M_d, B_d, K_d = (np.asarray(a, dtype=float) for a in (M_d, B_d, K_d))
     x_r = as_vector("x_r", x_r, 2)
@@ -158,6 +160,42 @@ def force_feedback_impedance(M_d, B_d, K_d, x_r):
         return model.gravity_torques(state.q) + model.jacobian(state.q).T @ command
 
     return controller
+
+
+# -- the delay demo (the notebook's section 6) ---------------------------------------------
+DEMO_START = (0.58, 0.0)     # m, tip (ball centre) at the start: the 2 cm ball touches the wall's face
+DEMO_X_R = (0.62, 0.0)       # m, the reference of the ball's centre
+DEMO_K_D = 3000.0            # N/m, on both axes
+DEMO_INERTIA_FRACTION = 0.5  # M_d = this times the arm's Λ(q0): "feel half as heavy"
+DEMO_DELAY = 0.005           # s, the late force sensor
+DEMO_PAD_STIFFNESS = 5000.0  # N/m, the softer contact of the second remedy
+DEMO_B_D = {"perfect sensor": (30.0, 0.0, WALL_STIFFNESS), "late sensor": (30.0, DEMO_DELAY, WALL_STIFFNESS),
+            "more damping": (200.0, DEMO_DELAY, WALL_STIFFNESS),
+            "soft pad": (30.0, DEMO_DELAY, DEMO_PAD_STIFFNESS)}   # case -> (B_d, delay, wall stiffness)
+
+
+def delay_demo_numbers():
+    """The numbers section 6 states, computed from the scene (no simulation).
+
+    Geometry: the tip ball's radius, the gap between ball and wall at the start (0: touching)
+    and how far the reference asks the ball into the wall. Statics: the steady force, the series
+    stiffness of K_d and the wall times that depth. Dynamics (small delay T, F(t - T) ≈ F - T k_w ẋ):
+    the net gain of the measured force `I - Λ M_d⁻¹` (a number: M_d is a multiple of Λ), the
+    negative damping the late force puts on the arm, `(Λ M_d⁻¹ - 1) k_w T`, against the damping the
+    law puts on it, `Λ M_d⁻¹ B_d`, and their difference per case (negative: the robot is not passive).
+    """
+    wall = stiff_wall_arm()
+    radius = float(wall.mj_model.geom_size[wall.tip_geom][0])
+    gap = WALL_X - (DEMO_START[0] + radius)
+    depth = DEMO_X_R[0] + radius - WALL_X
+    gain = 1.0 / DEMO_INERTIA_FRACTION                   # Λ M_d⁻¹
+    out = {"tip_radius": radius, "start_gap": gap, "depth": depth, "force_gain": gain, "net_force_gain": 1.0 - gain}
+    for name, (B_d, delay, k_w) in DEMO_B_D.items():
+        series = DEMO_K_D * k_w / (DEMO_K_D + k_w)
+        negative = (gain - 1.0) * k_w * delay
+        out[name] = {"steady_force": series * depth, "series_stiffness": series, "injected_damping": gain * B_d,
+                     "delay_damping": negative, "net_damping": gain * B_d - negative}
+    return out
 
 
 # -- the widget ----------------------------------------------------------------------------
@@ -399,12 +437,15 @@ def _refuse(answer, name, references):
     for obj in _reached(answer):
         if id(obj) in banned:
             ref = banned[id(obj)]
-            _fail(f"{name} uses course_lib's own {ref.__module__}.{ref.__qualname__}: this exercise asks you "
+            # the exercises' laws live in course_lib.keys.laws; students reach them as course_lib.laws.<name>
+            home = "course_lib.laws" if ref.__module__ == "course_lib.keys.laws" else ref.__module__
+            _fail(f"{name} uses course_lib's own {home}.{ref.__qualname__}: this exercise asks you "
                   "to write that computation yourself, with NumPy. Replace the call by your own code.")
 
 
 def _references(*names):
-    return [getattr(_laws, n) for n in names] + (
+    # getattr with a default: in the student build the exercises' laws are not in course_lib.laws
+    return [law for n in names if (law := getattr(_laws, n, None)) is not None] + (
         [v for k, v in vars(_keys).items() if callable(v) and not k.startswith("_")] if _keys is not None else [])
 
 
@@ -433,46 +474,138 @@ def as_numbers(answer, count, name):
         _fail(f"{name}: expected {count} numbers, got {answer!r}.")
 
 
+COSINE_TOLERANCE = 1e-6   # N per N of A: the largest gap between the two sides of the equation
+ROUNDED_TOLERANCE = 1e-3  # ... and up to which a message calls an answer with rounded numbers "satisfying" it
+PASSIVE_TOLERANCE = 1e-9  # a b_d or k_d of -1e-12 is rounding, not a negative damper or spring
+
+
+def cosine_force(t, omega, phi, m_d, b_d, k_d):
+    """What the impedance answers to the motion x(t) = cos(omega t + phi) (m): m_d ẍ + b_d ẋ + k_d x,
+    in N, with ẋ and ẍ of that motion (x_r = 0). The checks of Exercise 2 substitute answers into it."""
+    t = np.asarray(t, dtype=float)
+    x = np.cos(omega * t + phi)
+    dx = -omega * np.sin(omega * t + phi)
+    ddx = -omega * omega * np.cos(omega * t + phi)
+    return m_d * ddx + b_d * dx + k_d * x
+
+
+def cosine_work_per_period(omega, phi, m_d, b_d, k_d, samples=2001):
+    """Energy (J) that the force F_e = m_d ẍ + b_d ẋ + k_d x puts into the robot over one period of
+    x(t) = cos(omega t + phi): the integral of F_e ẋ (trapezoids). Only the damper keeps any: π ω b_d."""
+    t = np.linspace(0.0, 2 * np.pi / omega, samples)
+    power = cosine_force(t, omega, phi, m_d, b_d, k_d) * (-omega * np.sin(omega * t + phi))
+    return float(np.sum((power[1:] + power[:-1]) * np.diff(t)) / 2)
+
+
+def _cosine_gap(A, omega, m_d, k_d, b_d, phi):
+    """Largest |m_d ẍ + b_d ẋ + k_d x - A cos(omega t)| over one period (N), and the t where it is."""
+    t = np.linspace(0.0, 2 * np.pi / omega, 97)
+    gap = np.abs(cosine_force(t, omega, phi, m_d, b_d, k_d) - A * np.cos(omega * t))
+    worst = int(np.argmax(gap))
+    return float(gap[worst]), float(t[worst])
+
+
 def _cosine_cases(rng):
+    """(A, omega, m_d): the lesson's A = 2 N, omega = 10 rad/s with its three masses, or 5 random ones."""
     if rng is None:
-        return [(2.0, 10.0, 0.01)]   # the lesson's numbers
+        return [(2.0, 10.0, 0.01), (2.0, 10.0, 0.0), (2.0, 10.0, 0.02)]
     return [(float(rng.uniform(0.5, 5.0)), float(rng.uniform(1.0, 30.0)), float(rng.uniform(0.0, 2.0)))
             for _ in range(5)]
 
 
-def _cosine_answer(cosine_impedance, A, omega, m_d):
-    _refuse(cosine_impedance, "cosine_impedance", _references())
-    out = _checks.call(cosine_impedance, A, omega, m_d, name="cosine_impedance")
-    return as_numbers(out, 3, f"cosine_impedance({A:.4g}, {omega:.4g}, {m_d:.4g})")
+def _cosine_numbers(function, name, args, count):
+    _refuse(function, name, _references())
+    out = _checks.call(function, *args, name=name)
+    shown = f"{name}({', '.join(f'{a:.4g}' for a in args)})"
+    values = as_numbers(out, count, shown)
+    if not all(math.isfinite(v) for v in values):
+        _fail(f"{shown} returned {_numbers(values, 4)}: expected finite numbers.")
+    return values, shown
 
 
-def check_cosine_stiffness(cosine_impedance, rng=None):
-    """k_d of `cosine_impedance(A, omega, m_d)`: the lesson's 3 N/m (rng=None), or random A, omega, m_d."""
+def _substitute(shown, A, omega, m_d, k_d, b_d, phi, returned):
+    """Fail unless (k_d, b_d, phi) turns x = cos(omega t + phi) into A cos(omega t), naming the slip."""
+    gap, where = _cosine_gap(A, omega, m_d, k_d, b_d, phi)
+    if gap <= COSINE_TOLERANCE * A:
+        return
+    what = (f"{shown} returned {returned}; substituted into F_e = m_d ẍ + b_d ẋ + k_d x with x = cos(ωt + φ), "
+            f"they give a force that differs from A cos(ωt) by up to {gap:.4g} N (at t = {where:.4g} s)")
+    if _cosine_gap(A, omega, m_d, k_d + 2 * omega * omega * m_d, b_d, phi)[0] <= COSINE_TOLERANCE * A:
+        _fail(f"{what}: the mass term has the wrong sign. Hint: ẍ = -ω² cos(ωt + φ), so m_d enters as -m_d ω².")
+    if _cosine_gap(A, omega, m_d, k_d, -b_d, phi)[0] <= COSINE_TOLERANCE * A:
+        _fail(f"{what}: the damping has the wrong sign. Hint: ẋ = -ω sin(ωt + φ).")
+    if b_d == 0.0 and abs(math.sin(phi)) > 1e-9:
+        _fail(f"{what}: with b_d = 0 the force is k_d - m_d ω² times cos(ωt + φ), a cosine shifted by φ, so "
+              "φ ≠ 0 needs damping. Hint: expand cos(ωt + φ) and sin(ωt + φ); the cos(ωt) parts must add up "
+              "to A and the sin(ωt) parts to 0.")
+    _fail(f"{what}. Hint: expand cos(ωt + φ) and sin(ωt + φ) into cos(ωt) and sin(ωt) parts; the cos(ωt) parts "
+          "must add up to A and the sin(ωt) parts to 0: two equations.")
+
+
+def _no_negative_damper(shown, A, omega, m_d, k_d, b_d, phi, returned):
+    """Fail if b_d < 0, saying why a negative damper matters (the issue's φ = π/6, b_d = -0.1 lands here)."""
+    if b_d >= -PASSIVE_TOLERANCE:
+        return
+    gap = _cosine_gap(A, omega, m_d, k_d, b_d, phi)[0]
+    equation = "It does satisfy F_e = A cos(ωt), but" if gap <= ROUNDED_TOLERANCE * A else \
+        "(It does not satisfy F_e = A cos(ωt) either.) Whatever the phase,"
+    _fail(f"{shown} returned {returned}: b_d = {b_d:.4g} N·s/m is a negative damper. {equation} a damper with "
+          "b_d < 0 pushes along the motion instead of against it: over each period it gives "
+          f"π ω |b_d| = {math.pi * omega * abs(b_d):.4g} J back to the environment instead of absorbing it. Such a "
+          "robot is not passive, and a robot that is not passive can go unstable against a perfectly ordinary "
+          "(passive) environment (section 6). Hint: with b_d >= 0 the motion lags the force: look for φ between "
+          "-π and 0.")
+
+
+def _no_negative_spring(shown, k_d, returned):
+    if k_d < -PASSIVE_TOLERANCE:
+        _fail(f"{shown} returned {returned}: k_d = {k_d:.4g} N/m is a negative spring: it pushes the tip away "
+              "from x_r, so the robot is not passive (it can release energy it was never given). Hint: choose "
+              "another φ, one for which k_d >= 0; φ = 0 always gives one.")
+
+
+def check_cosine_impedance(cosine_impedance, rng=None):
+    """Exercise 2 (b), 1 point: `cosine_impedance(A, omega, m_d) -> (k_d, b_d, phi)`, any passive answer.
+
+    The answer is a family (one free phase), so the check substitutes the student's numbers into
+    F_e = m_d ẍ + b_d ẋ + k_d x with x = cos(omega t + phi) over a period and compares with
+    A cos(omega t), then requires b_d >= 0 and k_d >= 0. The lesson's A = 2 N, omega = 10 rad/s with
+    m_d = 0.01, 0 and 0.02 kg (rng=None), or 5 random cases.
+    """
     _checks._finish()
     for A, omega, m_d in _cosine_cases(rng):
-        k_d = _cosine_answer(cosine_impedance, A, omega, m_d)[0]
-        if rng is None:
-            _checks.check_array("k_d of cosine_impedance(2, 10, 0.01) (N/m)", k_d, 3.0,
-                                hint="for m_d = 0.01 kg the lesson finds k_d = 3 N/m.")
-        else:
-            _checks.check_array(f"k_d of cosine_impedance(A={A:.4g}, omega={omega:.4g}, m_d={m_d:.4g}) (N/m)",
-                                k_d, _key("cosine_impedance")(A, omega, m_d)[0], rtol=1e-6,
-                                hint="collect the cos(omega t + phi) terms: the mass term enters with -omega^2 m_d.")
+        (k_d, b_d, phi), shown = _cosine_numbers(cosine_impedance, "cosine_impedance", (A, omega, m_d), 3)
+        returned = f"k_d = {k_d:.6g} N/m, b_d = {b_d:.6g} N·s/m, φ = {phi:.6g} rad"
+        _no_negative_damper(shown, A, omega, m_d, k_d, b_d, phi, returned)
+        _substitute(shown, A, omega, m_d, k_d, b_d, phi, returned)
+        _no_negative_spring(shown, k_d, returned)
 
 
-def check_cosine_damping_phase(cosine_impedance, rng=None):
-    """(b_d, phi) of `cosine_impedance(A, omega, m_d)`: the lesson's numbers (rng=None), or random ones."""
+def _phase_cases(rng):
+    """(A, omega, m_d, phi): the lesson's numbers with φ = -π/6 and φ = 0, or 5 random ones, -π/2 <= φ <= 0."""
+    if rng is None:
+        return [(2.0, 10.0, 0.01, -math.pi / 6), (2.0, 10.0, 0.01, 0.0)]
+    return [(float(rng.uniform(0.5, 5.0)), float(rng.uniform(1.0, 30.0)), float(rng.uniform(0.0, 2.0)),
+             float(rng.uniform(-math.pi / 2, -0.05))) for _ in range(5)]
+
+
+#: The self-check's answers of Exercise 2 (c) for A = 2 N, omega = 10 rad/s, m_d = 0.01 kg.
+SELF_CHECK_PHASE_ANSWERS = {-math.pi / 6: (1.0 + math.sqrt(3.0), 0.1), 0.0: (3.0, 0.0)}
+
+
+def check_cosine_phase(cosine_impedance_for_phase, rng=None):
+    """Exercise 2 (c), 1 point: `cosine_impedance_for_phase(A, omega, m_d, phi) -> (k_d, b_d)`, the one
+    pair for a given phase -π/2 <= phi <= 0, judged by substitution (the lesson's numbers with φ = -π/6
+    and φ = 0 for rng=None, where the expected pair is also shown; or 5 random cases)."""
     _checks._finish()
-    for A, omega, m_d in _cosine_cases(rng):
-        got = _cosine_answer(cosine_impedance, A, omega, m_d)[1:]
+    for A, omega, m_d, phi in _phase_cases(rng):
+        (k_d, b_d), shown = _cosine_numbers(cosine_impedance_for_phase, "cosine_impedance_for_phase",
+                                            (A, omega, m_d, phi), 2)
+        returned = f"k_d = {k_d:.6g} N/m, b_d = {b_d:.6g} N·s/m"
         if rng is None:
-            _checks.check_array("(b_d, phi) of cosine_impedance(2, 10, 0.01)", got, [0.0, 0.0],
-                                hint="the sine term has to vanish for the force to be a pure cosine "
-                                     "(and 0 <= phi < pi).")
-        else:
-            _checks.check_array(f"(b_d, phi) of cosine_impedance(A={A:.4g}, omega={omega:.4g}, m_d={m_d:.4g})",
-                                got, list(_key("cosine_impedance")(A, omega, m_d)[1:]), atol=1e-9,
-                                hint="a pure cosine force needs the sine term to vanish, and 0 <= phi < pi.")
+            expected = SELF_CHECK_PHASE_ANSWERS[phi]
+            returned += f" (expected k_d = {expected[0]:.6g} N/m, b_d = {expected[1]:.6g} N·s/m)"
+        _substitute(shown, A, omega, m_d, k_d, b_d, phi, returned)
 
 
 # --- Exercise 3 -------------------------------------------------------------------------------------

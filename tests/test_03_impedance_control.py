@@ -16,7 +16,7 @@ import pytest
 from conftest import nbgrader_meta, read, release_path, solution_answers, solution_path, with_answers, with_mistakes
 
 ASSIGNMENT = "03_impedance_control"
-POINTS = {"test_exercise_1": 1, "test_cosine_stiffness": 1, "test_cosine_damping_phase": 1,
+POINTS = {"test_exercise_1": 1, "test_cosine_impedance": 1, "test_cosine_phase": 1,
           "test_task_space_inertia_square": 1, "test_task_space_inertia_redundant": 1,
           "test_impedance_stiffness": 2, "test_impedance_dynamics": 2,
           "test_impedance_tf": 1, "test_crossover_frequencies": 1}
@@ -36,9 +36,15 @@ MISTAKES = {
                        "return J @ M @ J.T")],
     # the spring pushes the tip away from x_r: positive position feedback
     "stiffness_sign_flipped": [("impedance_controller", SPRING_AND_DAMPER, "-B_d @ state.dx + K_d @ (state.x - x_r)")],
-    # the mass term with the wrong sign when collecting the cos(omega t) terms
+    # the mass term with the wrong sign when collecting the cos(omega t) terms (part (c) is still right)
     "k_d_minus": [("cosine_impedance", "return A + omega ** 2 * m_d, 0.0, 0.0",
                    "return A - omega ** 2 * m_d, 0.0, 0.0")],
+    # issue 13: a member of the family with a negative damper (it satisfies the equation: phi = +pi/6)
+    "negative_damper": [("cosine_impedance", "return A + omega ** 2 * m_d, 0.0, 0.0",
+                         "return m_d * omega ** 2 + A * np.cos(np.pi / 6), -A * np.sin(np.pi / 6) / omega, np.pi / 6")],
+    # ... and the lesson's "the sine term has to vanish" applied to a given phase: no damping at all
+    "sine_term_vanishes": [("cosine_impedance", "return m_d * omega ** 2 + A * np.cos(phi), -A * np.sin(phi) / omega",
+                            "return m_d * omega ** 2 + A, 0.0")],
     # four smaller mistakes in one submission, one per remaining graded cell:
     "other_mistakes": [
         ("answer_exercise_1", 'return "c"', 'return "b"'),                          # damping for a tap
@@ -71,7 +77,10 @@ MISTAKES = {
 ALTERNATIVES = {
     "alternative_forms": {
         "answer_exercise_1": 'def answer_exercise_1():\n    return "C"\n',
-        "cosine_impedance": "def cosine_impedance(A, omega, m_d):\n    return [A + m_d * omega**2, 0, 0]\n",
+        "cosine_impedance": "def cosine_impedance(A, omega, m_d):\n    return [A + m_d * omega**2, 0, 0]\n\n\n"
+                            "def cosine_impedance_for_phase(A, omega, m_d, phi):\n"
+                            "    import math\n"
+                            "    return [m_d * omega**2 + A * math.cos(phi), A * math.sin(-phi) / omega]\n",
         "task_space_inertia": "def task_space_inertia(J, M):\n    return np.linalg.inv(J @ np.linalg.inv(M) @ J.T)\n",
         "impedance_controller": '''def impedance_force(x, dx, x_r, B_d, K_d):
     """My own helper (course_lib.laws has one of the same name)."""
@@ -98,6 +107,16 @@ def crossover_frequencies(m_d, b_d, k_d):
     },
     "alternative_forms_2": {
         "answer_exercise_1": 'def answer_exercise_1():\n    return " (c) "\n',
+        # a damped member of the family (the motion lags the force by 30 degrees), with a helper of its own
+        "cosine_impedance": '''def cosine_impedance_for_phase(A, omega, m_d, phi):
+    z = A * np.exp(-1j * phi)          # Z(j omega) = k_d - m_d omega^2 + j b_d omega must equal A e^(-j phi)
+    return z.real + m_d * omega**2, z.imag / omega
+
+
+def cosine_impedance(A, omega, m_d):
+    phi = -np.pi / 6
+    return (*cosine_impedance_for_phase(A, omega, m_d, phi), phi)
+''',
         "task_space_inertia": '''def task_space_inertia(J, M):
     J = np.atleast_2d(J)
     return np.linalg.solve(J @ np.linalg.solve(M, J.T), np.eye(J.shape[0]))
@@ -121,7 +140,9 @@ LOST = {  # submission -> graded cells it must lose
     "untouched": list(POINTS),
     "lambda_J_M_JT": INERTIA_CELLS,                          # 2 points
     "stiffness_sign_flipped": CONTROLLER_CELLS,              # 4 points
-    "k_d_minus": ["test_cosine_stiffness"],                  # 1 point: b_d = 0 and phi = 0 are still right
+    "k_d_minus": ["test_cosine_impedance"],                  # 1 point: part (c) is still right
+    "negative_damper": ["test_cosine_impedance"],
+    "sine_term_vanishes": ["test_cosine_phase"],
     "other_mistakes": ["test_exercise_1", "test_task_space_inertia_redundant",
                        "test_impedance_tf", "test_crossover_frequencies"],
     "no_gravity": CONTROLLER_CELLS,
@@ -143,7 +164,9 @@ MESSAGES = {
     ("lambda_J_M_JT", "test_task_space_inertia_redundant"): "task_space_inertia(J, M) for a",
     ("stiffness_sign_flipped", "test_impedance_stiffness"): "the spring must pull the tip back towards x_r",
     ("stiffness_sign_flipped", "test_impedance_dynamics"): "the spring must pull the tip back towards x_r",
-    ("k_d_minus", "test_cosine_stiffness"): "for m_d = 0.01 kg the lesson finds k_d = 3 N/m",
+    ("k_d_minus", "test_cosine_impedance"): "the mass term has the wrong sign",
+    ("negative_damper", "test_cosine_impedance"): "is a negative damper. It does satisfy F_e = A cos(ωt)",
+    ("sine_term_vanishes", "test_cosine_phase"): "φ ≠ 0 needs damping",
     ("other_mistakes", "test_exercise_1"): "'b' is not the right statement",
     ("other_mistakes", "test_task_space_inertia_redundant"): "task_space_inertia raised LinAlgError",
     ("other_mistakes", "test_impedance_tf"): "Z(j w) = k_d - m_d w^2 + j b_d w",
@@ -180,8 +203,11 @@ def test_points_are_those_of_the_course():
 
 
 def test_answer_keys_are_those_of_the_lesson():
-    """The instructor's answers give the lesson's numbers and the keys': k_d = 2 + 100 m_d, b_d = 0,
-    phi = 0; increase M_d; crossovers k_d/b_d and b_d/m_d."""
+    """The instructor's answers give the lesson's numbers and the keys': the undamped member k_d = 2 + 100 m_d,
+    b_d = 0, phi = 0; the member at phi = -pi/6, (1 + sqrt 3, 0.1) for m_d = 0.01; increase M_d; crossovers
+    k_d/b_d and b_d/m_d."""
+    import math
+
     import numpy as np
 
     from course_lib import impedance as imp
@@ -197,6 +223,11 @@ def test_answer_keys_are_those_of_the_lesson():
     for m_d in (0.0, 0.01, 0.02):
         assert namespace["cosine_impedance"](2.0, 10.0, m_d) == pytest.approx((2 + 100 * m_d, 0.0, 0.0))
         assert keys.cosine_impedance(2.0, 10.0, m_d) == pytest.approx((2 + 100 * m_d, 0.0, 0.0))
+    for function in (namespace["cosine_impedance_for_phase"], keys.cosine_impedance_for_phase):
+        assert function(2.0, 10.0, 0.01, -math.pi / 6) == pytest.approx((1 + math.sqrt(3), 0.1))
+        assert function(2.0, 10.0, 0.01, 0.0) == pytest.approx((3.0, 0.0))
+        for phi, answer in imp.SELF_CHECK_PHASE_ANSWERS.items():
+            assert function(2.0, 10.0, 0.01, phi) == pytest.approx(answer)
     assert namespace["crossover_frequencies"](1.0, 40.0, 400.0) == pytest.approx((10.0, 40.0))
     assert keys.crossover_frequencies(1.0, 40.0, 400.0) == pytest.approx((10.0, 40.0))
 
@@ -208,6 +239,8 @@ def test_student_notebook_keeps_the_statements_and_stubs():
                           "impedance_controller", "impedance_tf"}
     assert "def impedance_controller(K_d, B_d, x_r):" in stubs["impedance_controller"]
     assert stubs["impedance_tf"].count("raise NotImplementedError()") == 2   # two functions to write
+    assert stubs["cosine_impedance"].count("raise NotImplementedError()") == 2
+    assert "def cosine_impedance_for_phase(A, omega, m_d, phi):" in stubs["cosine_impedance"]
 
 
 def test_every_graded_cell_is_one_check_of_the_module():
@@ -229,3 +262,110 @@ def test_every_graded_cell_is_one_check_of_the_module():
         assert lines[0] == "from course_lib.checks import random_generator"
         assert re.fullmatch(r"imp\.check_\w+\(\w+, rng=random_generator\(\)\)", lines[1]), lines
         assert re.search(r"^imp\.check_\w+\(\w+\)$", visible, re.M), visible
+
+
+# --- issue 13: what the prose states --------------------------------------------------------------
+def _cells():
+    return {c.get("id"): c for c in read(solution_path(ASSIGNMENT)).cells}
+
+
+def _prose():
+    return "\n".join(c.source for c in read(solution_path(ASSIGNMENT)).cells if c.cell_type == "markdown")
+
+
+def test_form_2_states_its_net_force_gain_everywhere():
+    """The measured force reaches the motors with (I - Λ̃ M_d⁻¹), never "with the gain Λ̃ M_d⁻¹"."""
+    from course_lib import impedance as imp
+
+    prose = _prose()
+    assert "(I - \\tilde\\Lambda M_d^{-1})" in _cells()["task-space"].source
+    assert "(I - \\tilde\\Lambda M_d^{-1})" in _cells()["warning-conclusion"].source
+    assert not re.search(r"with the gain \$\\tilde\\Lambda M_d\^\{-1\}", prose)
+    assert "I - Λ M_d⁻¹" in imp.force_feedback_impedance.__doc__
+    assert imp.delay_demo_numbers()["net_force_gain"] == -1.0 and "net gain is $-I$" in prose
+
+
+def test_the_delay_demo_s_numbers_are_those_of_the_scene():
+    """The ball touches at the start and is asked 4 cm in: 104 N; the damping balance 60 - 100 = -40 N·s/m,
+    400 - 100 = +300, 60 - 25 = +35; the pad's 75 N (recomputed by imp.delay_demo_numbers)."""
+    from course_lib import impedance as imp
+
+    n = imp.delay_demo_numbers()
+    intro, conclusion = _cells()["warning"].source, _cells()["warning-conclusion"].source
+    assert "2 cm radius" in intro and "*touches*" in intro and "**4 cm into**" in intro
+    assert f"{100 * n['depth']:.0f} cm" == "4 cm" and n["start_gap"] == 0.0
+    assert f"\\approx {n['perfect sensor']['steady_force']:.0f}$ N" in intro
+    assert f"steady force of {n['perfect sensor']['steady_force']:.0f} N" in conclusion
+    late, damped, pad = n["late sensor"], n["more damping"], n["soft pad"]
+    assert (f"\\times 0.005 = {late['delay_damping']:.0f}$ N·s/m" in conclusion
+            and f"$\\tilde\\Lambda M_d^{{-1}} B_d = {late['injected_damping']:.0f}$ N·s/m" in conclusion)
+    assert f"{late['injected_damping']:.0f} - {late['delay_damping']:.0f} = {late['net_damping']:.0f}" in conclusion
+    assert f"{damped['injected_damping']:.0f} N·s/m,\nnet $+{damped['net_damping']:.0f}$" in conclusion
+    assert f"shrinks $k_w T$ to {pad['delay_damping']:.0f} N·s/m, net ${pad['injected_damping']:.0f} - " \
+           f"{pad['delay_damping']:.0f} = +{pad['net_damping']:.0f}$" in conclusion
+    assert f"drops to {pad['steady_force']:.0f} N" in conclusion
+    runs = _cells()["warning-runs"].source   # the notebook's runs are the scene the numbers describe
+    for literal in (f"inverse_kinematics([{imp.DEMO_START[0]}, 0.0])", f"x_r=[{imp.DEMO_X_R[0]}, 0.0]",
+                    f"K_d={imp.DEMO_K_D}", f"M_d = {imp.DEMO_INERTIA_FRACTION} *", f"delay={imp.DEMO_DELAY}",
+                    f"wall_stiffness={imp.DEMO_PAD_STIFFNESS}"):
+        assert literal in runs, literal
+
+
+def test_the_stability_argument_is_stated_and_tied_to_the_delay():
+    prose = _prose()
+    passivity = _cells()["passivity"].source
+    assert "passive robot on a passive environment is stable" in passivity
+    assert "negative damper" in passivity and "late sensor" in passivity
+    assert "no longer passive" in _cells()["warning-conclusion"].source
+    assert "section 6" in _cells()["ex2"].source and "negative damper" in _cells()["ex2-energy-comment"].source
+    assert "passive robot" in _cells()["summary"].source
+    lesson = open("/work/shared/seed/force-control-lesson.txt", encoding="utf-8").read()
+    assert "If both the robot and the environment behave like passive" in lesson
+    assert "If both the robot and the environment behave like passive" not in prose
+
+
+def test_the_cosine_exercise_states_a_family_and_not_the_lesson_s_sentence():
+    ex2, why = _cells()["ex2"].source, _cells()["ex2-why"].source
+    assert "Substitute $x(t)$ into the impedance equation and express" not in ex2       # the lesson's (a)
+    assert "Insert $x(t)$ into the impedance equation and write" not in ex2             # and its near copy
+    assert "b_d \\ge 0" in ex2 and "k_d \\ge 0" in ex2 and "any passive" in ex2
+    assert "0 \\le \\varphi < \\pi" not in ex2
+    assert "one-parameter family" in why and "Where the lesson's shortcut slips" in why
+    assert "k_d = m_d\\,\\omega^2 + A\\cos\\varphi" in why and "b_d = -\\frac{A}{\\omega}\\sin\\varphi" in why
+    assert "$\\varphi = \\pi/6$, $k_d = 2.732$, $b_d = -0.1$" in why
+
+
+def test_references_links_and_template_sections():
+    cells = _cells()
+    assert "section 11.7 (impedance control" in cells["going-deeper"].source and "11.6" not in _prose()
+    link = "../04_admittance_control/04_admittance_control.ipynb"
+    assert link in cells["title"].source and link in cells["summary"].source
+    assert "../02_jacobian_transpose/02_jacobian_transpose.ipynb" in cells["title"].source
+    for cell_id, heading in (("goals", "## Goals"), ("exercises", "## 7. Exercises"),
+                             ("going-deeper", "## Going deeper"), ("summary", "## Summary")):
+        assert cells[cell_id].source.startswith(heading), cell_id
+
+
+def test_no_figure_is_larger_than_1000_by_650_pixels():
+    """At 100 dpi: figsize at most 10 x 6.5 inches (the widget's too)."""
+    import inspect
+
+    from course_lib import impedance as imp
+
+    sources = [c.source for c in read(solution_path(ASSIGNMENT)).cells if c.cell_type == "code"]
+    sources.append(inspect.getsource(imp.impedance_explorer))
+    sizes = [tuple(map(float, size)) for s in sources for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", s)]
+    assert len(sizes) >= 5
+    assert all(w <= 10.0 and h <= 6.5 for w, h in sizes), sizes
+
+
+def test_the_ex4_demo_legend_has_no_twins():
+    """Each promised-model line has its own grey, so the legend's two dashed entries differ."""
+    source = _cells()["ex4-demo"].source
+    assert '"k--"' not in source and 'color="0.15" if axis == 0 else "0.55"' in source
+
+
+def test_the_ex5_demo_title_is_not_cut():
+    """python-control's own plot title pushed ours out of the figure: switched off, ours sits on the axes."""
+    source = _cells()["ex5-demo"].source
+    assert "title=False" in source and "magnitude_axis.set_title(" in source and "\\n" not in source.split("set_title(")[1]

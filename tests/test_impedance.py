@@ -271,26 +271,113 @@ def test_check_exercise_1():
     assert imp.check_exercise_1(lambda: "b", rng=rng()) == 0.0
 
 
-def right_cosine(A, omega, m_d):
+def undamped_cosine(A, omega, m_d):
     return A + omega ** 2 * m_d, 0.0, 0.0
 
 
-def test_check_cosine():
-    for random in (None, rng(1)):
-        imp.check_cosine_stiffness(right_cosine, rng=random)
-        imp.check_cosine_damping_phase(right_cosine, rng=random)
+def cosine_at(phi):
+    """The member of the family with phase phi (any phi): k_d = m_d w^2 + A cos phi, b_d = -A sin phi / w."""
+    return lambda A, omega, m_d: (m_d * omega ** 2 + A * math.cos(phi), -A * math.sin(phi) / omega, phi)
+
+
+def for_phase(A, omega, m_d, phi):
+    return m_d * omega ** 2 + A * np.cos(phi), -A * np.sin(phi) / omega
+
+
+def test_the_cosine_family_solves_the_equation():
+    """Every member k_d = m_d w^2 + A cos phi, b_d = -A sin phi / w gives F_e = A cos(w t) exactly."""
+    t = np.linspace(0.0, 2.0, 500)
+    for phi in np.linspace(-np.pi, np.pi, 13):
+        k_d, b_d, _ = cosine_at(phi)(2.0, 10.0, 0.01)
+        np.testing.assert_allclose(imp.cosine_force(t, 10.0, phi, 0.01, b_d, k_d), 2.0 * np.cos(10.0 * t), atol=1e-12)
+        # only the damper keeps energy: pi w b_d per period
+        assert imp.cosine_work_per_period(10.0, phi, 0.01, b_d, k_d) == pytest.approx(math.pi * 10.0 * b_d, abs=1e-6)
+    assert cosine_at(-math.pi / 6)(2.0, 10.0, 0.01)[:2] == pytest.approx((2.732, 0.1), abs=1e-3)
+
+
+@pytest.mark.parametrize("random", [None, 1, 2])
+def test_check_cosine_impedance_accepts_every_passive_member(random):
+    """The undamped answer, damped ones (motion lagging by up to pi), lists, arrays, NumPy scalars."""
+    answers = [undamped_cosine, lambda A, omega, m_d: [A + m_d * omega ** 2, 0, 0],
+               lambda A, omega, m_d: np.array(cosine_at(-0.4)(A, omega, m_d))]
+    answers += [cosine_at(phi) for phi in (-math.pi / 6, -math.pi / 2, -1e-3, -0.1 - 2 * math.pi)]
+    for answer in answers:
+        imp.check_cosine_impedance(answer, rng=None if random is None else rng(random))
+
+
+def passive_for_large_lags(A, omega, m_d):
+    """The member with phi = -2.5 where its spring is not negative, the undamped one elsewhere."""
+    member = cosine_at(-2.5)(A, omega, m_d)
+    return member if member[0] >= 0 else undamped_cosine(A, omega, m_d)
+
+
+def test_check_cosine_impedance_accepts_large_lags_and_antiphase_when_the_spring_stays_positive():
+    imp.check_cosine_impedance(passive_for_large_lags)
+    imp.check_cosine_impedance(passive_for_large_lags, rng=rng(4))
+
+
+def test_the_issue_s_negative_damper_is_refused_for_that_reason():
+    """k_d = 2.732, b_d = -0.1, phi = pi/6 satisfies the lesson's equation (to rounding): refused as a negative damper."""
+    issue = lambda A, omega, m_d: (2.732, -0.1, math.pi / 6)  # noqa: E731
+    with pytest.raises(AssertionError) as failure:
+        imp.check_cosine_impedance(issue)
+    text = str(failure.value)
+    for what in ("b_d = -0.1 N·s/m is a negative damper", "It does satisfy F_e = A cos(ωt)", "not passive",
+                 "3.142 J", "cosine_impedance(2, 10, 0.01)", "between -π and 0"):
+        assert what in text, text
+    for random in (None, rng(1)):   # the exact family member with phi = +pi/6 too
+        with pytest.raises(AssertionError, match="negative damper. It does satisfy"):
+            imp.check_cosine_impedance(cosine_at(math.pi / 6), rng=random)
+    with pytest.raises(AssertionError, match=r"does not satisfy F_e = A cos\(ωt\) either"):
+        imp.check_cosine_impedance(issue, rng=rng(1))
+
+
+def test_check_cosine_impedance_names_the_other_mistakes():
     minus = lambda A, omega, m_d: (A - omega ** 2 * m_d, 0.0, 0.0)  # noqa: E731
-    with pytest.raises(AssertionError, match="the lesson finds k_d = 3 N/m"):
-        imp.check_cosine_stiffness(minus)
-    with pytest.raises(AssertionError, match="-omega\\^2 m_d"):
-        imp.check_cosine_stiffness(minus, rng=rng(1))
-    imp.check_cosine_damping_phase(minus, rng=rng(1))       # b_d and phi are still right
-    with pytest.raises(AssertionError, match="sine term"):
-        imp.check_cosine_damping_phase(lambda A, omega, m_d: (A, 1.0, 0.0), rng=rng(1))
+    for random in (None, rng(1)):
+        with pytest.raises(AssertionError, match="the mass term has the wrong sign"):
+            imp.check_cosine_impedance(minus, rng=random)
+        with pytest.raises(AssertionError, match="φ ≠ 0 needs damping"):   # the lesson's shortcut with a phase
+            imp.check_cosine_impedance(lambda A, omega, m_d: (A + omega ** 2 * m_d, 0.0, -0.5), rng=random)
+        # the damper's sign slipped (ẋ = +ω sin): a negative damper that does not solve the equation either
+        with pytest.raises(AssertionError, match="negative damper. \\(It does not satisfy"):
+            imp.check_cosine_impedance(lambda A, omega, m_d: (cosine_at(-0.5)(A, omega, m_d)[0],
+                                                              cosine_at(0.5)(A, omega, m_d)[1], -0.5), rng=random)
+    with pytest.raises(AssertionError, match="k_d = -1 N/m is a negative spring"):   # phi = pi, m_d w^2 < A
+        imp.check_cosine_impedance(cosine_at(math.pi))
     with pytest.raises(AssertionError, match="expected a tuple of 3 numbers, got 2 values"):
-        imp.check_cosine_stiffness(lambda A, omega, m_d: (A, 0.0))
+        imp.check_cosine_impedance(lambda A, omega, m_d: (A, 0.0))
+    with pytest.raises(AssertionError, match="expected finite numbers"):
+        imp.check_cosine_impedance(lambda A, omega, m_d: (math.nan, 0.0, 0.0))
+    with pytest.raises(AssertionError, match=r"by up to 3 N \(at t = 0 s\)"):    # failures state where the force is off
+        imp.check_cosine_impedance(lambda A, omega, m_d: (0.0, 0.0, 0.0))
     with pytest.raises(AssertionError, match="course_lib.keys.impedance.cosine_impedance"):
-        imp.check_cosine_stiffness(keys.cosine_impedance, rng=rng(1))
+        imp.check_cosine_impedance(keys.cosine_impedance, rng=rng(1))
+
+
+def test_check_cosine_phase():
+    for random in (None, rng(1), rng(2)):
+        imp.check_cosine_phase(for_phase, rng=random)
+        imp.check_cosine_phase(keys_free_phase_as_list, rng=random)
+        with pytest.raises(AssertionError, match="the damping has the wrong sign"):
+            imp.check_cosine_phase(lambda A, omega, m_d, phi: (for_phase(A, omega, m_d, phi)[0],
+                                                               -for_phase(A, omega, m_d, phi)[1]), rng=random)
+        with pytest.raises(AssertionError, match="φ ≠ 0 needs damping"):    # "the sine term has to vanish"
+            imp.check_cosine_phase(lambda A, omega, m_d, phi: (A + m_d * omega ** 2, 0.0), rng=random)
+        with pytest.raises(AssertionError, match="the mass term has the wrong sign"):
+            imp.check_cosine_phase(lambda A, omega, m_d, phi: (A * np.cos(phi) - m_d * omega ** 2,
+                                                               -A * np.sin(phi) / omega), rng=random)
+    with pytest.raises(AssertionError, match="expected k_d = 2.73205 N/m, b_d = 0.1 N·s/m"):
+        imp.check_cosine_phase(lambda A, omega, m_d, phi: (3.0, 0.0))
+    with pytest.raises(AssertionError, match="course_lib.keys.impedance.cosine_impedance_for_phase"):
+        imp.check_cosine_phase(keys.cosine_impedance_for_phase)
+    generator = rng(0)   # the hidden phases: a quarter period of lag at most, never exactly 0
+    assert all(-math.pi / 2 <= case[3] < 0 for _ in range(200) for case in imp._phase_cases(generator))
+
+
+def keys_free_phase_as_list(A, omega, m_d, phi):
+    k_d, b_d = for_phase(A, omega, m_d, phi)
+    return [float(k_d), float(b_d)]
 
 
 def inertia_with_solve(J, M):
@@ -366,25 +453,58 @@ def test_hidden_inputs_come_from_the_generator_passed_in():
 
 
 # --- the delay demo ------------------------------------------------------------------------------
-def _press(B_d, delay, wall_stiffness=imp.WALL_STIFFNESS):
+def _press(case):
+    """The notebook's press_wall for one of imp.DEMO_B_D's cases; the run."""
+    B_d, delay, wall_stiffness = imp.DEMO_B_D[case]
     wall = imp.stiff_wall_arm(stiffness=wall_stiffness)
-    q0 = wall.inverse_kinematics([0.58, 0.0])
-    M_d = 0.5 * wall.true_model.task_space_inertia(q0)
-    controller = imp.force_feedback_impedance(M_d, B_d * np.eye(2), 3000.0 * np.eye(2), [0.62, 0.0])
-    traj = cl.simulate(wall, controller, 1.5, q0=q0, force_delay=delay, progress=False)
-    late = traj.F[traj.t > 1.0, 0]
-    return late.mean(), late.std()
+    q0 = wall.inverse_kinematics(imp.DEMO_START)
+    M_d = imp.DEMO_INERTIA_FRACTION * wall.true_model.task_space_inertia(q0)
+    controller = imp.force_feedback_impedance(M_d, B_d * np.eye(2), imp.DEMO_K_D * np.eye(2), imp.DEMO_X_R)
+    return cl.simulate(wall, controller, 1.5, q0=q0, force_delay=delay, progress=False)
+
+
+def test_the_delay_demo_s_geometry_and_gains():
+    """The 2 cm ball starts touching the wall and is asked 4 cm in: K_d and the wall in series give 104 N
+    (the pad 75 N); the measured force reaches the motors with the net gain I - Λ M_d⁻¹ = -I."""
+    n = imp.delay_demo_numbers()
+    assert n["tip_radius"] == pytest.approx(0.02) and n["start_gap"] == pytest.approx(0.0, abs=1e-12)
+    assert n["depth"] == pytest.approx(0.04)
+    assert n["force_gain"] == 2.0 and n["net_force_gain"] == -1.0
+    assert n["perfect sensor"]["steady_force"] == pytest.approx(3000 * 20000 / 23000 * 0.04) == pytest.approx(104.35, abs=0.01)
+    assert n["soft pad"]["steady_force"] == pytest.approx(75.0)
+    expected = {"perfect sensor": (60, 0, 60), "late sensor": (60, 100, -40), "more damping": (400, 100, 300),
+                "soft pad": (60, 25, 35)}
+    for case, (law, delay, net) in expected.items():
+        got = n[case]
+        assert (got["injected_damping"], got["delay_damping"], got["net_damping"]) == pytest.approx((law, delay, net))
+    # the net gain is what laws.force_feedback_impedance_force does with a measured force (all else zero)
+    wall = imp.stiff_wall_arm()
+    Lambda = wall.true_model.task_space_inertia(wall.inverse_kinematics(imp.DEMO_START))
+    M_d = imp.DEMO_INERTIA_FRACTION * Lambda
+    F = np.array([7.0, -3.0])
+    command = laws.force_feedback_impedance_force(F, Lambda, np.zeros(2), np.zeros(2), np.zeros(2), M_d,
+                                                  np.zeros((2, 2)), np.zeros((2, 2)))
+    np.testing.assert_allclose(command, (np.eye(2) - Lambda @ np.linalg.inv(M_d)) @ F, atol=1e-9)
+    np.testing.assert_allclose(command, n["net_force_gain"] * F, atol=1e-9)
 
 
 def test_a_late_force_sensor_makes_the_stiff_contact_ring_and_damping_cures_it():
-    """The notebook's section 6, as numbers: the wall spring sits 2 cm behind, the steady force is
-    the series stiffness of K_d and the wall times 2 cm minus the tip radius."""
-    mean, ripple = _press(B_d=30.0, delay=0.0)
-    assert ripple < 0.01 * mean
-    mean_late, ripple_late = _press(B_d=30.0, delay=0.005)
-    assert ripple_late > 0.3 * mean_late              # rings: the contact force swings by tens of newtons
-    for cured in (_press(B_d=200.0, delay=0.005), _press(B_d=30.0, delay=0.005, wall_stiffness=5000.0)):
-        assert cured[1] < 0.01 * cured[0]
+    """The notebook's section 6, as numbers: where the small-delay estimate says the net damping on the arm is
+    negative the contact rings (0 N to about 3 times the mean, off the wall ~7 % of the time); elsewhere it
+    settles on the series-spring force."""
+    numbers = imp.delay_demo_numbers()
+    for case in imp.DEMO_B_D:
+        run = _press(case)
+        late = run.F[run.t > 1.0, 0]
+        steady = numbers[case]["steady_force"]
+        if numbers[case]["net_damping"] > 0:
+            assert late.std() < 0.01 * late.mean(), case
+            assert late.mean() == pytest.approx(steady, rel=0.005), case
+        else:
+            assert case == "late sensor"
+            assert late.mean() == pytest.approx(steady, rel=0.03)
+            assert 50 < late.std() < 80 and late.min() < 1.0 and 2.3 * steady < late.max() < 3.0 * steady
+            assert 0.03 < 1 - run.in_contact[run.t > 0.5].mean() < 0.15
 
 
 def test_force_feedback_impedance_holds_the_target_against_the_wall():
