@@ -17,6 +17,7 @@ while nbgrader autogrades: one misspelt label must cost that item, not the cell.
     check_choice_format(answer, options)               visible: one of the offered letters
     check_choice(answer, correct, options, points)     hidden: all or nothing
     check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
+    agrees(got, expected, rtol, atol)                  the same, as True or False
     call(function, *args)                              run a student function, report its errors
     random_generator()                                 the hidden tests' random inputs (seeded per student while grading)
     is_grading(), nbgrader_mode()                      is nbgrader running this notebook, and how
@@ -61,7 +62,7 @@ import numpy as _np
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
     "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
-    "is_grading", "nbgrader_mode", "CheckFailed",
+    "is_grading", "nbgrader_mode", "CheckFailed", "agrees",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -324,6 +325,17 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
         raise CheckFailed(
             f"{name}: expected {_fmt(e)}, got {_fmt(g)} "
             f"(largest difference {_abs(gl[worst] - el[worst]):.3g}{where}).{hint}")
+
+
+def agrees(got, expected, rtol=1e-6, atol=1e-9):
+    """True if `got` passes `check_array` against `expected` (same shape, finite, within tolerance).
+
+    For checks that try several readings of an answer (the right one, a typical mistake)."""
+    try:
+        check_array("", got, expected, rtol=rtol, atol=atol)
+    except _AssertionError:
+        return False
+    return True
 
 
 def call(function, *args, name=None, **kwargs):

@@ -238,12 +238,8 @@ def force_widget(f_d=F_D, duration=0.5):
 
 # -- checks of the exercises -------------------------------------------------------------
 
-def _same(got, expected, rtol=1e-6, atol=1e-12):
-    try:
-        _checks.check_array("", got, expected, rtol=rtol, atol=atol)
-    except AssertionError:
-        return False
-    return True
+def _same(got, expected, rtol=1e-6, atol=1e-12):   # offsets are micrometres: a tight atol
+    return _checks.agrees(got, expected, rtol, atol)
 
 
 def check_force_to_position(force_to_position, rng=None, cases=8):

@@ -95,12 +95,7 @@ def force_widget(controller_class, F_d=(10.0, 0.0), duration=1.0):
 
 # -- checks of the exercises -------------------------------------------------------------
 
-def _same(got, expected, rtol=1e-6, atol=1e-9):
-    try:
-        _checks.check_array("", got, expected, rtol=rtol, atol=atol)
-    except AssertionError:
-        return False
-    return True
+_same = _checks.agrees   # got agrees with expected (shape, finite, within tolerance)
 
 
 def _numbers(value):

@@ -455,12 +455,7 @@ def _complain(message):
         raise _CheckFailed(message)
 
 
-def _same(got, expected, rtol=1e-6, atol=1e-9):
-    try:
-        _checks.check_array("", got, expected, rtol=rtol, atol=atol)
-    except AssertionError:
-        return False
-    return True
+_same = _checks.agrees   # got agrees with expected (shape, finite, within tolerance)
 
 
 def _nested_labels(answer, groups, columns, what, kind):
