@@ -591,14 +591,19 @@ def check_ground_force_pi(GroundForcePI, rng=None):
                           shape_hint="return np.array([u]); state.leg_velocity, state.F and state.ground_force are NaN "
                                      "in this test: the law reads state.leg_length only.")
     _pi_direct_calls(GroundForcePI, law, model, first, second)
+    _pi_closed_loops(GroundForcePI, "GroundForcePI", closed,
+                     hint="e = f_d - estimate, estimate = k (neutral - leg_length) + foot weight, and the "
+                          "integral grows by e * period.")
+
+
+def _pi_closed_loops(controller_class, name, closed, hint):
+    """The class's loop on the clamped leg, f_d and control rate as in `closed`: steady force within 2 %."""
     for f_d, rate in closed:
-        label = (f"GroundForcePI(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
+        label = (f"{name}(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
                  f"at {rate:.0f} Hz")
-        controller = _checks.call(GroundForcePI, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name="GroundForcePI")
-        run = _simulated(label, run_force_control, controller, 1.0, rate, name="GroundForcePI")
-        _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02,
-                            hint="e = f_d - estimate, estimate = k (neutral - leg_length) + foot weight, and the "
-                                 "integral grows by e * period.")
+        controller = _checks.call(controller_class, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name=name)
+        run = _simulated(label, run_force_control, controller, 1.0, rate, name=name)
+        _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02, hint=hint)
 
 
 def _pi_parameters(rng):
@@ -761,13 +766,8 @@ def check_measured_force_pi(MeasuredForcePI, rng=None):
                           shape_hint="return np.array([u]); state.leg_velocity is NaN in this test: the law reads "
                                      "state.ground_force and state.leg_length.")
     _pi_direct_calls(MeasuredForcePI, law, model, first, second)
-    for f_d, rate in closed:
-        label = (f"MeasuredForcePI(f_d={f_d:.3f}, K_p=0.5, K_i=50, k=120, period={1 / rate:g}) on the clamped leg "
-                 f"at {rate:.0f} Hz")
-        controller = _checks.call(MeasuredForcePI, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name="MeasuredForcePI")
-        run = _simulated(label, run_force_control, controller, 1.0, rate, name="MeasuredForcePI")
-        _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02,
-                            hint="e = f_d - state.ground_force, and the integral grows by e * period.")
+    _pi_closed_loops(MeasuredForcePI, "MeasuredForcePI", closed,
+                     hint="e = f_d - state.ground_force, and the integral grows by e * period.")
     label = (f"MeasuredForcePI(f_d=6, K_p=0.5, K_i=50, k=120, period=0.001) on the clamped leg with its foot "
              f"pulled up by {LIFT:g} N")
     controller = _checks.call(MeasuredForcePI, 6.0, 0.5, 50.0, 120.0, 0.001, name="MeasuredForcePI")
