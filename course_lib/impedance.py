@@ -614,10 +614,20 @@ def _random_mass_matrix(rng, m):
     return R @ R.T + np.diag(rng.uniform(0.5, 2.0, m))
 
 
-def _check_inertia(task_space_inertia, J, M, where, hint):
+#: The self-check's redundant cases, J and M with the Λ they give (data: the student build has no
+#: answer to compute it with; tests/test_impedance.py checks it against course_lib.keys.laws)
+SELF_CHECK_REDUNDANT = [
+    ([[1.0, 0.5]], [[2.0, 0.3], [0.3, 1.0]], [[1.5916666666666668]]),
+    ([[1.0, 0.0, 0.5], [0.2, 1.0, 0.4]], [[3.0, 0.5, 0.2], [0.5, 2.0, 0.3], [0.2, 0.3, 1.0]],
+     [[1.8237647058823532, -0.33352941176470596], [-0.333529411764706, 1.822058823529412]]),
+]
+
+
+def _check_inertia(task_space_inertia, J, M, where, hint, expected=None):
+    """`expected` given by the self-checks; the hidden tests compute it with the exercise's law."""
     J, M = np.asarray(J, dtype=float), np.asarray(M, dtype=float)
     got = _checks.call(task_space_inertia, J.copy(), M.copy(), name="task_space_inertia")
-    expected = _laws.task_space_inertia(J, M)
+    expected = _laws.task_space_inertia(J, M) if expected is None else np.asarray(expected, dtype=float)
     if not _close(got, expected, 1e-6, 1e-9) and _close(got, J @ M @ J.T, 1e-6, 1e-9):
         _fail(f"{where}: you returned J M J^T = {_numbers(J @ M @ J.T)}, expected {_numbers(expected)}. "
               "Hint: the inertia seen from the tip is (J M^-1 J^T)^-1: invert M inside and the product outside.")
@@ -637,7 +647,7 @@ def check_task_space_inertia_square(task_space_inertia, rng=None):
         q = plant.home
         _check_inertia(task_space_inertia, plant.true_model.jacobian(q), plant.true_model.mass_matrix(q),
                        "task_space_inertia(J, M) of the arm at its home pose (kg)",
-                       "Lambda = inv(J @ inv(M) @ J.T).")
+                       "Lambda = inv(J @ inv(M) @ J.T).", expected=plant.true_model.task_space_inertia(q))
         return
     for _ in range(3):
         J, M = rng.normal(size=(2, 2)) + 2 * np.eye(2), _random_mass_matrix(rng, 2)
@@ -655,15 +665,14 @@ def check_task_space_inertia_redundant(task_space_inertia, rng=None):
     _refuse(task_space_inertia, "task_space_inertia", _inertia_references())
     hint = "a non-square J has no inverse: use (J M^-1 J^T)^-1, which works for any n <= m."
     if rng is None:   # one task direction of a 2-joint robot, and a 3-joint planar robot
-        cases = [(np.array([[1.0, 0.5]]), np.array([[2.0, 0.3], [0.3, 1.0]])),
-                 (np.array([[1.0, 0.0, 0.5], [0.2, 1.0, 0.4]]),
-                  np.array([[3.0, 0.5, 0.2], [0.5, 2.0, 0.3], [0.2, 0.3, 1.0]]))]
+        cases = [(np.array(J), np.array(M), expected) for J, M, expected in SELF_CHECK_REDUNDANT]
     else:
-        cases = [(rng.normal(size=(n, m)), _random_mass_matrix(rng, m)) for n, m in ((2, 3), (1, 2), (2, 4), (3, 3))]
-    for J, M in cases:
+        cases = [(rng.normal(size=(n, m)), _random_mass_matrix(rng, m), None)
+                 for n, m in ((2, 3), (1, 2), (2, 4), (3, 3))]
+    for J, M, expected in cases:
         n, m = J.shape
         where = f"task_space_inertia(J, M) for a {n}x{m} Jacobian and a {m}x{m} mass matrix"
-        _check_inertia(task_space_inertia, J, M, f"{where} (J = {_numbers(J)}, M = {_numbers(M)})", hint)
+        _check_inertia(task_space_inertia, J, M, f"{where} (J = {_numbers(J)}, M = {_numbers(M)})", hint, expected)
 
 
 # --- Exercise 4 -------------------------------------------------------------------------------------
@@ -747,6 +756,12 @@ def _law_states(plant, x_r, rng, moving):
     return [(q_r + dq_offset, speed if moving else np.zeros(2)) for dq_offset, speed in zip(offsets, speeds)]
 
 
+def _virtual_force(x, dx, x_r, B_d, K_d):
+    """The force of form 1 at rest in the target's terms: -(B_d dx + K_d (x - x_r)), the lesson's
+    target behaviour with no inertia term (laws.target_force)."""
+    return -_laws.target_force(x, dx, np.zeros_like(np.asarray(x, dtype=float)), x_r, 0.0, B_d, K_d)
+
+
 def _check_law(impedance_controller, K_d, B_d, x_r, rng, moving):
     """Call the controller at known states with a model that is not the arm; its torques must be
     model.gravity_torques(q) (or model.bias_torques(q, dq)) + model.jacobian(q).T @ laws.impedance_force(...)."""
@@ -760,7 +775,7 @@ def _check_law(impedance_controller, K_d, B_d, x_r, rng, moving):
     for q, dq in _law_states(plant, x_r, rng, moving):
         tau, x, dx = _torques(controller, q, dq, model)
         J, g = model.jacobian(q), model.gravity_torques(q)
-        F = _laws.impedance_force(x, dx, x_r, B_d, K_d)
+        F = _virtual_force(x, dx, x_r, B_d, K_d)
         expected = g + J.T @ F
         if _close(tau, expected) or (moving and _close(tau, model.bias_torques(q, dq) + J.T @ F)):
             continue
@@ -794,7 +809,7 @@ def _check_law(impedance_controller, K_d, B_d, x_r, rng, moving):
                       "of your own.")
         diagonal = (np.diag(np.diag(K_d)), np.diag(np.diag(B_d)))
         for K_, B_ in ((diagonal[0], B_d), (K_d, diagonal[1]), diagonal):
-            if _close(tau, g + J.T @ _laws.impedance_force(x, dx, x_r, B_, K_)):
+            if _close(tau, g + J.T @ _virtual_force(x, dx, x_r, B_, K_)):
                 _fail(f"{where}: {shown}; it uses only the diagonal of K_d or B_d: they are full matrices (the axes "
                       "are coupled); multiply with @, K_d @ (state.x - x_r).")
         _checks.check_array(f"{where}: torques (N·m)", tau, expected, rtol=1e-6, atol=1e-6, hint=LAW + ".")

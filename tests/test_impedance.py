@@ -536,3 +536,17 @@ def test_widget_updates_within_a_tenth_of_a_second():
     assert np.median(times) < 0.1, times
     x, y = live.line_data("bode", "spring: k_d")
     assert np.nanmax(y) == pytest.approx(400.0)
+
+
+def test_the_self_checks_data_and_virtual_force_are_the_exercises_laws():
+    """The student build has no answers: the self-checks carry Λ as data and build form 1's force from
+    the lesson's target behaviour; both must agree with course_lib.keys.laws."""
+    from course_lib.keys import laws as keys_laws
+
+    for J, M, expected in imp.SELF_CHECK_REDUNDANT:
+        np.testing.assert_allclose(keys_laws.task_space_inertia(np.array(J), np.array(M)), expected, rtol=1e-12)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        x, dx, x_r = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
+        np.testing.assert_allclose(imp._virtual_force(x, dx, x_r, B_D, K_D),
+                                   keys_laws.impedance_force(x, dx, x_r, B_D, K_D), rtol=1e-12)
