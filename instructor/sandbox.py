@@ -212,12 +212,14 @@ def bwrap_command(kernel_cmd: list[str], cwd: str, private: str, uid: int, limit
     args = [bwrap, "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
             "--die-with-parent", "--new-session", "--hostname", "grading"] + _system_args()
     made: set[str] = set()
-    for folder in environment_folders():
-        args += _parents(str(folder), made) + ["--ro-bind", str(folder), str(folder)]
+    # /tmp first: the environment and the course may live under /tmp (a clone there, as CI may
+    # have it), and a tmpfs mounted after them would hide them
     args += ["--dev", "/dev", "--proc", "/proc",
              "--perms", "1777", "--size", str(limits.tmp_size), "--tmpfs", "/tmp",
              "--perms", "1777", "--dir", "/tmp/home"]
     made.add("/tmp")
+    for folder in environment_folders():
+        args += _parents(str(folder), made) + ["--ro-bind", str(folder), str(folder)]
     if cwd:
         args += _parents(cwd, made) + ["--perms", "1777", "--size", str(limits.workdir_size), "--tmpfs", cwd]
         for entry in sorted(os.listdir(cwd)):
