@@ -66,9 +66,17 @@ def ground_force_pi_outputs(leg_lengths, foot_mass, f_d, K_p, K_i, k, period, up
 
     `update_first`: the integral grows before it is used (the notebook's order); False: after
     (the same law one period later, which the checks accept too)."""
+    return _pi_leg_forces(leg_lengths, lambda n, neutral, leg_length: f_d - (k * (neutral - leg_length)
+                                                                           + foot_mass * G),
+                          K_p, K_i, k, period, update_first)
+
+
+def _pi_leg_forces(leg_lengths, error_at, K_p, K_i, k, period, update_first):
+    """u = k (neutral - leg_length) along the sequence, neutral = (K_p e + K_i I) / k, with the
+    error of call n `error_at(n, previous neutral, leg_length)`."""
     neutral, integral, out = 0.0, 0.0, []
-    for leg_length in leg_lengths:
-        error = f_d - (k * (neutral - leg_length) + foot_mass * G)
+    for n, leg_length in enumerate(leg_lengths):
+        error = error_at(n, neutral, leg_length)
         if update_first:
             integral += error * period
             neutral = (K_p * error + K_i * integral) / k
@@ -102,17 +110,9 @@ class MeasuredForcePI:
 def measured_force_pi_outputs(leg_lengths, ground_forces, f_d, K_p, K_i, k, period, update_first=True):
     """The leg forces (N) the measured-force PI law commands for recorded leg lengths and ground
     forces, from reset (`update_first` as in `ground_force_pi_outputs`)."""
-    integral, out = 0.0, []
-    for leg_length, force in zip(leg_lengths, ground_forces):
-        error = f_d - force
-        if update_first:
-            integral += error * period
-            neutral = (K_p * error + K_i * integral) / k
-        else:
-            neutral = (K_p * error + K_i * integral) / k
-            integral += error * period
-        out.append(k * (neutral - leg_length))
-    return np.array(out)
+    forces = list(ground_forces)
+    return _pi_leg_forces(list(leg_lengths)[:len(forces)], lambda n, neutral, leg_length: f_d - forces[n],
+                          K_p, K_i, k, period, update_first)
 
 
 class LegImpedance:
