@@ -58,7 +58,8 @@ class LivePlot:
         self.compute = compute
         self.sliders = {name: _slider(name, spec) for name, spec in sliders.items()}
         self.panels = dict(panels)
-        self.last_update_seconds = None
+        self.last_update_seconds = None      # wall-clock time of the last redraw, s
+        self.last_update_cpu_seconds = None  # its CPU time in this process (other jobs do not count), s
         self.error = ipywidgets.HTML()
         interactive = plt.isinteractive()
         plt.ioff()  # the figure is shown by the widget, not by the cell's output
@@ -114,7 +115,7 @@ class LivePlot:
 
     def update(self):
         """Re-compute with the sliders' values and replace the drawn data."""
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         try:
             result = self.compute(**self.values)
         except Exception as error:  # show it next to the sliders, and never the previous values' curves
@@ -127,6 +128,7 @@ class LivePlot:
         self._draw_lines(result)
         self._draw()
         self.last_update_seconds = time.perf_counter() - started
+        self.last_update_cpu_seconds = time.process_time() - started_cpu
 
     def _draw_lines(self, result):
         for panel, lines in result.items():

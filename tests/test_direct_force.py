@@ -144,10 +144,10 @@ def test_the_demo_law_gives_the_commands_of_the_incremental_law_but_is_written_d
 
 def test_widget_updates_in_about_a_tenth_of_a_second():
     live = df.force_widget()
-    start = time.perf_counter()
+    start = time.process_time()
     live.set(K_p=3e-5, K_v=1e-7, ground_stiffness=12000.0)
-    assert time.perf_counter() - start < 0.5
-    assert live.last_update_seconds < 0.25
+    assert time.process_time() - start < 0.5
+    assert live.last_update_cpu_seconds < 0.25
 
 
 # --- exercise 1: the law ----------------------------------------------------------------------

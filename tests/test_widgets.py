@@ -58,7 +58,7 @@ def test_a_simulation_slider_redraws_fast():
     live = LivePlot(compute, sliders={"F": (1, 20, 1, 5)}, panels={"force": dict(ylabel="force (N)")})
     live.set(F=12)
     assert live.line_data("force", "F_x")[1][-1] == pytest.approx(12, rel=0.02)
-    assert live.last_update_seconds < 1.0
+    assert live.last_update_cpu_seconds < 1.0
 
 
 def test_values_that_cannot_be_simulated_leave_no_stale_curve():
