@@ -98,3 +98,29 @@ def load_term(root: Path = ROOT) -> Term:
         extensions[str(assignment)] = {str(s): parse_time(t, zone, f"extensions.{assignment}.{s}")
                                        for s, t in students.items()}
     return Term(zone, method, numbers["percent"], numbers["grace_minutes"], due, extensions)
+
+
+def utc_naive(value: datetime) -> datetime:
+    """How nbgrader's gradebook stores a time: naive, in UTC."""
+    from datetime import timezone
+    return value.astimezone(timezone.utc).replace(tzinfo=None)
+
+
+def sync_due_dates(db_url: str, assignment: str, students=(), root: Path = ROOT) -> None:
+    """Write term.toml's due date of `assignment` into the gradebook (nbgrader's Assignment.duedate),
+    and, for each of `students` with an extension, nbgrader's per-submission extension (their due date
+    minus the assignment's), so that nbgrader's own lateness (`total_seconds_late`) is the term's.
+    Called before grading (the gradebook must know the assignment and the students)."""
+    from nbgrader.api import Gradebook
+
+    term = load_term(root)
+    due = term.due.get(assignment)
+    own = term.extensions.get(assignment, {})
+    if own and due is None:
+        raise TermError(f"term.toml: extensions.{assignment} is set but due.{assignment} is not; "
+                        f'add the due date, e.g. "{assignment}" = "2027-03-01 23:59" under [due]')
+    with Gradebook(db_url) as gb:
+        gb.update_or_create_assignment(assignment, duedate=utc_naive(due) if due else None)
+        for student in students:
+            if student in own:
+                gb.update_or_create_submission(assignment, student, extension=own[student] - due)
