@@ -83,6 +83,16 @@ c.Autograde.autograde_preprocessors = [SandboxedExecute, IgnorePattern, ClearMet
 # c.SandboxedKernelManager.memory_limit = 8 * 2**30      # bytes of address space per process
 c.LimitOutput.max_lines = 200
 
+# --- late penalties ------------------------------------------------------------
+# term.toml (course root; docs/term.example.toml) holds the time zone, the due dates, the
+# students' extensions and the [late_penalty] method. CourseLatePenalty (instructor/term.py)
+# writes the term's due date and the student's extension into the gradebook right before
+# nbgrader measures the lateness, then takes the term's penalty: plain `nbgrader autograde`
+# and the instructor scripts agree. (c.LateSubmissionPlugin.penalty_method is not used.)
+from instructor.term import CourseLatePenalty  # noqa: E402
+
+c.AssignLatePenalties.plugin_class = CourseLatePenalty
+
 # --- feedback ------------------------------------------------------------------
 # nbgrader's feedback shows the autograded notebook, hidden tests included.
 # HideHiddenTests removes the hidden regions from the sources and replaces the
