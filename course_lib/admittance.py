@@ -977,12 +977,7 @@ def check_admittance_tf(make_tf, corners, rng=None):
     for M_d, B_d, K_d in cases:
         name = f"admittance_tf({M_d!r}, {B_d!r}, {K_d!r})"
         Y = _checks.call(make_tf, M_d, B_d, K_d, name="admittance_tf")
-        if not isinstance(Y, _TransferFunction):
-            _fail(f"{name} should return a control.TransferFunction, got {_describe(Y)}. Hint: "
-                  "control.tf(numerator, denominator), coefficients from the highest power of s down.")
-        if not (Y.ninputs == 1 and Y.noutputs == 1 and Y.isctime(strict=False)):
-            _fail(f"{name} should be one-input, one-output and continuous-time (got {Y.noutputs}x{Y.ninputs}, "
-                  f"dt = {Y.dt}). Hint: control.tf(num, den) without a time step.")
+        _checks.check_siso_tf(name, Y, _TransferFunction)
         omega = np.array([0.3, 3.0, 30.0, 300.0]) if rng is None else np.sort(rng.uniform(0.05, 500.0, 5))
         response = _frequency_response(Y, omega)
         got = response.magnitude.ravel() * np.exp(1j * response.phase.ravel())

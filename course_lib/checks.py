@@ -18,6 +18,7 @@ while nbgrader autogrades: one misspelt label must cost that item, not the cell.
     check_choice(answer, correct, options, points)     hidden: all or nothing
     check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
     agrees(got, expected, rtol, atol)                  the same, as True or False
+    check_siso_tf(name, tf, transfer_function)         one-input, one-output, continuous-time transfer function
     call(function, *args)                              run a student function, report its errors
     random_generator()                                 the hidden tests' random inputs (seeded per student while grading)
     is_grading(), nbgrader_mode()                      is nbgrader running this notebook, and how
@@ -62,7 +63,7 @@ import numpy as _np
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
     "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
-    "is_grading", "nbgrader_mode", "CheckFailed", "agrees",
+    "is_grading", "nbgrader_mode", "CheckFailed", "agrees", "check_siso_tf",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -336,6 +337,27 @@ def agrees(got, expected, rtol=1e-6, atol=1e-9):
     except _AssertionError:
         return False
     return True
+
+
+def check_siso_tf(name, tf, transfer_function):
+    """Check that `tf`, what the student's `name` returned, is a one-input, one-output,
+    continuous-time `transfer_function` (python-control's `control.TransferFunction`, as the
+    calling module captured it on import: this module does not import python-control).
+
+    Passes silently; otherwise raises AssertionError naming `name`, what came back and how
+    `control.tf` builds one."""
+    _finish()
+    if not _isinstance(tf, transfer_function):
+        try:
+            text = f" ({tf!r:.60})"
+        except _Exception:
+            text = ""
+        raise CheckFailed(f"{name} should return a control.TransferFunction, got {_a(_type(tf).__name__)}{text}. "
+                          "Hint: control.tf(numerator, denominator), coefficients from the highest power of s down.")
+    if not (tf.ninputs == 1 and tf.noutputs == 1 and tf.isctime(strict=False)):
+        raise CheckFailed(f"{name} should be a one-input, one-output, continuous-time transfer function "
+                          f"(got {tf.noutputs}x{tf.ninputs}, dt = {tf.dt}). "
+                          "Hint: control.tf(num, den) without a time step.")
 
 
 def call(function, *args, name=None, **kwargs):

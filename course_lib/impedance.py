@@ -957,12 +957,7 @@ def check_impedance_tf(impedance_tf, rng=None):
     for m_d, b_d, k_d, omega in _impedance_cases(rng, 3):
         name = f"impedance_tf({m_d:.4g}, {b_d:.4g}, {k_d:.4g})"
         Z = _checks.call(impedance_tf, m_d, b_d, k_d, name="impedance_tf")
-        if not isinstance(Z, _TransferFunction):
-            _fail(f"{name} should return a control.TransferFunction, got a {type(Z).__name__}. "
-                  "Hint: control.tf(numerator, denominator), coefficients from the highest power of s down.")
-        if not (Z.ninputs == 1 and Z.noutputs == 1 and Z.isctime(strict=False)):
-            _fail(f"{name} should be a single-input single-output, continuous-time transfer function "
-                  f"(got {Z.noutputs}x{Z.ninputs}, dt = {Z.dt}). Hint: control.tf(num, den) without a time step.")
+        _checks.check_siso_tf(name, Z, _TransferFunction)
         response = _frequency_response(Z, omega)
         got = response.magnitude.ravel() * np.exp(1j * response.phase.ravel())
         expected = [complex(k_d - m_d * w * w, b_d * w) for w in omega.tolist()]

@@ -81,6 +81,23 @@ def test_array_messages_say_expected_got_and_hint():
         checks.check_array("k", 2.5, 2.0)
 
 
+def test_transfer_function_check_names_the_answer_what_came_back_and_control_tf():
+    control = pytest.importorskip("control")
+    TF = control.TransferFunction
+    checks.check_siso_tf("Y(1, 40, 400)", control.tf([1.0], [1.0, 40.0, 400.0]), TF)
+    checks.check_siso_tf("Z", 1 / control.tf([1.0], [1.0, 40.0, 400.0]), TF)   # any continuous SISO one
+    cases = {
+        "not one": ([1.0, 40.0, 400.0], r"^Y should return a control\.TransferFunction, got a list "
+                                        r"\(\[1\.0, 40\.0, 400\.0\]\)\. Hint: control\.tf\(numerator, denominator\)"),
+        "discrete": (control.tf([1.0], [1.0, 0.5], 0.001), r"^Y should be a one-input, one-output, continuous-time "
+                                                          r"transfer function \(got 1x1, dt = 0\.001\)\. Hint: .*without a time step"),
+        "2x1": (control.tf([[[1.0]], [[2.0]]], [[[1.0, 1.0]], [[1.0, 2.0]]]), r"\(got 2x1, dt = 0\)"),
+    }
+    for got, pattern in cases.values():
+        with pytest.raises(AssertionError, match=pattern):
+            checks.check_siso_tf("Y", got, TF)
+
+
 def test_call_reports_the_exception_of_a_student_function():
     def joint_torques(J, F):
         raise ValueError("shapes (2,2) and (3,) not aligned")
