@@ -562,25 +562,12 @@ def check_ground_force_pi(GroundForcePI, rng=None):
     1 kHz and 500 Hz)."""
     _checks._finish()
     _refuse(GroundForcePI, "GroundForcePI")
-    plant = clamped_leg()
-    if rng is None:
-        p = PI_EXAMPLE
-        params = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
-        steps = [(x, NAN) for x in PI_EXAMPLE_LENGTHS]
-        first = (params, steps, [np.asarray(PI_EXAMPLE_FORCES), np.asarray(PI_EXAMPLE_FORCES_LATE)])
-        second, foot_mass, keys = first, p["foot_mass"], None   # a twin, so the same numbers are expected
-        closed = [(6.0, 1000.0)]
-    else:
-        keys = _keys()
-        foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
-        first, second = [], []
-        for run in (first, second):
-            params = _pi_parameters(rng)
-            steps = [(float(x), NAN) for x in rng.uniform(-0.06, 0.01, 10)]
-            run.extend([params, steps, [keys.ground_force_pi_outputs([x for x, _ in steps], foot_mass, *params,
-                                                                     update_first=o) for o in (True, False)]])
-        closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
-    model = plant.internal_model(foot_mass=foot_mass)
+    first, second, foot_mass, keys, closed = _pi_cases(
+        rng, [(x, NAN) for x in PI_EXAMPLE_LENGTHS], (PI_EXAMPLE_FORCES, PI_EXAMPLE_FORCES_LATE),
+        lambda rng: [(float(x), NAN) for x in rng.uniform(-0.06, 0.01, 10)],
+        lambda keys, steps, foot_mass, params, update_first: keys.ground_force_pi_outputs(
+            [x for x, _ in steps], foot_mass, *params, update_first=update_first))
+    model = clamped_leg().internal_model(foot_mass=foot_mass)
     law = SimpleNamespace(name="GroundForcePI", foot_mass=foot_mass,
                           mistake=lambda values, steps, params: (
                               _pi_mistake(values, [x for x, _ in steps], keys, params, foot_mass) if keys is not None
@@ -604,6 +591,32 @@ def _pi_closed_loops(controller_class, name, closed, hint):
         controller = _checks.call(controller_class, f_d, 0.5, 50.0, 120.0, 1.0 / rate, name=name)
         run = _simulated(label, run_force_control, controller, 1.0, rate, name=name)
         _checks.check_array(f"steady ground force of {label}, N", -run.steady("F")[0], f_d, rtol=0.02, hint=hint)
+
+
+def _pi_cases(rng, example_steps, example_outputs, draw_steps, law_outputs):
+    """The cases of a PI loop's check: (first, second, foot_mass, keys, closed).
+
+    `first` and `second` are the direct calls' (params, steps [(leg_length, ground_force)], outputs of
+    the law, the integral updated before and after its use), `closed` the closed loops' (f_d, rate).
+    Without `rng` (the visible self-check, no keys): PI_EXAMPLE's parameters and model with
+    `example_steps` and `example_outputs`, twice (twins, so the same numbers are expected), and 6 N at
+    1 kHz. With `rng`: a model 25-60 % heavier in the foot than the robot, two random direct calls
+    (`draw_steps(rng)` their steps, `law_outputs(keys, steps, foot_mass, params, update_first)` what
+    the law commands) and random f_d at 1 kHz and 500 Hz."""
+    if rng is None:
+        p = PI_EXAMPLE
+        first = ((p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"]), example_steps,
+                 [np.asarray(outputs) for outputs in example_outputs])
+        return first, first, p["foot_mass"], None, [(6.0, 1000.0)]
+    keys = _keys()
+    foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
+    runs = []
+    for _ in range(2):
+        params = _pi_parameters(rng)
+        steps = draw_steps(rng)
+        runs.append((params, steps, [law_outputs(keys, steps, foot_mass, params, o) for o in (True, False)]))
+    closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
+    return runs[0], runs[1], foot_mass, keys, closed
 
 
 def _pi_parameters(rng):
@@ -726,6 +739,13 @@ def _measured_mistake(values, steps, keys, params, foot_mass):
     return ""
 
 
+def _measured_steps(rng):
+    """Random (leg_length, ground_force) calls: the foot in the air (0 N) for a few, then on the ground,
+    with forces the estimate never gives."""
+    forces = np.concatenate([np.zeros(int(rng.integers(2, 4))), rng.uniform(1.0, 12.0, 7)])
+    return [(float(x), float(f)) for x, f in zip(rng.uniform(-0.06, 0.01, len(forces)), forces)]
+
+
 def check_measured_force_pi(MeasuredForcePI, rng=None):
     """The PI loop of exercise 2 (b), closed on the measured `state.ground_force`. Called directly with a
     recorded sequence of leg lengths and ground forces (NaN velocities; F = -ground_force), a model whose
@@ -736,27 +756,12 @@ def check_measured_force_pi(MeasuredForcePI, rng=None):
     LIFT = 8 N (f_d = 6 N, 1 kHz) back on the ground with f_d, where the estimate loop of (a) lets go."""
     _checks._finish()
     _refuse(MeasuredForcePI, "MeasuredForcePI")
-    plant = clamped_leg()
-    if rng is None:
-        p = PI_EXAMPLE
-        params = (p["f_d"], p["K_p"], p["K_i"], p["k"], p["period"])
-        steps = list(zip(PI_EXAMPLE_LENGTHS, MEASURED_EXAMPLE_GROUND_FORCES))
-        first = (params, steps, [np.asarray(MEASURED_EXAMPLE_FORCES), np.asarray(MEASURED_EXAMPLE_FORCES_LATE)])
-        second, foot_mass, keys = first, p["foot_mass"], None
-        closed = [(6.0, 1000.0)]
-    else:
-        keys = _keys()
-        foot_mass = LEG_FOOT_MASS * float(rng.uniform(1.25, 1.6))
-        first, second = [], []
-        for run in (first, second):
-            params = _pi_parameters(rng)
-            # the foot in the air (0 N) for a few calls, then on the ground: forces the estimate never gives
-            forces = np.concatenate([np.zeros(int(rng.integers(2, 4))), rng.uniform(1.0, 12.0, 7)])
-            steps = [(float(x), float(f)) for x, f in zip(rng.uniform(-0.06, 0.01, len(forces)), forces)]
-            run.extend([params, steps, [keys.measured_force_pi_outputs(
-                [x for x, _ in steps], [f for _, f in steps], *params, update_first=o) for o in (True, False)]])
-        closed = [(float(rng.uniform(3.0, 9.0)), 1000.0), (float(rng.uniform(3.0, 9.0)), 500.0)]
-    model = plant.internal_model(foot_mass=foot_mass)
+    first, second, foot_mass, keys, closed = _pi_cases(
+        rng, list(zip(PI_EXAMPLE_LENGTHS, MEASURED_EXAMPLE_GROUND_FORCES)),
+        (MEASURED_EXAMPLE_FORCES, MEASURED_EXAMPLE_FORCES_LATE), _measured_steps,
+        lambda keys, steps, foot_mass, params, update_first: keys.measured_force_pi_outputs(
+            [x for x, _ in steps], [f for _, f in steps], *params, update_first=update_first))
+    model = clamped_leg().internal_model(foot_mass=foot_mass)
     law = SimpleNamespace(name="MeasuredForcePI", foot_mass=foot_mass,
                           mistake=lambda values, steps, params: (
                               _measured_mistake(values, steps, keys, params, foot_mass) if keys is not None

@@ -294,15 +294,10 @@ class Impedance:
 
 
 class ImpedanceShared(Impedance):
-    previous = None
-
-    def reset(self):
-        ImpedanceShared.previous = None
-
-    def __call__(self, state, model):
-        v = 0.0 if ImpedanceShared.previous is None else (state.leg_length - ImpedanceShared.previous) / self.period
-        ImpedanceShared.previous = state.leg_length
-        return np.array([-self.k * state.leg_length - self.b * v])
+    """Impedance's law with the previous leg length kept in the class, shared by every controller."""
+    shared_previous = None
+    previous = property(lambda self: ImpedanceShared.shared_previous,
+                        lambda self, value: setattr(ImpedanceShared, "shared_previous", value))
 
 
 class ImpedanceSensor(Impedance):

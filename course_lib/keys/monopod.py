@@ -55,10 +55,13 @@ class GroundForcePI:
 
     def __call__(self, state, model):
         estimate = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G
-        error = self.f_d - estimate
+        return self._leg_force(self.f_d - estimate, state.leg_length), {"estimate": estimate}
+
+    def _leg_force(self, error, leg_length):
+        """I <- I + e period, neutral = (K_p e + K_i I) / k; u = k (neutral - leg_length), as np.array([u])."""
         self.integral += error * self.period
         self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
-        return np.array([self.k * (self.neutral - state.leg_length)]), {"estimate": estimate}
+        return np.array([self.k * (self.neutral - leg_length)])
 
 
 def ground_force_pi_outputs(leg_lengths, foot_mass, f_d, K_p, K_i, k, period, update_first=True):
@@ -87,24 +90,14 @@ def _pi_leg_forces(leg_lengths, error_at, K_p, K_i, k, period, update_first):
     return np.array(out)
 
 
-class MeasuredForcePI:
+class MeasuredForcePI(GroundForcePI):
     """The same PI loop closed on the measured ground force (state.ground_force = -state.F[0]).
 
     e = f_d - ground_force, I <- I + e period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length).
     """
 
-    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):
-        self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period
-        self.reset()
-
-    def reset(self):
-        self.neutral, self.integral = 0.0, 0.0
-
     def __call__(self, state, model):
-        error = self.f_d - state.ground_force
-        self.integral += error * self.period
-        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
-        return np.array([self.k * (self.neutral - state.leg_length)])
+        return self._leg_force(self.f_d - state.ground_force, state.leg_length)
 
 
 def measured_force_pi_outputs(leg_lengths, ground_forces, f_d, K_p, K_i, k, period, update_first=True):
