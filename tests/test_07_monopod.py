@@ -19,6 +19,26 @@ POINTS = {"test_hop_phase": 1, "test_passive_leg_force": 1, "test_thrust_for_ape
           "test_LegImpedance_formula": 1, "test_LegImpedance_stiffness": 1, "test_LegImpedance_damping": 1}
 
 # the typical mistakes, as (answer cell, text in it, replacement)
+def period_hard_coded(cell):
+    """The PI loop's integral grown by e * 1 ms, not by e * self.period."""
+    return (cell, "self.integral += error * self.period", "self.integral += error * 0.001")
+
+
+def kept_in_class(cell, attribute, *texts):
+    """The state self.<attribute> kept in the class (shared by every controller) in each of `texts`."""
+    return [(cell, text, text.replace(f"self.{attribute}", f"{cell}.{attribute}")) for text in texts]
+
+
+def velocity_as(replacement):
+    """LegImpedance's backward difference written as `replacement`."""
+    return ("LegImpedance", "(leg_length - self.previous_leg_length) / self.period", replacement)
+
+
+def measured_as(replacement):
+    """MeasuredForcePI's measured ground force read as `replacement`."""
+    return ("MeasuredForcePI", "measured = state.ground_force", f"measured = {replacement}")
+
+
 THRUST_IN_COMPRESSION = ("passive_leg_force", 'neutral = thrust if phase == "thrust" else 0.0',
                          'neutral = thrust if phase == "compression" else 0.0')
 PHASES_SWAPPED = ("hop_phase", "if leg_velocity < 0:", "if leg_velocity > 0:")
@@ -27,35 +47,27 @@ THRUST_IS_HOP_HEIGHT = ("thrust_for_apex", "    low, high = 0.0, 0.1\n",
 HARD_LANDING = ("soft_hop", "    k = 100.0 ", "    return 240.0, 0.08\n    k = 100.0 ")
 FORCE_ERROR_SIGN = ("GroundForcePI", "error = self.f_d - estimate", "error = estimate - self.f_d")
 SLOW_GAINS = ("tuned_pi_gains", '{"K_p": 0.5, "K_i": 120.0}', '{"K_p": 0.0, "K_i": 20.0}')
-VELOCITY_WRONG_DT = ("LegImpedance", "(leg_length - self.previous_leg_length) / self.period",
-                     "(leg_length - self.previous_leg_length) / 0.001   # MuJoCo's time step")
-VELOCITY_WRONG_DIFFERENCE = ("LegImpedance", "(leg_length - self.previous_leg_length) / self.period",
-                             "(self.previous_leg_length - leg_length) / self.period")
+VELOCITY_WRONG_DT = velocity_as("(leg_length - self.previous_leg_length) / 0.001   # MuJoCo's time step")
+VELOCITY_WRONG_DIFFERENCE = velocity_as("(self.previous_leg_length - leg_length) / self.period")
 VELOCITY_STALE = ("LegImpedance", "        leg_length = state.leg_length\n",
                   "        leg_length = state.leg_length\n        self.previous_leg_length = leg_length\n")
 # issue 12, class 1: laws whose closed loop still settles (the integral hides them)
 FOOT_MASS_OF_THE_ROBOT = ("GroundForcePI", "foot_weight = model.params.foot_mass * G",
                           "foot_weight = 0.1 * G   # the robot's foot, not the model's")
-PERIOD_HARD_CODED = ("GroundForcePI", "self.integral += error * self.period", "self.integral += error * 0.001")
+PERIOD_HARD_CODED = period_hard_coded("GroundForcePI")
 # class 2: state kept in the class, shared by every controller
-SHARED_PREVIOUS = [("LegImpedance", "self.previous_leg_length = None", "LegImpedance.previous_leg_length = None"),
-                   ("LegImpedance", "self.previous_leg_length = leg_length",
-                    "LegImpedance.previous_leg_length = leg_length")]
+SHARED_PREVIOUS = kept_in_class("LegImpedance", "previous_leg_length", "self.previous_leg_length = None",
+                                "self.previous_leg_length = leg_length")
 VELOCITY_FROM_SENSOR = ("LegImpedance", "velocity = (leg_length - self.previous_leg_length) / self.period",
                         "velocity = state.leg_velocity")
 # exercise 2 (b), the loop on the measured force: the estimate of (a) kept (blind to the ground), the foot's
 # weight added to a sensor that already includes it, the period hard-coded, the integral kept in the class
-ESTIMATE_ONLY = ("MeasuredForcePI", "measured = state.ground_force",
-                 "measured = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G   # the estimate")
-MEASURED_PLUS_FOOT = ("MeasuredForcePI", "measured = state.ground_force",
-                      "measured = state.ground_force + model.params.foot_mass * G")
-MEASURED_PERIOD_HARD_CODED = ("MeasuredForcePI", "self.integral += error * self.period",
-                              "self.integral += error * 0.001")
-MEASURED_SHARED = [("MeasuredForcePI", "        self.integral = 0.0\n", "        MeasuredForcePI.integral = 0.0\n"),
-                   ("MeasuredForcePI", "self.integral += error * self.period",
-                    "MeasuredForcePI.integral += error * self.period"),
-                   ("MeasuredForcePI", "(self.K_p * error + self.K_i * self.integral)",
-                    "(self.K_p * error + self.K_i * MeasuredForcePI.integral)")]
+ESTIMATE_ONLY = measured_as("self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G   # the estimate")
+MEASURED_PLUS_FOOT = measured_as("state.ground_force + model.params.foot_mass * G")
+MEASURED_PERIOD_HARD_CODED = period_hard_coded("MeasuredForcePI")
+MEASURED_SHARED = kept_in_class("MeasuredForcePI", "integral", "        self.integral = 0.0\n",
+                                "self.integral += error * self.period",
+                                "(self.K_p * error + self.K_i * self.integral)")
 ZERO_FORCE = ("GroundForcePI", "        foot_weight = model.params.foot_mass * G\n",
               "        return np.array([0.0])\n        foot_weight = model.params.foot_mass * G\n")
 

@@ -271,12 +271,18 @@ def test_the_step_check_names_the_mistake_on_every_single_draw(wrong, message):
             adm.check_admittance_step(wrong)
 
 
-def test_the_step_check_passes_genuine_floats_for_one_axis_and_matrices_for_more():
+def spied(answer):
+    """`answer` and the list of the argument tuples it is called with, as (wrapper, list)."""
     seen = []
 
     def spy(*args):
         seen.append(args)
-        return semi_implicit(*args)
+        return answer(*args)
+    return spy, seen
+
+
+def test_the_step_check_passes_genuine_floats_for_one_axis_and_matrices_for_more():
+    spy, seen = spied(semi_implicit)
     adm.check_admittance_step(spy, rng=np.random.default_rng(3))
     one_axis = [a for a in seen if np.ndim(a[0]) == 0]
     assert one_axis and all(type(v) is float for a in one_axis for v in a)
@@ -433,11 +439,7 @@ def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inn
 
 
 def test_the_controller_check_passes_genuine_floats_and_matrices():
-    seen = []
-
-    def spy(*args):
-        seen.append(args)
-        return Own(*args)
+    spy, seen = spied(Own)
     adm.check_admittance_controller(spy, rng=np.random.default_rng(8))
     for x_r, M_d, B_d, K_d, K_p, K_v, dt in seen:
         assert type(K_p) is float and type(K_v) is float and type(dt) is float
