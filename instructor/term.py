@@ -182,8 +182,10 @@ def _known(key: str, root: Path, where: str) -> str:
     """`key` if it is an assignment of solutions/ (or there is no solutions/ to check against)."""
     known = assignments(root) if (Path(root) / "solutions").is_dir() else []
     if known and key not in known:
+        hint = (f" ({key} = ... below a [table] header belongs to that table: move it above the first one)"
+                if key in ENTRIES else "")
         raise TermError(f"term.toml: {where} names {key!r}, which is not an assignment; the assignments "
-                        f"are {', '.join(known)}")
+                        f"are {', '.join(known)}{hint}")
     return key
 
 
