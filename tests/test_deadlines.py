@@ -11,12 +11,15 @@ late penalty, applied by real nbgrader.
 - penalty_points: none / zero / per_day / per_hour, started units, the grace period, the cap;
 - format_time / format_duration: exact strings, the zone named, summer time right;
 - a class of assignment 01 (a correct solution, 5 points) graded by the real command,
-  instructor/grade_class.py: on time -> no penalty; 30 h late, per_day 10 % -> 20 % of the max
-  taken; within grace -> none; an extension honoured; then term.toml changed ("zero", the
-  extension taken out) and the two regraded with --force: score 0, extension gone. The
-  penalty is in the gradebook and in nbgrader's CSV export (instructor/export_grades.py);
-  `late_columns` gives exact strings;
-- plain `nbgrader autograde` (the CLI) follows term.toml too (per_hour, capped at the score);
+  `instructor/grade_class.py NN`: on time -> no penalty; 30 h late, per_day 10 % -> 20 % of the
+  max taken; within grace -> none; an extension honoured (27 days late against the due date,
+  on time against the extension, across the DST change); an extension for a student who never
+  submitted creates nothing. Then the extension is taken out of term.toml and the same command
+  run again: it is removed, that student is regraded (the penalty capped at the score), the
+  others keep their grades. The penalty is in the gradebook and in nbgrader's CSV export
+  (`instructor/export_grades.py`); `late_columns` gives exact strings;
+- plain `nbgrader autograde` (the CLI alone, after `instructor/collect.py` with timestamp.txt)
+  follows term.toml too ("zero": the late notebook scores 0);
 - term.toml is not git-ignored (course configuration) and never reaches the student release.
 """
 
@@ -379,24 +382,27 @@ def observe(root: Path, students) -> dict:
     return out
 
 
+def run(root: Path, *command: str) -> str:
+    """`command` run from the course root as the instructor types it (.venv/bin/python, .venv/bin/nbgrader)."""
+    env = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}")
+    program = [str(BIN / "nbgrader")] if command[0] == "nbgrader" else [sys.executable, command[0]]
+    result = subprocess.run([*program, *command[1:]], cwd=root, env=env, capture_output=True, text=True,
+                            timeout=1200)
+    assert result.returncode == 0, f"{' '.join(command)}:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}"
+    return result.stdout
+
+
 @pytest.fixture(scope="module")
 def graded_class(tmp_path_factory):
-    """The class graded by instructor/grade_class.py under TERM, then (after `observe`) term.toml
-    changed ("zero", ext's extension taken out) and late30h and ext regraded with --force."""
-    from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
-
+    """The class graded by `instructor/grade_class.py NN` under TERM, then (after `observe`) ext's
+    extension taken out of term.toml and the same command run again."""
     root = copy_course(tmp_path_factory.mktemp("deadlines") / "course")
-    regenerate([A], root)
     write_term(root, TERM)
     place_class(root, SUBMITTED)
-    statuses = grade_class([A], root=root, quiet=True, report=False)
-    assert statuses[A] == {s: "graded" for s in SUBMITTED}, statuses
+    run(root, "instructor/grade_class.py", A)
     first = observe(root, [*SUBMITTED, "ghost"])
-    write_term(root, TERM.replace('method = "per_day"', 'method = "zero"').replace(
-        '    ext = "2027-03-29 12:00"', '    # ext: extension taken out'))
-    statuses = grade_class([A], ["late30h", "ext"], root=root, force=True, quiet=True, report=False)
-    assert statuses[A] == {"late30h": "graded", "ext": "graded"}, statuses
+    write_term(root, TERM.replace('    ext = "2027-03-29 12:00"', '    # ext: extension taken out'))
+    run(root, "instructor/grade_class.py", A)
     return first, observe(root, [*SUBMITTED, "ghost"])
 
 
@@ -445,30 +451,27 @@ def test_an_extension_of_a_student_without_submission_creates_nothing(graded_cla
                                             "late_by": "", "penalty": 0.0, "final_score": None}
 
 
-def test_zero_after_regrading(graded_class):
-    seen = graded_class[1]["late30h"]
-    assert seen["gradebook"]["score"] == MAX and seen["gradebook"]["penalty"] == MAX
-    assert seen["columns"]["final_score"] == 0.0 and float(seen["export"]["score"]) == 0.0
-    assert float(seen["export"]["late_submission_penalty"]) == MAX
-
-
-def test_a_removed_extension_is_removed(graded_class):
+def test_a_removed_extension_is_removed_and_regraded(graded_class):
+    """Taken out of term.toml: the next run of the command regrades ext against the due date:
+    28 started days late, 280 % of the max, capped at the score."""
     seen = graded_class[1]["ext"]
     assert seen["gradebook"]["extension"] is None and seen["gradebook"]["penalty"] == MAX
     assert seen["columns"] == {"due": "2027-03-01 23:59 CET (Europe/Zurich)",
                                "submitted": "2027-03-29 11:30 CEST (Europe/Zurich)",
                                "late_by": "27 d 10 h 31 min", "penalty": MAX, "final_score": 0.0}
+    assert float(seen["export"]["late_submission_penalty"]) == MAX and float(seen["export"]["score"]) == 0.0
 
 
-def test_students_not_regraded_keep_their_grades(graded_class):
+def test_students_whose_deadline_did_not_change_keep_their_grades(graded_class):
     first, second = graded_class
-    for student in ("ontime", "grace"):
-        assert second[student]["gradebook"] == first[student]["gradebook"]
+    for student in ("ontime", "late30h", "grace"):
+        assert second[student] == first[student]
 
 
 # --- plain `nbgrader autograde` ------------------------------------------------------------------------------------
 def test_plain_nbgrader_autograde_follows_term_toml(tmp_path):
-    """The nbgrader CLI alone (no instructor script, no sync beforehand): per_hour 5 %."""
+    """Collected with instructor/collect.py (timestamp.txt beside each notebook), graded by the
+    nbgrader CLI alone (no sync beforehand) under "zero"."""
     from instructor.regenerate import regenerate
 
     root = copy_course(tmp_path / "course")
@@ -476,20 +479,26 @@ def test_plain_nbgrader_autograde_follows_term_toml(tmp_path):
     write_term(root, f'''
         timezone = "Europe/Zurich"
         [late_penalty]
-        method = "per_hour"
-        percent = 5
+        method = "zero"
         [due]
         "{A}" = "{DUE}"
     ''')
-    place_class(root, {"ontime": "2027-03-01T23:59:00+01:00",          # at the due minute: on time
-                       "late90min": "2027-03-02T01:29:00+01:00",       # 2 started hours: 10 % of 5
-                       "late2days": "2027-03-03T23:59:00+01:00"})      # 48 hours: 240 %, capped at the score
-    env = dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}")
-    result = subprocess.run([str(BIN / "nbgrader"), "autograde", A], cwd=root, env=env, capture_output=True,
-                            text=True, timeout=900)
-    assert result.returncode == 0, result.stderr[-3000:]
-    seen = observe(root, ["ontime", "late90min", "late2days"])
-    assert [seen[s]["columns"]["penalty"] for s in ("ontime", "late90min", "late2days")] == [0.0, 0.5, MAX]
-    assert [seen[s]["columns"]["final_score"] for s in ("ontime", "late90min", "late2days")] == [MAX, 4.5, 0.0]
-    assert [float(seen[s]["export"]["score"]) for s in ("ontime", "late90min", "late2days")] == [MAX, 4.5, 0.0]
-    assert seen["late90min"]["columns"]["late_by"] == "1 h 30 min"
+    notebook = solved(read(release_path(A, root)), read(solution_path(A, root)))
+    stamps = {"ontime": "2027-03-01T23:59:00+01:00",           # at the due minute: on time
+              "late": "2027-03-02T00:00:01+01:00"}              # a minute and a second late
+    for student, stamp in stamps.items():
+        folder = tmp_path / "incoming" / student
+        folder.mkdir(parents=True)
+        nbformat.write(notebook, str(folder / f"{A}.ipynb"))
+        (folder / "timestamp.txt").write_text(stamp + "\n")
+    run(root, "instructor/collect.py", A, str(tmp_path / "incoming"))
+    run(root, "nbgrader", "autograde", A)
+    seen = observe(root, list(stamps))
+    assert seen["ontime"]["columns"] == {"due": "2027-03-01 23:59 CET (Europe/Zurich)",
+                                         "submitted": "2027-03-01 23:59 CET (Europe/Zurich)",
+                                         "late_by": "", "penalty": 0.0, "final_score": MAX}
+    assert seen["late"]["columns"] == {"due": "2027-03-01 23:59 CET (Europe/Zurich)",
+                                       "submitted": "2027-03-02 00:00:01 CET (Europe/Zurich)",
+                                       "late_by": "1 min", "penalty": MAX, "final_score": 0.0}
+    assert seen["late"]["gradebook"]["score"] == MAX     # the raw score stays; the penalty takes it all
+    assert [float(seen[s]["export"]["score"]) for s in ("ontime", "late")] == [MAX, 0.0]
