@@ -50,7 +50,7 @@ import re
 import sys
 import tomllib
 from dataclasses import dataclass, field
-from datetime import date, datetime, time, timedelta, timezone
+from datetime import date, datetime, timedelta, timezone
 from pathlib import Path
 from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 
@@ -68,6 +68,7 @@ PENALTY_ENTRIES = ("method", "percent", "grace_minutes")
 #: seconds in the unit of a per_day / per_hour penalty
 UNIT_SECONDS = {"per_day": 86400, "per_hour": 3600}
 EXAMPLE_TIME = "2027-03-01 23:59"
+DAY_ONLY = re.compile(r"\d{4}-\d\d-\d\d")
 RELATIVE = re.compile(r"^\+\s*(?:(?P<days>\d+)\s*d)?\s*(?:(?P<hours>\d+)\s*h)?\s*$")
 
 
@@ -132,13 +133,13 @@ def parse_time(text, zone: ZoneInfo, where: str) -> datetime:
     value = None
     if isinstance(text, datetime):
         value = text
-    elif isinstance(text, str) and not re.fullmatch(r"\s*\d{4}-\d\d-\d\d\s*", text):
+    elif isinstance(text, date) or (isinstance(text, str) and DAY_ONLY.fullmatch(text.strip())):
+        raise TermError(f"term.toml: {where} = {str(text)!r} is a day without a time of day; {fix}")
+    elif isinstance(text, str):
         try:
             value = datetime.fromisoformat(text.strip())
         except ValueError:
             pass
-    elif isinstance(text, (str, date)) and not isinstance(text, time):
-        raise TermError(f"term.toml: {where} = {str(text)!r} is a day without a time of day; {fix}")
     if value is None:
         raise TermError(f"term.toml: {where} = {text!r} is not a time; {fix}")
     return value if value.tzinfo else localize(value, zone, where, text)
