@@ -402,8 +402,8 @@ def graded_class(tmp_path_factory):
     run(root, "instructor/grade_class.py", A)
     first = observe(root, [*SUBMITTED, "ghost"])
     write_term(root, TERM.replace('    ext = "2027-03-29 12:00"', '    # ext: extension taken out'))
-    run(root, "instructor/grade_class.py", A)
-    return first, observe(root, [*SUBMITTED, "ghost"])
+    printed = run(root, "instructor/grade_class.py", A)
+    return first, observe(root, [*SUBMITTED, "ghost"]), printed
 
 
 def test_on_time_no_penalty(graded_class):
@@ -444,7 +444,7 @@ def test_an_extension_is_honoured(graded_class):
 
 
 def test_an_extension_of_a_student_without_submission_creates_nothing(graded_class):
-    for seen in graded_class:
+    for seen in graded_class[:2]:
         assert seen["ghost"]["gradebook"] is None and seen["ghost"]["export"] is None
         assert "ghost" not in seen["known students"]
         assert seen["ghost"]["columns"] == {"due": "2027-03-01 23:59 CET (Europe/Zurich)", "submitted": "",
@@ -462,8 +462,11 @@ def test_a_removed_extension_is_removed_and_regraded(graded_class):
     assert float(seen["export"]["late_submission_penalty"]) == MAX and float(seen["export"]["score"]) == 0.0
 
 
-def test_students_whose_deadline_did_not_change_keep_their_grades(graded_class):
-    first, second = graded_class
+def test_only_the_student_whose_deadline_changed_is_regraded(graded_class):
+    first, second, printed = graded_class
+    assert f"{A}: the due date or late penalty (term.toml) of 1 student(s) changed since they were graded: " \
+           "regrading them" in printed
+    assert f"[1/1] {A} ext: graded" in printed, printed
     for student in ("ontime", "late30h", "grace"):
         assert second[student] == first[student]
 
