@@ -147,7 +147,7 @@ class LmsExportPlugin(ExportPlugin):
     def row(self, grade: Grade, assignment) -> list[str]:
         raise NotImplementedError
 
-    def id_notes(self, grades: list[Grade], assignment) -> list[str]:
+    def upload_notes(self, grades: list[Grade], assignment) -> list[str]:
         """What to check before uploading: students the LMS will not recognise, its limits."""
         return []
 
@@ -169,16 +169,19 @@ class LmsExportPlugin(ExportPlugin):
         known_or_exit("assignment", "--assignment", wanted, known)
         return gradebook.find_assignment(wanted[0])
 
-    def scaled(self, score: float, max_score: float) -> float:
+    def check_options(self, assignment) -> None:
+        """SystemExit when an option cannot be used for this assignment (here: `out_of`)."""
         if self.out_of is None:
-            return score
+            return
         if not self.out_of > 0:
             raise SystemExit(f"--out-of (nbgrader export: --LmsExportPlugin.out_of) must be a positive number "
                              f"of points, e.g. --out-of 100; got {self.out_of:g}")
-        if not max_score:
-            raise SystemExit("--out-of: the assignment has no points in the gradebook (max_score 0); "
+        if not assignment.max_score:
+            raise SystemExit(f"--out-of: {assignment.name} has no points in the gradebook (max_score 0); "
                              "regenerate it (instructor/regenerate.py) or leave --out-of out")
-        return score / max_score * self.out_of
+
+    def scaled(self, score: float, max_score: float) -> float:
+        return score if self.out_of is None else score / max_score * self.out_of
 
     def grade(self, grade: Grade) -> str:
         """The number the LMS gets."""
@@ -211,17 +214,22 @@ class LmsExportPlugin(ExportPlugin):
 
     def export(self, gradebook) -> None:
         assignment = self.the_assignment(gradebook)
+        self.check_options(assignment)
         grades = self.grades(gradebook, assignment)
         self.dest = Path(self.to) if self.to else exports_dir(self.course_root()) / \
             f"{assignment.name}_{self.format_name}.csv"
         rows = [self.row(g, assignment) for g in grades]
         write_csv(self.dest, self.header(assignment), rows)
         self.rows_written = len(rows)
+        if not rows:
+            self.notes.append(f"no graded submission of {assignment.name}"
+                              + (f" by {', '.join(map(str, self.student))}" if self.student else "")
+                              + ": the file has no row to upload (collect and grade first)")
         manual = sorted(g.student_id for g in grades if g.needs_manual_grade)
         if manual:
             self.notes.append(f"{len(manual)} student(s) still need manual grading ({', '.join(manual)}): their "
                               "score is the autograded part only; grade them in the formgrader, then export again")
-        self.notes.extend(self.id_notes(grades, assignment))
+        self.notes.extend(self.upload_notes(grades, assignment))
         self.log.info("%s grades of %s: %d row(s) written to %s", self.title, assignment.name, len(rows), self.dest)
         for note in self.notes:
             self.log.warning(note)
@@ -249,7 +257,7 @@ class CanvasExportPlugin(LmsExportPlugin):
     def row(self, grade: Grade, assignment) -> list[str]:
         return [grade.sortable_name(), grade.student_id, "", "", "", self.grade(grade)]
 
-    def id_notes(self, grades: list[Grade], assignment) -> list[str]:
+    def upload_notes(self, grades: list[Grade], assignment) -> list[str]:
         odd = [g.student_id for g in grades if not g.student_id.isdigit()]
         if not odd:
             return []
@@ -286,16 +294,29 @@ class MoodleExportPlugin(LmsExportPlugin):
     def header(self, assignment) -> list[str]:
         return MOODLE_COLUMNS if self.feedback else MOODLE_COLUMNS[:-1]
 
-    def comment(self, grade: Grade, assignment) -> str:
-        fields = {"raw_score": points(grade.raw_score), "penalty": points(grade.penalty), "score": points(grade.score),
-                  "max_score": points(grade.max_score), "grade": self.grade(grade),
-                  "max_grade": self.max_grade(assignment),
-                  "late": f", late penalty {points(grade.penalty)}" if grade.penalty else ""}
-        unknown = [name for _, name, _, _ in string.Formatter().parse(self.feedback) if name and name not in fields]
+    #: The fields of the `feedback` text.
+    FEEDBACK_FIELDS = ("raw_score", "penalty", "score", "max_score", "grade", "max_grade", "late")
+
+    def check_options(self, assignment) -> None:
+        super().check_options(assignment)
+        try:
+            names = [name for _, name, _, _ in string.Formatter().parse(self.feedback) if name is not None]
+        except ValueError as exc:
+            raise SystemExit(f"--feedback {self.feedback!r}: {exc} (write {{{{ and }}}} for braces)") from None
+        unknown = [n for n in names if n not in self.FEEDBACK_FIELDS]
         if unknown:
             raise SystemExit(f"--feedback: unknown field(s) {', '.join('{' + n + '}' for n in unknown)}; "
-                             f"use {' '.join('{' + n + '}' for n in fields)}")
-        return self.feedback.format(**fields)
+                             f"use {' '.join('{' + n + '}' for n in self.FEEDBACK_FIELDS)}")
+        try:
+            self.feedback.format(**dict.fromkeys(self.FEEDBACK_FIELDS, "0"))
+        except (ValueError, IndexError, AttributeError) as exc:     # e.g. {score:.1f}: the fields are text
+            raise SystemExit(f"--feedback {self.feedback!r}: {exc}; write the fields plain, e.g. {{score}}") from None
+
+    def comment(self, grade: Grade, assignment) -> str:
+        return self.feedback.format(
+            raw_score=points(grade.raw_score), penalty=points(grade.penalty), score=points(grade.score),
+            max_score=points(grade.max_score), grade=self.grade(grade), max_grade=self.max_grade(assignment),
+            late=f", late penalty {points(grade.penalty)}" if grade.penalty else "")
 
     def row(self, grade: Grade, assignment) -> list[str]:
         status = "Submitted for grading - " + ("Needs grading" if grade.needs_manual_grade else "Graded")
@@ -303,7 +324,7 @@ class MoodleExportPlugin(LmsExportPlugin):
                self.max_grade(assignment), "Yes", utc_iso(grade.timestamp), utc_iso(self.exported_at)]
         return row + [self.comment(grade, assignment)] if self.feedback else row
 
-    def id_notes(self, grades: list[Grade], assignment) -> list[str]:
+    def upload_notes(self, grades: list[Grade], assignment) -> list[str]:
         notes = []
         odd = [g.student_id for g in grades if not g.student_id.isdigit()]
         if odd:

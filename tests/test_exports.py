@@ -265,10 +265,11 @@ def test_plain_nbgrader_export_gives_the_same_files(course, tmp_path):
     from instructor.export_grades import run_export
 
     root, _ = course
-    ours = run_export("canvas", to=tmp_path / "ours.csv", assignments=[A1], column="Jacobian (7)", root=root).path
+    ours = run_export("canvas", to=tmp_path / "ours.csv", assignments=[A1], column="Jacobian (7)", out_of=100,
+                      root=root).path
     ours_csv = run_export(to=tmp_path / "ours_grades.csv", root=root).path
-    for plugin, args, mine in (("CanvasExportPlugin", [f"--assignment={A1}", "--CanvasExportPlugin.column=Jacobian (7)"],
-                                ours),
+    for plugin, args, mine in (("CanvasExportPlugin", [f"--assignment={A1}", "--CanvasExportPlugin.column=Jacobian (7)",
+                                                       "--LmsExportPlugin.out_of=100"], ours),
                                ("GradesCsvExportPlugin", [], ours_csv)):
         plain = tmp_path / f"plain_{plugin}.csv"
         done = nbgrader(root, "export", f"--exporter=instructor.lms_export.{plugin}", f"--to={plain}", *args)
@@ -280,6 +281,11 @@ def test_plain_nbgrader_export_gives_the_same_files(course, tmp_path):
     assert "FAILED" in done.stderr, "nbgrader export shows the notes too"
     assert (root / "grading" / "exports" / f"{A1}_canvas.csv").read_text() == \
         run_export("canvas", to=tmp_path / "c.csv", assignments=[A1], root=root).path.read_text()
+    moodle = tmp_path / "moodle.csv"
+    done = nbgrader(root, "export", "--exporter=instructor.lms_export.MoodleExportPlugin", f"--assignment={A1}",
+                    "--MoodleExportPlugin.feedback=Graded by nbgrader", f"--to={moodle}")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert {row[-1] for row in rows_of(moodle)[1:]} == {"Graded by nbgrader"}
     # and refuses without an assignment, naming the option and the gradebook's assignments
     done = nbgrader(root, "export", "--exporter=instructor.lms_export.MoodleExportPlugin")
     assert done.returncode != 0 and "--assignment" in done.stderr and A3 in done.stderr, done.stderr[-3000:]
@@ -308,7 +314,8 @@ def test_unknown_names_and_mismatched_options_say_what_works(course):
              (dict(fmt="moodle", assignments=[A1], column="X (1)"), ["--column", "--format canvas"]),
              (dict(out_of=100), ["--out-of", "--format canvas"]),
              (dict(fmt="canvas", assignments=[A1], out_of=-5), ["--out-of", "positive"]),
-             (dict(fmt="moodle", assignments=[A1], feedback="{nope}"), ["--feedback", "{nope}", "{raw_score}"])]
+             (dict(fmt="moodle", assignments=[A1], feedback="{nope}"), ["--feedback", "{nope}", "{raw_score}"]),
+             (dict(fmt="moodle", assignments=[A1], feedback="{score:.1f}"), ["--feedback", "{score}"])]
     for kwargs, words in cases:
         with pytest.raises(SystemExit) as exc:
             run_export(root=root, **kwargs)
