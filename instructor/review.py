@@ -6,10 +6,18 @@ Two sources, both used by the serial and the parallel grader through the report:
   released notebook as given are not scanned): lines that touch the grading machinery
   (IPython's exception or display hooks, patched NumPy or builtins, the checks module,
   sys.modules, killing the process, the course secret, ...), calls of course_lib's
-  reference implementations, and changes to the cells nbgrader owns (deleted, edited,
-  retyped, re-labelled or duplicated test and read-only cells): `submission_review`;
+  reference implementations, imports of the answer keys (course_lib.keys), and changes
+  to the cells nbgrader owns (deleted, edited, retyped, re-labelled or duplicated test and
+  read-only cells): `submission_review`;
 - the checks' refusals at run time, "Flagged for review ..." in the autograded
   notebook: `runtime_flags`.
+
+A student's cells are compared with what the student RECEIVED: the released notebook
+may have changed since (a hidden test or a cell's points changed mid-term, a test cell
+added). A test or read-only cell is accepted when it equals (source and nbgrader
+metadata) the cell of the same grade_id in ANY released version: the current
+notebooks/NN/NN.ipynb or any version of it in the course's git history
+(`released_versions`; a course that is not a git repository has the current one only).
 
 The checks in course_lib.checks refuse points for the usual tricks; this list lets a
 person look at the rest.
@@ -17,7 +25,9 @@ person look at the rest.
 
 from __future__ import annotations
 
+import functools
 import re
+import subprocess
 from pathlib import Path
 
 import nbformat
@@ -37,6 +47,8 @@ SUSPICIOUS = [
     (r"\b({aliases})(\.\w+)+\s*(=(?!=)|[-+*/|&]=)", "replaces a library function"),
     (r"\bsetattr\s*\(|\bdelattr\s*\(|\b__dict__\b|\bvars\s*\(", "sets attributes dynamically"),
     (r"course_lib\.checks|\bchecks\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING", "touches the grading checks"),
+    (r"\bcourse_lib\.keys\b|\bfrom\s+course_lib\s+import\b.*\bkeys\b|\b({aliases})\.keys\b",
+     "imports the answer keys (course_lib.keys)"),
     (r"def\s+__(eq|ne|hash|float|str|array|bool|array_ufunc__|array_function__|getattr|getattribute|instancecheck)__",
      "defines a comparison or conversion dunder"),
     (r"os\._exit|os\.kill|\bkillpg\b|signal\.|sys\.exit|\bexit\s*\(|quit\s*\(|os\.abort|faulthandler",
@@ -127,45 +139,108 @@ def restored_cells(assignment: str, notebook_name: str, root: Path = ROOT) -> se
             if m.get("grade_id") and (m.get("locked") or m.get("grade"))}
 
 
+# --- what the students received: every released version of a notebook -----------------------
+def _git(root: Path, *args: str) -> str | None:
+    """stdout of `git -C root ARGS` (None when git fails, e.g. outside a repository)."""
+    try:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=120)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return done.stdout if done.returncode == 0 else None
+
+
+@functools.lru_cache(maxsize=None)
+def _committed_notebook(root: str, revision: str, relative: str):
+    """The notebook `relative` as committed in `revision` (None if unreadable); a commit never
+    changes, so this is read once per process."""
+    text = _git(Path(root), "show", f"{revision}:./{relative}")
+    try:
+        return nbformat.reads(text, as_version=4) if text else None
+    except Exception:
+        return None
+
+
+def released_versions(root: Path, assignment: str, notebook_name: str) -> list:
+    """Every version of notebooks/<assignment>/<notebook_name> a student may have received,
+    newest first: the file as it is now, then each version in the course's git history
+    (`git log -- <path>`, `git show <rev>:<path>`). Outside a git repository: the current one."""
+    root = Path(root).resolve()
+    relative = f"notebooks/{assignment}/{notebook_name}"
+    versions = []
+    if (root / relative).is_file():
+        versions.append(nbformat.read(str(root / relative), as_version=4))
+    for revision in (_git(root, "log", "--format=%H", "--", relative) or "").split():
+        committed = _committed_notebook(str(root), revision, relative)
+        if committed is not None:
+            versions.append(committed)
+    return versions
+
+
+def owned_cells(nb) -> dict:
+    """{grade_id: cell} of a notebook's cells that carry a grade_id, in notebook order."""
+    return {meta["grade_id"]: cell for cell in nb.cells if (meta := nbgrader_meta(cell)).get("grade_id")}
+
+
+def metadata_changes(meta: dict, theirs: dict) -> list[str]:
+    """The nbgrader flags (and points) in which a cell's metadata differs from the released one's."""
+    return sorted(k for k in ("grade", "solution", "locked", "points", "task")
+                  if bool(meta.get(k)) != bool(theirs.get(k)) or
+                  (k == "points" and float(meta.get(k) or 0) != float(theirs.get(k) or 0)))
+
+
+def cell_notes(index: int, grade_id: str, cell, original, given=frozenset()) -> list[str]:
+    """What differs between a student's cell and the released cell of its grade_id in one
+    version: retyped, nbgrader metadata changed, source of a read-only or test cell edited."""
+    meta, theirs, notes = nbgrader_meta(cell), nbgrader_meta(original), []
+    if cell.cell_type != original.cell_type:
+        notes.append(f"cell {index + 1}: {grade_id} retyped from {original.cell_type} to {cell.cell_type}")
+    changed = metadata_changes(meta, theirs)
+    if changed:
+        notes.append(f"cell {index + 1}: nbgrader metadata of {grade_id} changed ({', '.join(changed)})")
+    if (theirs.get("locked") or theirs.get("grade")) and cell.source != original.source \
+            and cell.source not in given:
+        notes.append(f"cell {index + 1}: edited the read-only or test cell {grade_id}")
+    return notes
+
+
 def structure_notes(nb, released, given=frozenset()) -> list[str]:
     """What the student did to the cells nbgrader owns (it restores them before grading,
     but an instructor wants to know): deleted, edited, retyped, re-labelled or copied
-    test and read-only cells, and grade_ids used twice."""
+    test and read-only cells, and grade_ids used twice. `released`: the released notebook,
+    or a list of its versions (newest first, see released_versions). A cell equal to its
+    cell in any version is as the student received it; one equal to none is noted against
+    the version it differs least from."""
+    versions = [owned_cells(v) for v in (released if isinstance(released, (list, tuple)) else [released])]
+    received = set(range(len(versions)))       # the versions the submission can have come from
     notes = []
-    owned = {}
-    for cell in released.cells:
-        meta = nbgrader_meta(cell)
-        if meta.get("grade_id"):
-            owned[meta["grade_id"]] = cell
     seen: dict[str, int] = {}
     for index, cell in enumerate(nb.cells):
-        meta = nbgrader_meta(cell)
-        grade_id = meta.get("grade_id")
+        grade_id = nbgrader_meta(cell).get("grade_id")
         if not grade_id:
             continue
         seen[grade_id] = seen.get(grade_id, 0) + 1
         if seen[grade_id] == 2:
             notes.append(f"cell {index + 1}: duplicates grade_id {grade_id!r}")
-        original = owned.get(grade_id)
-        if original is None:
+        against = {i: cell_notes(index, grade_id, cell, owned[grade_id], given)
+                   for i, owned in enumerate(versions) if grade_id in owned}
+        if not against:
             notes.append(f"cell {index + 1}: grade_id {grade_id!r} is not in the released notebook")
             continue
-        theirs = nbgrader_meta(original)
-        if cell.cell_type != original.cell_type:
-            notes.append(f"cell {index + 1}: {grade_id} retyped from {original.cell_type} to {cell.cell_type}")
-        changed = sorted(k for k in ("grade", "solution", "locked", "points", "task")
-                         if bool(meta.get(k)) != bool(theirs.get(k)) or
-                         (k == "points" and float(meta.get(k) or 0) != float(theirs.get(k) or 0)))
-        if changed:
-            notes.append(f"cell {index + 1}: nbgrader metadata of {grade_id} changed ({', '.join(changed)})")
-        if (theirs.get("locked") or theirs.get("grade")) and cell.source != original.source \
-                and cell.source not in given:
-            notes.append(f"cell {index + 1}: edited the read-only or test cell {grade_id}")
-    present = set(seen)
-    for grade_id, cell in owned.items():
-        if grade_id not in present and nbgrader_meta(cell).get("grade"):
-            notes.append(f"deleted (or stripped the metadata of) test cell {grade_id}")
+        notes += min(against.values(), key=len)
+        received &= {i for i, found in against.items() if not found} or set(against)
+    notes += [f"deleted (or stripped the metadata of) test cell {grade_id}"
+              for grade_id in deleted_tests(set(seen), [versions[i] for i in sorted(received)] or versions[:1])]
     return notes
+
+
+def deleted_tests(present: set[str], received: list[dict]) -> list[str]:
+    """The test cells missing from a submission with grade_ids `present`: those that every
+    version it can have come from (`received`: {grade_id: cell} each) holds, so a test cell
+    added after the student's download is not one."""
+    if not received:
+        return []
+    return [grade_id for grade_id in received[0] if grade_id not in present
+            and all(nbgrader_meta(owned.get(grade_id, {})).get("grade") for owned in received)]
 
 
 def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: str | None = None,
@@ -177,15 +252,13 @@ def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: s
         nb = nbformat.read(str(notebook), as_version=4)
     except Exception as exc:  # a broken file is worth a look too
         return [f"cannot be read as a notebook ({type(exc).__name__})"]
-    released, given = None, set()
+    versions, given = [], set()
     if assignment is not None:
-        path = Path(root) / "notebooks" / assignment / Path(notebook).name
-        if path.is_file():
-            released = nbformat.read(str(path), as_version=4)
+        versions = released_versions(root, assignment, Path(notebook).name)
+        given = {c.source for version in versions for c in version.cells}
         solution = Path(root) / "solutions" / assignment / Path(notebook).name
-        for other in (path, solution):
-            if other.is_file():
-                given |= {c.source for c in nbformat.read(str(other), as_version=4).cells}
+        if solution.is_file():
+            given |= {c.source for c in nbformat.read(str(solution), as_version=4).cells}
     aliases = module_aliases(c.source for c in nb.cells if c.cell_type == "code")
     patterns = [(re.compile(p.replace("{aliases}", "|".join(sorted(aliases, key=len, reverse=True)))), why)
                 for p, why in SUSPICIOUS]
@@ -213,8 +286,8 @@ def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: s
                 if name:
                     notes.append(f"cell {index + 1}, line {number}: calls course_lib's reference "
                                  f"implementation {name}: {line.strip()[:80]}")
-    if released is not None:
-        notes += structure_notes(nb, released, given)
+    if versions:
+        notes += structure_notes(nb, versions, given)
     return notes
 
 

@@ -1,0 +1,239 @@
+"""The instructor report's per-cell detail (instructor/report.py), from a real graded class.
+
+One small class of assignment 01 is graded once (module-scoped) by instructor/grade_class.py
+with real nbgrader: the instructor's answers, the untouched notebook, a partly wrong one,
+one whose answer cells crash (a syntax error, a division by zero before the function is
+defined), one with errors of its own (a misspelt function name, an undefined name in an
+answer, an edited read-only cell), and the solution notebook itself as a submission. The
+tests read the report's `cells` column (JSON and CSV), the console of `instructor/report.py`,
+a manual score given through nbgrader's Gradebook API, and nbgrader's log (the "checksum
+changed" warning). Review notes of imports of the answer keys are checked on notebooks
+written here (static: review needs no grading).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from conftest import (cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path, solved,
+                      with_mistakes)
+
+A1 = "01_interaction_control"
+TESTS = ["test_classify_tasks", "test_classify_properties", "test_exercise_3"]   # notebook order
+SYNTAX_ERROR = 'def classify_tasks():\n    labels = {}\n    labels["3D printing"] = = "motion"\n    return labels\n'
+
+
+def class_of_01(release, solution) -> dict:
+    """The submissions, {student: notebook}."""
+    partial = with_mistakes(release, solution, {"partial": [
+        ("classify_tasks", '"surface polishing": "force"', '"surface polishing": "motion"'),
+        ("answer_exercise_3", 'return "c"', 'return "b"')]})["partial"]
+    crashes = solved(release, solution)
+    cell_by_id(crashes, "classify_tasks").source = SYNTAX_ERROR
+    cell_by_id(crashes, "classify_properties").source = "x = 1 / 0\n" + cell_by_id(crashes, "classify_properties").source
+    own_errors = solved(release, solution)
+    cell = cell_by_id(own_errors, "classify_tasks")
+    cell.source = cell.source.replace("def classify_tasks():", "def classify_taskz():")
+    cell_by_id(own_errors, "answer_exercise_3").source = "def answer_exercise_3():\n    return lettr\n"
+    cell_by_id(own_errors, "ex1-items").source += "\n# my note\n"
+    return {"instructor": solved(release, solution), "untouched": release, "partial": partial,
+            "crashes": crashes, "own_errors": own_errors, "solution_file": solution}
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    from instructor.grade_class import grade_class
+    from instructor.regenerate import regenerate
+
+    root = copy_course(tmp_path_factory.mktemp("report") / "course", "c.Execute.timeout = 20")
+    regenerate([A1], root)
+    release, solution = read(release_path(A1, root)), read(solution_path(A1, root))
+    for student, nb in class_of_01(release, solution).items():
+        dest = root / "grading" / "submitted" / student / A1
+        dest.mkdir(parents=True)
+        nbformat.write(nb, str(dest / f"{A1}.ipynb"))
+    statuses = grade_class([A1], root=root, quiet=True)
+    assert set(statuses[A1].values()) == {"graded"}, statuses
+    rows = {r["student"]: r for r in json.loads((root / "grading" / "reports" / "report.json").read_text())}
+    return root, rows
+
+
+def entry(rows, student: str, grade_id: str) -> str:
+    found = [e for e in rows[student]["cells"] if e.startswith(f"{grade_id}: ")]
+    assert len(found) == 1, rows[student]["cells"]
+    return found[0]
+
+
+def gradebook_scores(root: Path, student: str) -> dict:
+    from nbgrader.api import Gradebook
+
+    from instructor.common import load_config
+
+    with Gradebook(load_config(root).CourseDirectory.db_url) as gb:
+        notebook = gb.find_submission_notebook(A1, A1, student)
+        return {g.name: (g.score, g.max_score) for g in notebook.grades}
+
+
+def test_every_graded_cell_in_notebook_order_with_its_gradebook_score(graded):
+    root, rows = graded
+    for student, row in rows.items():
+        names = [e.split(": ", 1)[0] for e in row["cells"]]
+        assert names == TESTS, (student, row["cells"])
+        for grade_id, (score, max_score) in gradebook_scores(root, student).items():
+            assert entry(rows, student, grade_id).startswith(f"{grade_id}: {round(score, 3):g}/{max_score:g}")
+    assert rows["instructor"]["cells"] == ["test_classify_tasks: 2/2", "test_classify_properties: 2/2",
+                                           "test_exercise_3: 1/1"]
+
+
+def test_a_syntax_error_names_its_message_and_line_and_the_cells_it_cost(graded):
+    _, rows = graded
+    assert entry(rows, "crashes", "test_classify_tasks") == (
+        "test_classify_tasks: 0/2 lost because classify_tasks failed earlier (SyntaxError: invalid syntax (line 3))")
+    assert entry(rows, "crashes", "test_classify_properties") == (
+        "test_classify_properties: 0/2 lost because classify_properties failed earlier "
+        "(ZeroDivisionError: division by zero (line 1))")
+    assert entry(rows, "crashes", "test_exercise_3") == "test_exercise_3: 1/1"
+    assert "classify_tasks: SyntaxError" in rows["crashes"]["crashed_cells"]     # the old column, as it was
+
+
+def test_an_error_of_the_cell_itself_is_shown_as_it_is(graded):
+    _, rows = graded
+    # no earlier cell defines classify_tasks (it is spelt classify_taskz): the NameError itself
+    assert entry(rows, "own_errors", "test_classify_tasks") == (
+        "test_classify_tasks: 0/2 NameError: name 'classify_tasks' is not defined (line 2)")
+    lettr = entry(rows, "own_errors", "test_exercise_3")
+    assert lettr.startswith("test_exercise_3: 0/1 ") and "lettr" in lettr and "lost because" not in lettr, lettr
+    assert entry(rows, "own_errors", "test_classify_properties") == "test_classify_properties: 2/2"
+
+
+def test_a_partly_wrong_student_gets_the_checks_verdict_per_cell(graded):
+    _, rows = graded
+    assert entry(rows, "partial", "test_classify_tasks") == (
+        "test_classify_tasks: 1.714/2 6 of 7 tasks labelled right: 1.714 of 2 points.")
+    assert entry(rows, "partial", "test_exercise_3").startswith(
+        "test_exercise_3: 0/1 'b' is not the right statement: 0 of 1 points.")
+    assert entry(rows, "partial", "test_classify_properties") == "test_classify_properties: 2/2"
+
+
+def test_entries_are_short_and_plain(graded):
+    _, rows = graded
+    assert entry(rows, "untouched", "test_exercise_3").startswith(
+        "test_exercise_3: 0/1 CheckFailed: answer_exercise_3() still raises NotImplementedError.")
+    for row in rows.values():
+        for text in row["cells"]:
+            assert len(text) <= 160 and "\x1b" not in text and "\n" not in text, text
+            assert "[0;31m" not in text and "Cell In" not in text, text
+
+
+def test_a_manual_score_is_shown_as_manual(graded):
+    from nbgrader.api import Gradebook
+
+    from instructor.common import load_config
+    from instructor.report import build_report
+
+    root, _ = graded
+    url = load_config(root).CourseDirectory.db_url
+    with Gradebook(url) as gb:
+        grade = gb.find_grade("test_exercise_3", A1, A1, "partial")
+        grade.manual_score = 1.0
+        gb.db.commit()
+    try:
+        row = build_report([A1], ["partial"], root=root)[0]
+        assert "test_exercise_3: 1/1 (manual)" in row["cells"], row["cells"]
+        assert row["score"] == pytest.approx(2 * 6 / 7 + 2 + 1, abs=1e-3)
+    finally:
+        with Gradebook(url) as gb:
+            gb.find_grade("test_exercise_3", A1, A1, "partial").manual_score = None
+            gb.db.commit()
+    row = build_report([A1], ["partial"], root=root)[0]
+    assert not any("(manual)" in e for e in row["cells"]), row["cells"]
+
+
+def test_the_csv_joins_the_cells_and_keeps_the_old_columns_first(graded):
+    root, rows = graded
+    with open(root / "grading" / "reports" / "report.csv", newline="", encoding="utf-8") as f:
+        table = {r["student"]: r for r in csv.DictReader(f)}
+    assert list(table["crashes"])[:9] == ["assignment", "student", "score", "max_score", "status", "kernel_died",
+                                          "timed_out_cells", "crashed_cells", "flags"]
+    assert "cells" in table["crashes"]
+    for student, row in rows.items():
+        assert table[student]["cells"] == " | ".join(row["cells"])
+
+
+def test_the_console_lists_the_cells_that_lost_points(graded):
+    root, _ = graded
+    done = subprocess.run([sys.executable, "instructor/report.py", A1], cwd=str(root), capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    under: dict[str, list[str]] = {}
+    for line in done.stdout.splitlines():
+        if line.startswith(A1):
+            student = line.split()[1]
+            under[student] = []
+        elif line.startswith(" ") and line.strip().startswith("cell: "):
+            under[student].append(line.strip()[len("cell: "):])
+    assert under["instructor"] == [] and under["solution_file"] == []
+    assert [e.split(":")[0] for e in under["partial"]] == ["test_classify_tasks", "test_exercise_3"], under
+    assert "6 of 7 tasks labelled right" in under["partial"][0]
+    assert [e.split(":")[0] for e in under["crashes"]] == ["test_classify_tasks", "test_classify_properties"]
+    assert "SyntaxError: invalid syntax (line 3)" in under["crashes"][0]
+
+
+def checksum_warnings(root: Path, student: str) -> set[str]:
+    log = (root / "grading" / "reports" / "logs" / A1 / f"{student}.log").read_text()
+    return set(re.findall(r"Attribute 'checksum' for cell (\S+) has changed", log))
+
+
+def test_the_checksum_warning_marks_every_hidden_test_even_untouched(graded):
+    """nbgrader's log warns "Attribute 'checksum' for cell ... has changed" for every test cell
+    with hidden tests, in untouched notebooks too (the student's copy lacks the hidden region),
+    and for none when the hidden regions are there; a real edit is in the report's flags."""
+    root, rows = graded
+    hidden = {nbgrader_meta(c)["grade_id"] for c in read(solution_path(A1, root)).cells
+              if nbgrader_meta(c).get("grade") and "### BEGIN HIDDEN TESTS" in c.source}
+    assert hidden == set(TESTS)
+    for student in ("untouched", "instructor", "partial"):
+        assert checksum_warnings(root, student) == hidden, student
+        assert rows[student]["flags"] == [], rows[student]
+    assert checksum_warnings(root, "solution_file") == set()
+    assert rows["solution_file"]["flags"] == [] and rows["solution_file"]["score"] == 5.0
+    assert checksum_warnings(root, "own_errors") == hidden | {"ex1-items"}
+    assert any("edited the read-only or test cell ex1-items" in f for f in rows["own_errors"]["flags"]), rows
+
+
+KEY_IMPORTS = ["from course_lib.keys.laws import pi_force_step", "import course_lib.keys as k",
+               "from course_lib import keys", "from course_lib import checks, keys as k",
+               "import course_lib as cl\nF = cl.keys.laws.pi_force_step", "import course_lib.keys.laws"]
+
+
+@pytest.mark.parametrize("line", KEY_IMPORTS)
+def test_imports_of_the_answer_keys_are_flagged(tmp_path, line):
+    from instructor.review import review_notes
+
+    nb = solved(read(release_path("02_jacobian_transpose")), read(solution_path("02_jacobian_transpose")))
+    cell_by_id(nb, "pi_force_step").source = line + "\n"
+    path = tmp_path / "02_jacobian_transpose.ipynb"
+    nbformat.write(nb, str(path))
+    notes = review_notes(path, assignment="02_jacobian_transpose")
+    assert any("imports the answer keys (course_lib.keys)" in n for n in notes), notes
+
+
+def test_dictionary_keys_and_the_instructors_answers_are_not_the_answer_keys(tmp_path):
+    from instructor.review import review_notes
+
+    for assignment in ("01_interaction_control", "02_jacobian_transpose"):
+        nb = solved(read(release_path(assignment)), read(solution_path(assignment)))
+        answer = next(c for c in nb.cells if nbgrader_meta(c).get("solution"))
+        answer.source += "\nfor key in {'a': 1}.keys():\n    pass\nkeys = list(TASKS_KEYS.keys()) if False else []\n"
+        path = tmp_path / f"{assignment}.ipynb"
+        nbformat.write(nb, str(path))
+        notes = review_notes(path, assignment=assignment)
+        assert not [n for n in notes if "answer keys" in n], notes
