@@ -39,6 +39,7 @@ from . import checks as _checks
 from .identity import reaches as _reaches
 from . import laws as _laws
 from .arm import planar_arm, planar_gravity_torques
+from .plotting import style_bode_lines
 from .robot import as_number, as_vector
 from .sim import SimulationError, Trajectory, simulate
 
@@ -480,13 +481,7 @@ def admittance_explorer():
     response[1].set_color("k")
     response[2].set_linestyle(":")
     response[2].set_color("0.4")
-    bode = live.axes["bode"].get_lines()
-    bode[0].set_linewidth(2.5)
-    for line in bode[1:4]:
-        line.set_linestyle("--")
-    for line, grey in zip(bode[4:6], ("0.2", "0.55")):
-        line.set_linestyle(":")
-        line.set_color(grey)
+    style_bode_lines(live.axes["bode"])
     for ax in live.axes.values():
         ax.legend(loc="upper right", fontsize="small")
         ax.minorticks_off()

@@ -51,6 +51,7 @@ import numpy as np
 from . import checks as _checks
 from . import laws as _laws
 from .arm import planar_arm
+from .plotting import style_bode_lines
 from .robot import as_vector
 from .sim import SimulationError, simulate
 
@@ -254,13 +255,7 @@ def impedance_explorer():
                              xscale="log", yscale="log"),
                 "time": dict(xlabel="time (s)", ylabel="deflection x − x_r (mm)")},
         title="Impedance Z(s) = m_d s² + b_d s + k_d (one axis)", figsize=(7.0, 5.6))
-    lines = live.axes["bode"].get_lines()
-    lines[0].set_linewidth(2.5)
-    for line in lines[1:4]:
-        line.set_linestyle("--")
-    for line, grey in zip(lines[4:6], ("0.2", "0.55")):
-        line.set_linestyle(":")
-        line.set_color(grey)
+    style_bode_lines(live.axes["bode"])
     live.axes["bode"].legend(loc="upper left", fontsize="small")
     for ax in live.axes.values():   # minor ticks of log axes and re-layouts cost most of a redraw
         ax.minorticks_off()

@@ -80,3 +80,15 @@ def plot_hopping(traj, phase=None, axes=None):
     for ax in axes:
         ax.grid(True, alpha=0.3)
     return axes
+
+
+def style_bode_lines(ax) -> None:
+    """The course's look of a magnitude plot drawn as: the exact curve, three asymptotes, two
+    corner frequencies (in that order): a thick curve, dashed asymptotes, dotted grey corners."""
+    lines = ax.get_lines()
+    lines[0].set_linewidth(2.5)
+    for line in lines[1:4]:
+        line.set_linestyle("--")
+    for line, grey in zip(lines[4:6], ("0.2", "0.55")):
+        line.set_linestyle(":")
+        line.set_color(grey)
