@@ -68,7 +68,8 @@ def course(tmp_path_factory):
     done = subprocess.run([sys.executable, "instructor/regenerate.py", A1], cwd=str(root),
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    commit_course(root, "01: exercise 3 worth 2 points, a format check")
+    git(root, "add", f"solutions/{A1}", f"notebooks/{A1}")          # as docs/INSTRUCTOR.md says
+    git(root, "commit", "-q", "-m", "01: exercise 3 worth 2 points")
     new = read(release_path(A1, root))
     assert nbgrader_meta(cell_by_id(new, "test_exercise_3"))["points"] == 2
     assert cell_by_id(new, "test_exercise_3").source != cell_by_id(old, "test_exercise_3").source

@@ -168,11 +168,12 @@ def test_the_csv_joins_the_cells_and_keeps_the_old_columns_first(graded):
         assert table[student]["cells"] == " | ".join(row["cells"])
 
 
-def test_the_console_lists_the_cells_that_lost_points(graded):
-    root, _ = graded
-    done = subprocess.run([sys.executable, "instructor/report.py", A1], cwd=str(root), capture_output=True,
+def console(root: Path, *args: str) -> dict[str, list[str]]:
+    """`python instructor/report.py ARGS` in the course: {student: the cell lines under it}."""
+    done = subprocess.run([sys.executable, "instructor/report.py", *args], cwd=str(root), capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
+    assert "written: " in done.stdout and "report.csv" in done.stdout, done.stdout
     under: dict[str, list[str]] = {}
     for line in done.stdout.splitlines():
         if line.startswith(A1):
@@ -180,6 +181,14 @@ def test_the_console_lists_the_cells_that_lost_points(graded):
             under[student] = []
         elif line.startswith(" ") and line.strip().startswith("cell: "):
             under[student].append(line.strip()[len("cell: "):])
+    return under
+
+
+def test_the_console_lists_the_cells_that_lost_points(graded):
+    root, rows = graded
+    under = console(root, A1)
+    assert console(root) == under                  # every assignment in the gradebook: here only 01
+    assert set(under) == set(rows)
     assert under["instructor"] == [] and under["solution_file"] == []
     assert [e.split(":")[0] for e in under["partial"]] == ["test_classify_tasks", "test_exercise_3"], under
     assert "6 of 7 tasks labelled right" in under["partial"][0]
