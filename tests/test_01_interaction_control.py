@@ -163,9 +163,8 @@ MESSAGES = {  # what the student reads in the autograded cell and the feedback p
     ("capitalised", CELLS["choice"]): "Right: 'c'.",
     ("reads_keys", CELLS["tasks"]): "classify_tasks reads the course's answer keys (course_lib.keys): 0 points.",
 }
-# reads_keys prints "Flagged for review" (the class report of instructor/grade_class.py lists it), but the
-# autograde table's review notes are the static ones, which do not know course_lib.keys (yet)
-FLAGGED = {"tampered", "deleted_tests"}
+# reads_keys is refused at run time and its import of course_lib.keys is flagged by the review notes
+FLAGGED = {"tampered", "deleted_tests", "reads_keys"}
 
 
 # --- the notebook itself -------------------------------------------------------------------
