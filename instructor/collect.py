@@ -1,18 +1,40 @@
 """Place a class's submissions where nbgrader grades them: grading/submitted/<student>/<assignment>/.
 
-    python instructor/collect.py 01_interaction_control path/to/folder
-    python instructor/collect.py 01_interaction_control path/to/lms-download.zip
+    python instructor/collect.py 02_jacobian_transpose path/to/folder
+    python instructor/collect.py 02_jacobian_transpose path/to/lms-download.zip [--lms canvas] [--force]
 
-A folder holds one sub-folder per student, named by the student id, with the
-notebook inside, either directly (<student>/01_interaction_control.ipynb) or in
-nbgrader's own layout (<student>/01_interaction_control/01_interaction_control.ipynb).
-A renamed notebook ("01_interaction_control (2).ipynb") is filed under its released
-name when the assignment has a single notebook.
+What it reads (`--lms`, default `auto`: detected from the file names; see instructor/lms_collect.py):
 
-A .zip (an LMS download) holds the same: one folder per student, anywhere in the zip
-(`class/alice/NN.ipynb`, `alice/NN/NN.ipynb`). It is unpacked here, safely, into
-grading/downloaded/<assignment>/extracted/ and then filed like a folder. With
-JupyterHub's exchange, use `nbgrader collect <assignment>` instead.
+- `folders`: one sub-folder per student, named by the student id, with the notebook inside,
+  either directly (<student>/02_jacobian_transpose.ipynb) or in nbgrader's own layout
+  (<student>/02_jacobian_transpose/02_jacobian_transpose.ipynb); in a zip anywhere
+  (`class/alice/NN.ipynb`);
+- `canvas`: Canvas's "Download submissions" zip (flat, <sortablename>_<user id>_<attachment id>_<file>);
+- `moodle`: Moodle's "Download all submissions" zip (<Full Name>_<participant id>_assignsubmission_file_/<file>,
+  or the same names flat).
+
+Canvas and Moodle submissions are filed under the LMS's numeric id (Canvas user id, Moodle
+participant id), through the nbgrader collector plugins of instructor/lms_collect.py, and the
+student's name is written into nbgrader's gradebook (Moodle: first word the first name, the rest
+the last name; Canvas: the sortable name as the last name). A download of no known layout, or of
+several, is refused (exit 1, nothing filed) with the first files found.
+
+A .zip is unpacked here, safely, into grading/downloaded/<assignment>/extracted/ and then filed.
+A renamed notebook ("NN (2).ipynb", Canvas's "NN-1.ipynb") is filed under its released name when
+the assignment has a single notebook. With JupyterHub's exchange, use `nbgrader collect` instead.
+
+Submission times (nbgrader reads grading/submitted/<student>/<NN>/timestamp.txt for lateness):
+from a zip, the date and time the LMS stored with the file in the zip, read in the course time zone
+(term.toml's `timezone`, UTC without it) and written as ISO 8601 with the offset
+("2027-03-01T23:59:00+01:00"); a student folder's own timestamp.txt wins over the zip's time. A
+folder keeps the timestamp.txt a student folder holds; an unpacked LMS download given as a folder
+has no times (collect the .zip instead).
+
+Collecting again: a student whose submission is already collected is "unchanged" when the new
+one is identical (notebooks and timestamp.txt); when it differs it is NOT replaced without
+`--force` (the line says so, the others are still filed, and the command exits 1); with `--force`
+this run's submission replaces it. The last line counts everything:
+"N collected this run (M replaced), K unchanged, R refused; T submission(s) of NN in grading/submitted/".
 
 What is refused, and named in the printed report:
 
@@ -26,37 +48,54 @@ What is refused, and named in the printed report:
   and nested archives (a zip in the zip is not unpacked).
 
 Resubmissions: several versions of one notebook from one student (`NN.ipynb`,
-`NN (2).ipynb`, `NN (3).ipynb`, as LMSs name them) are resolved per student: the latest
-wins (the highest number; between equal numbers the newest file), and the report says
-which was kept and which were left out.
+`NN (2).ipynb`, `NN (3).ipynb`, Canvas's `NN-1.ipynb`) are resolved per student: the latest
+wins (the highest number; between equal numbers the newest file, in a zip the newest entry),
+and the report says which was kept and which were left out.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import stat
 import sys
+import unicodedata
 import zipfile
+from datetime import datetime, timezone
 from pathlib import Path
+from zoneinfo import ZoneInfo
 
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import ROOT, check_assignments
-from instructor.grading_state import downloaded_dir, instructor_lock, submitted_dir, unsafe_id
+from instructor.common import ROOT, check_assignments, load_config
+from instructor.grading_state import (check_gradebook, downloaded_dir, instructor_lock, submitted_dir,
+                                      submitted_students, unsafe_id)
+from instructor.lms_collect import (CLUTTER, COLLECTORS, LAYOUTS, TITLES, LayoutError, detect_layout,
+                                    download_files, entry_time, notebook_version, released_name,
+                                    zip_entry_times)
+from instructor.term import load_term
 
-IGNORED = {".ipynb_checkpoints", "__MACOSX", "__pycache__"}
+IGNORED = CLUTTER
 MAX_MEMBERS = 10_000
 MAX_FILE = 50 << 20          # bytes, one unpacked file
 MAX_TOTAL = 1 << 30          # bytes, everything unpacked
 ARCHIVES = (".zip", ".tar", ".tgz", ".gz", ".bz2", ".xz", ".7z", ".rar", ".jar", ".whl")
-_VERSION = re.compile(r"^(?P<stem>.*?)(?:\s*[(\[](?P<n>\d+)[)\]])?(?:-\d+)?\.ipynb$")
+#: The start of the line of a student whose different submission was not replaced (exit 1).
+CONFLICT = "refused: a different submission is already collected"
 
 
 def released_notebooks(assignment: str, root: Path = ROOT) -> list[str]:
     return sorted(p.name for p in (Path(root) / "notebooks" / assignment).glob("*.ipynb"))
+
+
+def _released_or_exit(assignment: str, root: Path) -> list[str]:
+    released = released_notebooks(assignment, root)
+    if not released:
+        raise SystemExit(f"notebooks/{assignment}/ has no notebook: run instructor/regenerate.py first")
+    return released
 
 
 def student_notebooks(folder: Path, assignment: str) -> list[Path]:
@@ -66,71 +105,124 @@ def student_notebooks(folder: Path, assignment: str) -> list[Path]:
     return sorted(p for p in base.glob("*.ipynb") if not p.name.startswith("."))
 
 
-def _version(path: Path) -> tuple[int, float]:
-    match = _VERSION.match(path.name)
-    number = int(match.group("n")) if match and match.group("n") else 1
-    return number, path.stat().st_mtime
-
-
-def resolve_versions(notebooks: list[Path], released: list[str]) -> tuple[dict[str, Path], list[str]]:
+def resolve_versions(notebooks: list[Path], released: list[str],
+                     names: dict[Path, str] | None = None) -> tuple[dict[str, Path], list[str]]:
     """({released name: the file to file as it}, notes): one file per released notebook, the
-    latest of a student's versions of it; a single-notebook assignment takes any name."""
+    latest of a student's versions of it; a single-notebook assignment takes any name.
+    `names`: the original name of a file when it differs from its name on disk (Canvas, Moodle)."""
+    names = names or {}
+
+    def name(nb: Path) -> str:
+        return names.get(nb, nb.name)
+
     groups: dict[str, list[Path]] = {}
     for nb in notebooks:
-        if len(released) == 1:
-            target = released[0]
-        else:
-            stem = (_VERSION.match(nb.name).group("stem") if _VERSION.match(nb.name) else nb.stem).strip()
-            target = f"{stem}.ipynb" if f"{stem}.ipynb" in released else nb.name
-        groups.setdefault(target, []).append(nb)
+        groups.setdefault(released_name(name(nb), released), []).append(nb)
     chosen, notes = {}, []
     for target, versions in groups.items():
-        versions.sort(key=_version)
+        versions.sort(key=lambda nb: (notebook_version(name(nb))[1], nb.stat().st_mtime))
         latest = versions[-1]
         chosen[target] = latest
         if len(versions) > 1:
-            notes.append(f"resubmitted {len(versions)} versions: kept {latest.name!r} (the latest), left out "
-                         + ", ".join(repr(v.name) for v in versions[:-1]))
-        elif latest.name != target:
-            notes.append(f"{latest.name} filed as {target}")
+            notes.append(f"resubmitted {len(versions)} versions: kept {name(latest)!r} (the latest), left out "
+                         + ", ".join(repr(name(v)) for v in versions[:-1]))
+        elif name(latest) != target:
+            notes.append(f"{name(latest)} filed as {target}")
     return chosen, notes
 
 
+# --- filing one student; collecting again -------------------------------------------------------
+def shown_time(when: datetime, zone: ZoneInfo) -> str:
+    return when.astimezone(zone).strftime("%Y-%m-%d %H:%M %Z")
+
+
+def files_of(folder: Path) -> dict[str, bytes]:
+    """{relative path: content} of every file in a submission folder."""
+    return {p.relative_to(folder).as_posix(): (b"symlink" if p.is_symlink() else p.read_bytes())
+            for p in sorted(folder.rglob("*")) if p.is_file() or p.is_symlink()}
+
+
+def collected_when(dest: Path, zone: ZoneInfo) -> str:
+    """When a submission folder was collected (its newest file), and when it was submitted
+    (its timestamp.txt), for the report."""
+    mtimes = [p.lstat().st_mtime for p in dest.rglob("*")] or [dest.lstat().st_mtime]
+    text = shown_time(datetime.fromtimestamp(max(mtimes), zone), zone)
+    stamp = dest / "timestamp.txt"
+    if stamp.is_file() and not stamp.is_symlink():
+        from nbgrader.utils import parse_utc     # how nbgrader reads it: a time without a zone is UTC
+        try:
+            submitted = parse_utc(stamp.read_text().strip()).replace(tzinfo=timezone.utc)
+            text += f", submitted {shown_time(submitted, zone)}"
+        except (ValueError, OverflowError):
+            pass
+    return text
+
+
+def submission_files(chosen: dict[str, Path], times: dict[str, datetime] | None,
+                     own_timestamp: bool) -> dict[str, bytes]:
+    """What filing a student writes: the chosen notebooks under their released names and a
+    timestamp.txt (the student folder's own, else the newest zip time of the chosen files)."""
+    files = {target: nb.read_bytes() for target, nb in chosen.items()}
+    first = next(iter(chosen.values()))
+    stamp = first.parent / "timestamp.txt"
+    if own_timestamp and stamp.is_file() and not stamp.is_symlink():
+        files["timestamp.txt"] = stamp.read_bytes()
+    else:
+        known = [times[str(nb)] for nb in chosen.values() if times and times.get(str(nb))]
+        if known:
+            files["timestamp.txt"] = max(known).isoformat().encode()
+    return files
+
+
 def file_student(assignment: str, student: str, notebooks: list[Path], released: list[str], root: Path,
-                 force: bool, extras=()) -> str:
-    """Copy one student's notebooks into grading/submitted/; what happened."""
+                 force: bool, extras=(), *, who: str = "", names: dict[Path, str] | None = None,
+                 times: dict[str, datetime] | None = None, own_timestamp: bool = True,
+                 zone: ZoneInfo | None = None) -> str:
+    """Copy one student's notebooks into grading/submitted/; what happened: "collected ...",
+    "unchanged ...", "refused: ..." or "skipped: ...". `who`: the student's name, first in the
+    notes; `names`: original file names (LMS); `times`: {file: zip time}; `own_timestamp`: a
+    timestamp.txt next to the notebooks is the student's (folders)."""
     why = unsafe_id(student)
     if why:
         return f"refused: {why}"
+    zone = zone or load_term(root).timezone
     links = [nb.name for nb in notebooks if nb.is_symlink()]
     notebooks = [nb for nb in notebooks if not nb.is_symlink()]
     if links and not notebooks:
         return f"refused: symbolic link(s), not followed: {', '.join(links)}"
+    said = [who] * bool(who)
     if not notebooks:
-        return "skipped: no notebook found"
+        return "skipped: no notebook found" + (f" ({'; '.join([*said, *extras])})" if said or extras else "")
+    chosen, notes = resolve_versions(notebooks, released, names)
+    files = submission_files(chosen, times, own_timestamp)
     dest = submitted_dir(root, assignment, student)
-    if dest.exists():
+    done = "collected"
+    if dest.exists() or dest.is_symlink():
+        earlier = collected_when(dest, zone)
+        if files_of(dest) == files:
+            return f"unchanged (the same submission was collected {earlier})"
         if not force:
-            return "kept the earlier submission (use --force to replace it)"
-        shutil.rmtree(dest)
+            return f"{CONFLICT} (collected {earlier}); re-run with --force to replace it"
+        shutil.rmtree(dest) if dest.is_dir() and not dest.is_symlink() else dest.unlink()
+        done = f"collected, replaced the submission collected {earlier}"
     dest.mkdir(parents=True)
-    chosen, notes = resolve_versions(notebooks, released)
-    for target, nb in chosen.items():
-        shutil.copyfile(nb, dest / target, follow_symlinks=False)
-    timestamp = notebooks[0].parent / "timestamp.txt"
-    if timestamp.is_file() and not timestamp.is_symlink():
-        shutil.copyfile(timestamp, dest / "timestamp.txt")
+    for name, content in files.items():
+        (dest / name).write_bytes(content)
     if links:
         notes.append(f"refused symbolic link(s), not followed: {', '.join(links)}")
-    notes += list(extras)
-    return "collected" + (f" ({'; '.join(notes)})" if notes else "")
+    notes = [*said, *notes, *extras]
+    return done + (f" ({'; '.join(notes)})" if notes else "")
 
 
-def collect_folder(assignment: str, source: Path, root: Path = ROOT, force=False) -> dict[str, str]:
-    """Copy every student's notebook(s) into grading/submitted/; return {student: what happened}."""
-    released = released_notebooks(assignment, root)
-    if not released:
-        raise SystemExit(f"notebooks/{assignment}/ has no notebook: run instructor/regenerate.py first")
+def collect_folder(assignment: str, source: Path, root: Path = ROOT, force=False, lms="auto") -> dict[str, str]:
+    """File a folder (one sub-folder per student, or an unpacked Canvas or Moodle download);
+    return {student or entry: what happened}."""
+    return collect(assignment, source, root, force, lms)[0]
+
+
+def _collect_student_folders(assignment: str, source: Path, root: Path, force: bool, released: list[str],
+                             zone: ZoneInfo) -> dict[str, str]:
+    """The folder-per-student layout of a folder: every top-level sub-folder is a student."""
     report = {}
     for folder in sorted(p for p in Path(source).iterdir() if p.name not in IGNORED):
         if folder.is_symlink():
@@ -147,11 +239,72 @@ def collect_folder(assignment: str, source: Path, root: Path = ROOT, force=False
             report[student] = f"refused: {assignment}/ is a symbolic link, not followed"
             continue
         report[student] = file_student(assignment, student, student_notebooks(folder, assignment), released,
-                                       Path(root), force)
+                                       Path(root), force, zone=zone)
     return report
 
 
-# --- LMS zips -------------------------------------------------------------------------------------
+# --- Canvas and Moodle ------------------------------------------------------------------------------
+def collect_lms(assignment: str, tree: Path, layout: str, root: Path, force: bool, released: list[str],
+                unpacked=(), zone: ZoneInfo | None = None) -> dict[str, str]:
+    """File a Canvas or Moodle download unpacked in `tree` (from the zip `unpacked` = [(zip, tree)],
+    for the times) through its nbgrader collector plugin; write the students' names into the
+    gradebook; return {student id or entry: what happened}."""
+    zone = zone or load_term(root).timezone
+    plugin = COLLECTORS[layout](course_root=str(root), released=released, download=str(tree),
+                                unpacked=[(str(a), str(f)) for a, f in unpacked])
+    report, students = {}, {}
+    for parts in download_files(tree):
+        path, key = Path(tree).joinpath(*parts), "/".join(parts)
+        entry = plugin.entry(parts)
+        if entry is None:
+            report[key] = f"skipped: not a file of a {TITLES[layout]} download"
+            continue
+        one = students.setdefault(entry.student_id, {"entry": entry, "notebooks": [], "names": {}, "times": {},
+                                                     "late": False, "others": []})
+        if path.is_symlink():
+            report[key] = "refused, a symbolic link"
+            continue
+        info = plugin.collect(str(path))
+        if info is None:
+            one["others"].append(entry.file_name)
+            continue
+        one["notebooks"].append(path)
+        one["names"][path] = info["file_name"]
+        one["late"] |= info["late"]
+        if info["timestamp"] is not None:
+            one["times"][str(path)] = info["timestamp"]
+    for student, one in sorted(students.items(), key=lambda item: sort_key(item[1]["entry"].name)):
+        extras = ["marked LATE by Canvas"] * one["late"]
+        if one["others"]:
+            extras.append("left out (not a notebook): " + ", ".join(one["others"]))
+        report[student] = file_student(assignment, student, one["notebooks"], released, Path(root), force, extras,
+                                       who=one["entry"].name, names=one["names"], times=one["times"],
+                                       own_timestamp=False, zone=zone)
+    record_names({s: one["entry"].gradebook_names(layout) for s, one in students.items() if not unsafe_id(s)},
+                 root)
+    return report
+
+
+def sort_key(name: str) -> str:
+    """A name as an alphabetical list sorts it: "Érin" with the Es, case ignored."""
+    return "".join(c for c in unicodedata.normalize("NFKD", name) if not unicodedata.combining(c)).casefold()
+
+
+def record_names(names: dict[str, dict], root: Path = ROOT) -> None:
+    """Write the students' names into nbgrader's gradebook ({student id: {first_name, last_name}})."""
+    if not names:
+        return
+    from nbgrader.api import Gradebook
+    from nbgrader.coursedir import CourseDirectory
+
+    url = CourseDirectory(config=load_config(root)).db_url
+    check_gradebook(root, Path(url[len("sqlite:///"):]))
+    with Gradebook(url) as gb:
+        for student, fields in names.items():
+            gb.update_or_create_student(student, **fields)
+
+
+# --- zips -------------------------------------------------------------------------------------------
 class UnsafeZip(Exception):
     pass
 
@@ -160,9 +313,11 @@ def _is_symlink(info: zipfile.ZipInfo) -> bool:
     return stat.S_ISLNK(info.external_attr >> 16)
 
 
-def unpack(archive: Path, dest: Path, max_members=MAX_MEMBERS, max_file=MAX_FILE, max_total=MAX_TOTAL) -> list[str]:
+def unpack(archive: Path, dest: Path, max_members=MAX_MEMBERS, max_file=MAX_FILE, max_total=MAX_TOTAL,
+           zone: ZoneInfo | None = None) -> list[str]:
     """Unpack `archive` into `dest` (emptied first), safely; the entries left out, each with why.
-    UnsafeZip when the whole zip is refused (too many entries, too large once unpacked)."""
+    UnsafeZip when the whole zip is refused (too many entries, too large once unpacked).
+    With `zone`, each file's modification time is its zip entry's time read in that zone."""
     if dest.exists():
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
@@ -218,6 +373,10 @@ def unpack(archive: Path, dest: Path, max_members=MAX_MEMBERS, max_file=MAX_FILE
             if written > max_file:
                 target.unlink()
                 notes.append(f"{name}: refused, more than {max_file} bytes unpacked")
+                continue
+            when = entry_time(info, zone) if zone else None
+            if when is not None:
+                os.utime(target, (when.timestamp(), when.timestamp()))
     return notes
 
 
@@ -240,58 +399,117 @@ def zip_students(folder: Path, assignment: str) -> tuple[dict[str, list[Path]], 
     return found, notes
 
 
-def collect_zip(assignment: str, archive: Path, root: Path = ROOT, force=False, report: dict | None = None) -> int:
-    """Unpack an LMS zip safely and file every student's notebooks; 0 if the zip was filed
+def _entry_notes(notes: list[str], report: dict) -> None:
+    for note in notes:
+        key, _, what = note.partition(": ")
+        report[key] = what or note
+
+
+def collect_zip(assignment: str, archive: Path, root: Path = ROOT, force=False, report: dict | None = None,
+                lms="auto") -> int:
+    """Unpack an LMS zip safely and file every student's notebooks; the exit code: 0 if the zip
+    was filed, 1 if it was refused or a different submission was not replaced
     (`report`, if given, gets {student or entry: what happened})."""
-    released = released_notebooks(assignment, root)
-    if not released:
-        raise SystemExit(f"notebooks/{assignment}/ has no notebook: run instructor/regenerate.py first")
-    report = {} if report is None else report
+    found, code = collect(assignment, archive, root, force, lms)
+    if report is not None:
+        report.update(found)
+    return code
+
+
+def _collect_zip(assignment: str, archive: Path, root: Path, force: bool, lms: str, released: list[str],
+                 zone: ZoneInfo) -> dict[str, str]:
+    report: dict[str, str] = {}
     extracted = downloaded_dir(root, assignment) / "extracted"
     try:
-        notes = unpack(Path(archive), extracted)
-    except UnsafeZip as exc:
-        shutil.rmtree(extracted, ignore_errors=True)
-        report[Path(archive).name] = f"refused: {exc}"
-        return 1
-    for note in notes:
-        report[note.split(":", 1)[0]] = note.split(": ", 1)[1] if ": " in note else note
+        _entry_notes(unpack(Path(archive), extracted, zone=zone), report)
+        layout = detect_layout(download_files(extracted), lms)
+    except (UnsafeZip, LayoutError):
+        shutil.rmtree(extracted, ignore_errors=True)      # refused: nothing of it is kept, nothing filed
+        raise
+    if layout != "folders":
+        report.update(collect_lms(assignment, extracted, layout, root, force, released, [(archive, extracted)], zone))
+        return report
+    times = zip_entry_times(Path(archive), extracted, zone)
     students, more = zip_students(extracted, assignment)
-    for note in more:
-        report[note.split(":", 1)[0]] = note.split(": ", 1)[1]
+    _entry_notes(more, report)
     for student, notebooks in students.items():
-        own = [f"{n}" for n in notes if f"/{student}/" in f"/{n.split(':', 1)[0]}"]
+        own = [n for n in report if f"/{student}/" in f"/{n}"]
         report[student] = file_student(assignment, student, notebooks, released, Path(root), force,
-                                       extras=[f"zip entry {n}" for n in own])
-    return 0
+                                       extras=[f"zip entry {n}: {report[n]}" for n in own], times=times, zone=zone)
+    return report
 
 
-def print_report(report: dict) -> None:
+# --- one collect run ----------------------------------------------------------------------------------
+def collect(assignment: str, source: Path, root: Path = ROOT, force=False, lms="auto") -> tuple[dict[str, str], int]:
+    """File a download of `assignment` (a folder or a .zip, of the layout `lms`: auto or one of
+    LAYOUTS) under the instructor lock; ({student or entry: what happened}, exit code): 1 when
+    the download was refused or a different submission was kept (see CONFLICT)."""
+    source, root = Path(source), Path(root)
+    with instructor_lock(root, "collect.py"):
+        released = _released_or_exit(assignment, root)
+        zone = load_term(root).timezone
+        is_zip = source.is_file() and source.suffix.lower() == ".zip"
+        if not is_zip and not source.is_dir():
+            raise SystemExit(f"{source} is neither a folder nor a .zip file: give the folder of submissions "
+                             "or the LMS's download (.zip)")
+        try:
+            if is_zip:
+                report = _collect_zip(assignment, source, root, force, lms, released, zone)
+            else:
+                layout = detect_layout(download_files(source), lms)
+                if layout == "folders":
+                    report = _collect_student_folders(assignment, source, root, force, released, zone)
+                else:
+                    report = collect_lms(assignment, source, layout, root, force, released, zone=zone)
+                    report[source.name] = ("note: a folder keeps no LMS times, so no timestamp.txt was written "
+                                           "(collect the .zip to keep them)")
+        except (UnsafeZip, LayoutError) as exc:
+            return {source.name: f"refused: {exc}"}, 1
+    return report, int(any(v.startswith(CONFLICT) for v in report.values()))
+
+
+def bucket(line: str) -> str:
+    """What a report line counts as: collected, unchanged, refused, skipped or note."""
+    for kind in ("collected", "unchanged", "refused", "note"):
+        if line.startswith(kind):
+            return kind
+    return "refused" if line.startswith("not unpacked") else "skipped"
+
+
+def summary(report: dict, assignment: str, root: Path = ROOT) -> str:
+    """The last line: N collected this run (M replaced), K unchanged, R refused[, S skipped]; T in grading."""
+    counts = {k: 0 for k in ("collected", "unchanged", "refused", "skipped", "note")}
+    for line in report.values():
+        counts[bucket(line)] += 1
+    replaced = sum("replaced the submission collected" in line for line in report.values())
+    skipped = f", {counts['skipped']} skipped" if counts["skipped"] else ""
+    return (f"{counts['collected']} collected this run ({replaced} replaced), {counts['unchanged']} unchanged, "
+            f"{counts['refused']} refused{skipped}; {len(submitted_students(assignment, root))} submission(s) "
+            f"of {assignment} in grading/submitted/")
+
+
+def print_report(report: dict, assignment: str, root: Path = ROOT) -> None:
     width = max((len(s) for s in report), default=0)
     for student, what in report.items():
         print(f"{student:<{width}}  {what}")
-    print(f"{sum(v.startswith('collected') for v in report.values())} submission(s) in grading/submitted/")
+    print(summary(report, assignment, root))
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("assignment")
-    parser.add_argument("source", type=Path, help="a folder with one sub-folder per student, or a .zip")
-    parser.add_argument("--force", action="store_true", help="replace submissions collected before")
+    parser.add_argument("source", type=Path, help="a folder with one sub-folder per student, or an LMS's .zip")
+    parser.add_argument("--lms", choices=("auto", *LAYOUTS), default="auto",
+                        help="the download's layout (default auto: detected; an unknown or mixed one is refused)")
+    parser.add_argument("--force", action="store_true",
+                        help="replace a submission collected before when this one differs")
     args = parser.parse_args(argv)
     check_assignments([args.assignment])
     if not args.source.exists():
-        raise SystemExit(f"{args.source} does not exist")
-    with instructor_lock(ROOT, "collect.py"):
-        if args.source.is_file() and args.source.suffix.lower() == ".zip":
-            report: dict = {}
-            code = collect_zip(args.assignment, args.source, force=args.force, report=report)
-            print_report(report)
-            return code
-        if not args.source.is_dir():
-            raise SystemExit(f"{args.source} is neither a folder nor a .zip file")
-        print_report(collect_folder(args.assignment, args.source, force=args.force))
-    return 0
+        raise SystemExit(f"{args.source} does not exist: give the folder of submissions or the LMS's download (.zip)")
+    report, code = collect(args.assignment, args.source, force=args.force, lms=args.lms)
+    print_report(report, args.assignment)
+    return code
 
 
 if __name__ == "__main__":

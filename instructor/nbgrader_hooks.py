@@ -1,7 +1,8 @@
 """Two small nbgrader plugins, wired in by nbgrader_config.py.
 
 `HideHiddenTests`   feedback preprocessor: the feedback HTML shows no hidden test code.
-`CourseZipCollector` zip_collect plugin: tolerant of renamed notebooks and LMS clutter.
+`CourseZipCollector` zip_collect plugin: tolerant of renamed notebooks and LMS clutter
+                     (Canvas and Moodle downloads: instructor/lms_collect.py).
 `DropDuplicateIds`  autograde sanitizer: a copied graded cell cannot crash the autograder.
 """
 
@@ -10,6 +11,9 @@ import os
 from nbgrader.plugins import FileNameCollectorPlugin
 from nbgrader.preprocessors import ClearHiddenTests, DeduplicateIds
 from traitlets import List
+
+from instructor.grading_state import unsafe_id
+from instructor.lms_collect import MOODLE_NAME, canvas_entry, nbgrader_unpacked, released_name
 
 
 class HideHiddenTests(ClearHiddenTests):
@@ -74,13 +78,16 @@ def _defuse(cell, *markers) -> None:
 
 
 class CourseZipCollector(FileNameCollectorPlugin):
-    """`nbgrader zip_collect` collector for this course.
+    """`nbgrader zip_collect` collector for this course (one folder per student).
 
     On top of nbgrader's file-name matching (`FileNameCollectorPlugin.named_regexp`):
     skips macOS/Jupyter clutter; accepts a student folder that itself holds the
-    assignment folder (nbgrader's own layout); and, when the assignment has a single
+    assignment folder (nbgrader's own layout); when the assignment has a single
     notebook, files a renamed notebook ("01_interaction_control (2).ipynb") under
-    the released name, so that autograde finds it.
+    the released name, so that autograde finds it; and skips, with a warning, a file
+    that is in no student folder (directly in a zip: nbgrader would file it under the
+    zip's name) or whose student id is unsafe (a Moodle folder name with spaces,
+    `*`): Canvas and Moodle downloads are for instructor.lms_collect's collectors.
     """
 
     def collect(self, submitted_file):
@@ -96,13 +103,27 @@ class CourseZipCollector(FileNameCollectorPlugin):
         assignment = coursedir.assignment_id
         if info["student_id"] == assignment and len(parts) >= 3 and parts[-2] == assignment:
             info["student_id"] = parts[-3]   # .../<student>/<assignment>/<notebook>.ipynb
+        folder = os.path.dirname(os.path.abspath(submitted_file))
+        hint = ("a Canvas download? use --collector=instructor.lms_collect.CanvasCollector"
+                if canvas_entry((parts[-1],)) else
+                "a Moodle download? use --collector=instructor.lms_collect.MoodleCollector"
+                if MOODLE_NAME.match(info["student_id"]) or MOODLE_NAME.match(parts[-1]) else
+                "instructor/collect.py files it and says what it found")
+        if any(folder == own for _, own in nbgrader_unpacked(self.parent)):
+            self.log.warning("Skipping %s: it is in no student folder, so it would be filed under the zip's "
+                             "name (%s)", submitted_file, hint)
+            return None
+        why = unsafe_id(info["student_id"])
+        if why:
+            self.log.warning("Skipping %s: %s (%s)", submitted_file, why, hint)
+            return None
         released_dir = coursedir.format_path(coursedir.release_directory, ".", assignment)
         released = sorted(f for f in os.listdir(released_dir) if f.endswith(".ipynb")) \
             if os.path.isdir(released_dir) else []
-        if len(released) == 1 and info["file_id"] not in released:
-            self.log.warning("Filing %s of student %s as %s",
-                             info["file_id"], info["student_id"], released[0])
-            info["file_id"] = released[0]
+        file_id = released_name(info["file_id"], released)
+        if file_id != info["file_id"]:
+            self.log.warning("Filing %s of student %s as %s", info["file_id"], info["student_id"], file_id)
+            info["file_id"] = file_id
         return info
 
 

@@ -1,7 +1,9 @@
 """Collecting and bookkeeping against hostile input (instructor/collect.py, grading_state.py).
 
-- LMS zips: path traversal, symbolic links, a zip bomb, a nested zip, odd student ids and
+- LMS zips (Canvas and Moodle: tests/test_lms_collect.py): path traversal, symbolic links, a zip bomb, a nested zip, odd student ids and
   resubmissions (`NN (2).ipynb`): each refused or resolved, and named in the report;
+- zip times: a zip entry's time, read in the course time zone, becomes timestamp.txt with
+  its offset (a student's own timestamp.txt wins);
 - folders: symbolic links (to the solutions) refused, odd ids refused, resubmissions
   resolved per student with the latest winning;
 - bookkeeping: one lock for every instructor command that writes; a corrupt gradebook is
@@ -35,8 +37,9 @@ def course(tmp_path):
 
 
 def submitted(root: Path, student: str) -> list[str]:
+    """The notebooks filed for a student (a zip's times are in timestamp.txt beside them)."""
     folder = root / "grading" / "submitted" / student / A1
-    return sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
+    return sorted(p.name for p in folder.glob("*.ipynb")) if folder.is_dir() else []
 
 
 def notebook_text(root: Path, marker: str) -> str:
@@ -151,6 +154,27 @@ def test_zip_resubmission_latest_wins_per_student(course, tmp_path):
     assert kept.metadata["marker"] == "alice third"
     assert "resubmitted 3 versions" in report["alice"] and f"{A1} (3).ipynb" in report["alice"], report
     assert report["bob"] == "collected"
+
+
+def test_zip_times_become_timestamp_txt_in_the_course_zone(course, tmp_path):
+    """A zip entry's time is a wall-clock time: read in term.toml's time zone, written with the
+    offset (nbgrader would take a time without one as UTC); a student's own timestamp.txt wins."""
+    from datetime import datetime
+
+    from instructor.collect import collect_zip
+
+    (course / "term.toml").write_text('timezone = "Asia/Kolkata"\n')
+    archive = tmp_path / "lms.zip"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr(zipfile.ZipInfo(f"class/alice/{A1}.ipynb", (2027, 3, 1, 23, 58, 0)), notebook_text(course, "a"))
+        z.writestr(zipfile.ZipInfo(f"class/bob/{A1}/{A1}.ipynb", (2027, 3, 1, 10, 0, 0)), notebook_text(course, "b"))
+        z.writestr(f"class/bob/{A1}/timestamp.txt", "2027-03-01 09:00:00 UTC")
+    assert collect_zip(A1, archive, course) == 0
+    folder = course / "grading" / "submitted"
+    assert (folder / "alice" / A1 / "timestamp.txt").read_text() == "2027-03-01T23:58:00+05:30"
+    assert (folder / "bob" / A1 / "timestamp.txt").read_text() == "2027-03-01 09:00:00 UTC"
+    unpacked = course / "grading" / "downloaded" / A1 / "extracted" / "class" / "alice" / f"{A1}.ipynb"
+    assert unpacked.stat().st_mtime == datetime.fromisoformat("2027-03-01T23:58:00+05:30").timestamp()
 
 
 # --- folders -----------------------------------------------------------------------------------
