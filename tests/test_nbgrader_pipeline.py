@@ -264,7 +264,7 @@ def test_collect_a_folder_per_student(tmp_path):
     assert report["bob"] == "collected" and report["carol"].startswith("skipped")
     for student in ("alice", "bob"):
         assert (root / "grading" / "submitted" / student / assignment / release.name).is_file()
-    assert collect_folder(assignment, incoming, root)["bob"].startswith("kept")
+    assert collect_folder(assignment, incoming, root)["bob"].startswith("unchanged")
 
 
 def test_collect_an_lms_zip_with_nbgrader_zip_collect(tmp_path):
