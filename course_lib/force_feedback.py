@@ -5,13 +5,14 @@
     live = force_widget(PIForceController)                # sliders K_p, K_i, mass_scale
 
 The checks are what the notebook's self-check (no `rng`: the lesson's numbers) and
-hidden-test cells (`rng=random_generator()`: random inputs) call. They hold no answers
-beyond the lesson's equations in `course_lib.laws`: the Jacobian is compared with
-MuJoCo's, `joint_torques` and `pi_force_step` with `laws.jacobian_transpose_torques` and
-`laws.pi_force_step`, and the controller is called directly with known states and an
-internal model whose masses and link lengths differ from the arm's (compared with
-`laws.pi_force_step` + `laws.jacobian_transpose_torques` of that model) before it is run
-in simulation. An answer that is, or calls, the course's or MuJoCo's own implementation
+hidden-test cells (`rng=random_generator()`: random inputs) call. They hold no answers:
+the Jacobian is compared with MuJoCo's, `joint_torques` and `pi_force_step` with the
+exercises' laws, and the controller is called directly with known states and an internal
+model whose masses and link lengths differ from the arm's (compared with the law of that
+model, `course_lib.keys.force_feedback`) before it is run in simulation. The laws and the
+reference controller live in `course_lib.keys`, which the student release leaves out: the
+hidden tests (`rng`) compute with them, the self-checks read their values at the
+self-checks' own inputs from `course_lib.recorded_values` (`course_lib.recorded`). An answer that is, or calls, the course's or MuJoCo's own implementation
 of what the exercise asks for is refused by identity (what it runs), never by the names
 it uses. Like `course_lib.checks` they start with `checks._finish()`, call the student's
 code through `checks.call` and decide through `checks.check_array`; every failure
@@ -124,10 +125,15 @@ def _library_jacobians():
 
 def _law_functions(*names):
     """The course's own laws of these names where they exist (the instructor's course_lib), and the
-    checks' references of the controller (run by an answer, they are refused too)."""
+    checks' references of the controller in course_lib.keys (run by an answer, they are refused too)."""
     found = {f"course_lib.laws.{name}": getattr(_laws, name) for name in names if hasattr(_laws, name)}
-    found.update({"course_lib.force_feedback's reference law": _reference_torques,
-                  "course_lib.force_feedback's reference of a shared integral": _shared_torques})
+    try:  # only the instructor's course_lib (the grading machine) has them
+        from .keys import force_feedback as _keys
+    except ImportError:
+        return found
+    found.update({"course_lib's reference PI controller": _keys.PIController.__call__,
+                  "course_lib's reference law": _keys.reference_torques,
+                  "course_lib's reference of a shared integral": _keys.shared_torques})
     return found
 
 
@@ -296,30 +302,6 @@ def check_pi_step(pi_force_step, rng=None):
 
 
 # -- Exercise 3 (b): the controller, called directly and in simulation --------------------------
-class _Model:
-    """J from one model and g~ from another: what a controller that mixes them up computes."""
-
-    def __init__(self, jacobian_of, gravity_of):
-        self.jacobian, self.gravity_torques = jacobian_of.jacobian, gravity_of.gravity_torques
-
-
-def _reference_torques(states, model, F_d, K_p, K_i, dt, before=False, sign=1.0, gravity=True, feedforward=True,
-                       transpose=True):
-    """The lesson's law over a recorded sequence of states, from a zero integral, with J and g~
-    of `model` (`before`: the integral used before this step's update; the other switches make
-    the typical wrong laws, to name them). The checks' reference: an answer that runs it is refused."""
-    integral, out = np.zeros(len(F_d)), []
-    for state in states:
-        F_e = sign * _laws.force_error(F_d, state.F)
-        updated = integral + F_e * dt
-        command = ((F_d if feedforward else 0.0) + _laws.gain(K_p, len(F_d)) @ F_e
-                   + _laws.gain(K_i, len(F_d)) @ (integral if before else updated))
-        integral = updated
-        J = model.jacobian(state.q)
-        out.append((J if transpose else J.T).T @ command + (model.gravity_torques(state.q) if gravity else 0.0))
-    return np.array(out)
-
-
 def _state(t, q, F, x):
     return SimpleNamespace(t=t, q=np.array(q, dtype=float), dq=np.zeros(2), x=np.array(x, dtype=float),
                            dx=np.zeros(2), F=np.array(F, dtype=float), in_contact=True)
@@ -382,24 +364,31 @@ def _direct_case(rng):
                            model=model, plant=plant, states=states)
 
 
-_LAW_MISTAKES = (  # (what to change in the law, what the student reads)
-    (dict(gravity=False), "left out the gravity torques: tau = g~(q) + J(q)^T F_command, with "
-                          "g~ = model.gravity_torques(state.q)."),
-    (dict(model="true"), "computed J and g~ from the real arm, not from `model`: the controller only "
-                         "knows its internal model (model.jacobian(state.q), model.gravity_torques(state.q))."),
-    (dict(model="true J"), "computed J from the real arm (or from link lengths of its own), not from "
-                           "`model`: use model.jacobian(state.q)."),
-    (dict(model="true g"), "computed g~ from the real arm, not from `model`: use model.gravity_torques(state.q)."),
-    (dict(dt=CONTROL_PERIOD), "used a control period of 1 ms instead of the dt given to the constructor "
-                              "(self.dt): the integral grows by F_e * dt per call."),
-    (dict(gains=True), "ignored the gains K_p, K_i given to the constructor (used 0.5 and 20?): use self.K_p, "
-                       "self.K_i."),
-    (dict(transpose=False), "mapped F_command to joint torques with J instead of its transpose: "
-                            "tau = g~(q) + J(q)^T F_command (your joint_torques of Exercise 2)."),
-    (dict(sign=-1.0), "has the force error the wrong way round, which turns the feedback positive: check the "
-                      "sign of F_e = F_d - F_tip (state.F is F_tip)."),
-    (dict(feedforward=False), "left out the feedforward term: F_command = F_d + K_p F_e + K_i * integral."),
-)
+_LAW_MISTAKES = {  # variant of course_lib.keys.force_feedback.LAW_VARIANTS -> what the student reads
+    "no_gravity": "left out the gravity torques: tau = g~(q) + J(q)^T F_command, with g~ = "
+                  "model.gravity_torques(state.q).",
+    "true_model": "computed J and g~ from the real arm, not from `model`: the controller only knows its internal "
+                  "model (model.jacobian(state.q), model.gravity_torques(state.q)).",
+    "true_J": "computed J from the real arm (or from link lengths of its own), not from `model`: use "
+              "model.jacobian(state.q).",
+    "true_g": "computed g~ from the real arm, not from `model`: use model.gravity_torques(state.q).",
+    "dt_1ms": "used a control period of 1 ms instead of the dt given to the constructor (self.dt): the integral "
+              "grows by F_e * dt per call.",
+    "default_gains": "ignored the gains K_p, K_i given to the constructor (used 0.5 and 20?): use self.K_p, self.K_i.",
+    "not_transposed": "mapped F_command to joint torques with J instead of its transpose: tau = g~(q) + J(q)^T "
+                      "F_command (your joint_torques of Exercise 2).",
+    "sign": "has the force error the wrong way round, which turns the feedback positive: check the sign of "
+            "F_e = F_d - F_tip (state.F is F_tip).",
+    "no_feedforward": "left out the feedforward term: F_command = F_d + K_p F_e + K_i * integral.",
+}
+
+
+def _law_table(case, rng):
+    """The torques of part (b)'s law and of its typical mistakes over the case's states:
+    {variant: array (2 orders of the integral's update, states, 2)} (course_lib.keys.force_feedback)."""
+    table = _recorded.law("force_feedback.pi_law_table", rng)
+    return table(np.array([s.q for s in case.states]), np.array([s.F for s in case.states]), case.F_d, case.K_p,
+                 case.K_i, case.dt, np.asarray(case.mass_scale, dtype=float), np.asarray(case.lengths, dtype=float))
 
 
 def _check_law_directly(PIForceController, rng):
@@ -414,22 +403,13 @@ def _check_law_directly(PIForceController, rng):
     if ran:
         _refuse(label, ran, "Build the controller from your own joint_torques and pi_force_step.")
     got = np.array(got)
-    reference = dict(F_d=case.F_d, K_p=case.K_p, K_i=case.K_i, dt=case.dt)
-    if any(_same(got, _reference_torques(case.states, case.model, **reference, before=b), rtol=1e-6, atol=1e-8)
-           for b in (False, True)):
+    table = _law_table(case, rng)
+    if any(_same(got, torques, rtol=1e-6, atol=1e-8) for torques in table["right"]):
         return
-    true = case.plant.true_model
-    models = {"true": true, "true J": _Model(true, case.model), "true g": _Model(case.model, true)}
-    for change, why in _LAW_MISTAKES:
-        change = dict(change)
-        model = models.get(change.pop("model", None), case.model)
-        if change.pop("gains", False):
-            change.update(K_p=0.5, K_i=20.0)
-        wrong = {**reference, **change}
-        if any(_same(got, _reference_torques(case.states, model, **wrong, before=b), rtol=1e-6, atol=1e-8)
-               for b in (False, True)):
+    for name, why in _LAW_MISTAKES.items():
+        if any(_same(got, torques, rtol=1e-6, atol=1e-8) for torques in table[name]):
             raise _checks.CheckFailed(f"{label}: your controller {why}")
-    expected = _reference_torques(case.states, case.model, **reference)
+    expected = table["right"][0]
     k = int(np.argmax(np.max(np.abs(got - expected), axis=1) > 1e-6 + 1e-6 * np.abs(expected).max()))
     state = case.states[k]
     history = "; ".join(f"F = {np.round(s.F, 4).tolist()}" for s in case.states[:k + 1])
@@ -491,20 +471,6 @@ def check_pi_controller(PIForceController, rng=None, cases=None, duration=1.5):
 
 
 # -- Exercise 3 (c): reset() and one integral per controller ----------------------------------
-def _shared_torques(states_a, states_b, model, F_d_a, F_d_b, K_p, K_i, dt, before=False, transpose=True, sign=1.0):
-    """What controller A returns when A and B, called in turn, add to ONE integral."""
-    integral, out = np.zeros(2), []
-    for state_a, state_b in zip(states_a, states_b):
-        F_e = sign * _laws.force_error(F_d_a, state_a.F)
-        used = integral if before else integral + F_e * dt
-        integral = integral + F_e * dt
-        command = F_d_a + _laws.gain(K_p, 2) @ F_e + _laws.gain(K_i, 2) @ used
-        J = model.jacobian(state_a.q)
-        out.append((J if transpose else J.T).T @ command + model.gravity_torques(state_a.q))
-        integral = integral + sign * _laws.force_error(F_d_b, state_b.F) * dt
-    return np.array(out)
-
-
 def check_pi_reset(PIForceController, rng=None):
     """Every controller keeps its own integral, and `reset()` clears it.
 
@@ -519,7 +485,8 @@ def check_pi_reset(PIForceController, rng=None):
     """
     _checks._finish()
     plant = wall_plant()
-    model = plant.internal_model(mass_scale=1.2)
+    mass_scale = 1.2
+    model = plant.internal_model(mass_scale=mass_scale)
     q = plant.inverse_kinematics(START)
     x = plant.true_model.tip_position(q)
     K_p, K_i, dt = 0.5, 20.0, CONTROL_PERIOD
@@ -550,25 +517,26 @@ def check_pi_reset(PIForceController, rng=None):
     def steps(torques):
         return torques - torques[0]
 
-    # the law, in either order, and also with the two mistakes that Exercise 2 and parts (a) and (b)
-    # already grade (J instead of J^T, F_e the wrong way round): this part grades the state only
-    forms = [dict(before=b, transpose=t, sign=sign) for b in (False, True) for t in (True, False) for sign in (1.0, -1.0)]
+    # per controller, the law in either order, and also with the two mistakes that Exercise 2 and parts (a)
+    # and (b) already grade (J instead of J^T, F_e the wrong way round): this part grades the state only;
+    # and A's torques if both shared one integral (course_lib.keys.force_feedback.pi_reset_table)
+    table = _recorded.law("force_feedback.pi_reset_table", rng)(q, np.array(measured_a), np.array(measured_b),
+                                                               F_d_a, F_d_b, K_p, K_i, dt, mass_scale)
 
-    def follows_law(got, states, F_d):
-        return any(_same(steps(got), steps(_reference_torques(states, model, F_d, K_p, K_i, dt, **form)),
-                         rtol=1e-6, atol=1e-8) for form in forms)
+    def follows(got, forms):
+        return any(_same(steps(got), steps(torques), rtol=1e-6, atol=1e-8) for torques in forms)
 
-    for name, got, states, F_d in (("A", got_a, states_a(), F_d_a), ("B", got_b, states_b, F_d_b)):
-        if follows_law(got, states, F_d):
+    for name, got, states in (("A", got_a, states_a()), ("B", got_b, states_b)):
+        F_d = F_d_a if name == "A" else F_d_b
+        if follows(got, table[name]):
             continue
-        if any(_same(steps(got_a), steps(_shared_torques(states_a(), states_b, model, F_d_a, F_d_b, K_p, K_i, dt, **form)),
-                     rtol=1e-6, atol=1e-8) for form in forms):
+        if follows(got_a, table["shared"]):
             raise _checks.CheckFailed(
                 f"Two controllers, A (F_d = {_numbers(F_d_a)} N) and B (F_d = {_numbers(F_d_b)} N), called in turn "
                 f"({setting}): A's torques grew with B's force errors too, so the integral is shared between "
                 f"controllers (kept at module or class level?). Keep it on the instance: self.integral = ... in "
                 f"reset(), and self.integral = self.integral + ... in __call__.")
-        expected = steps(_reference_torques(states, model, F_d, K_p, K_i, dt))
+        expected = steps(table[name][0])
         raise _checks.CheckFailed(
             f"Controller {name} (F_d = {_numbers(F_d)} N, {setting}), fed the measured forces "
             f"{np.round([s.F for s in states], 4).tolist()} N one per call, after reset(): its torques should change "

@@ -1,30 +1,41 @@
 """Assignment 06, hybrid force/motion control: the arm sliding its tip along a table, and the checks.
 
     plant = table_arm(tilt=0.03)                    # the arm over a table tilted by 0.03 rad (cached)
-    controller = HybridController(stroke_reference, F_D, S_TABLE, K_P, K_V, K_F, K_I, DT)
-    traj = run_stroke(controller, tilt=0.03, mass_scale=1.2)
+    traj = run_stroke(open_loop_force_controller(), tilt=0.03, mass_scale=1.2)
     stroke_metrics(traj, F_D)                       # x tracking RMS error, force errors over the stroke
+    traj = run_stroke(stroke_controller(StrokeController))   # the student's exercise 3, the example's gains
 
 The scene: the planar arm (two 0.5 m links) above a table whose top is at z = -0.3 m, its plate on
 a 5000 N/m spring (arm.py builds it; `tilt` rotates it, rising towards +x). The tip starts resting
 on the table at x = 0.45 m, presses for HOLD = 0.3 s, then strokes to x = 0.75 m in
 STROKE_TIME = 1.5 s (a cosine profile) and holds there for 0.2 s.
 
-The hybrid law (the course's `HybridController`, built from `course_lib.laws`), with the selection
-vector s over the task axes [x, z] (1 = force-controlled, 0 = motion-controlled):
+The hybrid law of exercise 3, with the selection vector s over the task axes [x, z] (1 =
+force-controlled, 0 = motion-controlled):
 
     F_motion = K_p (x_d - x) + K_v (dx_d - dx)                 laws.position_loop_force
-    F_force  = F_d + K_f F_e + K_i integral,  F_e = F_d - F     laws.pi_force_step, integral of s F_e dt
+    F_force  = F_d + K_f F_e + K_i integral,  F_e = F_d - F     02's PI law, integral of s F_e dt
     tau      = g~(q) + J~(q)^T ((1 - s) F_motion + s F_force)
+
+is the student's to write: the course's own controller and the checks' reference of the law live in
+`course_lib.keys.hybrid`, which the student release leaves out (the hidden tests use them; the
+self-check reads the law's torques at its fixed states from `course_lib.recorded_values`). The
+demos before the exercise use two other laws: `MotionOnlyController` (position control on both
+axes, its z reference pushed into the table) and `OpenLoopForceController` (motion control along x,
+the desired force along z commanded open loop, nothing measured fed back: 02's open-loop law on the
+force axis). After the exercise the notebook runs the student's own class (`tilt_comparison`,
+`stroke_widget`); the course's closed-loop numbers it quotes are `STATED`'s (tests/test_hybrid.py
+recomputes them with the keys).
 
 F is the force the tip applies on the table (course sign): pressing down with 10 N is F_z = -10 N,
 so the worked example's F_d = [0, -10] N. The lesson's objective s (F - F_d) + (1 - s)(x - x_d) = 0 is
 `laws.hybrid_errors`; note its sign is measured minus desired, the opposite of F_e in 02's PI law.
 
     sketch_contact_frames()                 the three tasks of exercise 1, each with its contact frame
-    tilt_comparison(tilt)                   normal force at the stroke's end: hybrid vs motion only
+    tilt_comparison(tilt, StrokeController) normal force at the stroke's end: hybrid vs motion only
+                                            (without a class: the open-loop-force hybrid)
     friction_comparison(friction)           what friction along the stroke does to the hybrid stroke
-    stroke_widget()                         sliders: tilt and gains -> x tracking and normal force
+    stroke_widget(StrokeController)         sliders: tilt and gains -> x tracking and normal force
     check_constraints, check_hybrid_errors, check_stroke_controller, check_summary_table
 """
 
@@ -69,11 +80,15 @@ DEMO_TILT = 0.03           # rad (1.7°), the tilt the controller is not told ab
 DEMO_FRICTION = 0.3        # Coulomb coefficient of the friction demo
 MAX_TILT = 0.05            # rad, the widget's and the hidden tests' largest tilt
 
-# Numbers the notebook states (tests/test_hybrid.py recomputes every one of them).
+# Numbers the notebook states (tests/test_hybrid.py recomputes every one of them; those of the course's
+# closed-loop controller with course_lib.keys.hybrid, which the student build does not have).
 STATED = {
+    "open_loop_force_exact": 10.0,      # N, mean F_z pressing over the stroke, open-loop force, exact model
+    "open_loop_force_heavy": 7.2,       # N, the same with the 20 % heavy model: the gravity-model error of 02
+    "hybrid_force_heavy": 10.0,         # N, the same for the course's closed-loop controller (exercise 3's law)
     "hybrid_force_flat": 10.0,          # N, normal force at the stroke's end, flat table, hybrid
     "motion_only_force_flat": 10.0,     # N, the same for the motion-only controller (tuned on the flat table)
-    "hybrid_force_tilted": 10.0,        # N, tilt +0.03 rad, hybrid
+    "hybrid_force_tilted": 10.0,        # N, tilt +-0.03 rad, hybrid (the open-loop demo and the closed loop)
     "motion_only_force_tilted": 23.0,   # N, tilt +0.03 rad, motion only: 10 N + k_s x 9 mm
     "motion_only_force_tilted_down": 0.0,  # N, tilt -0.03 rad, motion only: the tip has lifted off
     "surface_rise": 9.0,                # mm, how far the tilted top rises over the 0.3 m stroke
@@ -81,8 +96,9 @@ STATED = {
     "compliance_sink": 2.0,             # mm, how far the pressed tip sinks below the unloaded surface (f / k)
     "friction_force_x": 3.0,            # N, mean F_x while sliding with friction 0.3 (μ f_n)
     "friction_force_mean": 10.0,        # N, mean normal force with friction (the samples are spikes)
-    "x_rms_flat": 0.3,                  # mm, x tracking RMS error of the worked example (flat, no friction)
-    "x_rms_friction": 1.8,              # mm, the same with friction 0.3
+    "x_rms_flat": 0.1,                  # mm, x tracking RMS error, exact model (flat, no friction)
+    "x_rms_heavy": 0.3,                 # mm, the same with the 20 % heavy model
+    "x_rms_friction": 1.5,              # mm, exact model, friction 0.3: 3 N / K_p
 }
 
 # Hidden-test bounds of exercise 3, over the stroke (HOLD <= t <= HOLD + STROKE_TIME).
@@ -184,57 +200,54 @@ class _Dynamics:
         return self.g, self.jac[self.rows]
 
 
-class HybridController:
-    """The course's hybrid force/motion controller (see the module's docstring for the law).
+class _TaskSpaceController:
+    """What the demo controllers share: a reference and the fast g~, J~ of the model they are given."""
 
-    `reference(t) -> (x_d, dx_d)`; `F_d` (N) and `s` over [x, z]; K_p (N/m), K_v (N·s/m) act on the
-    motion-controlled axes, K_f (1) and K_i (1/s) on the force-controlled ones; `dt` the control
-    period (s). The integral of the force error is kept for the force-controlled axes only.
-    """
-
-    def __init__(self, reference, F_d=F_D, s=S_TABLE, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
+    def __init__(self, reference, K_p, K_v):
         if not callable(reference):
             raise ParameterError(f"reference must be a function reference(t) -> (x_d, dx_d), e.g. "
                                  f"hyb.stroke_reference, got {reference!r}")
         self.reference = reference
-        self.F_d = as_vector("F_d", F_d, 2)
-        self.s = as_vector("s", s, 2)
-        if not np.all((self.s == 0) | (self.s == 1)):
-            raise ParameterError(f"s must hold 0 (motion control) or 1 (force control) per axis [x, z], got {s!r}")
         self.K_p, self.K_v = as_number("K_p", K_p, "a gain in N/m", minimum=0), as_number("K_v", K_v, "a gain in N·s/m", minimum=0)
-        self.K_f, self.K_i = as_number("K_f", K_f, "a gain (1)", minimum=0), as_number("K_i", K_i, "a gain in 1/s", minimum=0)
-        self.dt = as_number("dt", dt, "a control period in s (e.g. 0.001)", positive=True)
         self._dynamics = {}
-        self.reset()
 
     def reset(self):
-        self.integral = np.zeros(2)
+        """Nothing to clear: these laws keep no state."""
 
-    def __call__(self, state, model):
+    def _g_J(self, model, q):
         dynamics = self._dynamics.get(id(model))
         if dynamics is None:
             dynamics = self._dynamics[id(model)] = _Dynamics(model)
-        g, J = dynamics(state.q)
+        return dynamics(q)
+
+    def _motion(self, state):
+        """The position loop of 04/05 on both axes: K_p (x_d - x) + K_v (dx_d - dx)."""
         x_d, dx_d = self.reference(float(state.t))
-        error = _laws.force_error(self.F_d, state.F)
-        self.integral = self.integral + self.s * error * self.dt
-        along_motion = _laws.position_loop_force(x_d, state.x, state.dx, self.K_p, self.K_v, dx_d)
-        along_force = self.F_d + self.K_f * error + self.K_i * self.integral
-        return g + J.T @ (self.s * along_force + (1.0 - self.s) * along_motion)
+        return _laws.position_loop_force(x_d, state.x, state.dx, self.K_p, self.K_v, dx_d)
 
 
-def reference_torques(state, model, reference, F_d, s, K_p, K_v, K_f, K_i, dt, integral):
-    """The hybrid law from `course_lib.laws`, one control period: returns (tau, new integral).
+class MotionOnlyController(_TaskSpaceController):
+    """Position control along x *and* z, no force control: tau = g~ + J~^T (K_p (x_d - x) + K_v (dx_d - dx)).
 
-    The grading's reference: the student's controller is compared with this, call by call."""
-    x_d, dx_d = reference(state.t)
-    selected = np.array(s, dtype=float)
-    along_motion = _laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
-    error = _laws.force_error(F_d, state.F)
-    integral = selected * (np.asarray(integral, dtype=float) + error * dt)   # the force-controlled axes only
-    along_force = np.asarray(F_d, dtype=float) + _laws.gain(K_f, 2) @ error + _laws.gain(K_i, 2) @ integral
-    command = selected * along_force + (1.0 - selected) * along_motion
-    return model.gravity_torques(state.q) + model.jacobian(state.q).T @ command, integral
+    To press at all, its z reference must lie below the surface (`pressing_reference`)."""
+
+    def __call__(self, state, model):
+        g, J = self._g_J(model, state.q)
+        return g + J.T @ self._motion(state)
+
+
+class OpenLoopForceController(_TaskSpaceController):
+    """A hybrid controller with the force along z open loop (not exercise 3's controller): motion control
+    along x, and along z the desired force commanded as it is, tau = g~ + J~^T [F_motion,x, F_d,z].
+    Nothing measured is fed back along z, so its force is only as right as the model (02's open loop)."""
+
+    def __init__(self, reference, F_d=F_D, K_p=K_P, K_v=K_V):
+        super().__init__(reference, K_p, K_v)
+        self.F_d = as_vector("F_d", F_d, 2)
+
+    def __call__(self, state, model):
+        g, J = self._g_J(model, state.q)
+        return g + J.T @ np.array([self._motion(state)[0], self.F_d[1]])
 
 
 def series_stiffness(K_p=K_P, stiffness=TABLE_STIFFNESS):
@@ -242,16 +255,21 @@ def series_stiffness(K_p=K_P, stiffness=TABLE_STIFFNESS):
     return K_p * stiffness / (K_p + stiffness)
 
 
-def motion_only_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V, dt=DT):
+def motion_only_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
     """Position control along x *and* z (s = [0, 0]), its z reference pushed into the flat table so
     that it presses with `F_press` at rest: depth F_press / (K_p k / (K_p + k))."""
-    return HybridController(pressing_reference(F_press / series_stiffness(K_p)), (0.0, -F_press), (0, 0),
-                            K_p, K_v, 0.0, 0.0, dt)
+    return MotionOnlyController(pressing_reference(F_press / series_stiffness(K_p)), K_p, K_v)
 
 
-def hybrid_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
-    """The course's hybrid controller of the table stroke: motion along x, force along z."""
-    return HybridController(stroke_reference, (0.0, -F_press), S_TABLE, K_p, K_v, K_f, K_i, dt)
+def open_loop_force_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
+    """The demos' hybrid controller: motion control along x, F_z = -F_press commanded open loop."""
+    return OpenLoopForceController(stroke_reference, (0.0, -F_press), K_p, K_v)
+
+
+def stroke_controller(controller_class, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
+    """The student's exercise 3 with the worked example's parameters:
+    `controller_class(stroke_reference, [0, -F_press], K_p, K_v, K_f, K_i, dt)`."""
+    return controller_class(stroke_reference, np.array([0.0, -F_press]), K_p, K_v, K_f, K_i, dt)
 
 
 def run_stroke(controller, tilt=0.0, friction=0.0, mass_scale=1.0, duration=DURATION,
@@ -293,22 +311,36 @@ def stroke_metrics(traj, F_d=F_D):
             "force_peak_error": float(force_error.max()), "force_x_mean": float(traj.F[window, 0].mean())}
 
 
+def pressing_force(traj):
+    """The mean force pressing down on the table over the stroke, -F_z (N)."""
+    return float(-traj.F[stroke_window(traj), 1].mean())
+
+
 def end_force(traj, window=0.1):
     """The normal force over the last `window` s of the run (mean, N)."""
     return float(normal_force(traj)[traj.t >= traj.t[-1] - window].mean())
 
 
-def tilt_comparison(tilt=DEMO_TILT, mass_scale=1.0):
-    """Normal force at the stroke's end (N) on a table tilted by `tilt`, for the hybrid and the
-    motion-only controller (both tuned for the flat table; neither is told about the tilt)."""
-    hybrid = run_stroke(hybrid_controller(), tilt=tilt, mass_scale=mass_scale)
+def _hybrid(controller_class, **parameters):
+    """The student's class with these parameters (see stroke_controller), else the open-loop-force demo."""
+    if controller_class is None:
+        return open_loop_force_controller(**{k: v for k, v in parameters.items() if k in ("K_p", "K_v")})
+    return stroke_controller(controller_class, **parameters)
+
+
+def tilt_comparison(tilt=DEMO_TILT, controller_class=None, mass_scale=1.0):
+    """Normal force at the stroke's end (N) on a table tilted by `tilt`, for a hybrid controller and the
+    motion-only one (both tuned for the flat table; neither is told about the tilt). The hybrid one is
+    `controller_class` (your StrokeController) with the worked example's parameters, or without it the
+    open-loop-force demo controller."""
+    hybrid = run_stroke(_hybrid(controller_class), tilt=tilt, mass_scale=mass_scale)
     motion = run_stroke(motion_only_controller(), tilt=tilt, mass_scale=mass_scale)
     return {"hybrid": end_force(hybrid), "motion_only": end_force(motion), "runs": (hybrid, motion)}
 
 
-def friction_comparison(friction=DEMO_FRICTION, mass_scale=MASS_SCALE):
-    """The hybrid stroke without and with Coulomb `friction`: the two runs and their metrics."""
-    runs = {mu: run_stroke(hybrid_controller(), friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
+def friction_comparison(friction=DEMO_FRICTION, controller_class=None, mass_scale=1.0):
+    """A hybrid stroke (as in tilt_comparison) without and with Coulomb `friction`: the runs and their metrics."""
+    runs = {mu: run_stroke(_hybrid(controller_class), friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
     return {mu: (traj, stroke_metrics(traj)) for mu, traj in runs.items()}
 
 
@@ -412,27 +444,34 @@ WIDGET_RATE = 500.0        # Hz: the widget simulates at 500 Hz on 2 ms physics 
 WIDGET_TIMESTEP = 0.002    # s
 
 
-def stroke_curves(tilt=DEMO_TILT, K_p=K_P, K_f=K_F, K_i=K_I):
-    """What the widget draws: x tracking error (mm) and normal force (N) of the hybrid and the
-    motion-only controllers on a table tilted by `tilt`, the gains applying to both."""
+def stroke_curves(controller_class, tilt=DEMO_TILT, K_p=K_P, K_f=K_F, K_i=K_I):
+    """What the widget draws: x tracking error (mm) and normal force (N) of `controller_class` (your
+    StrokeController) and of the motion-only controller on a table tilted by `tilt`, K_p applying to both."""
     dt = 1.0 / WIDGET_RATE
-    hybrid = run_stroke(hybrid_controller(K_p=K_p, K_f=K_f, K_i=K_i, dt=dt), tilt=tilt,
-                        control_rate=WIDGET_RATE, timestep=WIDGET_TIMESTEP)
-    motion = run_stroke(motion_only_controller(K_p=K_p, dt=dt), tilt=tilt,
-                        control_rate=WIDGET_RATE, timestep=WIDGET_TIMESTEP)
+    try:
+        hybrid = run_stroke(stroke_controller(controller_class, K_p=K_p, K_f=K_f, K_i=K_i, dt=dt), tilt=tilt,
+                            control_rate=WIDGET_RATE, timestep=WIDGET_TIMESTEP)
+    except (NotImplementedError, SimulationError) as error:
+        if isinstance(error, NotImplementedError) or isinstance(error.__cause__, NotImplementedError):
+            raise RuntimeError(f"{getattr(controller_class, '__name__', 'StrokeController')} is not finished yet (it "
+                               f"still raises NotImplementedError): complete Exercise 3 to see it here.") from None
+        raise
+    motion = run_stroke(motion_only_controller(K_p=K_p), tilt=tilt, control_rate=WIDGET_RATE,
+                        timestep=WIDGET_TIMESTEP)
     t = hybrid.t
-    return {"tracking": {"hybrid": (t, 1000 * (hybrid.x[:, 0] - desired_x(t))),
+    return {"tracking": {"your hybrid": (t, 1000 * (hybrid.x[:, 0] - desired_x(t))),
                          "motion only": (t, 1000 * (motion.x[:, 0] - desired_x(t)))},
-            "force": {"hybrid": (t, normal_force(hybrid)), "motion only": (t, normal_force(motion)),
+            "force": {"your hybrid": (t, normal_force(hybrid)), "motion only": (t, normal_force(motion)),
                       "hlines": {"desired 10 N": F_PRESS}}}
 
 
-def stroke_widget():
+def stroke_widget(controller_class):
     """Sliders for the tilt (rad) and the gains K_p, K_f, K_i, redrawing the x tracking error and the
-    normal force of the hybrid and the motion-only controllers. Returns the `LivePlot`."""
+    normal force of `controller_class` (your StrokeController) and of the motion-only controller.
+    Returns the `LivePlot`."""
     from .widgets import LivePlot
 
-    live = LivePlot(stroke_curves,
+    live = LivePlot(lambda tilt, K_p, K_f, K_i: stroke_curves(controller_class, tilt, K_p, K_f, K_i),
                     sliders={"tilt": (-MAX_TILT, MAX_TILT, 0.005, DEMO_TILT), "K_p": (500.0, 5000.0, 100.0, K_P),
                              "K_f": (0.0, 1.5, 0.05, K_F), "K_i": (0.0, 60.0, 1.0, K_I)},
                     panels={"tracking": dict(xlabel="time (s)", ylabel="x - x_d (mm)"),
@@ -662,56 +701,59 @@ def _copy(state):
     return SimpleNamespace(**{k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in vars(state).items()})
 
 
-def _variants(state, model, plan, integrals, s=np.array([0.0, 1.0])):
-    """Wrong answers the check names, as (torques, why) for this call (integrals: the right one
-    before the call, by variant)."""
-    F_d, K_p, K_v, K_f, K_i, dt = plan
-    F_d = np.asarray(F_d, dtype=float)
-    g, J = model.gravity_torques(state.q), model.jacobian(state.q)
-    x_d, dx_d = stroke_reference(state.t)
+#: wrong laws of exercise 3 (course_lib.keys.hybrid.STROKE_VARIANTS) -> what the student reads
+_STROKE_MISTAKES = {
+    "s_inverted": "force control along the stroke and motion control along z: s is inverted. On the table, x is "
+                  "free (motion control, s_x = 0) and z is blocked (force control, s_z = 1).",
+    "open_loop": "the force loop ignores the measured force: F_command,z = F_d,z alone is open loop; add K_f F_e + "
+                 "K_i ∫F_e dt with F_e = F_d - F.",
+    "force_sign": "the force error has the wrong sign: F_e = F_d - F (F is the force the tip applies on the table).",
+    "motion_sign": "the position error has the wrong sign: the motion loop pulls with K_p (x_d - x).",
+    "no_gravity": "gravity compensation is missing: add model.gravity_torques(state.q).",
+    "not_transposed": "the force maps to joint torques through the transpose: tau = g + J^T F.",
+    "dt_1ms": "the integral used dt = 0.001 s instead of this controller's dt = {dt!r} s (self.dt).",
+    "no_damping": "the damping term K_v (dx_d - dx) of the motion loop is missing.",
+    "no_feedforward": "the feed-forward F_d of the force loop is missing: F_force = F_d + K_f F_e + K_i ∫F_e dt.",
+}
+_CALL_ORDER = [(0, False), (1, False), (0, False), (1, False), (0, True), (1, False), (0, False), (1, False)]
 
-    def torques(s=s, motion_sign=1.0, force_sign=1.0, K_f=K_f, K_i=K_i, K_v=K_v, dt=dt, feedforward=1.0,
-                gravity=True, integral=None, transpose=True):
-        F_motion = motion_sign * K_p * (x_d - state.x) + K_v * (dx_d - state.dx)
-        F_e = force_sign * (F_d - state.F)
-        I = (integrals["right"] if integral is None else integral) + s * F_e * dt
-        F_force = feedforward * F_d + K_f * F_e + K_i * I
-        return (g if gravity else 0.0) + (J.T if transpose else J) @ ((1 - s) * F_motion + s * F_force)
 
-    return [
-        (torques(s=1 - s, integral=integrals["swapped"]),
-         "force control along the stroke and motion control along z: s is inverted. On the table, x is free "
-         "(motion control, s_x = 0) and z is blocked (force control, s_z = 1)."),
-        (torques(K_f=0.0, K_i=0.0), "the force loop ignores the measured force: F_command,z = F_d,z alone is open "
-                                   "loop; add K_f F_e + K_i ∫F_e dt with F_e = F_d - F."),
-        (torques(force_sign=-1.0, integral=integrals["force_sign"]),
-         "the force error has the wrong sign: F_e = F_d - F (F is the force the tip applies on the table)."),
-        (torques(motion_sign=-1.0), "the position error has the wrong sign: the motion loop pulls with K_p (x_d - x)."),
-        (torques(gravity=False), "gravity compensation is missing: add model.gravity_torques(state.q)."),
-        (torques(transpose=False), "the force maps to joint torques through the transpose: tau = g + J^T F."),
-        (torques(dt=0.001, integral=integrals["dt"]) if dt != 0.001 else None,
-         f"the integral used dt = 0.001 s instead of this controller's dt = {dt!r} s (self.dt)."),
-        (torques(K_v=0.0), "the damping term K_v (dx_d - dx) of the motion loop is missing."),
-        (torques(feedforward=0.0), "the feed-forward F_d of the force loop is missing: F_force = F_d + K_f F_e + K_i ∫F_e dt."),
-    ]
+def _course_controllers():
+    """The course's own hybrid controller and law (course_lib.keys.hybrid, on the grading machine only):
+    an answer that is, or uses, one of them is refused."""
+    try:
+        from .keys import hybrid as _keys
+    except ImportError:
+        return ()
+    return (_keys.HybridController, _keys.hybrid_controller, _keys.stroke_controller, _keys.stroke_torques,
+            _keys.reference_torques)
+
+
+def _law_table(plans, states, mass_scale, rng):
+    """{variant: torques at every call of _CALL_ORDER} (course_lib.keys.hybrid.stroke_law_table)."""
+    table = _recorded.law("hybrid.stroke_law_table", rng)
+    return table(np.array([[*F_d, K_p, K_v, K_f, K_i, dt] for F_d, K_p, K_v, K_f, K_i, dt in plans], dtype=float),
+                 np.array([s.t for s in states]), np.array([s.q for s in states]), np.array([s.dq for s in states]),
+                 np.array([s.F for s in states]), np.array(_CALL_ORDER, dtype=float), mass_scale)
 
 
 def _check_law_calls(StrokeController, rng):
     """Call two of the student's controllers directly, interleaved, with a reset() of one in between,
-    with an internal model heavier or lighter than the plant; compare every torque with the law from
-    course_lib.laws (`reference_torques`), the integral updated before or after its use."""
+    with an internal model heavier or lighter than the plant; compare every torque with the law
+    (course_lib.keys.hybrid's table of it), the integral updated before or after its use."""
     plant = table_arm()
     plans = _law_plan(rng)
-    model = plant.internal_model(mass_scale=_mass_scale(rng))
-    states = _law_states(rng, 8)
+    mass_scale = _mass_scale(rng)
+    model = plant.internal_model(mass_scale=mass_scale)   # stroke_law_table builds the same from mass_scale
+    states = _law_states(rng, len(_CALL_ORDER))
     controllers, names = [], []
     for F_d, K_p, K_v, K_f, K_i, dt in plans:
         name = (f"StrokeController(stroke_reference, F_d={list(F_d)!r}, K_p={K_p!r}, K_v={K_v!r}, K_f={K_f!r}, "
                 f"K_i={K_i!r}, dt={dt!r})")
         controller = _checks.call(StrokeController, stroke_reference, np.array(F_d), K_p, K_v, K_f, K_i, dt,
                                   name="StrokeController")
-        if _reaches(controller, (HybridController,)):
-            _fail("StrokeController uses the course's own hyb.HybridController, not yours: write the hybrid law "
+        if _reaches(controller, _course_controllers()):
+            _fail("StrokeController uses the course's own hybrid controller, not yours: write the hybrid law "
                   "yourself.")
         if not callable(controller):
             _fail(f"{name} should make a controller you can call as controller(state, model), got a "
@@ -720,39 +762,24 @@ def _check_law_calls(StrokeController, rng):
             _checks.call(controller.reset, name=f"{name}.reset")
         controllers.append(controller)
         names.append(name)
-    zero = np.zeros(2)
-    # per controller, the integral of s F_e dt over its calls so far: for the right law, and for the wrong
-    # ones the message names
-    integrals = [dict(right=zero, swapped=zero, force_sign=zero, dt=zero) for _ in plans]
-    order = [(0, False), (1, False), (0, False), (1, False), (0, True), (1, False), (0, False), (1, False)]
-    s = np.array([0.0, 1.0])
-    for k, ((which, reset_first), state) in enumerate(zip(order, states)):
-        F_d, K_p, K_v, K_f, K_i, dt = plans[which]
-        controller, name = controllers[which], names[which]
-        if reset_first:
-            if callable(getattr(controller, "reset", None)):
-                _checks.call(controller.reset, name=f"{name}.reset")
-            integrals[which] = {key: zero for key in integrals[which]}
-        I = integrals[which]
+    table = _law_table(plans, states, mass_scale, rng)
+    for k, ((which, reset_first), state) in enumerate(zip(_CALL_ORDER, states)):
+        controller, name, dt = controllers[which], names[which], plans[which][-1]
+        if reset_first and callable(getattr(controller, "reset", None)):
+            _checks.call(controller.reset, name=f"{name}.reset")
         got = _checks.call(controller, _copy(state), model, name=f"{name}(state, model)")
-        # the integral updated before its use (as laws.pi_force_step) or after: both are the law
-        expected, right = reference_torques(state, model, stroke_reference, F_d, s, K_p, K_v, K_f, K_i, dt, I["right"])
-        later, _ = reference_torques(state, model, stroke_reference, F_d, s, K_p, K_v, K_f, K_i, 0.0, I["right"])
-        if not (_same(got, expected) or _same(got, later)):
-            where = (f"{name}: call {k + 1} (t = {state.t:.3f} s, q = {np.round(state.q, 4).tolist()} rad, "
-                     f"dq = {np.round(state.dq, 4).tolist()} rad/s, F = {np.round(state.F, 3).tolist()} N, an "
-                     f"internal model with link masses {model.params.m1:.3f} kg)")
-            why = next((text for wrong, text in _variants(state, model, plans[which], I)
-                        if wrong is not None and _same(got, wrong)),
-                       "tau = g~ + J~^T ((1 - s) F_motion + s F_force) with s = [0, 1], F_motion = K_p (x_d - x) + "
-                       "K_v (dx_d - dx), F_force = F_d + K_f F_e + K_i ∫F_e dt, F_e = F_d - F, g~ and J~ from model.")
-            shown = np.round(np.asarray(got, dtype=float), 4).tolist() if _is_numbers(got) else repr(got)
-            _fail(f"{where} returned {shown} N·m, expected {np.round(expected, 4).tolist()} N·m. {why}")
-        F_e = np.asarray(F_d, float) - state.F
-        I["right"] = right
-        I["swapped"] = I["swapped"] + (1 - s) * F_e * dt
-        I["force_sign"] = I["force_sign"] - s * F_e * dt
-        I["dt"] = I["dt"] + s * F_e * 0.001
+        # the integral updated before its use (as 02's PI step) or after: both are the law
+        if _same(got, table["right"][k]) or _same(got, table["later"][k]):
+            continue
+        where = (f"{name}: call {k + 1} (t = {state.t:.3f} s, q = {np.round(state.q, 4).tolist()} rad, "
+                 f"dq = {np.round(state.dq, 4).tolist()} rad/s, F = {np.round(state.F, 3).tolist()} N, an "
+                 f"internal model with link masses {model.params.m1:.3f} kg)")
+        why = next((text.format(dt=dt) for variant, text in _STROKE_MISTAKES.items()
+                    if not (variant == "dt_1ms" and dt == 0.001) and _same(got, table[variant][k])),
+                   "tau = g~ + J~^T ((1 - s) F_motion + s F_force) with s = [0, 1], F_motion = K_p (x_d - x) + "
+                   "K_v (dx_d - dx), F_force = F_d + K_f F_e + K_i ∫F_e dt, F_e = F_d - F, g~ and J~ from model.")
+        shown = np.round(np.asarray(got, dtype=float), 4).tolist() if _is_numbers(got) else repr(got)
+        _fail(f"{where} returned {shown} N·m, expected {np.round(table['right'][k], 4).tolist()} N·m. {why}")
 
 
 def _is_numbers(value):
@@ -781,14 +808,15 @@ def check_stroke_controller(StrokeController, rng=None):
     along z.
 
     First its law, called directly (two controllers interleaved, a reset() in between, an internal
-    model with wrong masses, dt never 1 ms), against `reference_torques` (course_lib.laws). Then two
+    model with wrong masses, dt never 1 ms), against the law (course_lib.keys.hybrid; the self-check
+    reads its torques at the fixed states from course_lib.recorded_values). Then two
     table strokes in simulation, one on a flat table and one tilted by a small angle the controller
     is not told about (random under `rng`: F_d, tilt, model error, gains; 1 kHz and 500 Hz): over
     the stroke x must track with an RMS error below 3 mm, and F_z stay within 5 % of F_d,z on
     average and 25 % at every instant."""
     _checks._finish()
-    if _reaches(StrokeController, (HybridController, reference_torques, hybrid_controller)):
-        _fail("StrokeController is (or uses) the course's own hyb.HybridController, not yours: write the hybrid "
+    if _reaches(StrokeController, _course_controllers()):
+        _fail("StrokeController is (or uses) the course's own hybrid controller, not yours: write the hybrid "
               "law yourself.")
     _check_law_calls(StrokeController, rng)
     for k, (F_d, tilt, mass_scale, (K_p, K_v, K_f, K_i), dt) in enumerate(_simulation_cases(rng)):

@@ -161,12 +161,37 @@ def test_every_number_the_notebook_states_is_the_modules():
     for phrase in (f"about **{s['motion_only_force_tilted']:.0f} N**", f"**{s['hybrid_force_tilted']:.0f} N**",
                    f"$k_s = {s['series_stiffness']:.0f}$ N/m", f"\\approx {s['surface_rise']:.0f}$ mm",
                    f"**{s['compliance_sink']:.0f} mm below**", f"= {s['friction_force_x']:.0f}$ N",
-                   f"about **{s['x_rms_friction']:.1f} mm**", f"RMS about\n{s['x_rms_flat']:.1f} mm",
+                   f"grows from\n{s['x_rms_flat']:.1f} mm to about **{s['x_rms_friction']:.1f} mm**",
+                   f"RMS about\n{s['x_rms_flat']:.1f} mm with the exact model, {s['x_rms_heavy']:.1f} mm with the heavy",
+                   f"the tip presses **{s['open_loop_force_exact']:.0f} N**",
+                   f"only about **{s['open_loop_force_heavy']:.1f} N**",
+                   f"presses **{s['hybrid_force_heavy']:.0f} N** on average with the heavy model too",
+                   f"the open loop pressed {s['open_loop_force_heavy']:.1f} N there; the course's own controller "
+                   f"presses {s['hybrid_force_heavy']:.0f} N",
+                   f"({s['motion_only_force_tilted']:.0f} N up the slope, lifted off down it)",
                    f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm"):
         assert phrase in prose, phrase
     depth = 1000 * hyb.F_PRESS / hyb.series_stiffness()
     assert round(depth) == 7
     assert f"{hyb.DEMO_TILT:g} rad" in prose and f"{hyb.DEMO_FRICTION:g}" in prose
+
+
+def test_demos_before_the_exercise_run_other_laws_and_yours_runs_after_it():
+    """Issue 17: before exercise 3 the demos run the open-loop-force and the motion-only controllers;
+    the student's StrokeController runs only after its self-check, in cells that say so while it is
+    unfinished (the release's notebook run checks they fail only at the stubs)."""
+    cells = read(release_path(ASSIGNMENT)).cells
+    ids = [c.id for c in cells]
+    exercise = ids.index("test_stroke_controller")
+    before = "\n".join(c.source for c in cells[:exercise] if c.cell_type == "code")
+    assert "hyb.open_loop_force_controller()" in before and "hyb.tilt_comparison(tilt)" in before
+    assert "hybrid_controller" not in "\n".join(c.source for c in cells) and "keys" not in before
+    users = [k for k, c in enumerate(cells) if c.cell_type == "code" and k != ids.index("StrokeController")
+             and "StrokeController" in c.source and not c.source.lstrip().startswith("# Self-check")]
+    assert users and min(users) > exercise, [ids[k] for k in users]
+    first = cells[min(users)].source
+    assert "except (NameError, NotImplementedError, cl.SimulationError)" in first
+    assert all("if yours is not None" in cells[k].source for k in users[1:]), [ids[k] for k in users]
 
 
 def test_neighbours_are_linked():

@@ -385,6 +385,33 @@ def test_the_course_s_own_laws_are_refused_by_identity():
     ff.check_pi_step(pi_force_step, rng=np.random.default_rng())
 
 
+def test_the_reference_controller_of_the_keys_is_refused_and_is_the_law():
+    """course_lib.keys.force_feedback.PIController (the grading machine's only) passes the law, so
+    handing it in, or running it, is refused by identity."""
+    from course_lib.keys import force_feedback as keys
+
+    class Borrowed(keys.PIController):
+        pass
+    fails_with(ff.check_pi_controller, Borrowed, match="ran course_lib's reference PI controller")
+    fails_with(ff.check_pi_controller, Borrowed, rng=np.random.default_rng(), match="reference PI controller")
+    traj = ff.press(keys.PIController([10.0, 0.0]), mass_scale=1.2)
+    np.testing.assert_allclose(traj.steady("F"), [10.0, 0.0], atol=0.02)
+
+
+def test_the_law_table_is_the_tests_own_controller():
+    """The expected torques of part (b), computed by the keys, are those of this file's controller."""
+    from course_lib.keys import force_feedback as keys
+
+    case = ff._direct_case(np.random.default_rng(5))
+    table = keys.pi_law_table(np.array([s.q for s in case.states]), np.array([s.F for s in case.states]), case.F_d,
+                              case.K_p, case.K_i, case.dt, case.mass_scale, np.array(case.lengths))
+    controller = PIForceController(case.F_d, case.K_p, case.K_i, case.dt)
+    got = np.array([controller(state, case.model) for state in case.states])
+    np.testing.assert_allclose(table["right"][0], got, rtol=1e-9, atol=1e-9)
+    assert set(table) == {"right", *ff._LAW_MISTAKES}
+    assert not np.allclose(table["right"][1], got)      # the other order of the integral's update
+
+
 def test_controller_returning_nan_or_a_column_is_named_with_its_inputs():
     class NaN(PIForceController):
         def __call__(self, state, model):

@@ -1,10 +1,13 @@
-"""course_lib.hybrid: the table stroke of assignment 06, the numbers its notebook states, and its checks."""
+"""course_lib.hybrid: the table stroke of assignment 06, the numbers its notebook states, and its checks.
+
+The demos before exercise 3 run the course's demo controllers (motion only; the force along z open
+loop); the course's closed-loop hybrid controller, exercise 3's law, is course_lib.keys.hybrid's
+(instructor only): the numbers the notebook quotes of it are computed here with the keys."""
 
 from __future__ import annotations
 
 import math
 import time
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -32,7 +35,7 @@ def test_the_tip_starts_resting_on_the_table_at_the_strokes_start(tilt):
 
 
 def test_pressing_down_reads_a_negative_F_z_and_the_reference_is_the_stroke():
-    traj = hyb.run_stroke(hyb.hybrid_controller(), duration=hyb.HOLD)
+    traj = hyb.run_stroke(keys.hybrid_controller(), duration=hyb.HOLD)
     assert traj.F[-1, 1] == pytest.approx(-10.0, abs=0.3)       # the force the tip applies on the table
     assert hyb.normal_force(traj)[-1] == pytest.approx(-traj.F[-1, 1])
     x_d, dx_d = hyb.stroke_reference(0.0)
@@ -51,60 +54,109 @@ def test_bad_input_names_the_parameter():
     with pytest.raises(ValueError, match="friction"):
         hyb.table_arm(friction=-0.1)
     with pytest.raises(ValueError, match="reference"):
-        hyb.HybridController(None)
+        hyb.OpenLoopForceController(None)
+    with pytest.raises(ValueError, match="F_d"):
+        hyb.OpenLoopForceController(hyb.stroke_reference, F_d=(1.0, 2.0, 3.0))
+    with pytest.raises(ValueError, match="K_v"):
+        hyb.MotionOnlyController(hyb.stroke_reference, K_p=2000.0, K_v=-1.0)
+    with pytest.raises(ValueError, match="reference"):
+        keys.HybridController(None)
     with pytest.raises(ValueError, match="s must hold 0"):
-        hyb.HybridController(hyb.stroke_reference, s=(0.5, 1))
+        keys.HybridController(hyb.stroke_reference, s=(0.5, 1))
     with pytest.raises(ValueError, match="dt"):
-        hyb.HybridController(hyb.stroke_reference, dt=0.0)
+        keys.HybridController(hyb.stroke_reference, dt=0.0)
 
 
-def test_the_course_controller_is_the_law_of_course_lib_laws():
-    """HybridController (fast MuJoCo calls) gives the torques of reference_torques (course_lib.laws)."""
+def test_the_course_controller_is_the_law():
+    """keys.HybridController (fast MuJoCo calls) gives the torques of keys.reference_torques, built from
+    course_lib.laws (position loop, force error, gains)."""
     rng = np.random.default_rng(0)
     model = hyb.table_arm().internal_model(mass_scale=1.3)
     for s in ((0, 1), (1, 0), (0, 0)):
-        controller = hyb.HybridController(hyb.stroke_reference, (0.0, -8.0), s, 1800.0, 50.0, 0.6, 25.0, 0.002)
+        controller = keys.HybridController(hyb.stroke_reference, (0.0, -8.0), s, 1800.0, 50.0, 0.6, 25.0, 0.002)
         integral = np.zeros(2)
         for state in hyb._law_states(rng, 4):
-            expected, integral = hyb.reference_torques(state, model, hyb.stroke_reference, (0.0, -8.0), s,
-                                                       1800.0, 50.0, 0.6, 25.0, 0.002, integral)
+            expected, integral = keys.reference_torques(state, model, hyb.stroke_reference, (0.0, -8.0), s,
+                                                        1800.0, 50.0, 0.6, 25.0, 0.002, integral)
             assert np.allclose(controller(state, model), expected, rtol=1e-9, atol=1e-9)
+            x_d, dx_d = hyb.stroke_reference(state.t)
+            motion = laws.position_loop_force(x_d, state.x, state.dx, 1800.0, 50.0, dx_d)
+            force = np.array([0.0, -8.0]) + 0.6 * (np.array([0.0, -8.0]) - state.F) + 25.0 * integral
+            S = np.asarray(s, dtype=float)
+            by_hand = model.gravity_torques(state.q) + model.jacobian(state.q).T @ ((1 - S) * motion + S * force)
+            assert np.allclose(expected, by_hand, rtol=1e-9, atol=1e-9)
+
+
+def test_the_demo_controllers_are_the_laws_they_say_and_not_exercise_3s():
+    """The open-loop-force demo is the hybrid law without force feedback (K_f = K_i = 0), the
+    motion-only one the law with s = [0, 0] (and its pressing reference); neither is exercise 3's law."""
+    rng = np.random.default_rng(1)
+    model = hyb.table_arm().internal_model(mass_scale=1.2)
+    open_loop, motion = hyb.open_loop_force_controller(), hyb.motion_only_controller()
+    depth = hyb.F_PRESS / hyb.series_stiffness()
+    for state in hyb._law_states(rng, 4):
+        zero = np.zeros(2)
+        expected, _ = keys.stroke_torques(state, model, hyb.stroke_reference, hyb.F_D, (0, 1), hyb.K_P, hyb.K_V,
+                                          0.0, 0.0, hyb.DT, zero)
+        assert np.allclose(open_loop(state, model), expected, rtol=1e-9, atol=1e-9)
+        right, _ = keys.reference_torques(state, model, hyb.stroke_reference, hyb.F_D, (0, 1), hyb.K_P, hyb.K_V,
+                                          hyb.K_F, hyb.K_I, hyb.DT, zero)
+        assert not np.allclose(open_loop(state, model), right, rtol=1e-3)   # the measured force matters
+        expected, _ = keys.stroke_torques(state, model, hyb.pressing_reference(depth), hyb.F_D, (0, 0), hyb.K_P,
+                                          hyb.K_V, 0.0, 0.0, hyb.DT, zero)
+        assert np.allclose(motion(state, model), expected, rtol=1e-9, atol=1e-9)
+    def demo_as_answer(reference, F_d, K_p, K_v, K_f, K_i, dt):   # exercise 3's signature
+        return hyb.OpenLoopForceController(reference, F_d, K_p, K_v)
+    with pytest.raises(CheckFailed, match="ignores the measured force"):
+        hyb.check_stroke_controller(demo_as_answer)
+    with pytest.raises(CheckFailed, match="ignores the measured force"):
+        hyb.check_stroke_controller(demo_as_answer, rng=np.random.default_rng(3))
 
 
 # --- every number the notebook states ----------------------------------------------------------------
 @pytest.fixture(scope="module")
 def tilts():
+    """Section 5.1: the open-loop-force demo against the motion-only controller."""
     return {tilt: hyb.tilt_comparison(tilt) for tilt in (0.0, hyb.DEMO_TILT, -hyb.DEMO_TILT)}
 
 
-def test_on_a_flat_table_both_controllers_press_with_10_N(tilts):
-    assert tilts[0.0]["hybrid"] == pytest.approx(STATED["hybrid_force_flat"], abs=0.1)
-    assert tilts[0.0]["motion_only"] == pytest.approx(STATED["motion_only_force_flat"], abs=0.1)
+@pytest.fixture(scope="module")
+def closed_tilts():
+    """The same with the course's closed-loop controller in the place of the student's (section 7)."""
+    return {tilt: hyb.tilt_comparison(tilt, keys.stroke_controller) for tilt in (0.0, hyb.DEMO_TILT, -hyb.DEMO_TILT)}
 
 
-def test_the_tilt_the_controllers_were_not_told_about(tilts):
+def test_on_a_flat_table_both_controllers_press_with_10_N(tilts, closed_tilts):
+    for runs in (tilts, closed_tilts):
+        assert runs[0.0]["hybrid"] == pytest.approx(STATED["hybrid_force_flat"], abs=0.1)
+        assert runs[0.0]["motion_only"] == pytest.approx(STATED["motion_only_force_flat"], abs=0.1)
+
+
+def test_the_tilt_the_controllers_were_not_told_about(tilts, closed_tilts):
     """Issue 15: the motion-only controller's normal force against the hybrid's, with the notebook's numbers.
 
     Up the slope, position control along x drives the tip into the rising surface: the motion-only
-    force grows by the series stiffness times the rise; force control along z absorbs it."""
-    up, down = tilts[hyb.DEMO_TILT], tilts[-hyb.DEMO_TILT]
+    force grows by the series stiffness times the rise; force control along z absorbs it, open loop
+    (the demo) and closed loop (exercise 3's law, the course's controller)."""
     rise = (hyb.X_END - hyb.X_START) * math.tan(hyb.DEMO_TILT)
     assert 1000 * rise == pytest.approx(STATED["surface_rise"], abs=0.05)
     assert hyb.series_stiffness() == pytest.approx(STATED["series_stiffness"], abs=1.0)
-    assert up["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
-    assert up["motion_only"] == pytest.approx(STATED["motion_only_force_tilted"], abs=0.5)
-    assert up["motion_only"] == pytest.approx(hyb.F_PRESS + hyb.series_stiffness() * rise, rel=0.03)
-    assert down["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
-    assert down["motion_only"] == STATED["motion_only_force_tilted_down"]      # lifted off
-    motion = down["runs"][1]
-    assert not motion.in_contact[-1] and motion.in_contact[int(0.2 * hyb.CONTROL_RATE)]
+    for runs in (tilts, closed_tilts):
+        up, down = runs[hyb.DEMO_TILT], runs[-hyb.DEMO_TILT]
+        assert up["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
+        assert up["motion_only"] == pytest.approx(STATED["motion_only_force_tilted"], abs=0.5)
+        assert up["motion_only"] == pytest.approx(hyb.F_PRESS + hyb.series_stiffness() * rise, rel=0.03)
+        assert down["hybrid"] == pytest.approx(STATED["hybrid_force_tilted"], abs=0.1)
+        assert down["motion_only"] == STATED["motion_only_force_tilted_down"]      # lifted off
+        motion = down["runs"][1]
+        assert not motion.in_contact[-1] and motion.in_contact[int(0.2 * hyb.CONTROL_RATE)]
 
 
 @pytest.mark.parametrize("tilt", [0.04, -0.03])
 def test_the_measured_force_and_the_contact_point_agree_with_the_tilt(tilt):
     """At rest at the stroke's end (no friction), the force is along the tilted normal,
     F_x / F_z = -tan(tilt), and the tip's ball sits on the tilted top, pushed in by f_n / k."""
-    traj = hyb.run_stroke(hyb.hybrid_controller(), tilt=tilt, duration=hyb.DURATION + 0.3)
+    traj = hyb.run_stroke(keys.hybrid_controller(), tilt=tilt, duration=hyb.DURATION + 0.3)
     F = traj.F[-1]
     assert F[0] / F[1] == pytest.approx(-math.tan(tilt), rel=0.02)
     f_n = hyb.normal_force(traj)[-1]
@@ -116,11 +168,20 @@ def test_the_measured_force_and_the_contact_point_agree_with_the_tilt(tilt):
 
 
 def test_compliance_and_the_worked_example():
-    traj = hyb.run_stroke(hyb.hybrid_controller(), mass_scale=hyb.MASS_SCALE)
-    m = hyb.stroke_metrics(traj)
-    assert 1000 * hyb.compliance_sink(traj) == pytest.approx(STATED["compliance_sink"], abs=0.05)
-    assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    """Section 4: the open-loop force along z is right with the exact model and short by the gravity-model
+    error with the 20 % heavy one; the closed loop (the course's controller, exercise 3's law) is not."""
+    exact = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=1.0)
+    heavy = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=hyb.MASS_SCALE)
+    assert 1000 * hyb.compliance_sink(exact) == pytest.approx(STATED["compliance_sink"], abs=0.05)
+    assert 1000 * hyb.stroke_metrics(exact)["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    assert 1000 * hyb.stroke_metrics(heavy)["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
+    assert hyb.pressing_force(exact) == pytest.approx(STATED["open_loop_force_exact"], abs=0.05)
+    assert hyb.pressing_force(heavy) == pytest.approx(STATED["open_loop_force_heavy"], abs=0.05)
+    closed = hyb.run_stroke(keys.hybrid_controller(), mass_scale=hyb.MASS_SCALE)
+    assert hyb.pressing_force(closed) == pytest.approx(STATED["hybrid_force_heavy"], abs=0.05)
+    m = hyb.stroke_metrics(closed)
     assert m["force_mean_error"] < 0.1 and m["force_peak_error"] < 1.0
+    assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
 
 
 def test_friction_along_the_stroke():
@@ -131,26 +192,41 @@ def test_friction_along_the_stroke():
     assert m["force_x_mean"] == pytest.approx(hyb.DEMO_FRICTION * hyb.F_PRESS, rel=0.03)   # μ f_n
     assert hyb.normal_force(traj)[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
     assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_friction"], abs=0.1)
+    assert 1000 * m["x_rms"] == pytest.approx(1000 * STATED["friction_force_x"] / hyb.K_P, abs=0.1)   # 3 N / K_p
     assert runs[0.0][1]["force_x_mean"] == 0.0
+    assert 1000 * runs[0.0][1]["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    samples = hyb.normal_force(traj)[window]          # stick-slip: short spikes with gaps in between
+    assert (samples < 0.5).mean() > 0.5 and samples.max() > 3 * hyb.F_PRESS
+    smooth = hyb.normal_force(runs[0.0][0])[window]
+    assert np.all(np.abs(smooth - hyb.F_PRESS) < 1.0)
 
 
 def test_widget_redraws_in_a_quarter_of_a_second():
-    """Each drag simulates the hybrid and the motion-only stroke (two 2 s runs at 500 Hz)."""
-    live = hyb.stroke_widget()
+    """Each drag simulates the student's controller and the motion-only stroke (two 2 s runs at 500 Hz)."""
+    live = hyb.stroke_widget(StrokeController)
     times = []
     for tilt in (0.0, -0.02, 0.04):
         live.set(tilt=tilt)
+        assert live.error.value == "", live.error.value
         times.append(live.last_update_cpu_seconds)
     assert np.median(times) < 0.3, times
-    _, force = live.line_data("force", "hybrid")
+    _, force = live.line_data("force", "your hybrid")
     assert abs(force[-1] - 10.0) < 0.3
+
+
+def test_widget_shows_an_unfinished_controller_as_a_message():
+    class Stub(StrokeController):
+        def __call__(self, state, model):
+            raise NotImplementedError()
+    live = hyb.stroke_widget(Stub)
+    assert "NotImplementedError" in live.error.value and "Exercise 3" in live.error.value
 
 
 def test_the_contact_frame_sketch_fits_the_page():
     fig = hyb.sketch_contact_frames()
     width, height = fig.get_size_inches() * fig.dpi
     assert width <= 1000 and height <= 650 and len(fig.axes) == 3
-    fig = hyb.plot_stroke({"hybrid": hyb.run_stroke(hyb.hybrid_controller(), duration=0.5)})
+    fig = hyb.plot_stroke({"hybrid": hyb.run_stroke(hyb.open_loop_force_controller(), duration=0.5)})
     assert all(ax.get_xlabel() and ax.get_ylabel() and ax.get_title() for ax in fig.axes)
 
 
@@ -377,13 +453,13 @@ def _fixed_gains(self, state):
         self.K_p = K_p
 
 
-class Subclass(hyb.HybridController):
+class Subclass(keys.HybridController):
     def __init__(self, reference, F_d, K_p, K_v, K_f, K_i, dt):
         super().__init__(reference, F_d, (0, 1), K_p, K_v, K_f, K_i, dt)
 
 
 def wrapper(reference, F_d, K_p, K_v, K_f, K_i, dt):
-    return hyb.HybridController(reference, F_d, (0, 1), K_p, K_v, K_f, K_i, dt)
+    return keys.HybridController(reference, F_d, (0, 1), K_p, K_v, K_f, K_i, dt)
 
 
 WRONG_CONTROLLERS = {
@@ -393,8 +469,9 @@ WRONG_CONTROLLERS = {
     "hard-coded dt": (_edited(forces=_fixed_dt), "dt = 0.001 s instead"),
     "no gravity": (_edited(call=_no_gravity), "gravity compensation is missing"),
     "ignores K_p": (_edited(forces=_fixed_gains), "expected"),
-    "course subclass": (Subclass, "course's own hyb.HybridController"),
-    "course wrapper": (wrapper, "course's own hyb.HybridController"),
+    "course subclass": (Subclass, "course's own hybrid controller"),
+    "course wrapper": (wrapper, "course's own hybrid controller"),
+    "course factory": (keys.stroke_controller, "course's own hybrid controller"),
 }
 
 

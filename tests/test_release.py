@@ -7,6 +7,11 @@ repository (so only committed files count), holds no answers and works on its ow
   lines the student notebooks show anyway, and a few generic lines, listed in `generic`, aside);
 - no course_lib module defines a function or class with the name of one a student must
   write (the `def`s and `class`es of the solution cells);
+- no course_lib module holds a working version of a graded controller or law, whatever its name:
+  every function and class of the release's course_lib (imported from the release, without the
+  keys) that can be called the way a check calls the exercise's answer is refused by that
+  exercise's hidden test, run on the instructor's side; the instructor's own answer, called the
+  same way, passes it (so the test can tell);
 - its pyproject.toml asks for the same pinned ranges as this repository's;
 - a fresh copy of it passes its own README's test command (`make test`: a new virtual
   environment, course_lib's student-side tests, every notebook run as a student would).
@@ -16,6 +21,9 @@ repository (so only committed files count), holds no answers and works on its ow
 from __future__ import annotations
 
 import ast
+import importlib
+import importlib.util
+import inspect
 import json
 import os
 import re
@@ -25,6 +33,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -180,6 +189,113 @@ def test_no_course_lib_module_defines_what_a_student_must_write(built):
                 if label not in FLOOR_METHODS:
                     found.append(f"{path.relative_to(release)}:{node.lineno} defines {label}")
     assert not found, "course_lib in the release defines what students must write:\n" + "\n".join(found)
+
+
+#: graded exercises whose answer is a controller or a law -> (assignment, module, notebook alias, check)
+GRADED = {
+    "joint_torques": ("02_jacobian_transpose", "force_feedback", "ff", "check_joint_torques"),
+    "pi_force_step": ("02_jacobian_transpose", "force_feedback", "ff", "check_pi_step"),
+    "PIForceController": ("02_jacobian_transpose", "force_feedback", "ff", "check_pi_controller"),
+    "StrokeController": ("06_hybrid_control", "hybrid", "hyb", "check_stroke_controller"),
+}
+#: what the release's force_feedback and hybrid had before the graded laws moved to course_lib.keys
+MOVED = {"force_feedback": ("_reference_torques", "_shared_torques"),
+         "hybrid": ("HybridController", "reference_torques", "hybrid_controller")}
+
+
+@pytest.fixture(scope="module")
+def student_build(built):
+    """{name: module} of the release's course_lib, imported from the release as the package
+    `release_course_lib` (next to this process's instructor course_lib, which runs the checks)."""
+    _, release = built
+    package = release / "course_lib"
+    spec = importlib.util.spec_from_file_location("release_course_lib", package / "__init__.py",
+                                                  submodule_search_locations=[str(package)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    modules = {p.stem: importlib.import_module(f"release_course_lib.{p.stem}") for p in sorted(package.glob("*.py"))
+               if p.stem != "__init__"}
+    assert importlib.util.find_spec("release_course_lib.keys") is None
+    yield modules
+    for name in [m for m in sys.modules if m == "release_course_lib" or m.startswith("release_course_lib.")]:
+        del sys.modules[name]
+
+
+def _signature(obj):
+    try:
+        return inspect.signature(obj)
+    except (TypeError, ValueError):
+        return None
+
+
+def _as_answer(candidate, signature):
+    """The candidate as an answer of `signature` (the exercise's), or None if it cannot be called so:
+    with the answer's arguments in order if it takes exactly that many (no *args), else with those of
+    its parameters that the answer has by name (two or more, and every parameter it needs)."""
+    theirs = _signature(candidate)
+    if theirs is None:
+        return None
+    names, parameters = list(signature.parameters), list(theirs.parameters.values())
+    kinds = {p.kind for p in parameters}
+    positional = (len(parameters) == len(names) and not kinds & {inspect.Parameter.VAR_POSITIONAL,
+                                                                 inspect.Parameter.VAR_KEYWORD, inspect.Parameter.KEYWORD_ONLY})
+    shared = [n for n in names if n in theirs.parameters]
+    needed = {p.name for p in parameters if p.default is inspect.Parameter.empty
+              and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+    if not positional and (len(shared) < 2 or not needed <= set(shared)):
+        return None
+
+    def answer(*args, **kwargs):
+        bound = signature.bind(*args, **kwargs)
+        bound.apply_defaults()
+        if positional:
+            return candidate(*bound.arguments.values())
+        return candidate(**{n: v for n, v in bound.arguments.items() if n in shared})
+    answer.__name__ = getattr(candidate, "__name__", "candidate")
+    return answer
+
+
+def _defined_callables(modules):
+    """(label, object) of every function and class the modules define (not those they import)."""
+    for name, module in modules.items():
+        for attr, obj in sorted(vars(module).items()):
+            if (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == module.__name__:
+                yield f"course_lib.{name}.{attr}", obj
+
+
+@pytest.mark.parametrize("exercise", list(GRADED))
+def test_no_course_lib_module_holds_a_working_graded_controller(student_build, exercise):
+    import matplotlib.pyplot as plt
+
+    from course_lib.keys import record
+
+    assignment, module_name, alias, check_name = GRADED[exercise]
+    module = importlib.import_module(f"course_lib.{module_name}")
+    check = getattr(module, check_name)
+    solution = record.solution_answers(assignment, alias, module)[exercise]
+    signature = _signature(solution)
+    # the instructor's answer, called through the same adapter, passes: the test can tell a working answer
+    check(_as_answer(solution, signature), rng=np.random.default_rng(17))
+    tried, passed = [], []
+    for label, candidate in _defined_callables(student_build):
+        answer = _as_answer(candidate, signature)
+        if answer is None:
+            continue
+        tried.append(label)
+        try:
+            check(answer, rng=np.random.default_rng(17))
+        except AssertionError:
+            continue
+        passed.append(label)
+    assert not passed, f"the student build holds working versions of {exercise}: {passed}"
+    for name, moved in MOVED.items():
+        assert not [m for m in moved if hasattr(student_build[name], m)], (name, moved)
+    if exercise == "StrokeController":   # the demos' controllers are among those refused
+        assert {"course_lib.hybrid.OpenLoopForceController", "course_lib.hybrid.open_loop_force_controller",
+                "course_lib.hybrid.motion_only_controller"} <= set(tried), tried
+    plt.close("all")   # what plotting functions among the candidates drew
+    print(f"{exercise}: {len(tried)} candidates of the student build refused: {', '.join(tried)}")
 
 
 def _dependencies(pyproject: Path) -> list[str]:

@@ -7,13 +7,19 @@ Every self-check that needs a law of `course_lib.keys.laws` (`recorded.law(name)
 `rng`) is run with the instructor's answers (the solution cells of solutions/) and with
 answers that are off at one call after the other (so the diagnoses of every step are noted), while each law is
 wrapped to note its inputs and result. What was noted is the data the student build's
-self-checks use: the expected values and the usual mistakes on the self-checks' inputs.
+self-checks use: the expected values and the usual mistakes on the self-checks' inputs. The
+laws are those `course_lib.recorded.law(name)` names: `keys.laws.<name>`, or for a dotted name
+`keys.<module>.<name>` (e.g. the expected torques of 02's and 06's controllers over the
+self-checks' fixed states, `force_feedback.pi_law_table`, `hybrid.stroke_law_table`). With them
+it writes which self-checks use each law and the inputs the instructor's answers met there (the
+examples a `recorded.NotRecorded` message lists).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import inspect
 import json
 import sys
 from pathlib import Path
@@ -21,17 +27,19 @@ from pathlib import Path
 import numpy as np
 
 from .. import recorded
-from . import laws as _keys_laws
 
 ROOT = Path(__file__).resolve().parents[2]
 TARGET = ROOT / "course_lib" / "recorded_values.py"
 #: assignment -> (module, alias in the notebook, [(check, answer names)])
 CHECKS = {
     "02_jacobian_transpose": ("force_feedback", "ff", [("check_joint_torques", ["joint_torques"]),
-                                                       ("check_pi_step", ["pi_force_step"])]),
+                                                       ("check_pi_step", ["pi_force_step"]),
+                                                       ("check_pi_controller", ["PIForceController"]),
+                                                       ("check_pi_reset", ["PIForceController"])]),
     "05_direct_force_control": ("direct_force", "df", [("check_force_to_position", ["force_to_position"]),
                                                        ("check_direct_force_law", ["DirectForceLaw"])]),
-    "06_hybrid_control": ("hybrid", "hyb", [("check_hybrid_errors", ["selection_vector", "hybrid_errors"])]),
+    "06_hybrid_control": ("hybrid", "hyb", [("check_hybrid_errors", ["selection_vector", "hybrid_errors"]),
+                                            ("check_stroke_controller", ["StrokeController"])]),
 }
 
 
@@ -70,21 +78,38 @@ def wrong_at(answer, k):
     return lambda *args, **kwargs: off(answer(*args, **kwargs))
 
 
+def example(name, args) -> str:
+    """How a NotRecorded message lists one input of the law `name`: its parameters by name."""
+    parameters = list(inspect.signature(recorded.keys_law(name)).parameters)
+    return f"{name.rpartition('.')[2]}({', '.join(f'{p}={recorded.shown(a)}' for p, a in zip(parameters, args))})"
+
+
 @contextlib.contextmanager
-def recording(tables):
-    """recorded.law(name) without rng, noting every input and result of the real law in `tables`."""
+def recording(tables, uses=None, now=None):
+    """recorded.law(name) without rng, noting every input and result of the real law in `tables`; and
+    in `uses` (law -> {"checks", "examples"}) the self-check `now["check"]` that asked, and the input
+    as an example while `now["examples"]` (the instructor's answers are being checked), and the law's
+    parameter names."""
     real = recorded.law
+    uses = {} if uses is None else uses
+    now = {} if now is None else now
 
     def law(name, rng=None):
         if rng is not None:
             return real(name, rng)
-        function = getattr(_keys_laws, name)
+        function = recorded.keys_law(name)
 
         def noted(*args):
             result = function(*args)
             entry = [[recorded._key(a) for a in args], recorded.stored(result)]
             if entry not in tables.setdefault(name, []):
                 tables[name].append(entry)
+            use = uses.setdefault(name, {"checks": [], "examples": [],
+                                         "parameters": list(inspect.signature(function).parameters)})
+            if now.get("check") and now["check"] not in use["checks"]:
+                use["checks"].append(now["check"])
+            if now.get("examples") and example(name, args) not in use["examples"]:
+                use["examples"].append(example(name, args))
             return result
         return noted
 
@@ -95,17 +120,22 @@ def recording(tables):
         recorded.law = real
 
 
-def record() -> dict:
+def record(uses=None) -> dict:
+    """{law: [[inputs], result], ...} of every law the self-checks ask for; `uses` (a dict) gets, per
+    law, the self-checks that use it and the inputs the instructor's answers met there."""
     import importlib
 
     tables: dict = {}
-    with recording(tables):
+    now: dict = {}
+    with recording(tables, uses, now):
         for assignment, (module_name, alias, checks) in CHECKS.items():
             module = importlib.import_module(f"course_lib.{module_name}")
             answers = solution_answers(assignment, alias, module)
             for check, names in checks:
                 right = [answers[n] for n in names]
+                now.update(check=f"{alias}.{check}", examples=True)
                 getattr(module, check)(*right)
+                now["examples"] = False
                 for i in range(len(right)):          # each answer off at its 1st, 2nd, ... call
                     for k in range(100):
                         given = [wrong_at(a, k) if j == i else a for j, a in enumerate(right)]
@@ -117,7 +147,8 @@ def record() -> dict:
     return {name: tables[name] for name in sorted(tables)}
 
 
-def source(tables: dict) -> str:
+def source(tables: dict, uses: dict | None = None) -> str:
+    uses = uses or {}
     lines = ['"""Generated by `python -m course_lib.keys.record`: do not edit. The exercises\' laws at the inputs',
              'of the visible self-checks, as [[inputs], result] (arrays as [shape, values]); see course_lib.recorded."""',
              "", "LAWS = {"]
@@ -126,14 +157,27 @@ def source(tables: dict) -> str:
         lines.extend(f"        {json.dumps(entry)}," for entry in entries)
         lines.append("    ],")
     lines.append("}")
+    lines += ["", "#: law -> the self-checks that ask for it (as the notebooks call them) and the inputs the",
+              "#: instructor's answers met there (what a NotRecorded message lists)", "SELF_CHECKS = {"]
+    lines.extend(f"    {name!r}: {json.dumps(uses[name], ensure_ascii=False)}," for name in sorted(uses))
+    lines.append("}")
+    aliases = {module: alias for module, alias, _ in CHECKS.values()}
+    lines += ["", "#: assignment module -> its name in the notebooks", f"ALIASES = {json.dumps(aliases)}"]
     return "\n".join(lines).replace("null", "None") + "\n"
+
+
+def current_source() -> str:
+    """recorded_values.py as the keys and the self-checks give it now."""
+    uses: dict = {}
+    tables = record(uses)
+    return source(tables, uses)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if recorded_values.py is out of date")
     args = parser.parse_args(argv)
-    text = source(record())
+    text = current_source()
     if args.check:
         if TARGET.read_text() != text:
             print(f"{TARGET} is out of date: run python -m course_lib.keys.record", file=sys.stderr)
