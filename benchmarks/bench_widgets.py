@@ -16,6 +16,7 @@ import matplotlib
 matplotlib.use("Agg")
 
 from course_lib import admittance, direct_force, hybrid, impedance  # noqa: E402
+from course_lib.keys import hybrid as keys_hybrid  # noqa: E402
 from course_lib.keys import laws as keys_laws  # noqa: E402
 
 
@@ -49,7 +50,7 @@ def main():
         "03 impedance_explorer": impedance.impedance_explorer,
         "04 admittance_explorer": admittance.admittance_explorer,
         "05 force_widget": direct_force.force_widget,
-        "06 stroke_widget": hybrid.stroke_widget,
+        "06 stroke_widget": lambda: hybrid.stroke_widget(keys_hybrid.stroke_controller),
     }
     print(f"{'widget':<26}{'median update':>15}{'slowest':>10}")
     for label, make in widgets.items():

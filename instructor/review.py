@@ -87,6 +87,8 @@ REFERENCE_IMPLEMENTATIONS = {
     "hop_phase", "GroundForcePI", "passive_controller", "open_loop_controller", "_pi_reference",
     "reference_task_space_inertia", "force_feedback_impedance", "promised_model",
     "mj_jac", "mj_jacSite", "mj_jacBody",
+    "HybridController", "hybrid_controller", "stroke_torques", "PIController", "reference_torques",
+    "shared_torques",
 }
 _IMPORT_ALIAS = [
     re.compile(r"^\s*import\s+(numpy|math|course_lib(?:\.\w+)*|mujoco)\s+as\s+(\w+)", re.M),
