@@ -181,4 +181,7 @@ def ensure_assignment(api, assignment: str) -> bool:
     result = api.generate_assignment(assignment, force=True, create=True)
     if not result["success"]:
         raise SystemExit(result.get("log", "") + (result.get("error", "") or ""))
+    from instructor.regenerate import remember_generated   # what it was generated from, for the next check
+
+    remember_generated(assignment, Path(api.coursedir.root), api.coursedir.db_url)
     return True

@@ -3,14 +3,21 @@
     python instructor/grade_class.py 01_interaction_control            # the recommended autograde
     python instructor/grade_class.py 01_interaction_control 02_jacobian_transpose --jobs 4
     python instructor/grade_class.py 01_interaction_control --student alice --force
+    python instructor/grade_class.py 02_jacobian_transpose --clear-manual   # resubmissions: auto scores count
 
 Gives exactly the gradebook that serial `nbgrader autograde NN` gives, in a fraction
 of the time, in four steps (the functions `plan`, `grade`, `record`, `report`):
 
 1. plan: the parent makes sure the gradebook knows the assignment (generate_assignment
-   on a fresh clone) and every submitting student, takes a snapshot of it, and lists
-   who needs grading: everyone but the students whose current submission was graded
-   (`--force`: everyone), each with that student's grading seed (instructor/seeds.py);
+   on a fresh clone) and every submitting student, writes term.toml's due dates and
+   extensions into it (instructor/term.py), refuses to grade an assignment whose
+   solutions/NN changed since the gradebook's version was generated (run
+   instructor/regenerate.py NN first), takes a snapshot of it, and lists who needs
+   grading: everyone but the students whose current submission was graded against the
+   current version of the assignment and their current deadline (`--force`: everyone;
+   a resubmission, a changed test or points, a changed due date are each said), each
+   with that student's grading seed (instructor/seeds.py). `--clear-manual` first
+   removes the manual grades given to an earlier submission than the one graded;
 2. grade: `--jobs` worker processes (default: every core this process may use), each
    importing nbgrader once, grade one student at a time: a copy of the snapshot
    becomes the student's PRIVATE gradebook and the worker runs nbgrader's
@@ -29,9 +36,12 @@ of the time, in four steps (the functions `plan`, `grade`, `record`, `report`):
    at a time, with nbgrader's Gradebook API (update_or_create_*, find_*). Merging sets
    values, so doing it twice changes nothing; manual grades already in the main
    gradebook are kept, as nbgrader keeps them. Then it writes the student's marker
-   (hash of the submission, status, which worker graded it and when; the layout is
-   instructor/grading_state.py's). A run that crashed or was killed is simply started
-   again: nothing is lost or counted twice;
+   (hash of the submission, status, which worker graded it and when, the version and
+   deadline it was graded against, the earlier submissions and the manual grades given
+   to them; the layout is instructor/grading_state.py's). A run that crashed or was
+   killed is simply started again: nothing is lost or counted twice. At the end, a
+   WARNING lists the manual grades given to an earlier submission that still count
+   (keep them with instructor/manual_grade.py, or regrade with --clear-manual);
 4. report: the instructor report (instructor/report.py): grading/reports/report.csv
    and report.json, and NN_autograde.csv as instructor/autograde.py writes it.
 
@@ -48,7 +58,6 @@ import os
 import select
 import shutil
 import signal
-import sqlite3
 import subprocess
 import sys
 import threading
@@ -62,12 +71,15 @@ if __package__ in (None, ""):
 
 from instructor import sandbox
 from instructor.common import ROOT, check_assignments, ensure_assignment, load_config, nbgrader_api, use_venv_tools
-from instructor.grading_state import (FAILED, GRADED, backup_gradebook, check_gradebook, failure_status,
-                                      instructor_lock, is_failed, is_up_to_date, read_log, read_marker,
-                                      submission_hash, submitted_dir, submitted_students, symlinks_in, unsafe_id,
-                                      work_dir, write_log, write_marker)
+from instructor.grading_state import (FAILED, GRADED, assignment_version, backup_gradebook, check_gradebook,
+                                      clear_stale_manual, copy_db, deadline_of, describe_change, describe_manual,
+                                      failure_status, graded_marker, instructor_lock, is_failed, read_log,
+                                      read_marker, regrade_reason, stale_manual_notes, submission_hash, submitted_dir,
+                                      submitted_students, symlinks_in, unsafe_id, work_dir, write_log, write_marker)
 from instructor.integrity import Guard
+from instructor.regenerate import generation_problem
 from instructor.seeds import course_secret, environment_without_seed, grading_seed, seeded_environment
+from instructor.term import sync_due_dates
 
 #: Environment variable for the tests: a worker for this student raises (a simulated crash).
 CRASH_ENV = "COURSE_GRADE_CLASS_CRASH_STUDENT"
@@ -88,18 +100,9 @@ def _db_path(db_url: str) -> Path:
 
 def snapshot(db_url: str, dest: Path) -> Path:
     """A consistent copy of the gradebook (sqlite's backup API, safe while it is open)."""
-    dest.parent.mkdir(parents=True, exist_ok=True)
     if dest.exists():
-        dest.unlink()
-    src = sqlite3.connect(str(_db_path(db_url)))
-    try:
-        out = sqlite3.connect(str(dest))
-        with out:
-            src.backup(out)
-        out.close()
-    finally:
-        src.close()
-    return dest
+        dest.unlink()     # a leftover of a killed run may be anything
+    return copy_db(_db_path(db_url), dest)
 
 
 # --- 1. plan: who needs grading --------------------------------------------------------------
@@ -111,6 +114,7 @@ class Task:
     submission: str        # hash of the submitted files, recorded in the marker
     snapshot: Path         # the gradebook the student's private copy starts from
     seed: str              # the student's grading seed (never the course secret)
+    version: dict | None = None   # the assignment's version it is graded against (grading_state.assignment_version)
 
 
 def add_students(api, students) -> None:
@@ -154,11 +158,64 @@ def graded_in_gradebook(api, assignment: str, students) -> set[str]:
     return found
 
 
-def plan(assignments, students, root: Path, api, force=False, say=print):
+def prepare_assignment(api, assignment: str, students, root: Path) -> dict:
+    """Before grading `assignment` (the main gradebook is what every student is graded against): it knows
+    the assignment (generate_assignment on a fresh clone) and every student, holds term.toml's due dates
+    and extensions (instructor/term.py), and holds the assignment as solutions/NN generates it now: if not
+    (a test edited, regenerate.py not run) SystemExit saying what to run. The assignment's version."""
+    from nbgrader.api import Gradebook
+
+    ensure_assignment(api, assignment)
+    add_students(api, students)
+    sync_due_dates(api.coursedir.db_url, assignment, list(students), root)
+    problem = generation_problem(assignment, root, api.coursedir.db_url)
+    if problem:
+        raise SystemExit(problem)
+    with Gradebook(api.coursedir.db_url) as gb:
+        return assignment_version(gb, assignment, root)
+
+
+def clear_manual_grades(gb, root: Path, assignment: str, student: str, digest: str, say=print) -> list[dict]:
+    """--clear-manual for one student (grading_state.clear_stale_manual), said."""
+    cleared = clear_stale_manual(gb, root, assignment, student, digest)
+    if cleared:
+        say(f"{assignment} {student}: cleared the manual grades given to an earlier submission (--clear-manual): "
+            f"{describe_manual(cleared)}")
+    return cleared
+
+
+def regrade_messages(assignment: str, why: dict[str, list], version: dict) -> list[str]:
+    """What plan says about the students it grades again: {reason: [(student, marker)]} (reasons of
+    grading_state.regrade_reason)."""
+    lines = []
+    if why.get("resubmitted"):
+        names = [s for s, _ in why["resubmitted"]]
+        lines.append(f"{assignment}: {len(names)} student(s) resubmitted since they were graded: grading the newest "
+                     f"submission ({', '.join(names[:10])}{', ...' if len(names) > 10 else ''})")
+    earlier: dict[str, list] = {}
+    for student, marker in why.get("version", []):
+        earlier.setdefault(marker["version"].get("hash"), []).append(marker["version"])
+    for versions in earlier.values():
+        lines.append(f"{assignment} changed since {len(versions)} student(s) were graded "
+                     f"({describe_change(versions[0], version)}): regrading them")
+    if why.get("unversioned"):
+        lines.append(f"{assignment}: {len(why['unversioned'])} student(s) were graded before the markers recorded "
+                     "which version of the assignment (tests, points) they were graded against: regrading them")
+    if why.get("deadline"):
+        lines.append(f"{assignment}: the due date or late penalty (term.toml) of {len(why['deadline'])} student(s) "
+                     "changed since they were graded: regrading them")
+    return lines
+
+
+def plan(assignments, students, root: Path, api, force=False, say=print, clear_manual=False):
     """(tasks, statuses): what to grade, and the recorded status of the students skipped
-    because their current submission was graded already (a marker whose grades are missing
-    from the gradebook is not believed: that student is graded again), or refused (unsafe id,
-    symbolic links: `refusal`)."""
+    because their current submission was graded already against the current version of the
+    assignment and their current deadline (a marker whose grades are missing from the gradebook
+    is not believed: that student is graded again), or refused (unsafe id, symbolic links:
+    `refusal`). Who is graded again, and why, is said. `clear_manual`: the manual grades given to
+    an earlier submission are removed first, and those students regraded."""
+    from nbgrader.api import Gradebook
+
     secret = course_secret(root)
     tasks, statuses = [], {}
     for assignment in check_assignments(list(assignments), root):
@@ -179,25 +236,32 @@ def plan(assignments, students, root: Path, api, force=False, say=print):
                 usable.append(student)
         if not usable:
             continue
-        ensure_assignment(api, assignment)
-        add_students(api, usable)
+        version = prepare_assignment(api, assignment, usable, root)
         in_gradebook = graded_in_gradebook(api, assignment, usable)
-        todo, distrusted = [], []
-        for student in usable:
-            digest, marker = submission_hash(root, assignment, student), read_marker(root, assignment, student)
-            if not force and is_up_to_date(marker, digest):
-                if student in in_gradebook:
-                    statuses[assignment][student] = marker.get("status", GRADED)
-                    continue
-                distrusted.append(student)
-            todo.append((student, digest))
+        todo, distrusted, reasons = [], [], {}
+        with Gradebook(api.coursedir.db_url) as gb:
+            for student in usable:
+                digest, marker = submission_hash(root, assignment, student), read_marker(root, assignment, student)
+                reason = regrade_reason(marker, digest, version, deadline_of(gb, assignment, student, root))
+                cleared = clear_manual_grades(gb, root, assignment, student, digest, say) if clear_manual else []
+                if not force and not reason and not cleared:
+                    if student in in_gradebook:
+                        statuses[assignment][student] = marker.get("status", GRADED)
+                        continue
+                    distrusted.append(student)
+                if reason:
+                    reasons.setdefault(reason, []).append((student, marker))
+                todo.append((student, digest))
         if distrusted:
             say(f"WARNING: {assignment}: {len(distrusted)} student(s) marked as graded have no grades in the "
                 f"gradebook (was it replaced or deleted?); grading them again: {', '.join(distrusted[:10])}")
+        if not force:
+            for line in regrade_messages(assignment, reasons, version):
+                say(line)
         if len(todo) < len(usable):
             say(f"{assignment}: {len(usable) - len(todo)} student(s) already graded, skipped (--force regrades them)")
         snap = snapshot(api.coursedir.db_url, work_dir(root, assignment) / "snapshot.db")
-        tasks += [Task(assignment, student, digest, snap, grading_seed(secret, student, assignment))
+        tasks += [Task(assignment, student, digest, snap, grading_seed(secret, student, assignment), version)
                   for student, digest in todo]
     return tasks, statuses
 
@@ -432,6 +496,36 @@ class CourseLibWatch:
         return changed
 
 
+def write_graded_marker(root: Path, assignment: str, student: str, fields: dict, version: dict | None,
+                        db_url: str) -> dict:
+    """After the student's grades were merged into the gradebook at `db_url`: write the marker
+    (grading_state.graded_marker: `fields` plus when, version, deadline, history, stale manual grades)."""
+    from nbgrader.api import Gradebook
+
+    with Gradebook(db_url) as gb:
+        marker = graded_marker(gb, root, assignment, student, fields, version)
+    write_marker(root, assignment, student, marker)
+    return marker
+
+
+def stale_manual_warning(db_url: str, root: Path, statuses: dict) -> list[str]:
+    """The end-of-run WARNING: every manual grade given to an earlier submission that still counts for the
+    students of `statuses` ({assignment: {student: status}}); [] when there is none."""
+    from nbgrader.api import Gradebook
+
+    lines = []
+    with Gradebook(db_url) as gb:
+        for assignment, per in statuses.items():
+            for student in per:
+                if not unsafe_id(student):
+                    lines += [f"  {assignment} {student}: {note}"
+                              for note in stale_manual_notes(gb, root, assignment, student)]
+    if not lines:
+        return []
+    return ["WARNING: manual grades given to an earlier submission still count for the newest one "
+            "(nbgrader keeps a manual grade over a regrade):"] + lines
+
+
 def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_changed=(), tampered=(),
            sandboxed: bool = True) -> str:
     """Merge the student's grades into the main gradebook and write the marker; the status."""
@@ -440,10 +534,10 @@ def record(task: Task, result: WorkerResult, root: Path, main_url: str, files_ch
     if not merge(task.assignment, task.student, result.private_db, main_url) and not status:
         status = f"{FAILED}: nbgrader recorded no submission"
     status = status or GRADED
-    write_marker(root, task.assignment, task.student, {
+    write_graded_marker(root, task.assignment, task.student, {
         "submission": task.submission, "status": status, "seconds": round(result.seconds, 2),
         "returncode": result.returncode, "timed_out": result.timed_out, "files_changed": list(files_changed),
-        "tampered": list(tampered), "sandboxed": sandboxed, "worker": result.worker})
+        "tampered": list(tampered), "sandboxed": sandboxed, "worker": result.worker}, task.version, main_url)
     try:
         result.private_db.unlink()
     except FileNotFoundError:
@@ -471,16 +565,20 @@ def _fmt_time(seconds: float) -> str:
 
 def grade_class(assignments, students=(), root: Path = ROOT, jobs: int | None = None, force=False,
                 student_timeout: float | None = None, quiet=False, report=True,
-                sandboxed: bool = True) -> dict[str, dict[str, str]]:
+                sandboxed: bool = True, clear_manual: bool = False) -> dict[str, dict[str, str]]:
     """Grade every (assignment, student) in parallel; return {assignment: {student: status}}.
-    `sandboxed=False` (--no-sandbox): the kernels run unconfined, for trusted submissions only."""
+    `sandboxed=False` (--no-sandbox): the kernels run unconfined, for trusted submissions only.
+    `clear_manual` (--clear-manual): remove the manual grades given to an earlier submission (so the
+    newest submission's automatic scores count) and regrade those students."""
     use_venv_tools()
     root = Path(root).resolve()
     with instructor_lock(root, "grade_class.py"), sandbox.mode(sandboxed):
-        return _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report, sandboxed)
+        return _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, report, sandboxed,
+                            clear_manual)
 
 
-def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, write_report, sandboxed=True):
+def _grade_class(assignments, students, root, jobs, force, student_timeout, quiet, write_report, sandboxed=True,
+                 clear_manual=False):
     jobs = jobs or cpu_count()
     config = load_config(root)
     check_gradebook(root, Path(config.CourseDirectory.db_url[len("sqlite:///"):]))
@@ -492,7 +590,7 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
     if student_timeout is None:   # generous: several cells may each run up to the cell timeout
         student_timeout = max(600.0, 10.0 * float(config.Execute.get("timeout", 60) or 60))
 
-    tasks, statuses = plan(assignments, students, root, api, force, say)
+    tasks, statuses = plan(assignments, students, root, api, force, say, clear_manual)
     total, done, failed = len(tasks), 0, 0
     watch = CourseLibWatch()
     todo = {(t.assignment, t.student) for t in tasks}
@@ -527,6 +625,8 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
             + (f", {failed} failed" if failed else ""))
     if total:
         say(f"graded {total} submission(s) in {_fmt_time(time.monotonic() - start)}")
+    for line in stale_manual_warning(api.coursedir.db_url, root, statuses):
+        say(line)
     if write_report:
         report(root, say)
     return statuses
@@ -541,6 +641,9 @@ def main(argv=None):
     parser.add_argument("--student", action="append", default=[], help="only this student (repeatable)")
     parser.add_argument("--jobs", "-j", type=int, default=None, help=f"parallel workers (default: {cpu_count()})")
     parser.add_argument("--force", action="store_true", help="regrade students already graded")
+    parser.add_argument("--clear-manual", action="store_true",
+                        help="remove the manual grades (scores, extra credit, comments) given to an earlier submission "
+                             "than the one graded, so its automatic scores count, and regrade those students")
     parser.add_argument("--student-timeout", type=float, default=None,
                         help="stop grading one student after this many seconds (default: 10 x the cell timeout)")
     parser.add_argument("--strict", action="store_true", help="exit 1 when a submission is flagged for review")
@@ -549,7 +652,8 @@ def main(argv=None):
                              "(the report warns for every student)")
     args = parser.parse_args(argv)
     statuses = grade_class(args.assignments, args.student, jobs=args.jobs, force=args.force,
-                           student_timeout=args.student_timeout, sandboxed=not args.no_sandbox)
+                           student_timeout=args.student_timeout, sandboxed=not args.no_sandbox,
+                           clear_manual=args.clear_manual)
     failed = [s for per in statuses.values() for s in per.values() if is_failed(s)]
     flagged = False
     if args.strict:

@@ -27,7 +27,7 @@ import shutil
 import sqlite3
 from pathlib import Path
 
-from instructor.grading_state import grading_dir
+from instructor.grading_state import copy_db, grading_dir
 
 COURSE_FILES = ("solutions", "notebooks", "instructor", "nbgrader_config.py", ".course_secret",
                 "grading/source_with_tests", "grading/release")
@@ -130,31 +130,6 @@ def gradebook_rows(db: Path) -> dict[str, list]:
         con.close()
 
 
-def backup_db(src: Path, dest: Path) -> Path:
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_suffix(".tmp")
-    s, d = sqlite3.connect(str(src)), sqlite3.connect(str(tmp))
-    try:
-        with d:
-            s.backup(d)
-    finally:
-        d.close()
-        s.close()
-    os.replace(tmp, dest)
-    return dest
-
-
-def restore_db(copy: Path, db: Path) -> None:
-    """Put the gradebook back to `copy` (sqlite's backup API: safe with nbgrader's connections closed)."""
-    s, d = sqlite3.connect(str(copy)), sqlite3.connect(str(db))
-    try:
-        with d:
-            s.backup(d)
-    finally:
-        d.close()
-        s.close()
-
-
 def _describe(rows_before: dict, rows_now: dict, limit: int = 6) -> list[str]:
     notes = []
     for table in sorted(set(rows_before) | set(rows_now)):
@@ -183,14 +158,14 @@ class Guard:
 
     def _take_copy(self) -> None:
         # kept in memory: the file in work/ is only where it is unpacked to read or restore it
-        path = backup_db(self.db, self.work / "integrity.db")
+        path = copy_db(self.db, self.work / "integrity.db")
         self.copy_bytes = path.read_bytes()
         self.rows = gradebook_rows(path)
 
     def _restore(self) -> None:
         path = self.work / "integrity.db"
         path.write_bytes(self.copy_bytes)
-        restore_db(path, self.db)
+        copy_db(path, self.db)      # in place: the gradebook file stays the one nbgrader opens
 
     def watch_graded(self, assignment: str, student: str) -> None:
         """Watch the autograded folder of a student already graded in this assignment."""

@@ -6,7 +6,11 @@
 
 This is `nbgrader generate_assignment NAME --force` for each assignment, which
 also records the assignment in the gradebook (grading/gradebook.db) so that it
-can be autograded. Before that it clears outputs and execution counts that
+can be autograded: the tests (hidden ones included), read-only cells and points
+that grading uses. So after changing a test or its points in solutions/NN/, run
+this before grading again: the graders refuse to grade while the gradebook holds
+another version of solutions/NN than it generates (`generation_problem`), and then
+regrade every student graded against the earlier version. Before that it clears outputs and execution counts that
 JupyterLab saved into solutions/, so commits of solutions/ stay small. nbgrader's
 output is deterministic: running this twice gives byte-identical notebooks/.
 """
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import filecmp
+import json
 import sys
 import tempfile
 from pathlib import Path
@@ -25,6 +30,8 @@ if __package__ in (None, ""):
 import nbformat
 
 from instructor.common import ROOT, check_assignments, load_config, nbgrader_api, solution_notebooks
+from instructor.grading_state import (assignment_version, copy_db, describe_change, grading_dir, gradebook_path,
+                                      real_cause, solutions_dir, tree_hash)
 
 
 def clear_outputs(notebook: Path) -> bool:
@@ -66,7 +73,69 @@ def regenerate(names=(), root: Path = ROOT, release_dir: Path | None = None, cle
         if not result["success"]:
             raise SystemExit(f"nbgrader generate_assignment {name} failed:\n"
                              f"{result.get('log', '')}\n{result.get('error', '')}")
+        if release_dir is None:
+            remember_generated(name, root, config.CourseDirectory.db_url)
     return names
+
+
+# --- is the gradebook's version of an assignment the one solutions/NN generates? -------------------
+def generated_record_path(assignment: str, root: Path = ROOT) -> Path:
+    return grading_dir(root) / ".grade_class" / "generated" / f"{assignment}.json"
+
+
+def _gradebook_version(db_url: str, assignment: str, root: Path) -> dict:
+    from nbgrader.api import Gradebook
+
+    with Gradebook(db_url) as gb:
+        return assignment_version(gb, assignment, root)
+
+
+def remember_generated(assignment: str, root: Path = ROOT, db_url: str | None = None) -> None:
+    """Record that the gradebook's version of `assignment` is what solutions/NN generates as it is now
+    (so the next grading run need not generate it again to know)."""
+    db_url = db_url or f"sqlite:///{gradebook_path(root)}"
+    record = {"solutions": tree_hash(solutions_dir(root, assignment)),
+              "version": _gradebook_version(db_url, assignment, root)["hash"]}
+    path = generated_record_path(assignment, root)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record))
+
+
+def _remembered(assignment: str, root: Path, current: dict) -> bool:
+    try:
+        record = json.loads(generated_record_path(assignment, root).read_text())
+    except (OSError, ValueError):
+        return False
+    return record == {"solutions": tree_hash(solutions_dir(root, assignment)), "version": current["hash"]}
+
+
+def generation_problem(assignment: str, root: Path = ROOT, db_url: str | None = None) -> str:
+    """"" when the gradebook holds `assignment` as solutions/NN generates it now; else what changed and
+    what to run. Found out by nbgrader itself: generate_assignment into a copy of the gradebook (and a
+    temporary release folder), then the two versions compared (instructor/grading_state.py
+    `assignment_version`). A match is remembered until solutions/NN or the gradebook changes."""
+    root = Path(root)
+    db_url = db_url or f"sqlite:///{gradebook_path(root)}"
+    current = _gradebook_version(db_url, assignment, root)
+    if _remembered(assignment, root, current):
+        return ""
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = copy_db(Path(db_url[len("sqlite:///"):]), Path(tmp) / "gradebook.db")
+        config = load_config(root)
+        config.CourseDirectory.release_directory = str(Path(tmp) / "release")
+        config.CourseDirectory.db_url = f"sqlite:///{copy}"
+        result = nbgrader_api(root, config).generate_assignment(assignment, force=True, create=True)
+        if not result["success"]:
+            cause = real_cause(result.get("log", "") + (result.get("error", "") or "")) or "see its log"
+            return (f"nbgrader cannot generate solutions/{assignment} as it is now ({cause}): fix it or undo "
+                    f"the change (git diff solutions/{assignment}), then grade again")
+        fresh = _gradebook_version(f"sqlite:///{copy}", assignment, root)
+    if fresh["hash"] == current["hash"]:
+        remember_generated(assignment, root, db_url)
+        return ""
+    return (f"solutions/{assignment} changed since it was generated ({describe_change(current, fresh)}): run "
+            f".venv/bin/python instructor/regenerate.py {assignment} (and commit notebooks/{assignment}), "
+            "then grade again")
 
 
 def differences(names=(), root: Path = ROOT) -> list[str]:

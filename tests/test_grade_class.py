@@ -10,7 +10,12 @@
   submission per student and one grade per graded cell (no loss, no duplicate);
 - the command grades as many students at once as there are cores (observed: the
   workers' pids and grading intervals), shows progress, and refuses a second
-  concurrent run.
+  concurrent run;
+- the one copy of a gradebook (grading_state.copy_db: snapshot, backups, the integrity
+  copy) copies an open gradebook, restores in place, replaces junk, never copies junk.
+
+Resubmissions and manual grades: tests/test_resubmission.py; a test changed mid-term:
+tests/test_midterm_change.py.
 """
 
 from __future__ import annotations
@@ -238,3 +243,36 @@ def test_course_lib_rewritten_on_disk_is_reported(tmp_path):
     assert changed_files(mine) == []
     fake.write_text("def check_tip_jacobian(*args):\n    return None\n")
     assert changed_files(mine) == ["force_feedback.py"]
+
+
+def test_copy_db_copies_and_restores_a_gradebook_in_place(tmp_path):
+    """grading_state.copy_db, the one copy of a gradebook (snapshot, backups, the integrity copy):
+    a consistent copy while the source is open, and a restore that overwrites the file in place."""
+    from instructor.grading_state import copy_db
+
+    db = tmp_path / "gradebook.db"
+    con = sqlite3.connect(str(db))
+    con.execute("create table grade (name text, manual_score real)")
+    con.execute("insert into grade values ('test_a', 1.0)")
+    con.commit()                       # left open, as nbgrader may hold it
+    copy = copy_db(db, tmp_path / "work" / "copy.db")
+    assert sqlite3.connect(str(copy)).execute("select * from grade").fetchall() == [("test_a", 1.0)]
+    con.execute("update grade set manual_score = 2.0")
+    con.commit()
+    con.close()
+    inode = db.stat().st_ino
+    copy_db(copy, db)                  # restore
+    assert db.stat().st_ino == inode
+    assert sqlite3.connect(str(db)).execute("select * from grade").fetchall() == [("test_a", 1.0)]
+    assert copy_db(db, copy) == copy   # over an existing copy
+    with pytest.raises(sqlite3.OperationalError):
+        copy_db(tmp_path / "missing.db", tmp_path / "out.db")     # the source is only read, never created
+    assert not (tmp_path / "missing.db").exists()
+    junk = tmp_path / "junk.db"
+    junk.write_bytes(b"overwritten by a student's code " * 64)
+    copy_db(copy, junk)                # a gradebook overwritten with junk is restored
+    assert sqlite3.connect(str(junk)).execute("select * from grade").fetchall() == [("test_a", 1.0)]
+    junk.write_bytes(b"junk " * 64)
+    with pytest.raises(sqlite3.DatabaseError):
+        copy_db(junk, db)              # junk is never copied over a gradebook
+    assert sqlite3.connect(str(db)).execute("select * from grade").fetchall() == [("test_a", 1.0)]
