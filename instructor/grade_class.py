@@ -435,6 +435,7 @@ def merge(assignment: str, student: str, private_db: Path, main_url: str) -> boo
             return False
         rows = {
             "timestamp": theirs.timestamp,
+            "extension": theirs.extension,   # term.toml's, written by CourseLatePenalty into the private copy
             "notebooks": {nb.name: {
                 "late_submission_penalty": nb.late_submission_penalty,
                 "grades": {g.name: (g.auto_score, g.needs_manual_grade) for g in nb.grades},
@@ -443,8 +444,8 @@ def merge(assignment: str, student: str, private_db: Path, main_url: str) -> boo
         }
     with Gradebook(main_url) as gb:
         gb.update_or_create_student(student)   # the private copy may know a student the main one does not
-        gb.update_or_create_submission(assignment, student, timestamp=rows["timestamp"]) \
-            if rows["timestamp"] is not None else gb.update_or_create_submission(assignment, student)
+        gb.update_or_create_submission(assignment, student, extension=rows["extension"],
+                                       **({"timestamp": rows["timestamp"]} if rows["timestamp"] is not None else {}))
         for nb_name, data in rows["notebooks"].items():
             notebook = gb.find_submission_notebook(nb_name, assignment, student)
             notebook.late_submission_penalty = data["late_submission_penalty"]

@@ -29,7 +29,7 @@ from pathlib import Path
 
 from instructor.grading_state import copy_db, grading_dir
 
-COURSE_FILES = ("solutions", "notebooks", "instructor", "nbgrader_config.py", ".course_secret",
+COURSE_FILES = ("solutions", "notebooks", "instructor", "nbgrader_config.py", "term.toml", ".course_secret",
                 "grading/source_with_tests", "grading/release")
 _SKIP = {"__pycache__", ".ipynb_checkpoints"}
 

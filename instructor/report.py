@@ -3,9 +3,9 @@
     python instructor/report.py                     # every assignment in the gradebook
     python instructor/report.py 01_interaction_control
 
-Writes grading/reports/report.csv and grading/reports/report.json (next to
-nbgrader's own export, `instructor/export_grades.py`), one row per student and
-assignment, with the columns
+Writes grading/reports/report.csv and grading/reports/report.json (nbgrader's own
+export, `instructor/export_grades.py`, writes grading/grades.csv), one row per student
+and assignment, with the columns
 
     assignment, student, score, max_score, status   "graded", "graded, needs manual grading",
                                                     "FAILED: ..." (kernel died, grader killed, ...)
@@ -21,6 +21,14 @@ assignment, with the columns
                                                     student's grading changed of the course, other
                                                     students' folders or the gradebook (undone), and
                                                     "graded WITHOUT the sandbox" under --no-sandbox
+    notes                                           resubmissions ("resubmitted: graded the newest
+                                                    submission; replaced the one graded ...") and manual
+                                                    grades given to an earlier submission that still
+                                                    override the automatic score ("manual 1.0 overrides
+                                                    auto 2.0")
+    due, submitted, late_by, penalty, final_score   the deadline (term.toml; " (extension)"), the
+                                                    submission time, both in the course time zone, how
+                                                    late, the late penalty and the score after it
     cells                                           one entry per graded cell, in notebook order:
                                                     "<grade_id>: <score>/<max>" from the gradebook
                                                     ("(manual)": a person's score), and for a cell that
@@ -57,14 +65,17 @@ import nbformat
 from instructor.common import ROOT, load_config
 from instructor.grading_state import (GRADED, autograde_table_path, autograded_dir, autograded_notebooks,
                                       cell_failures, cell_name, check_gradebook, instructor_lock, kernel_died,
-                                      read_log, recorded_status, reports_dir, submission_score, submitted_students)
+                                      read_log, recorded_status, reports_dir, stale_manual_notes,
+                                      submission_notes, submission_score, submitted_students)
 from instructor.review import runtime_flags, submission_review
 from instructor.sandbox import NO_SANDBOX_WARNING
 from instructor.seeds import read_secret
+from instructor.term import late_columns
 
 #: The report's columns, in order (a new one: add it here and set it in student_row).
 COLUMNS = ["assignment", "student", "score", "max_score", "status", "kernel_died",
-           "timed_out_cells", "crashed_cells", "flags", "cells"]
+           "timed_out_cells", "crashed_cells", "flags", "notes", "due", "submitted", "late_by", "penalty",
+           "final_score", "cells"]
 TABLE_COLUMNS = ["student", "score", "max_score", "status", "review"]
 #: The longest entry of the `cells` column.
 ENTRY_LENGTH = 160
@@ -246,7 +257,7 @@ def student_row(gb, root: Path, assignment: str, student: str, secret: str | Non
     info = recorded_status(root, assignment, student)
     row = {"assignment": assignment, "student": student, "score": None, "max_score": None,
            "status": info.get("status", GRADED), "kernel_died": False,
-           "timed_out_cells": [], "crashed_cells": [], "flags": [], "cells": []}
+           "timed_out_cells": [], "crashed_cells": [], "flags": [], "notes": [], "cells": []}
     row["score"], row["max_score"], row["status"] = submission_score(gb, assignment, student, row["status"])
     row["kernel_died"] = kernel_died(row["status"], read_log(root, assignment, student))
     for path in autograded_notebooks(root, assignment, student):
@@ -269,8 +280,10 @@ def student_row(gb, root: Path, assignment: str, student: str, secret: str | Non
     row["flags"] += submission_review(root, assignment, student)
     for key in ("timed_out_cells", "crashed_cells", "flags"):
         row[key] = list(dict.fromkeys(row[key]))
+    row["notes"] = submission_notes(root, assignment, student) + stale_manual_notes(gb, root, assignment, student)
+    row.update(late_columns(gb, root, assignment, student))
     row["cells"] = cell_entries(gb, root, assignment, student)
-    return row
+    return {column: row[column] for column in COLUMNS}
 
 
 def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
@@ -330,10 +343,12 @@ def write_reports(rows, root: Path = ROOT, stem: str = "report") -> list[Path]:
 
 
 def console_lines(row: dict) -> list[str]:
-    """What the console shows under a student: timed-out and crashed cells, flags, and the
-    cells that lost points."""
-    lines = [f"{what.split('_')[0]}: {item}" for what in ("timed_out_cells", "crashed_cells", "flags")
-             for item in row[what]]
+    """What the console shows under a student: how late and the score after the penalty, timed-out
+    and crashed cells, flags, notes, and the cells that lost points."""
+    lines = [f"late by {row['late_by']} (due {row['due']}, submitted {row['submitted']}): penalty "
+             f"{row['penalty']:g}, final score {row['final_score']:g}/{row['max_score']:g}"] if row.get("late_by") else []
+    lines += [f"{what.split('_')[0]}: {item}" for what in ("timed_out_cells", "crashed_cells", "flags", "notes")
+              for item in row[what]]
     return lines + [f"cell: {entry}" for entry in row.get("cells", []) if entry_lost_points(entry)]
 
 

@@ -177,7 +177,8 @@ def test_report_files_next_to_nbgrader_export(tamper_run):
     rows = list(csv.DictReader(open(reports / "report.csv")))
     assert {r["student"] for r in rows} >= set(CASES)
     assert list(rows[0]) == ["assignment", "student", "score", "max_score", "status", "kernel_died",
-                             "timed_out_cells", "crashed_cells", "flags"]
+                             "timed_out_cells", "crashed_cells", "flags", "notes", "due", "submitted", "late_by",
+                             "penalty", "final_score", "cells"]
     killer = next(r for r in rows if r["student"] == "t01_os_exit")
     assert killer["kernel_died"] == "True" and killer["status"].startswith("FAILED")
     # in the sandbox, killing the grader (the kernel's parent, its process group) fails
