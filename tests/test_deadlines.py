@@ -26,6 +26,7 @@ late penalty, applied by real nbgrader.
 from __future__ import annotations
 
 import csv
+import json
 import os
 import shutil
 import subprocess
@@ -366,6 +367,9 @@ def observe(root: Path, students) -> dict:
     assert result.returncode == 0, result.stderr
     with open(root / "grading" / "grades.csv", newline="") as f:
         exported = {row["student_id"]: row for row in csv.DictReader(f) if row["assignment"] == A}
+    report = root / "grading" / "reports" / "report.json"     # plain nbgrader writes none
+    reported = {row["student"]: row for row in json.loads(report.read_text())
+                if row["assignment"] == A} if report.is_file() else {}
     out = {}
     with Gradebook(load_config(root).CourseDirectory.db_url) as gb:
         for student in students:
@@ -377,7 +381,7 @@ def observe(root: Path, students) -> dict:
                 row = {"score": sub.score, "penalty": sub.late_submission_penalty, "extension": sub.extension,
                        "notebook_penalties": [nb.late_submission_penalty for nb in sub.notebooks]}
             out[student] = {"gradebook": row, "columns": late_columns(gb, root, A, student),
-                            "export": exported.get(student)}
+                            "export": exported.get(student), "report": reported.get(student)}
         out["known students"] = sorted(s.id for s in gb.students)
     return out
 
@@ -425,6 +429,17 @@ def test_30_hours_late_per_day_10_percent_takes_20_percent(graded_class):
     assert float(export["raw_score"]) == MAX and float(export["late_submission_penalty"]) == pytest.approx(1.0)
     assert float(export["score"]) == pytest.approx(4.0) == seen["columns"]["final_score"]
     assert export["duedate"] == "2027-03-01 22:59:00" and export["timestamp"] == "2027-03-03 04:59:00"   # UTC
+
+
+def test_the_report_shows_the_deadline_columns(graded_class):
+    """grade_class.py's report (grading/reports/report.json) has late_columns' values, for the late
+    student, the student with an extension and the one on time."""
+    for student in ("late30h", "ext", "ontime", "grace"):
+        seen = graded_class[0][student]
+        row = {k: seen["report"][k] for k in ("due", "submitted", "late_by", "penalty", "final_score")}
+        assert row == seen["columns"], student
+    assert graded_class[0]["late30h"]["report"]["late_by"] == "1 d 6 h"
+    assert graded_class[0]["late30h"]["report"]["final_score"] == pytest.approx(4.0)
 
 
 def test_within_grace_no_penalty(graded_class):
