@@ -1,17 +1,29 @@
-"""Instructor scripts of the force control course (see docs/INSTRUCTOR.md).
+"""Instructor scripts of the force control course (see docs/INSTRUCTOR.md, whose recipe
+"A term, step by step" goes through them in order). From the repo root:
 
-    python instructor/regenerate.py [ASSIGNMENT ...] [--check]   notebooks/ from solutions/
-    python instructor/collect.py ASSIGNMENT PATH                 place a class's submissions
-    python instructor/grade_class.py ASSIGNMENT [...]            autograde the class in parallel (recommended)
-    python instructor/report.py [ASSIGNMENT ...]                 instructor report (CSV + JSON)
-    python instructor/autograde.py ASSIGNMENT                    autograde everyone, one at a time, report
-    python instructor/feedback.py ASSIGNMENT                     feedback HTML, leak-checked
-    python instructor/export_grades.py [--to FILE]               grades CSV
+    .venv/bin/python instructor/term.py                          check term.toml, print every deadline
+    .venv/bin/python instructor/regenerate.py [ASSIGNMENT ...] [--check]   notebooks/ from solutions/
+    .venv/bin/python instructor/collect.py ASSIGNMENT PATH [--lms canvas|moodle|folders] [--force]
+                                                                 file a folder or a Canvas / Moodle zip
+    .venv/bin/python instructor/grade_class.py ASSIGNMENT [...] [--student S] [--force] [--clear-manual]
+                                                                 autograde the class in parallel (recommended)
+    .venv/bin/python instructor/autograde.py ASSIGNMENT [--student S]   the same, one student at a time
+    .venv/bin/python instructor/report.py [ASSIGNMENT ...]       instructor report (CSV + JSON)
+    .venv/bin/python instructor/manual_grade.py ASSIGNMENT STUDENT [GRADE_ID SCORE | --list | --clear ID | --keep CELL]
+                                                                 manual grades without formgrader
+    .venv/bin/python instructor/feedback.py ASSIGNMENT [--student S]    feedback HTML, leak-checked
+    .venv/bin/python instructor/export_grades.py [--format canvas|moodle --assignment A]
+                                                                 grading/grades.csv, or an LMS import file
+    .venv/bin/python instructor/release.py [ASSIGNMENT ...]      the student release (make release)
 
-Each is a thin layer over nbgrader's own API and commands, configured by
-nbgrader_config.py at the repo root.
+Each is a thin layer over nbgrader's own API, commands and plugins, configured by
+nbgrader_config.py at the repo root; deadlines come from term.toml.
 
 What they share: common.py (nbgrader's API, assignments, leak check), grading_state.py
-(the grading state on disk and the failure rules), review.py (what needs a human look),
-seeds.py (the course secret and each student's grading seed), report.py (the report).
+(the grading state on disk, the failure rules, what a grade depends on), term.py (term.toml,
+the late-penalty plugin, times in the course zone), lms_collect.py and lms_export.py (the
+Canvas and Moodle collector and export plugins), review.py (what needs a human look),
+seeds.py (the course secret and each student's grading seed), sandbox.py and integrity.py
+(what a student's kernel can reach and change), report.py (the report), nbgrader_hooks.py
+(the other nbgrader plugins).
 """
