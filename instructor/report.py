@@ -324,6 +324,20 @@ def csv_row(row: dict) -> dict:
     return {k: (" | ".join(map(str, v)) if isinstance(v, list) else v) for k, v in row.items()}
 
 
+def with_earlier_rows(rows, root: Path = ROOT, stem: str = "report") -> list[dict]:
+    """The report written before, with `rows` in place of its rows of the same assignment and
+    student (and rows it did not have added): a report of some students or assignments keeps
+    the rest of the class."""
+    try:
+        earlier = json.loads((reports_dir(root) / f"{stem}.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        earlier = []
+    fresh = {(row["assignment"], row["student"]): row for row in rows}
+    merged = [fresh.pop((old["assignment"], old["student"]), old) for old in earlier
+              if isinstance(old, dict) and set(COLUMNS) <= set(old)]
+    return merged + list(fresh.values())
+
+
 def write_reports(rows, root: Path = ROOT, stem: str = "report") -> list[Path]:
     """grading/reports/<stem>.csv and .json; plus <assignment>_autograde.csv per assignment."""
     folder = reports_dir(root)
@@ -359,7 +373,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     with instructor_lock(ROOT, "report.py"):
         rows = build_report(args.assignments, args.student)
-        paths = write_reports(rows)
+        paths = write_reports(with_earlier_rows(rows) if args.assignments or args.student else rows)
     for row in rows:
         score = f"{row['score']}/{row['max_score']}" if row["score"] is not None else "-"
         print(f"{row['assignment']}  {row['student']:<16} {score:>10}  {row['status']}")

@@ -30,6 +30,7 @@ from __future__ import annotations
 import ast
 import csv
 import io
+import json
 import os
 import re
 import shlex
@@ -703,6 +704,8 @@ def test_more_reference_commands_on_the_recipes_class(term):
     assert "12346" in out and gradebook_scores(term.root)["12346"] == (10.0, 10.0, 2.0)
     out = typed(f".venv/bin/python instructor/report.py {A2} --student 12346")
     assert f"{A2}  12346" in out and "12345" not in out.replace(str(term.root), "")
+    kept = json.loads((term.root / "grading" / "reports" / "report.json").read_text())
+    assert sorted(r["student"] for r in kept) == sorted(term.scores_last())   # the rest of the class kept
     pages = {s: term.root / "grading" / "feedback" / s / A2 / f"{A2}.html" for s in term.scores_last()}
     before = {s: page.stat().st_mtime_ns for s, page in pages.items()}
     out = typed(f".venv/bin/python instructor/feedback.py {A2} --student 12347")
