@@ -332,11 +332,11 @@ def test_help_documents_the_options():
 
 
 def test_make_grades_passes_format_and_assignment():
-    done = subprocess.run(["make", "-n", "grades", "FORMAT=canvas", f"A={A1}"], cwd=str(REPO),
+    done = subprocess.run(["make", "--no-print-directory", "-n", "grades", "FORMAT=canvas", f"A={A1}"], cwd=str(REPO),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 0, done.stderr
     assert f"instructor/export_grades.py --format canvas --assignment {A1}" in done.stdout, done.stdout
-    done = subprocess.run(["make", "-n", "grades"], cwd=str(REPO), capture_output=True, text=True, timeout=60)
+    done = subprocess.run(["make", "--no-print-directory", "-n", "grades"], cwd=str(REPO), capture_output=True, text=True, timeout=60)
     assert done.stdout.strip().splitlines()[-1].rstrip().endswith("instructor/export_grades.py"), done.stdout
 
 
