@@ -43,7 +43,7 @@ if __package__ in (None, ""):
 
 from instructor import sandbox
 from instructor.common import ROOT, check_assignments, nbgrader_api
-from instructor.grading_state import (GRADED, autograde_table_path, backup_gradebook, check_gradebook, failure_status,
+from instructor.grading_state import (GRADED, autograde_table_path, backup_gradebook, check_gradebook, db_file, failure_status,
                                       instructor_lock, is_failed, read_marker, submission_hash, submission_score,
                                       submitted_students, unsafe_id, work_dir, write_log, write_marker)
 from instructor.integrity import Guard
@@ -133,7 +133,7 @@ def _autograde_all(assignment, students, root, api, sandboxed, clear_manual=Fals
     from instructor.report import NO_SANDBOX_WARNING
 
     api = api or nbgrader_api(root)
-    db = Path(api.coursedir.db_url[len("sqlite:///"):])
+    db = db_file(api.coursedir.db_url)
     check_gradebook(root, db)
     backup_gradebook(root)
     if not sandboxed:

@@ -71,7 +71,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, check_assignments, load_config
-from instructor.grading_state import (check_gradebook, downloaded_dir, instructor_lock, submitted_dir,
+from instructor.grading_state import (check_gradebook, db_file, downloaded_dir, instructor_lock, submitted_dir,
                                       submitted_students, unsafe_id)
 from instructor.lms_collect import (CLUTTER, COLLECTORS, LAYOUTS, TITLES, LayoutError, detect_layout,
                                     download_files, entry_time, notebook_version, released_name,
@@ -298,7 +298,7 @@ def record_names(names: dict[str, dict], root: Path = ROOT) -> None:
     from nbgrader.coursedir import CourseDirectory
 
     url = CourseDirectory(config=load_config(root)).db_url
-    check_gradebook(root, Path(url[len("sqlite:///"):]))
+    check_gradebook(root, db_file(url))
     with Gradebook(url) as gb:
         for student, fields in names.items():
             gb.update_or_create_student(student, **fields)

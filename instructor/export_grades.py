@@ -28,7 +28,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, load_config
-from instructor.grading_state import check_gradebook, grades_csv_path, instructor_lock
+from instructor.grading_state import check_gradebook, db_file, grades_csv_path, instructor_lock
 
 FORMATS = ("nbgrader", "canvas", "moodle")
 
@@ -91,7 +91,7 @@ def run_export(fmt: str = "nbgrader", to: Path | None = None, assignments=(), st
     plugin = make_plugin(fmt, config, to, assignments, students, column, out_of, include_all, feedback)
     url = CourseDirectory(config=config).db_url
     with instructor_lock(root, "export_grades.py"):
-        check_gradebook(root, Path(url[len("sqlite:///"):]))
+        check_gradebook(root, db_file(url))
         with Gradebook(url) as gb:
             plugin.export(gb)
     return Export(Path(plugin.dest), plugin.rows_written, list(plugin.notes))

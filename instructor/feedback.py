@@ -22,7 +22,7 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, all_hidden_test_lines, check_assignments, leaked_lines, nbgrader_api
-from instructor.grading_state import check_gradebook, feedback_pages, instructor_lock
+from instructor.grading_state import check_gradebook, db_file, feedback_pages, instructor_lock
 from instructor.seeds import read_secret
 
 
@@ -30,7 +30,7 @@ def generate_feedback(assignment: str, students=(), root: Path = ROOT, api=None)
     """Run nbgrader generate_feedback; return problems (failed runs, leaking pages removed)."""
     with instructor_lock(root, "feedback.py"):
         api = api or nbgrader_api(root)
-        check_gradebook(root, Path(api.coursedir.db_url[len("sqlite:///"):]))
+        check_gradebook(root, db_file(api.coursedir.db_url))
         return _generate_feedback(assignment, students, root, api)
 
 

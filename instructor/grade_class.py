@@ -71,7 +71,7 @@ if __package__ in (None, ""):
 
 from instructor import sandbox
 from instructor.common import ROOT, check_assignments, ensure_assignment, load_config, nbgrader_api, use_venv_tools
-from instructor.grading_state import (FAILED, GRADED, assignment_version, backup_gradebook, check_gradebook,
+from instructor.grading_state import (FAILED, GRADED, assignment_version, backup_gradebook, check_gradebook, db_file,
                                       clear_stale_manual, copy_db, deadline_of, describe_change, describe_manual,
                                       failure_status, graded_marker, instructor_lock, is_failed, read_log,
                                       read_marker, regrade_reason, stale_manual_notes, submission_hash, submitted_dir,
@@ -93,16 +93,12 @@ def cpu_count() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _db_path(db_url: str) -> Path:
-    assert db_url.startswith("sqlite:///"), f"only sqlite gradebooks are supported, got {db_url}"
-    return Path(db_url[len("sqlite:///"):])
-
 
 def snapshot(db_url: str, dest: Path) -> Path:
     """A consistent copy of the gradebook (sqlite's backup API, safe while it is open)."""
     if dest.exists():
         dest.unlink()     # a leftover of a killed run may be anything
-    return copy_db(_db_path(db_url), dest)
+    return copy_db(db_file(db_url), dest)
 
 
 # --- 1. plan: who needs grading --------------------------------------------------------------
@@ -582,7 +578,7 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
                  clear_manual=False):
     jobs = jobs or cpu_count()
     config = load_config(root)
-    check_gradebook(root, Path(config.CourseDirectory.db_url[len("sqlite:///"):]))
+    check_gradebook(root, db_file(config.CourseDirectory.db_url))
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
     if not sandboxed:
         say(f"WARNING: {sandbox.NO_SANDBOX_WARNING}")
@@ -595,7 +591,7 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
     total, done, failed = len(tasks), 0, 0
     watch = CourseLibWatch()
     todo = {(t.assignment, t.student) for t in tasks}
-    guard = Guard(root, _db_path(api.coursedir.db_url), work_dir(root, tasks[0].assignment) if tasks else
+    guard = Guard(root, db_file(api.coursedir.db_url), work_dir(root, tasks[0].assignment) if tasks else
                   work_dir(root, "_"), [(a, s) for a, per in statuses.items() for s in per if (a, s) not in todo])
     start = time.monotonic()
     if total:

@@ -196,6 +196,13 @@ def check_gradebook(root: Path = ROOT, db: Path | None = None) -> None:
     raise SystemExit(f"the gradebook {db} is damaged ({why.splitlines()[0][:120]}); {how}")
 
 
+def db_file(db_url: str) -> Path:
+    """The sqlite file of a gradebook URL ("sqlite:///<path>", the only kind the course uses)."""
+    if not db_url.startswith("sqlite:///"):
+        raise SystemExit(f"only sqlite gradebooks are supported (CourseDirectory.db_url), got {db_url}")
+    return Path(db_url[len("sqlite:///"):])
+
+
 def copy_db(src: Path, dest: Path) -> Path:
     """Copy the sqlite database `src` into `dest` with sqlite's backup API: a consistent copy even
     while `src` is open elsewhere (src is only read). `dest` (and its folder) is created if needed,

@@ -41,7 +41,7 @@ if __package__ in (None, ""):
 import nbformat
 
 from instructor.common import ROOT, load_config
-from instructor.grading_state import (check_gradebook, format_when, instructor_lock, nbgrader_meta, read_marker,
+from instructor.grading_state import (check_gradebook, db_file, format_when, instructor_lock, nbgrader_meta, read_marker,
                                       stale_manual_notes, standing_stale, submission_hash, submitted_dir,
                                       write_marker)
 
@@ -248,7 +248,7 @@ def run(root: Path, args) -> list[str]:
     from nbgrader.api import Gradebook
 
     db_url = load_config(root).CourseDirectory.db_url
-    check_gradebook(root, Path(db_url[len("sqlite:///"):]))
+    check_gradebook(root, db_file(db_url))
     if args.list:
         with Gradebook(db_url) as gb:
             return list_cells(gb, root, args.assignment, args.student)

@@ -30,7 +30,7 @@ if __package__ in (None, ""):
 import nbformat
 
 from instructor.common import ROOT, check_assignments, load_config, nbgrader_api, solution_notebooks
-from instructor.grading_state import (assignment_version, copy_db, describe_change, grading_dir, gradebook_path,
+from instructor.grading_state import (assignment_version, copy_db, db_file, describe_change, grading_dir, gradebook_path,
                                       real_cause, solutions_dir, tree_hash)
 
 
@@ -120,7 +120,7 @@ def generation_problem(assignment: str, root: Path = ROOT, db_url: str | None = 
     if _remembered(assignment, root, current):
         return ""
     with tempfile.TemporaryDirectory() as tmp:
-        copy = copy_db(Path(db_url[len("sqlite:///"):]), Path(tmp) / "gradebook.db")
+        copy = copy_db(db_file(db_url), Path(tmp) / "gradebook.db")
         config = load_config(root)
         config.CourseDirectory.release_directory = str(Path(tmp) / "release")
         config.CourseDirectory.db_url = f"sqlite:///{copy}"

@@ -64,7 +64,7 @@ import nbformat
 
 from instructor.common import ROOT, load_config
 from instructor.grading_state import (GRADED, autograde_table_path, autograded_dir, autograded_notebooks,
-                                      cell_failures, cell_name, check_gradebook, instructor_lock, kernel_died,
+                                      cell_failures, cell_name, check_gradebook, db_file, instructor_lock, kernel_died,
                                       read_log, recorded_status, reports_dir, stale_manual_notes,
                                       submission_notes, submission_score, submitted_students)
 from instructor.review import runtime_flags, submission_review
@@ -294,7 +294,7 @@ def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
     root = Path(root).resolve()
     secret = read_secret(root)
     url = CourseDirectory(config=load_config(root)).db_url
-    check_gradebook(root, Path(url[len("sqlite:///"):]))
+    check_gradebook(root, db_file(url))
     with Gradebook(url) as gb:
         names = list(assignments) or [a.name for a in gb.assignments]
         return [student_row(gb, root, assignment, student, secret)
