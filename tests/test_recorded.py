@@ -5,12 +5,14 @@ course_lib.keys (as in the student release)."""
 
 from __future__ import annotations
 
+import copy
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from course_lib import recorded
 from course_lib.keys import record
@@ -18,9 +20,70 @@ from course_lib.keys import record
 REPO = Path(__file__).resolve().parents[1]
 
 
-def test_recorded_values_are_what_the_keys_give_now():
-    assert record.current_source() == record.TARGET.read_text(), (
-        "course_lib/recorded_values.py is out of date: run .venv/bin/python -m course_lib.keys.record")
+@pytest.fixture(scope="module")
+def fresh():
+    """What the keys and the self-checks record now."""
+    return record.values(record.current_source())
+
+
+def test_recorded_values_are_what_the_keys_give_now(fresh):
+    stale = record.out_of_date(record.values(record.TARGET.read_text()), fresh)
+    assert not stale, ("course_lib/recorded_values.py is out of date: run .venv/bin/python -m course_lib.keys.record\n"
+                       + "\n".join(stale[:10]))
+
+
+def _map_floats(value, change):
+    if isinstance(value, float):
+        return change(value)
+    if isinstance(value, list):
+        return [_map_floats(v, change) for v in value]
+    if isinstance(value, dict):
+        return {k: _map_floats(v, change) for k, v in value.items()}
+    return value
+
+
+def test_a_recording_from_another_machine_is_up_to_date(fresh):
+    """Two CPUs' floating-point kernels differ in the last bits: every recorded number moved by a
+    relative 1e-12 (far more than the 8.9e-16 seen between two machines) is still up to date."""
+    moved = dict(fresh, LAWS=_map_floats(fresh["LAWS"], lambda v: v * (1 + 1e-12)))
+    assert moved["LAWS"] != fresh["LAWS"]
+    assert record.out_of_date(moved, fresh) == []
+
+
+def test_a_number_off_by_1e_3_is_out_of_date_and_named(fresh):
+    laws = copy.deepcopy(fresh["LAWS"])
+    inputs, result = laws["pi_force_step"][2]
+    result["tuple"][0][1][0] += 1e-3               # the command's first entry
+    stale = record.out_of_date(dict(fresh, LAWS=laws), fresh)
+    assert len(stale) == 1, stale
+    assert stale[0].startswith("LAWS['pi_force_step'] entry 2 (pi_force_step(") and "['tuple'][0][1][0]" in stale[0]
+
+
+def test_structure_must_be_the_same_exactly(fresh):
+    """Names, entries and shapes are not numbers: any change there is out of date."""
+    laws = copy.deepcopy(fresh["LAWS"])
+    laws["pi_force_step"].pop()
+    del laws["direct_force_offset"]
+    checks = copy.deepcopy(fresh["SELF_CHECKS"])
+    checks["pi_force_step"]["checks"].append("ff.check_other")
+    stale = record.out_of_date(dict(fresh, LAWS=laws, SELF_CHECKS=checks), fresh)
+    assert any(line.startswith("LAWS['pi_force_step'] has ") for line in stale), stale
+    assert "LAWS['direct_force_offset'] is missing" in stale
+    assert any(line.startswith("SELF_CHECKS['pi_force_step'] is ") for line in stale), stale
+    shape = copy.deepcopy(fresh["LAWS"])
+    shape["jacobian_transpose_torques"][0][1][0] = [1, 2]       # the result's shape (2,) read as (1, 2)
+    assert record.out_of_date(dict(fresh, LAWS=shape), fresh)
+
+
+def test_the_check_command_uses_the_same_comparison(tmp_path, monkeypatch, fresh):
+    text = record.TARGET.read_text()
+    target = tmp_path / "recorded_values.py"
+    monkeypatch.setattr(record, "TARGET", target)
+    monkeypatch.setattr(record, "current_source", lambda: text)
+    target.write_text(text.replace("-5.999999999999999e-05", "-5.999999999999998e-05", 1))   # a last-bit change
+    assert record.main(["--check"]) == 0
+    target.write_text(text.replace("-5.999999999999999e-05", "-6.1e-05", 1))
+    assert record.main(["--check"]) == 1
 
 
 def test_recorded_law_finds_the_self_check_inputs_and_refuses_others():

@@ -21,6 +21,7 @@ import argparse
 import contextlib
 import inspect
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -173,14 +174,81 @@ def current_source() -> str:
     return source(tables, uses)
 
 
+#: How far a recorded number may be from what the keys give now. Two machines' floating-point
+#: kernels differ in the last bits (seen: 8.9e-16 relative); a changed law moves far more.
+RTOL, ATOL = 1e-9, 1e-12
+
+
+def values(text: str) -> dict:
+    """The data of a recorded_values.py source: {"LAWS": ..., "SELF_CHECKS": ..., "ALIASES": ...}."""
+    namespace: dict = {}
+    exec(compile(text, str(TARGET), "exec"), namespace)
+    return {name: namespace[name] for name in ("LAWS", "SELF_CHECKS", "ALIASES")}
+
+
+def out_of_date(recorded_data: dict, fresh: dict) -> list[str]:
+    """Where `recorded_data` (what recorded_values.py holds) is not what the keys give now (`fresh`):
+    one line per entry that differs. The structure (laws, entries, shapes, the self-checks' names and
+    examples) must be the same exactly; numbers within RTOL and ATOL, so that two machines agree."""
+    found: list[str] = []
+    for part in ("LAWS", "SELF_CHECKS", "ALIASES"):
+        old, new = recorded_data.get(part, {}), fresh.get(part, {})
+        for name in sorted(set(old) | set(new), key=str):
+            where = f"{part}[{name!r}]"
+            if name not in new:
+                found.append(f"{where} is recorded but no self-check asks for it any more")
+            elif name not in old:
+                found.append(f"{where} is missing")
+            elif part == "LAWS":
+                if len(old[name]) != len(new[name]):
+                    found.append(f"{where} has {len(old[name])} recorded inputs, the self-checks now use "
+                                 f"{len(new[name])}")
+                    continue
+                for k, (was, now) in enumerate(zip(old[name], new[name])):
+                    difference = _difference(was, now)
+                    if difference:
+                        found.append(f"{where} entry {k} ({_shown_inputs(name, now[0])}): {difference}")
+            elif old[name] != new[name]:
+                found.append(f"{where} is {old[name]!r}, now {new[name]!r}")
+    return found
+
+
+def _shown_inputs(name, inputs) -> str:
+    args = [None if key is None else np.array(key[1], dtype=float).reshape(key[0]) for key in inputs]
+    return f"{name.rpartition('.')[2]}({', '.join(recorded.shown(a) for a in args)})"
+
+
+def _difference(was, now, at="") -> str:
+    """'' if `was` and `now` agree (structure exactly, numbers within tolerance), else where not."""
+    if isinstance(was, bool) or isinstance(now, bool) or was is None or now is None or isinstance(was, str):
+        return "" if was == now and type(was) is type(now) else f"{at or 'value'} was {was!r}, now {now!r}"
+    if isinstance(was, (int, float)) and isinstance(now, (int, float)):
+        if isinstance(was, int) and isinstance(now, int):
+            return "" if was == now else f"{at or 'value'} was {was}, now {now}"
+        close = math.isclose(was, now, rel_tol=RTOL, abs_tol=ATOL) or (math.isnan(was) and math.isnan(now))
+        return "" if close else f"{at or 'value'} was {was!r}, now {now!r}"
+    if isinstance(was, dict) and isinstance(now, dict):
+        if list(was) != list(now):
+            return f"{at or 'value'} has the keys {list(was)}, now {list(now)}"
+        return next((d for d in (_difference(was[k], now[k], f"{at}[{k!r}]") for k in was) if d), "")
+    if isinstance(was, list) and isinstance(now, list):
+        if len(was) != len(now):
+            return f"{at or 'value'} has {len(was)} items, now {len(now)}"
+        return next((d for d in (_difference(a, b, f"{at}[{i}]") for i, (a, b) in enumerate(zip(was, now))) if d),
+                    "")
+    return f"{at or 'value'} was {was!r}, now {now!r}"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="exit 1 if recorded_values.py is out of date")
     args = parser.parse_args(argv)
     text = current_source()
     if args.check:
-        if TARGET.read_text() != text:
-            print(f"{TARGET} is out of date: run python -m course_lib.keys.record", file=sys.stderr)
+        stale = out_of_date(values(TARGET.read_text()), values(text))
+        if stale:
+            print(f"{TARGET} is out of date ({'; '.join(stale[:5])}): run "
+                  f".venv/bin/python -m course_lib.keys.record", file=sys.stderr)
             return 1
         return 0
     TARGET.write_text(text)
