@@ -1,0 +1,136 @@
+"""How every assignment writes a check: one decorator, one refusal, one table of wrong variants.
+
+A check judges one graded cell. The self-check (in the assignment's package, shipped to
+students) and the hidden test (in `course_lib.keys`, on the grading machine only) share one
+*judge*: a function that takes the answer, the cases to try and the law to compare with. The
+self-check passes the lesson's fixed inputs and the recorded law (`course_lib.recorded`); the
+hidden test passes random cases and the law itself. So the answers depend on the course, never
+the reverse.
+
+    @exercise.check
+    def judge_joint_torques(joint_torques, cases, law, refused):
+        for J, F, g in cases:
+            where = f"joint_torques(J={shown(J)}, F={shown(F)})"
+            got = checks.call(joint_torques, J, F, name="joint_torques")
+            exercise.refuse(where, joint_torques, refused, "Write tau = g + J^T F yourself.")
+            exercise.expect(where, got, law(J, F, g), variants=[(J @ F, "returned J @ F: ...")])
+
+    check(function)                       decorator: the guard before and after, stubs and stopped runs explained
+    fail(message)                         put back what student code changed, then fail with `message`
+    complain(message)                     a format problem: fails, or only prints while nbgrader autogrades
+    simulated(where, run, *args, hint=)   run a simulation of the student's code; its failures become a check's
+    refuse(where, answer, refused, task)  0 points if the answer is, or runs, the course's own code (by identity)
+    expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
+    diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
+    choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
+    hidden_rng(rng)                       a hidden test's random inputs: `rng`, or the student's seeded generator
+"""
+
+from __future__ import annotations
+
+import functools
+
+from . import checks
+from .checks import CheckFailed
+from .identity import reaches
+from .sim import SimulationError
+
+__all__ = ["check", "fail", "complain", "simulated", "refuse", "expect", "diagnose", "choice", "hidden_rng"]
+
+STUB = "`raise NotImplementedError()`"
+
+
+def fail(message):
+    """Put back what student code may have changed (and flag tampering), then fail with `message`."""
+    checks._finish()
+    raise CheckFailed(message)
+
+
+def complain(message):
+    """A problem of form (a missing label, a letter that is not offered): a failed check for the
+    student, but only a printed note while nbgrader autogrades, so that the hidden test, not the
+    self-check, decides the points of a partly scored cell."""
+    checks._finish()
+    checks._complain(message)
+
+
+def check(function):
+    """Decorate every check and judge: the guard runs before the check and after it (pass or
+    fail), and a student's stub that still raises NotImplementedError, met anywhere in the check,
+    becomes the course's one message for it."""
+    @functools.wraps(function)
+    def checked(*args, **kwargs):
+        checks._finish()
+        try:
+            result = function(*args, **kwargs)
+        except NotImplementedError:
+            fail(f"Your code still raises NotImplementedError. Hint: replace the line {STUB} with your answer.")
+        except SimulationError as error:
+            if isinstance(error.__cause__, NotImplementedError):
+                fail(f"Your controller still raises NotImplementedError. Hint: replace the line {STUB} with your "
+                     f"code.")
+            fail(f"The simulation of your code stopped: {error}")
+        checks._finish(scoring=True)
+        return result
+    return checked
+
+
+def simulated(where, run, *args, hint="", **kwargs):
+    """`run(*args, **kwargs)`, a simulation of the student's code. A stopped run fails the check
+    with `where`, what stopped it and `hint`; a stub with the course's message for it."""
+    try:
+        return run(*args, **kwargs)
+    except SimulationError as error:
+        if isinstance(error.__cause__, NotImplementedError):
+            fail(f"{where}: your controller still raises NotImplementedError. Hint: replace the line {STUB} "
+                 f"with your code.")
+        fail(f"{where}: the simulation stopped. {error}" + (f" Hint: {hint}" if hint else ""))
+    finally:
+        checks._finish()
+
+
+def refuse(where, answer, refused, task):
+    """Fail (0 points for the cell) if `answer` is, or runs, one of `refused` ({label: object}: the
+    course's or MuJoCo's own implementation of what the exercise asks for). Judged by identity
+    (`identity.reaches`): a helper of the student's own that shares a name is never refused."""
+    found = [label for label, target in refused.items() if reaches(answer, [target])]
+    if found:
+        fail(f"{where} runs {' and '.join(found)}, the course's (or MuJoCo's) own implementation: 0 points for "
+             f"this part. {task} Helper functions of your own are fine, whatever their names.")
+
+
+def diagnose(got, variants, rtol=1e-6, atol=1e-9):
+    """The message of the first (value, message) in `variants` that `got` agrees with: the value a
+    typical mistake gives at these inputs, and what that mistake is. None if it is none of them."""
+    for value, message in variants:
+        if checks.agrees(got, value, rtol=rtol, atol=atol):
+            return message
+    return None
+
+
+def expect(where, got, expected, variants=(), rtol=1e-6, atol=1e-9, hint=""):
+    """`got` agrees with `expected` (shape, finite, within tolerance); if not, and it agrees with a
+    typical mistake of `variants` ((value, message), see `diagnose`), the check fails with
+    "`where` `message`", else with what was expected and what came back."""
+    try:
+        checks.check_array(where, got, expected, rtol=rtol, atol=atol, hint=hint)
+    except AssertionError:
+        message = diagnose(got, variants, rtol=rtol, atol=atol)
+        if message is None:
+            raise
+        fail(f"{where} {message}")
+
+
+def choice(answer, options, key=None, points=1, hint=""):
+    """A multiple-choice cell. Without `key` (the self-check) only its form: one of the letters of
+    `options`; it never says whether the letter is right. With `key` (the hidden test, which alone
+    knows it) `points` or 0."""
+    if key is None:
+        return checks.check_choice_format(answer, options)
+    return checks.check_choice(answer, key, options, points=points, hint=hint)
+
+
+def hidden_rng(rng=None):
+    """The random generator of a hidden test: `rng` where a test passes one, else the student's
+    own (`checks.random_generator()`: seeded per student and cell while grading)."""
+    return checks.random_generator() if rng is None else rng
