@@ -110,6 +110,12 @@ def test_every_hidden_region_is_a_call_into_the_assignment_module(assignment):
             region = cell.source.split(HIDDEN_BEGIN)[1].split("### END HIDDEN TESTS")[0]
             grade_id = nbgrader_meta(cell).get("grade_id")
             assert len(_code_lines(region)) <= 5, f"{grade_id}: at most 5 code lines, got:\n{region}"
+            hidden = f"from course_lib.keys import {module} as hidden"
+            if hidden in region:   # the hidden checks of the grading package: one import, one call
+                lines = _code_lines(region)
+                assert lines[0] == hidden and len(lines) == 2 and lines[1].startswith("hidden.check_"), \
+                    (grade_id, region)
+                continue
             assert "reload" not in region and f"{alias}.check_" in region, (grade_id, region)
 
 
