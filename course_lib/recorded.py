@@ -77,7 +77,7 @@ def _calling_check():
     while frame is not None:
         module = frame.f_globals.get("__name__", "")
         if frame.f_code.co_name.startswith("check_") and module.startswith(f"{__package__}."):
-            short = module.rpartition(".")[2]
+            short = module.split(".")[1]   # the assignment: its module, or its package's name
             return f"{_values.ALIASES.get(short, short)}.{frame.f_code.co_name}"
         frame = frame.f_back
     return None
