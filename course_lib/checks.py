@@ -22,8 +22,7 @@ while nbgrader autogrades: one misspelt label must cost that item, not the cell.
     call(function, *args)                              run a student function, report its errors
     random_generator()                                 the hidden tests' random inputs (seeded per student while grading)
     is_grading(), nbgrader_mode()                      is nbgrader running this notebook, and how
-    protect_libraries()                                called by setup(): watch numpy, course_lib, ...
-    install_guard()                                    called by setup(): undo tampering before hidden tests
+    finish(scoring=False)                              put back what student code changed; fail if it was tampering
 
 Why some code here looks defensive: a student's cells run in the same Python
 process as the tests. So these checks
@@ -32,7 +31,7 @@ process as the tests. So these checks
   (`course_lib.notebook.setup()` imports it in the first cell, before any student
   cell), not whatever `np.allclose` or `float` are by the time a test runs, and
   notice when a public function of NumPy, MuJoCo or course_lib was replaced
-  (`cl.simulate = fake`);
+  (`cl.simulate = fake`: `course_lib.guard` watches them and puts them back);
 - turn answers into plain `str` and `float` values before comparing them, so an
   object whose `__eq__` always says True gains nothing;
 - take the student's *function*, call it themselves and report any exception as a
@@ -43,26 +42,22 @@ process as the tests. So these checks
   this module modified.
 
 That stops the usual tricks, not a determined attacker with full control of the
-kernel; `instructor/autograde.py` also lists submissions whose code touches the
+kernel; `instructor/review.py` also lists submissions whose code touches the
 grading machinery, for a person to look at.
 """
 
-import builtins as _builtins
-import importlib as _importlib
 import math as _math
 import os as _os
 import sys as _sys
 
 from hashlib import sha256 as _sha256
 from textwrap import wrap as _wrap
-from types import FunctionType as _FunctionType
-from zlib import crc32 as _crc32
 
 import numpy as _np
 
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
-    "check_array", "call", "random_generator", "normalize", "protect_libraries", "install_guard",
+    "check_array", "call", "random_generator", "normalize", "finish",
     "is_grading", "nbgrader_mode", "CheckFailed", "agrees", "check_siso_tf",
 ]
 
@@ -89,87 +84,8 @@ _np_default_rng = _np.random.default_rng
 #: Read once, when setup() imports this module in the first cell, before any student code.
 SEED_ENV = "COURSE_GRADING_SEED"
 _GRADING_SEED = _os.environ.pop(SEED_ENV, None) or None   # taken out: student code need not see it
-_CELL = {"key": 0, "draws": 0}  # the running cell (a hash of its source) and its generators so far
 
-_WATCHED = {  # what the checks rely on, with the objects it must still be
-    "numpy.allclose": (_np, "allclose"), "numpy.isclose": (_np, "isclose"),
-    "numpy.array_equal": (_np, "array_equal"), "numpy.array": (_np, "array"),
-    "numpy.asarray": (_np, "asarray"), "numpy.testing.assert_allclose": (_np.testing, "assert_allclose"),
-    "numpy.random.default_rng": (_np.random, "default_rng"), "math.isclose": (_math, "isclose"),
-    "importlib.reload": (_importlib, "reload"), "importlib.import_module": (_importlib, "import_module"),
-    **{f"builtins.{n}": (_builtins, n) for n in (
-        "float", "str", "dict", "isinstance", "len", "abs", "round", "print", "sorted",
-        "type", "repr", "callable", "AssertionError", "Exception", "NotImplementedError",
-        "__import__", "getattr", "hasattr", "int", "list", "tuple", "min", "max", "sum", "any", "all",
-        "zip", "range", "enumerate", "issubclass", "bool")},
-}
-_WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr) in _WATCHED.items()}
-_WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see protect_libraries()
-
-
-def protect_libraries():
-    """Remember the public functions of NumPy, math and MuJoCo, every function, class and
-    constant of the loaded course_lib modules (private ones too) and the methods of
-    course_lib's classes, so that the checks notice when a student's cell replaces one
-    (e.g. `cl.simulate = fake`, `ff._same = ...`, `ff.WALL_X = 0.5`) and put it back.
-
-    `course_lib.notebook.setup()` calls this once everything is imported.
-    """
-    namespaces = [_np, _np.linalg, _np.random, _np.testing, _math]
-    namespaces += [m for name, m in _sorted(_dict_items(_sys.modules))
-                   if m is not None and (name == "mujoco" or (name.startswith("course_lib")
-                                                              and name != __name__))]
-    _watch(namespaces)
-
-
-def _watch_new_modules():
-    """Watch the course_lib modules imported since protect_libraries() (e.g. an
-    assignment module imported after setup())."""
-    if not _WATCHED_NAMESPACES:
-        return
-    new = [m for name, m in _list(_dict_items(_sys.modules))
-           if m is not None and name.startswith("course_lib") and name != __name__
-           and _getattr(m, "__name__", None) == name and name not in _WATCHED_NAMESPACES]
-    if new:
-        _watch(new)
-
-
-def _watch(namespaces):
-    namespaces = _list(namespaces)
-    for space in _list(namespaces):
-        for obj in _list(vars(space).values()):
-            if _isinstance(obj, _type) and _getattr(obj, "__module__", "").startswith("course_lib"):
-                namespaces.append(obj)
-    for space in namespaces:
-        label = _getattr(space, "__module__", "") + "." + space.__name__ if _isinstance(space, _type) \
-            else space.__name__
-        if label in _WATCHED_NAMESPACES and _WATCHED_NAMESPACES[label][0] is space:
-            continue
-        whole = not _isinstance(space, _type) and space.__name__.startswith("course_lib")
-        _WATCHED_NAMESPACES[label] = (space, {name: value for name, value in _list(vars(space).items())
-                                              if _watched_name(name, value, whole)})
-
-
-#: course_lib module globals that are plain values are watched too (a student cell that sets
-#: `ff.WALL_X = 0.5` changes no hidden test); None and containers are left out, since modules
-#: fill their caches (`_plant = None`, later the plant) themselves.
-_PLAIN_VALUES = (_float, _int, _str, bytes, _tuple, frozenset, bool, complex)
-
-
-def _watched_name(name, value, whole_module):
-    if name.startswith("__"):
-        return False
-    if not whole_module:                  # numpy, math, MuJoCo, a course_lib class: public callables
-        return not name.startswith("_") and _callable(value)
-    return _callable(value) or _isinstance(value, _PLAIN_VALUES) or _type(value).__name__ == "module"
-
-try:
-    from IPython import get_ipython as _get_ipython
-    _IP = _get_ipython()
-except ImportError:  # plain Python without IPython
-    _IP = None
-_IP_DISPLAYHOOK = _getattr(_IP, "displayhook", None)
-_STDOUT, _STDERR = (_sys.stdout, _sys.stderr) if _getattr(_IP, "kernel", None) is not None else (None, None)
+from . import guard as _guard
 
 
 class CheckFailed(_AssertionError):
@@ -212,7 +128,7 @@ def check_label_format(answers, items, vocabulary, *, what="item"):
            if i in labels and labels[i] not in vocab]
     if bad:
         problems.append("labels must be one of " + _quoted(vocab) + "; got " + "; ".join(bad))
-    _finish()
+    finish()
     if problems:
         _complain("\n".join(
             [f"Your answer does not have the expected format ({_len(wanted)} {what}s, "
@@ -230,7 +146,7 @@ def check_choice_format(answer, options):
     """
     letters = _tuple(normalize(o) for o in options)
     got = _plain_choice(_value(answer))
-    _finish()
+    finish()
     if got not in letters:
         _complain(f"Expected one of the letters {_quoted(letters, ', ')}, got {_shown(got)}. "
                   "Hint: return just the letter as a string, e.g. \"a\".")
@@ -250,7 +166,7 @@ def check_labels(answers, key, vocabulary, points=1.0, *, what="item"):
     vocab = _tuple(normalize(v) for v in vocabulary)
     names = {normalize(i): i for i in key}  # the key's own spelling, for messages
     key = {normalize(i): normalize(label) for i, label in _dict_items(_dict(key))}
-    _finish(scoring=True)
+    finish(scoring=True)
     wrong, invalid, missing = [], [], []
     for item, label in _dict_items(key):
         if item not in labels:
@@ -276,7 +192,7 @@ def check_choice(answer, correct, options, points=1.0, *, hint=""):
     """Score a multiple-choice answer: all `points` or none. Never prints the right letter."""
     letters = _tuple(normalize(o) for o in options)
     got = _plain_choice(_value(answer))
-    _finish(scoring=True)
+    finish(scoring=True)
     if got == normalize(correct):
         _print(f"Right: {got!r}. {_float(points):g} of {_float(points):g} points.")
         return _float(points)
@@ -298,17 +214,17 @@ def check_array(name, got, expected, rtol=1e-6, atol=1e-9, hint=""):
     """
     hint = f" Hint: {hint}" if hint else ""
     if got is None:
-        _finish()
+        finish()
         raise CheckFailed(f"{name}: expected numbers, got None. Hint: did you forget `return`?")
     try:
         g = _np_array(got, dtype=_float)
     except _Exception:
-        _finish()
+        finish()
         raise CheckFailed(
             f"{name}: expected numbers (shape {_np_array(expected, dtype=_float).shape}), "
             f"got {_a(_type(got).__name__)} that cannot be read as an array of floats.{hint}") from None
     e = _np_array(expected, dtype=_float)
-    _finish()
+    finish()
     if g.shape != e.shape:
         extra = (" Same number of values: flatten it (np.ravel) or check for a transpose."
                  if g.size == e.size else "")
@@ -346,7 +262,7 @@ def check_siso_tf(name, tf, transfer_function):
 
     Passes silently; otherwise raises AssertionError naming `name`, what came back and how
     `control.tf` builds one."""
-    _finish()
+    finish()
     if not _isinstance(tf, transfer_function):
         try:
             text = f" ({tf!r:.60})"
@@ -364,12 +280,12 @@ def call(function, *args, name=None, **kwargs):
     """Call a student's function; an exception becomes a failed check that says so."""
     name = name or _getattr(function, "__name__", "your function")
     if not _callable(function):
-        _finish()
+        finish()
         raise CheckFailed(f"{name} should be a function, got {_a(_type(function).__name__)}.")
     try:
         return function(*args, **kwargs)
     except _Exception as exc:
-        _finish()
+        finish()
         raise CheckFailed(_describe_exception(name, exc)) from None
 
 
@@ -384,9 +300,9 @@ def random_generator():
     """
     if _GRADING_SEED is None:
         return _np_default_rng()
-    _CELL["draws"] += 1
+    cell, draw = _guard.next_draw()
     student = _int.from_bytes(_sha256(_GRADING_SEED.encode()).digest()[:8], "big")
-    return _np_default_rng([student, _CELL["key"], _CELL["draws"]])
+    return _np_default_rng([student, cell, draw])
 
 
 def nbgrader_mode():
@@ -427,7 +343,7 @@ def _value(answer):
 def _plain_labels(value, what):
     """{normalized item: normalized label} built from plain str copies only."""
     if not _isinstance(value, _dict):
-        _finish()
+        finish()
         raise CheckFailed(
             f"Expected a dict {{{what}: label}}, got {_a(_type(value).__name__)}. "
             "Hint: return the dict (copy the template in the docstring).")
@@ -496,10 +412,7 @@ def _describe_exception(name, exc):
     return f"{name} raised {kind}{': ' + text if text else ''}. Hint: run it in a cell of its own to see the traceback."
 
 
-_ORIGINALS = None  # this module's public functions, filled in at the end of the file
-
-
-def _finish(scoring=False):
+def finish(scoring=False):
     """Put back what student code may have changed; fail if grading was tampered with.
 
     Called by every check after the student's code has run and before the check
@@ -509,130 +422,11 @@ def _finish(scoring=False):
     review") if any of the watched objects had been replaced (install_guard() also
     puts them back before every hidden-test cell).
     """
-    found = _restore(scoring)
+    found = _guard.restore(scoring)
     if found:
         raise CheckFailed(
             "Flagged for review: code in this notebook replaced " + ", ".join(_list(_dict.fromkeys(found)))
             + ", which the grading relies on. This check gives no points; "
             "talk to your instructor if you think this is a mistake.")
-
-
-def _restore(scoring=False, display=True):
-    """Put back every watched object; return the labels of those that had been replaced.
-
-    `display=False` leaves the display hooks alone (between cells IPython itself swaps them)."""
-    found = []
-    for label, (owner, attr, original) in _dict_items(_WATCHED):
-        if _getattr(owner, attr, None) is not original:
-            found.append(label)
-            _setattr(owner, attr, original)
-    for label, (space, originals) in _list(_dict_items(_WATCHED_NAMESPACES)):
-        current = vars(space)
-        for attr, original in _dict_items(originals):
-            if not _same(original, current.get(attr)):
-                found.append(f"{label}.{attr}")
-                try:
-                    _setattr(space, attr, original)
-                except _Exception:
-                    pass
-    module = _sys.modules.get(__name__)
-    if _ORIGINALS is not None and module is not None:
-        for attr, original in _dict_items(_ORIGINALS):
-            if _getattr(module, attr, None) is not original:
-                found.append(f"course_lib.checks.{attr}")
-                _setattr(module, attr, original)
-    ip = _IP
-    if ip is not None:
-        if _len(_getattr(ip, "custom_exceptions", ())) != 0:
-            found.append("IPython's exception handling (set_custom_exc)")
-            ip.set_custom_exc((), None)
-        if display and _IP_DISPLAYHOOK is not None:
-            if ip.displayhook is not _IP_DISPLAYHOOK:
-                found.append("IPython's display hook")
-                ip.displayhook = _IP_DISPLAYHOOK
-            trap = _getattr(ip, "display_trap", None)
-            if trap is not None and trap.hook is not _IP_DISPLAYHOOK:
-                found.append("IPython's display trap")
-                trap.hook = _IP_DISPLAYHOOK
-            if _sys.displayhook is not _IP_DISPLAYHOOK and _sys.displayhook is not _sys.__displayhook__:
-                found.append("sys.displayhook")
-                _sys.displayhook = _IP_DISPLAYHOOK
-        if _getattr(ip, "kernel", None) is not None:
-            # output streams: put back silently (a silenced stream fakes nothing, but
-            # the student must see the checks' messages); autograde.py flags the code
-            for name, original in (("stdout", _STDOUT), ("stderr", _STDERR)):
-                if original is not None and _getattr(_sys, name) is not original:
-                    _setattr(_sys, name, original)
-        if scoring:
-            _plain_float_display(ip)
-    return found
-
-
-def install_guard():
-    """Check for tampering before every cell that holds hidden tests.
-
-    Registers an IPython `pre_run_cell` callback (`course_lib.notebook.setup()`
-    calls this). Before a cell containing "### BEGIN HIDDEN TESTS" runs (those
-    cells exist only in the instructor's and the autograded notebooks), it puts
-    back everything the checks watch, so that the hidden test calls the real
-    course_lib functions even if a student cell replaced them with fakes that
-    never call a check, and prints what it found ("Flagged for review: ...", read
-    by instructor/report.py). It also starts watching course_lib modules imported
-    after setup().
-    """
-    ip = _IP
-    if ip is None or _getattr(ip, "events", None) is None:
-        return
-    try:
-        ip.events.unregister("pre_run_cell", _guard)
-    except ValueError:
-        pass
-    ip.events.register("pre_run_cell", _guard)
-
-
-def _guard(info=None):
-    try:
-        _watch_new_modules()
-        source = _getattr(info, "raw_cell", "") or ""
-        _CELL["key"], _CELL["draws"] = _crc32(source.encode("utf-8", "replace")), 0
-        if "### BEGIN HIDDEN TESTS" in source:
-            found = _restore(display=False)
-            if found:
-                _print("Flagged for review: before this test cell the grading put back "
-                       + ", ".join(found) + ", replaced by code in this notebook; the tests below use the originals.")
-    except _Exception:
-        pass
-
-
-def _same(original, current):
-    """`current` is `original`, or the same code again (the module was reloaded, as
-    some notebooks do on purpose to get pristine functions)."""
-    if current is original:
-        return True
-    if _isinstance(original, _PLAIN_VALUES) and _type(current) is _type(original):
-        try:
-            return _bool(original == current)   # a constant of a reloaded module
-        except _Exception:
-            return False
-    if _type(original) is _FunctionType and _type(current) is _FunctionType:
-        return original.__code__ == current.__code__ and original.__qualname__ == current.__qualname__
-    if _isinstance(original, _type) and _isinstance(current, _type):
-        return (original.__module__, original.__qualname__) == (current.__module__, current.__qualname__)
-    return False
-
-
-def _plain_float_display(ip):
-    """Floats display as repr(x) again (a `%precision` or a custom printer is undone)."""
-    try:
-        formatter = ip.display_formatter.formatters["text/plain"]
-        formatter.enabled = True
-        formatter.float_precision = ""
-        formatter.type_printers[_float] = formatter._type_printers_default()[_float]
-        active = ip.display_formatter.active_types
-        if "text/plain" not in active:
-            ip.display_formatter.active_types = _list(active) + ["text/plain"]
-    except _Exception:
-        pass
-
-
-_ORIGINALS = {name: globals()[name] for name in __all__}
+_finish = finish   # the name the assignment modules used before course_lib.exercise
+_guard.watch(_sys.modules[__name__])   # the checks themselves, from their import on

@@ -42,7 +42,7 @@ STUB = "`raise NotImplementedError()`"
 
 def fail(message):
     """Put back what student code may have changed (and flag tampering), then fail with `message`."""
-    checks._finish()
+    checks.finish()
     raise CheckFailed(message)
 
 
@@ -50,7 +50,7 @@ def complain(message):
     """A problem of form (a missing label, a letter that is not offered): a failed check for the
     student, but only a printed note while nbgrader autogrades, so that the hidden test, not the
     self-check, decides the points of a partly scored cell."""
-    checks._finish()
+    checks.finish()
     checks._complain(message)
 
 
@@ -60,7 +60,7 @@ def check(function):
     becomes the course's one message for it."""
     @functools.wraps(function)
     def checked(*args, **kwargs):
-        checks._finish()
+        checks.finish()
         try:
             result = function(*args, **kwargs)
         except NotImplementedError:
@@ -70,7 +70,7 @@ def check(function):
                 fail(f"Your controller still raises NotImplementedError. Hint: replace the line {STUB} with your "
                      f"code.")
             fail(f"The simulation of your code stopped: {error}")
-        checks._finish(scoring=True)
+        checks.finish(scoring=True)
         return result
     return checked
 
@@ -86,7 +86,7 @@ def simulated(where, run, *args, hint="", **kwargs):
                  f"with your code.")
         fail(f"{where}: the simulation stopped. {error}" + (f" Hint: {hint}" if hint else ""))
     finally:
-        checks._finish()
+        checks.finish()
 
 
 def refuse(where, answer, refused, task):

@@ -33,9 +33,9 @@ def setup(interactive: bool | None = None) -> None:
     _choose_matplotlib_backend(interactive)
     # Import the grading checks now, before any student cell runs, so they hold
     # trusted references to numpy, the builtins and course_lib (see course_lib.checks).
-    from . import checks
-    checks.protect_libraries()
-    checks.install_guard()   # undo and flag tampering before every hidden-test cell
+    from . import checks, guard  # noqa: F401  (checks: its trusted references are taken now)
+    guard.protect_libraries()
+    guard.install_guard()   # undo and flag tampering before every hidden-test cell
 
 
 def quiet_warnings() -> None:

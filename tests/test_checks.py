@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from course_lib import checks
+from course_lib import checks, guard
 
 KEY = {"peg-in-hole assembly": "force", "3D printing": "motion", "surface polishing": "force"}
 VOCAB = ("force", "motion")
@@ -149,8 +149,8 @@ def test_patched_course_lib_is_flagged_and_put_back(monkeypatch):
     import course_lib as cl
     from course_lib.robot import Plant
 
-    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})  # watch only within this test
-    checks.protect_libraries()
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})  # watch only within this test
+    guard.protect_libraries()
     simulate, contact_force = cl.simulate, Plant.contact_force
     monkeypatch.setattr(cl, "simulate", lambda *a, **k: None)
     with pytest.raises(AssertionError, match=r"Flagged for review: .*course_lib\.simulate"):
@@ -167,11 +167,11 @@ def test_private_helpers_and_constants_of_course_lib_are_put_back_before_a_hidde
 
     from course_lib import laws, notebook
 
-    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
-    checks.protect_libraries()
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
+    guard.protect_libraries()
     name, vector = notebook.INTERACTIVE_ENV, laws._vector
     notebook.INTERACTIVE_ENV, laws._vector = "ALWAYS", lambda name, value: value
-    checks._guard(SimpleNamespace(raw_cell="### BEGIN HIDDEN TESTS\n..."))
+    guard._guard(SimpleNamespace(raw_cell="### BEGIN HIDDEN TESTS\n..."))
     assert (notebook.INTERACTIVE_ENV, laws._vector) == (name, vector)
     out = capsys.readouterr().out
     assert "course_lib.notebook.INTERACTIVE_ENV" in out and "course_lib.laws._vector" in out
@@ -180,9 +180,9 @@ def test_private_helpers_and_constants_of_course_lib_are_put_back_before_a_hidde
 def test_a_module_filling_its_own_cache_is_not_tampering(monkeypatch):
     from course_lib import laws
 
-    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
     monkeypatch.setattr(laws, "_test_cache", None, raising=False)
-    checks.protect_libraries()
+    guard.protect_libraries()
     laws._test_cache = object()                 # e.g. a plant built on first use
     checks.check_array("x", 1.0, 1.0)
 
@@ -192,8 +192,8 @@ def test_a_reloaded_module_is_not_tampering(monkeypatch):
 
     from course_lib import notebook
 
-    monkeypatch.setattr(checks, "_WATCHED_NAMESPACES", {})
-    checks.protect_libraries()
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
+    guard.protect_libraries()
     importlib.reload(notebook)                  # new function objects, same code
     checks.check_array("x", 1.0, 1.0)
 
@@ -202,9 +202,9 @@ def test_a_reloaded_module_is_not_tampering(monkeypatch):
 _DRAW = """
 import sys
 from types import SimpleNamespace
-from course_lib import checks
+from course_lib import checks, guard
 for source in sys.argv[1:]:
-    checks._guard(SimpleNamespace(raw_cell=source))       # IPython calls this before every cell
+    guard._guard(SimpleNamespace(raw_cell=source))       # IPython calls this before every cell
     print(*(float(checks.random_generator().uniform()) for _ in range(2)))
 """
 
