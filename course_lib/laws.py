@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "gain", "force_error", "target_force", "impedance_torques", "force_feedback_impedance_force",
+    "gain", "apply_gain", "solve_gain", "force_error", "target_force", "impedance_torques", "force_feedback_impedance_force",
     "position_loop_force",
 ]
 #: the laws students write, in course_lib.keys.laws (instructor only)
@@ -75,14 +75,22 @@ def gain(K, n, name="K"):
                      f"got an array of shape {K.shape}.")
 
 
-def _apply(K, v, name):
-    """K v for a gain K that is a plain number or a matrix (and v of any length)."""
+def apply_gain(K, v, name="K"):
+    """K v for a gain K that is a plain number or a matrix (and v of any length).
+
+    >>> apply_gain(2.0, [1.0, -1.0])
+    array([ 2., -2.])
+    """
     v = np.asarray(v, dtype=float)
     return gain(K, v.size, name) @ v.reshape(-1) if v.ndim else float(np.asarray(K, dtype=float)) * v
 
 
-def _solve(A, b, name):
-    """A^-1 b for a parameter A that is a plain number or a matrix."""
+def solve_gain(A, b, name="A"):
+    """A^-1 b for a parameter A that is a plain number or a matrix.
+
+    >>> solve_gain(2.0, [1.0, -1.0])
+    array([ 0.5, -0.5])
+    """
     b = np.asarray(b, dtype=float)
     if np.ndim(A) == 0:
         return b / float(A)
@@ -115,7 +123,7 @@ def target_force(x, dx, ddx, x_r, M_d, B_d, K_d):
     2.0
     """
     x, dx, ddx = (np.asarray(v, dtype=float) for v in (x, dx, ddx))
-    return _apply(M_d, ddx, "M_d") + _apply(B_d, dx, "B_d") + _apply(K_d, x - np.asarray(x_r, float), "K_d")
+    return apply_gain(M_d, ddx, "M_d") + apply_gain(B_d, dx, "B_d") + apply_gain(K_d, x - np.asarray(x_r, float), "K_d")
 
 
 def impedance_torques(J, Lambda, eta, x, dx, ddx, x_r, M_d, B_d, K_d):
@@ -147,8 +155,8 @@ def force_feedback_impedance_force(F, Lambda, x, dx, x_r, M_d, B_d, K_d):
     array([-5.,  0.])
     """
     F, x, dx = (np.asarray(v, dtype=float) for v in (F, x, dx))
-    spring_damper = _apply(B_d, dx, "B_d") + _apply(K_d, x - np.asarray(x_r, dtype=float), "K_d")
-    ddx_d = _solve(M_d, -F - spring_damper, "M_d")
+    spring_damper = apply_gain(B_d, dx, "B_d") + apply_gain(K_d, x - np.asarray(x_r, dtype=float), "K_d")
+    ddx_d = solve_gain(M_d, -F - spring_damper, "M_d")
     return np.asarray(Lambda, dtype=float) @ ddx_d + F
 
 
@@ -165,8 +173,8 @@ def position_loop_force(x_c, x, dx, K_p, K_v, dx_c=0.0):
     30.0
     """
     x, dx = np.asarray(x, dtype=float), np.asarray(dx, dtype=float)
-    return (_apply(K_p, np.asarray(x_c, dtype=float) - x, "K_p")
-            + _apply(K_v, np.asarray(dx_c, dtype=float) - dx, "K_v"))
+    return (apply_gain(K_p, np.asarray(x_c, dtype=float) - x, "K_p")
+            + apply_gain(K_v, np.asarray(dx_c, dtype=float) - dx, "K_v"))
 
 
 

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from ..arm import as_vector
-from ..laws import _apply, _solve, force_error
+from ..laws import apply_gain, force_error, solve_gain
 
 __all__ = ["jacobian_transpose_torques", "pi_force_step", "task_space_inertia", "impedance_force",
            "admittance_step", "direct_force_offset", "hybrid_errors", "planar_jacobian"]
@@ -58,7 +58,7 @@ def pi_force_step(F_d, F, integral, dt, K_p, K_i):
     """
     F_e = force_error(F_d, F)
     integral = np.asarray(integral, dtype=float) + F_e * dt
-    return np.asarray(F_d, dtype=float) + _apply(K_p, F_e, "K_p") + _apply(K_i, integral, "K_i"), integral
+    return np.asarray(F_d, dtype=float) + apply_gain(K_p, F_e, "K_p") + apply_gain(K_i, integral, "K_i"), integral
 
 
 def task_space_inertia(J, M):
@@ -79,7 +79,7 @@ def impedance_force(x, dx, x_r, B_d, K_d):
     array([-5., -0.])
     """
     x, dx = np.asarray(x, dtype=float), np.asarray(dx, dtype=float)
-    return -_apply(B_d, dx, "B_d") - _apply(K_d, x - np.asarray(x_r, dtype=float), "K_d")
+    return -apply_gain(B_d, dx, "B_d") - apply_gain(K_d, x - np.asarray(x_r, dtype=float), "K_d")
 
 
 def admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
@@ -97,8 +97,8 @@ def admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
     (1e-05, 0.01)
     """
     x_c, dx_c = np.asarray(x_c, dtype=float), np.asarray(dx_c, dtype=float)
-    ddx_c = _solve(M_d, np.asarray(f_e, dtype=float) - _apply(B_d, dx_c, "B_d")
-                   - _apply(K_d, x_c - np.asarray(x_r, dtype=float), "K_d"), "M_d").reshape(x_c.shape)
+    ddx_c = solve_gain(M_d, np.asarray(f_e, dtype=float) - apply_gain(B_d, dx_c, "B_d")
+                   - apply_gain(K_d, x_c - np.asarray(x_r, dtype=float), "K_d"), "M_d").reshape(x_c.shape)
     dx_c = dx_c + ddx_c * dt
     return x_c + dx_c * dt, dx_c
 
