@@ -51,6 +51,8 @@ import os as _os
 import sys as _sys
 
 from hashlib import sha256 as _sha256
+from inspect import signature as _signature
+from traceback import extract_tb as _extract_tb
 from textwrap import wrap as _wrap
 
 import numpy as _np
@@ -73,6 +75,8 @@ _str_join, _str_split, _str_strip, _str_lower = str.join, str.split, str.strip, 
 _dict_items = dict.items
 _isfinite = _math.isfinite
 _np_array = _np.array
+_COURSE_DIR = _os.path.dirname(_os.path.abspath(__file__))
+_STDLIB = _os.path.dirname(_os.__file__)
 _np_tolist = _np.ndarray.tolist
 _np_ravel = _np.ravel
 _np_array2string = _np.array2string
@@ -286,7 +290,10 @@ def call(function, *args, name=None, **kwargs):
         return function(*args, **kwargs)
     except _Exception as exc:
         finish()
-        raise CheckFailed(_describe_exception(name, exc)) from None
+        message = _describe_exception(name, exc)
+        if not _isinstance(exc, _NotImplementedError):
+            message += _where_it_raised(function, args, kwargs, exc)
+        raise CheckFailed(message) from None
 
 
 def random_generator():
@@ -410,6 +417,46 @@ def _describe_exception(name, exc):
     except _Exception:
         text = ""
     return f"{name} raised {kind}{': ' + text if text else ''}. Hint: run it in a cell of its own to see the traceback."
+
+
+def _where_it_raised(function, args, kwargs, exc):
+    """" It was called as name(J=..., F=...); the error is in line N of your code: `...`.", so a
+    student sees the inputs and their own line that raised (not only the exception's text)."""
+    try:
+        names = _list(_signature(function).parameters)
+    except _Exception:
+        names = []
+    shown = [f"{names[k]}={_input(a)}" if k < _len(names) else _input(a) for k, a in _enumerate(args)]
+    shown += [f"{key}={_input(value)}" for key, value in _dict_items(kwargs)]
+    text = f" It was called with ({', '.join(shown)})" if shown else ""
+    own = None
+    try:
+        for frame in _extract_tb(exc.__traceback__):
+            file = _str_copy(frame.filename)
+            if not (file.startswith(_COURSE_DIR) or "site-packages" in file or file.startswith(_STDLIB)):
+                own = frame
+    except _Exception:
+        own = None
+    if own is not None and own.line:
+        where = "your cell" if "ipykernel" in own.filename or own.filename.startswith("<") else "your code"
+        text += f"{';' if text else ' It'} raised in line {own.lineno} of {where}: `{own.line.strip()[:100]}`"
+    return text + "." if text else ""
+
+
+def _input(value):
+    """One input of a failed call, short: numbers and short arrays in full, longer arrays by shape."""
+    if value is None or _isinstance(value, (_bool, _str)):
+        return f"{value!r}"[:40]
+    try:
+        a = _np_array(value, dtype=_float)
+    except _Exception:
+        return f"<{_type(value).__name__}>"
+    if a.ndim == 0:
+        return f"{_float(a):.6g}"
+    if a.size <= 4:
+        return f"{[_round(x, 6) for x in _flat(a)]}" if a.ndim == 1 else _np_array2string(a, precision=6,
+                                                                                        separator=", ")
+    return f"<{' x '.join(_str(n) for n in a.shape)} array>"
 
 
 def finish(scoring=False):

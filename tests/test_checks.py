@@ -108,6 +108,25 @@ def test_call_reports_the_exception_of_a_student_function():
     assert checks.call(lambda x: 2 * x, 4) == 8
 
 
+def test_a_failed_call_shows_its_inputs_and_the_students_line_that_raised():
+    def admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
+        ddx = (f_e - B_d * dx_c) @ M_d          # float @ float
+        return x_c + dt * dx_c, dx_c + dt * ddx
+
+    with pytest.raises(AssertionError) as failure:
+        checks.call(admittance_step, 0.0, 0.0, 10.0, 0.0, 2.0, 20.0, 100.0, 0.001, name="admittance_step")
+    text = str(failure.value)
+    assert text.startswith("admittance_step raised TypeError: unsupported operand type(s) for @"), text
+    assert "It was called with (x_c=0, dx_c=0, f_e=10, x_r=0, M_d=2, B_d=20, K_d=100, dt=0.001)" in text, text
+    assert "raised in line" in text and "`ddx = (f_e - B_d * dx_c) @ M_d          # float @ float`" in text, text
+
+    def law(J):
+        return np.linalg.inv(J)                 # raises inside NumPy: the student's own line is named
+    with pytest.raises(AssertionError, match=r"called with \(J=<3 x 3 array>\); raised in line \d+ of your "
+                                             r"code: `return np.linalg.inv\(J\)"):
+        checks.call(law, np.zeros((3, 3)))
+
+
 def test_always_equal_objects_earn_nothing():
     class Anything(str):
         def __eq__(self, other):
