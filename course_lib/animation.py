@@ -8,6 +8,7 @@ an OpenGL back-end (e.g. `MUJOCO_GL=egl`); it raises a clear error where none wo
 
 from __future__ import annotations
 
+import re
 import warnings
 
 import matplotlib.pyplot as plt
@@ -22,10 +23,25 @@ def _frames(traj, fps, speed):
     return np.arange(0, len(traj.t), step)
 
 
+#: matplotlib's player draws its buttons with Font Awesome, fetched from a CDN: the course draws
+#: them with plain characters instead, so a page with an animation asks no host at all (offline too)
+_FONT_AWESOME = re.compile(r'<link rel="stylesheet"\s+href="https?://[^"]*font-awesome[^"]*">')
+_ICONS = {"fa fa-minus": "\u2212", "fa fa-fast-backward": "\u23ee", "fa fa-step-backward": "\u23ea",
+          "fa fa-play fa-flip-horizontal": "\u25c0", "fa fa-pause": "\u23f8", "fa fa-play": "\u25b6",
+          "fa fa-step-forward": "\u23e9", "fa fa-fast-forward": "\u23ed", "fa fa-plus": "+"}
+
+
+def offline_player(html):
+    """matplotlib's HTML player without its one request to a CDN: the Font Awesome style sheet
+    is left out and each button's icon becomes a character."""
+    html = _FONT_AWESOME.sub("", html)
+    return re.sub(r'<i class="(fa [^"]*)"></i>', lambda m: _ICONS.get(m.group(1), ""), html)
+
+
 def _html(fig, update, frames, fps):
     from IPython.display import HTML
     player = FuncAnimation(fig, update, frames=frames, interval=1000 / fps, blit=False)
-    html = player.to_jshtml(default_mode="once")
+    html = offline_player(player.to_jshtml(default_mode="once"))
     plt.close(fig)
     return HTML(html)
 

@@ -47,6 +47,8 @@ def test_animation_is_an_html_player_and_warns_nothing(run, request):
         html = cl.animate(traj, fps=10).data
     assert "<img" in html or "data:image/png" in html
     assert html.count("data:image/png") == 4 or html.count("frames[") >= 4
+    assert "http" not in html and "fa fa-" not in html, "the player asks no host (offline too)"
+    assert html.count("<button") == 9 and "\u25b6" in html and "\u23f8" in html   # play, pause, ...: plain characters
 
 
 def test_render_uses_opengl_or_says_how_to_get_it():
