@@ -1,4 +1,4 @@
-"""course_lib/impedance.py: the promised model against MuJoCo, the step metrics against
+"""course_lib/impedance/ and course_lib/keys/impedance.py: the promised model against MuJoCo, the step metrics against
 theory, every graded cell's check on right, wrong and alternative-correct answers, the
 random draws of the hidden tests, the delay demo, the widget."""
 
@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 import course_lib as cl  # noqa: E402
 from course_lib import impedance as imp, laws  # noqa: E402
 from course_lib.keys import impedance as keys  # noqa: E402
+from course_lib.keys import impedance as hidden  # noqa: E402
 
 K_D = np.array([[500.0, 60.0], [60.0, 350.0]])
 B_D = np.diag([15.0, 20.0])
@@ -25,6 +26,19 @@ X_R = np.array([0.6, 0.1])
 
 def rng(seed=0):
     return np.random.default_rng(seed)
+
+
+class _Checks:
+    """`chk.check_x(answer)` is the self-check chk.check_x(answer); `chk.check_x(answer, rng=...)`
+    the hidden test course_lib.keys.impedance.check_x(answer, rng=...)."""
+
+    def __getattr__(self, name):
+        def either(answer, rng=None):
+            return getattr(imp, name)(answer) if rng is None else getattr(hidden, name)(answer, rng=rng)
+        return either
+
+
+chk = _Checks()
 
 
 # --- controllers: right, wrong, and right in other forms -----------------------------------------------
@@ -162,22 +176,22 @@ def own_controller(K_d, B_d, x_r):
 @pytest.mark.parametrize("seed", [None, 0, 1])
 def test_controller_checks_pass_a_right_controller_quickly(seed):
     started = time.process_time()
-    imp.check_stiffness(own_controller, rng=None if seed is None else rng(seed))
-    imp.check_force_step(own_controller, rng=None if seed is None else rng(seed))
+    chk.check_stiffness(own_controller, rng=None if seed is None else rng(seed))
+    chk.check_force_step(own_controller, rng=None if seed is None else rng(seed))
     assert time.process_time() - started < 4.0   # hidden tests must take seconds, not minutes
 
 
 @pytest.mark.parametrize("name", list(ALTERNATIVES))
 def test_controller_checks_accept_every_form_the_text_allows(name):
     for random in (None, rng(3)):
-        imp.check_stiffness(ALTERNATIVES[name], rng=random)
-        imp.check_force_step(ALTERNATIVES[name], rng=random)
+        chk.check_stiffness(ALTERNATIVES[name], rng=random)
+        chk.check_force_step(ALTERNATIVES[name], rng=random)
 
 
 @pytest.mark.parametrize("name", list(WRONG))
 @pytest.mark.parametrize("seed", [None, 0, 1, 2])
 def test_wrong_laws_fail_both_controller_checks_and_are_named(name, seed):
-    for check in (imp.check_stiffness, imp.check_force_step):
+    for check in (chk.check_stiffness, chk.check_force_step):
         with pytest.raises(AssertionError, match=MESSAGE[name]):
             check(WRONG[name], rng=None if seed is None else rng(seed))
 
@@ -185,51 +199,54 @@ def test_wrong_laws_fail_both_controller_checks_and_are_named(name, seed):
 @pytest.mark.parametrize("name", list(WRONG_DYNAMICS))
 @pytest.mark.parametrize("seed", [None, 0, 1, 2])
 def test_wrong_damping_fails_only_the_dynamics(name, seed):
-    imp.check_stiffness(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
+    chk.check_stiffness(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
     with pytest.raises(AssertionError, match=MESSAGE[name]):
-        imp.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
+        chk.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
 
 
 def test_no_damping_fails_both_and_is_named_in_the_dynamics():
     """Right at rest, but without damping the arm never settles, so no stiffness can be measured either."""
     with pytest.raises(AssertionError, match="steady deflections"):
-        imp.check_stiffness(NO_DAMPING)
+        chk.check_stiffness(NO_DAMPING)
     with pytest.raises(AssertionError, match="leaves out the damping"):
-        imp.check_force_step(NO_DAMPING, rng=rng(1))
+        chk.check_force_step(NO_DAMPING, rng=rng(1))
 
 
 def test_failures_state_the_inputs_that_failed():
     with pytest.raises(AssertionError) as failure:
-        imp.check_stiffness(WRONG["no gravity"], rng=rng(5))
+        chk.check_stiffness(WRONG["no gravity"], rng=rng(5))
     text = str(failure.value)
     for what in ("q = [", "dq = [", "K_d = [[", "B_d = [[", "x_r = [", "link masses are", "l1 = ", "returned ["):
         assert what in text, text
 
 
 def test_the_course_law_is_refused_by_identity_a_namesake_is_not():
+    """The hidden tests refuse the exercise's law (course_lib.keys.laws, reached as course_lib.laws.<name>);
+    the self-checks, shipped without it, refuse the course's public code (form 2 and its law)."""
     with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
-        imp.check_stiffness(impedance_controller)           # calls course_lib.laws.impedance_force
+        chk.check_stiffness(impedance_controller, rng=rng(0))   # calls course_lib.laws.impedance_force
 
     def through_a_helper(K_d, B_d, x_r):
         helper = lambda s: laws.impedance_force(s.x, s.dx, x_r, B_d, K_d)  # noqa: E731
         return lambda state, model: model.gravity_torques(state.q) + model.jacobian(state.q).T @ helper(state)
 
     with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
-        imp.check_force_step(through_a_helper)
+        chk.check_force_step(through_a_helper, rng=rng(0))
 
     def course_form_2(K_d, B_d, x_r):
         return imp.force_feedback_impedance(np.eye(2), B_d, K_d, x_r)
 
-    with pytest.raises(AssertionError, match="uses course_lib's own"):
-        imp.check_stiffness(course_form_2)
-    imp.check_stiffness(ImpedanceController)                # its own helper impedance_force: fine
+    for random in (None, rng(0)):
+        with pytest.raises(AssertionError, match="runs course_lib.laws.force_feedback_impedance_force, the course's"):
+            chk.check_stiffness(course_form_2, rng=random)
+        chk.check_stiffness(ImpedanceController, rng=random)    # its own helper impedance_force: fine
 
 
 def test_the_random_targets_are_clearly_not_diagonal():
     """Every draw: off-diagonal >= 15 % of the largest entry (3x the 5 % tolerance), positive definite."""
     generator = rng(0)
     for _ in range(5000):
-        K_d, B_d, x_r = imp.draw_target(generator)
+        K_d, B_d, x_r = hidden.draw_target(generator)
         for A in (K_d, B_d):
             assert abs(A[0, 1]) >= 0.15 * np.max(np.abs(A))
             assert np.allclose(A, A.T) and np.all(np.linalg.eigvalsh(A) > 0)
@@ -242,11 +259,11 @@ def test_checks_report_an_unfinished_or_wrong_factory():
         raise NotImplementedError()
 
     with pytest.raises(AssertionError, match="still raises NotImplementedError"):
-        imp.check_stiffness(unfinished)
+        chk.check_stiffness(unfinished)
     with pytest.raises(AssertionError, match="should return a controller function"):
-        imp.check_stiffness(lambda K_d, B_d, x_r: np.zeros(2))
+        chk.check_stiffness(lambda K_d, B_d, x_r: np.zeros(2))
     with pytest.raises(AssertionError, match="array of shape \\(2,\\)"):
-        imp.check_force_step(lambda K_d, B_d, x_r: (lambda state, model: 0.0))
+        chk.check_force_step(lambda K_d, B_d, x_r: (lambda state, model: 0.0))
 
 
 def test_the_controller_gets_the_promised_input_forms():
@@ -256,19 +273,19 @@ def test_the_controller_gets_the_promised_input_forms():
         seen.append((type(K_d), np.shape(K_d), type(B_d), np.shape(B_d), type(x_r), [type(v) for v in x_r]))
         return own_controller(K_d, B_d, x_r)
 
-    imp.check_stiffness(spy, rng=rng(2))
+    chk.check_stiffness(spy, rng=rng(2))
     assert seen and all(s == (np.ndarray, (2, 2), np.ndarray, (2, 2), list, [float, float]) for s in seen), seen
 
 
 # --- Exercises 1, 2, 3 and 5 ---------------------------------------------------------------------------------
 def test_check_exercise_1():
-    imp.check_exercise_1(lambda: "c")                       # the self-check: format only
-    imp.check_exercise_1(lambda: "b")
+    chk.check_exercise_1(lambda: "c")                       # the self-check: format only
+    chk.check_exercise_1(lambda: "b")
     with pytest.raises(AssertionError):
-        imp.check_exercise_1(lambda: "e")
+        chk.check_exercise_1(lambda: "e")
     for answer in ("c", "C", " (c) "):
-        assert imp.check_exercise_1(lambda: answer, rng=rng()) == 1.0
-    assert imp.check_exercise_1(lambda: "b", rng=rng()) == 0.0
+        assert chk.check_exercise_1(lambda: answer, rng=rng()) == 1.0
+    assert chk.check_exercise_1(lambda: "b", rng=rng()) == 0.0
 
 
 def undamped_cosine(A, omega, m_d):
@@ -302,7 +319,7 @@ def test_check_cosine_impedance_accepts_every_passive_member(random):
                lambda A, omega, m_d: np.array(cosine_at(-0.4)(A, omega, m_d))]
     answers += [cosine_at(phi) for phi in (-math.pi / 6, -math.pi / 2, -1e-3, -0.1 - 2 * math.pi)]
     for answer in answers:
-        imp.check_cosine_impedance(answer, rng=None if random is None else rng(random))
+        chk.check_cosine_impedance(answer, rng=None if random is None else rng(random))
 
 
 def passive_for_large_lags(A, omega, m_d):
@@ -312,67 +329,67 @@ def passive_for_large_lags(A, omega, m_d):
 
 
 def test_check_cosine_impedance_accepts_large_lags_and_antiphase_when_the_spring_stays_positive():
-    imp.check_cosine_impedance(passive_for_large_lags)
-    imp.check_cosine_impedance(passive_for_large_lags, rng=rng(4))
+    chk.check_cosine_impedance(passive_for_large_lags)
+    chk.check_cosine_impedance(passive_for_large_lags, rng=rng(4))
 
 
 def test_the_issue_s_negative_damper_is_refused_for_that_reason():
     """k_d = 2.732, b_d = -0.1, phi = pi/6 satisfies the lesson's equation (to rounding): refused as a negative damper."""
     issue = lambda A, omega, m_d: (2.732, -0.1, math.pi / 6)  # noqa: E731
     with pytest.raises(AssertionError) as failure:
-        imp.check_cosine_impedance(issue)
+        chk.check_cosine_impedance(issue)
     text = str(failure.value)
     for what in ("b_d = -0.1 N·s/m is a negative damper", "It does satisfy F_e = A cos(ωt)", "not passive",
                  "3.142 J", "cosine_impedance(2, 10, 0.01)", "between -π and 0"):
         assert what in text, text
     for random in (None, rng(1)):   # the exact family member with phi = +pi/6 too
         with pytest.raises(AssertionError, match="negative damper. It does satisfy"):
-            imp.check_cosine_impedance(cosine_at(math.pi / 6), rng=random)
+            chk.check_cosine_impedance(cosine_at(math.pi / 6), rng=random)
     with pytest.raises(AssertionError, match=r"does not satisfy F_e = A cos\(ωt\) either"):
-        imp.check_cosine_impedance(issue, rng=rng(1))
+        chk.check_cosine_impedance(issue, rng=rng(1))
 
 
 def test_check_cosine_impedance_names_the_other_mistakes():
     minus = lambda A, omega, m_d: (A - omega ** 2 * m_d, 0.0, 0.0)  # noqa: E731
     for random in (None, rng(1)):
         with pytest.raises(AssertionError, match="the mass term has the wrong sign"):
-            imp.check_cosine_impedance(minus, rng=random)
+            chk.check_cosine_impedance(minus, rng=random)
         with pytest.raises(AssertionError, match="φ ≠ 0 needs damping"):   # the lesson's shortcut with a phase
-            imp.check_cosine_impedance(lambda A, omega, m_d: (A + omega ** 2 * m_d, 0.0, -0.5), rng=random)
+            chk.check_cosine_impedance(lambda A, omega, m_d: (A + omega ** 2 * m_d, 0.0, -0.5), rng=random)
         # the damper's sign slipped (ẋ = +ω sin): a negative damper that does not solve the equation either
         with pytest.raises(AssertionError, match="negative damper. \\(It does not satisfy"):
-            imp.check_cosine_impedance(lambda A, omega, m_d: (cosine_at(-0.5)(A, omega, m_d)[0],
+            chk.check_cosine_impedance(lambda A, omega, m_d: (cosine_at(-0.5)(A, omega, m_d)[0],
                                                               cosine_at(0.5)(A, omega, m_d)[1], -0.5), rng=random)
     with pytest.raises(AssertionError, match="k_d = -1 N/m is a negative spring"):   # phi = pi, m_d w^2 < A
-        imp.check_cosine_impedance(cosine_at(math.pi))
+        chk.check_cosine_impedance(cosine_at(math.pi))
     with pytest.raises(AssertionError, match="expected a tuple of 3 numbers, got 2 values"):
-        imp.check_cosine_impedance(lambda A, omega, m_d: (A, 0.0))
+        chk.check_cosine_impedance(lambda A, omega, m_d: (A, 0.0))
     with pytest.raises(AssertionError, match="expected finite numbers"):
-        imp.check_cosine_impedance(lambda A, omega, m_d: (math.nan, 0.0, 0.0))
+        chk.check_cosine_impedance(lambda A, omega, m_d: (math.nan, 0.0, 0.0))
     with pytest.raises(AssertionError, match=r"by up to 3 N \(at t = 0 s\)"):    # failures state where the force is off
-        imp.check_cosine_impedance(lambda A, omega, m_d: (0.0, 0.0, 0.0))
+        chk.check_cosine_impedance(lambda A, omega, m_d: (0.0, 0.0, 0.0))
     with pytest.raises(AssertionError, match="course_lib.keys.impedance.cosine_impedance"):
-        imp.check_cosine_impedance(keys.cosine_impedance, rng=rng(1))
+        chk.check_cosine_impedance(keys.cosine_impedance, rng=rng(1))
 
 
 def test_check_cosine_phase():
     for random in (None, rng(1), rng(2)):
-        imp.check_cosine_phase(for_phase, rng=random)
-        imp.check_cosine_phase(keys_free_phase_as_list, rng=random)
+        chk.check_cosine_phase(for_phase, rng=random)
+        chk.check_cosine_phase(keys_free_phase_as_list, rng=random)
         with pytest.raises(AssertionError, match="the damping has the wrong sign"):
-            imp.check_cosine_phase(lambda A, omega, m_d, phi: (for_phase(A, omega, m_d, phi)[0],
+            chk.check_cosine_phase(lambda A, omega, m_d, phi: (for_phase(A, omega, m_d, phi)[0],
                                                                -for_phase(A, omega, m_d, phi)[1]), rng=random)
         with pytest.raises(AssertionError, match="φ ≠ 0 needs damping"):    # "the sine term has to vanish"
-            imp.check_cosine_phase(lambda A, omega, m_d, phi: (A + m_d * omega ** 2, 0.0), rng=random)
+            chk.check_cosine_phase(lambda A, omega, m_d, phi: (A + m_d * omega ** 2, 0.0), rng=random)
         with pytest.raises(AssertionError, match="the mass term has the wrong sign"):
-            imp.check_cosine_phase(lambda A, omega, m_d, phi: (A * np.cos(phi) - m_d * omega ** 2,
+            chk.check_cosine_phase(lambda A, omega, m_d, phi: (A * np.cos(phi) - m_d * omega ** 2,
                                                                -A * np.sin(phi) / omega), rng=random)
     with pytest.raises(AssertionError, match="expected k_d = 2.73205 N/m, b_d = 0.1 N·s/m"):
-        imp.check_cosine_phase(lambda A, omega, m_d, phi: (3.0, 0.0))
+        chk.check_cosine_phase(lambda A, omega, m_d, phi: (3.0, 0.0))
     with pytest.raises(AssertionError, match="course_lib.keys.impedance.cosine_impedance_for_phase"):
-        imp.check_cosine_phase(keys.cosine_impedance_for_phase)
+        chk.check_cosine_phase(keys.cosine_impedance_for_phase, rng=rng(1))
     generator = rng(0)   # the hidden phases: a quarter period of lag at most, never exactly 0
-    assert all(-math.pi / 2 <= case[3] < 0 for _ in range(200) for case in imp._phase_cases(generator))
+    assert all(-math.pi / 2 <= case[3] < 0 for _ in range(200) for case in hidden.phase_cases(generator))
 
 
 def keys_free_phase_as_list(A, omega, m_d, phi):
@@ -391,20 +408,20 @@ def inertia_with_inv(J, M):
 def test_check_task_space_inertia_accepts_solve_or_inv():
     for answer in (inertia_with_solve, inertia_with_inv):
         for random in (None, rng(2)):
-            imp.check_task_space_inertia_square(answer, rng=random)
-            imp.check_task_space_inertia_redundant(answer, rng=random)
+            chk.check_task_space_inertia_square(answer, rng=random)
+            chk.check_task_space_inertia_redundant(answer, rng=random)
 
 
 def test_check_task_space_inertia_names_the_typical_mistakes():
     for random in (None, rng(2)):
         with pytest.raises(AssertionError, match="J M J\\^T"):
-            imp.check_task_space_inertia_square(lambda J, M: J @ M @ J.T, rng=random)
+            chk.check_task_space_inertia_square(lambda J, M: J @ M @ J.T, rng=random)
         with pytest.raises(AssertionError, match="task_space_inertia\\(J, M\\) for a"):
-            imp.check_task_space_inertia_redundant(lambda J, M: J @ M @ J.T, rng=random)
+            chk.check_task_space_inertia_redundant(lambda J, M: J @ M @ J.T, rng=random)
         square_only = lambda J, M: np.linalg.inv(J).T @ M @ np.linalg.inv(J)  # noqa: E731
-        imp.check_task_space_inertia_square(square_only, rng=random)
+        chk.check_task_space_inertia_square(square_only, rng=random)
         with pytest.raises(AssertionError, match="task_space_inertia raised LinAlgError"):
-            imp.check_task_space_inertia_redundant(square_only, rng=random)
+            chk.check_task_space_inertia_redundant(square_only, rng=random)
 
 
 def inertia_imported_inside(J, M):
@@ -414,32 +431,32 @@ def inertia_imported_inside(J, M):
 
 def test_check_task_space_inertia_refuses_the_course_implementation():
     for answer in (laws.task_space_inertia, lambda J, M: cl.laws.task_space_inertia(J, M), inertia_imported_inside):
-        for check in (imp.check_task_space_inertia_square, imp.check_task_space_inertia_redundant):
+        for check in (chk.check_task_space_inertia_square, chk.check_task_space_inertia_redundant):
             with pytest.raises(AssertionError, match="course_lib.laws.task_space_inertia"):
-                check(answer)
+                check(answer, rng=rng(0))
 
 
 def test_check_impedance_tf():
     s = control.tf("s")
     for random in (None, rng(4)):
-        imp.check_impedance_tf(lambda m, b, k: m * s ** 2 + b * s + k, rng=random)
-        imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0]), rng=random)
+        chk.check_impedance_tf(lambda m, b, k: m * s ** 2 + b * s + k, rng=random)
+        chk.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0]), rng=random)
         with pytest.raises(AssertionError, match="should return a control.TransferFunction"):
-            imp.check_impedance_tf(lambda m, b, k: [m, b, k], rng=random)
+            chk.check_impedance_tf(lambda m, b, k: [m, b, k], rng=random)
         with pytest.raises(AssertionError, match="the numerator is"):
-            imp.check_impedance_tf(lambda m, b, k: control.tf([k, b, m], [1.0]), rng=random)
+            chk.check_impedance_tf(lambda m, b, k: control.tf([k, b, m], [1.0]), rng=random)
         with pytest.raises(AssertionError, match="continuous-time"):
-            imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0], 0.01), rng=random)
+            chk.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0], 0.01), rng=random)
 
 
 def test_check_crossover_frequencies():
     for random in (None, rng(4)):
-        imp.check_crossover_frequencies(lambda m, b, k: (k / b, b / m), rng=random)
-        imp.check_crossover_frequencies(lambda m, b, k: [k / b, b / m], rng=random)
+        chk.check_crossover_frequencies(lambda m, b, k: (k / b, b / m), rng=random)
+        chk.check_crossover_frequencies(lambda m, b, k: [k / b, b / m], rng=random)
         with pytest.raises(AssertionError, match="set two asymptotes equal|k_d = b_d w gives"):
-            imp.check_crossover_frequencies(lambda m, b, k: (b / k, m / b), rng=random)
+            chk.check_crossover_frequencies(lambda m, b, k: (b / k, m / b), rng=random)
         with pytest.raises(AssertionError, match="wrong order"):
-            imp.check_crossover_frequencies(lambda m, b, k: (b / m, k / b), rng=random)
+            chk.check_crossover_frequencies(lambda m, b, k: (b / m, k / b), rng=random)
 
 
 def test_hidden_inputs_come_from_the_generator_passed_in():
@@ -447,7 +464,7 @@ def test_hidden_inputs_come_from_the_generator_passed_in():
     messages = []
     for _ in range(2):
         with pytest.raises(AssertionError) as failure:
-            imp.check_stiffness(WRONG["no gravity"], rng=rng(11))
+            chk.check_stiffness(WRONG["no gravity"], rng=rng(11))
         messages.append(str(failure.value))
     assert messages[0] == messages[1]
 
@@ -548,5 +565,5 @@ def test_the_self_checks_data_and_virtual_force_are_the_exercises_laws():
     rng = np.random.default_rng(7)
     for _ in range(5):
         x, dx, x_r = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
-        np.testing.assert_allclose(imp._virtual_force(x, dx, x_r, B_D, K_D),
+        np.testing.assert_allclose(imp.virtual_force(x, dx, x_r, B_D, K_D),
                                    keys_laws.impedance_force(x, dx, x_r, B_D, K_D), rtol=1e-12)
