@@ -177,8 +177,8 @@ MESSAGES = {
     ("true_plant_model", "test_impedance_dynamics"): "not with the internal model",
     ("constant_damping", "test_impedance_dynamics"): "it ignores the B_d it is given",
     ("diagonal_stiffness", "test_impedance_stiffness"): "it uses only the diagonal of K_d",
-    ("course_reference", "test_task_space_inertia_square"): "uses course_lib's own course_lib.laws.task_space_inertia",
-    ("course_reference", "test_impedance_stiffness"): "uses course_lib's own course_lib.laws.impedance_force",
+    ("course_reference", "test_task_space_inertia_square"): "runs course_lib.laws.task_space_inertia, the course's",
+    ("course_reference", "test_impedance_stiffness"): "runs course_lib.laws.impedance_force, the course's",
     ("untouched", "test_impedance_stiffness"): "impedance_controller() still raises NotImplementedError",
     ("untouched", "test_impedance_tf"): "impedance_tf() still raises NotImplementedError",
 }
@@ -245,8 +245,8 @@ def test_student_notebook_keeps_the_statements_and_stubs():
 
 def test_every_graded_cell_is_one_check_of_the_module():
     """Issue 11: the notebook imports `imp` once; each graded cell calls imp.check_<exercise>(answer)
-    visibly and imp.check_<exercise>(answer, rng=random_generator()) in a hidden region of at most
-    5 code lines."""
+    visibly and, in a hidden region of two code lines, the hidden test of the grading package,
+    hidden.check_<exercise>(answer) (course_lib.keys.impedance), with the same answer."""
     solution = read(solution_path(ASSIGNMENT))
     code = [c.source for c in solution.cells if c.cell_type == "code"]
     assert sum(s.count("from course_lib import impedance as imp") for s in code) == 1
@@ -258,10 +258,11 @@ def test_every_graded_cell_is_one_check_of_the_module():
         visible, hidden = cell.source.split("### BEGIN HIDDEN TESTS")
         hidden = hidden.split("### END HIDDEN TESTS")[0]
         lines = [l for l in hidden.splitlines() if l.strip() and not l.strip().startswith("#")]
-        assert len(lines) <= 5, (nbgrader_meta(cell)["grade_id"], lines)
-        assert lines[0] == "from course_lib.checks import random_generator"
-        assert re.fullmatch(r"imp\.check_\w+\(\w+, rng=random_generator\(\)\)", lines[1]), lines
-        assert re.search(r"^imp\.check_\w+\(\w+\)$", visible, re.M), visible
+        assert len(lines) == 2, (nbgrader_meta(cell)["grade_id"], lines)
+        assert lines[0] == "from course_lib.keys import impedance as hidden"
+        call = re.fullmatch(r"hidden\.(check_\w+\(\w+\))", lines[1])
+        assert call, lines
+        assert re.search(rf"^imp\.{re.escape(call.group(1))}$", visible, re.M), visible
 
 
 # --- issue 13: what the prose states --------------------------------------------------------------
