@@ -567,3 +567,39 @@ def test_the_self_checks_data_and_virtual_force_are_the_exercises_laws():
         x, dx, x_r = rng.normal(size=2), rng.normal(size=2), rng.normal(size=2)
         np.testing.assert_allclose(imp.virtual_force(x, dx, x_r, B_D, K_D),
                                    keys_laws.impedance_force(x, dx, x_r, B_D, K_D), rtol=1e-12)
+
+
+def test_the_self_checks_run_without_the_grading_package():
+    """The student release has no course_lib.keys: course_lib.impedance imports none of it, and every
+    self-check judges the instructor's answers there (a fresh interpreter where keys cannot be imported)."""
+    import subprocess
+    import sys
+    import textwrap
+
+    script = textwrap.dedent('''
+        import importlib.abc, math, sys
+        class NoKeys(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path, target=None):
+                if name.startswith("course_lib.keys"):
+                    raise ModuleNotFoundError(name, name=name)
+        sys.meta_path.insert(0, NoKeys())
+        import control, numpy as np
+        from course_lib import impedance as imp
+        imp.check_exercise_1(lambda: "c")
+        imp.check_cosine_impedance(lambda A, w, m: (A + w * w * m, 0.0, 0.0))
+        imp.check_cosine_phase(lambda A, w, m, phi: (m * w * w + A * math.cos(phi), -A * math.sin(phi) / w))
+        inertia = lambda J, M: np.linalg.inv(J @ np.linalg.solve(M, J.T))
+        imp.check_task_space_inertia_square(inertia)
+        imp.check_task_space_inertia_redundant(inertia)
+        def controller(K, B, x_r):
+            x_r = np.asarray(x_r)
+            return lambda s, m: m.gravity_torques(s.q) + m.jacobian(s.q).T @ (-B @ s.dx - K @ (s.x - x_r))
+        imp.check_stiffness(controller)
+        imp.check_force_step(controller)
+        imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0]))
+        imp.check_crossover_frequencies(lambda m, b, k: (k / b, b / m))
+        assert not [n for n in sys.modules if n.startswith("course_lib.keys")]
+        print("all self-checks passed")
+    ''')
+    run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0 and "all self-checks passed" in run.stdout, run.stdout + run.stderr
