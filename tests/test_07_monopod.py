@@ -174,6 +174,7 @@ LOST = {  # submission -> points lost per graded cell
 FLAGGED = {"borrowed"}
 
 # what the student reads in the autograded cell and the feedback page of a lost cell
+REFUSED = "the course's (or MuJoCo's) own implementation: 0 points for this part"   # exercise.refuse
 MESSAGES = {
     ("thrust_in_compression", "test_passive_leg_force"): "neutral is thrust only in the thrust",
     ("thrust_in_compression", "test_LegImpedance_formula"): "not by MuJoCo's 1 ms time step",
@@ -192,10 +193,10 @@ MESSAGES = {
     ("estimate_only", "test_MeasuredForcePI"): "this is the estimate loop of (a)",
     ("robot_foot_mass", "test_MeasuredForcePI"): "the foot's weight included",
     ("period_hard_coded", "test_MeasuredForcePI"): "not by e * 1 ms",
-    ("borrowed", "test_MeasuredForcePI"): "the course's own implementation",
-    ("borrowed", "test_GroundForcePI"): "the course's own implementation",
-    ("borrowed", "test_hop_phase"): "the course's own implementation",
-    ("borrowed", "test_LegImpedance_damping"): "the course's own implementation",
+    ("borrowed", "test_MeasuredForcePI"): f"course_lib.keys.monopod.MeasuredForcePI, {REFUSED}",
+    ("borrowed", "test_GroundForcePI"): f"course_lib.keys.monopod.GroundForcePI, {REFUSED}",
+    ("borrowed", "test_hop_phase"): f"course_lib.keys.monopod.hop_phase, {REFUSED}",
+    ("borrowed", "test_LegImpedance_damping"): f"course_lib.keys.monopod.LegImpedance, {REFUSED}",
     ("untouched", "test_LegImpedance_damping"): "NotImplementedError",
 }
 

@@ -8,7 +8,9 @@ import pytest
 
 import course_lib as cl
 from course_lib import monopod
-from course_lib.keys import monopod as keys
+from course_lib.keys import monopod as hidden
+
+keys = hidden   # the reference answers, in the same grading package as the hidden checks
 
 G = 9.81
 
@@ -118,16 +120,16 @@ def test_settling_report_and_between_speak_to_students():
     run = monopod.run_force_control(keys.GroundForcePI(6.0, 0.5, 120.0), 0.5)
     report = monopod.settling_report(run, 6.0)
     assert "stays within ±2 % of f_d from t = 0.0" in report and "peak after 10 ms" in report
-    assert monopod._between("x", 0.5, 0.0, 1.0) == 0.5
-    assert monopod._between("x", np.float64(1.0), 0.0, 1.0) == 1.0   # the bounds are included
+    assert monopod.between("x", 0.5, 0.0, 1.0) == 0.5
+    assert monopod.between("x", np.float64(1.0), 0.0, 1.0) == 1.0   # the bounds are included
     with pytest.raises(AssertionError, match=r"landing force: expected a value between 0 and 30 N, got 42.*Hint: soft"):
-        monopod._between("landing force", 42.0, 0.0, 30.0, "N", hint="soft")
+        monopod.between("landing force", 42.0, 0.0, 30.0, "N", hint="soft")
     with pytest.raises(AssertionError, match="expected one number between 0 and 1, got a list"):
-        monopod._between("x", [0.5, 0.5], 0.0, 1.0)
+        monopod.between("x", [0.5, 0.5], 0.0, 1.0)
     with pytest.raises(AssertionError, match="got a NoneType"):
-        monopod._between("x", None, 0.0, 1.0)
+        monopod.between("x", None, 0.0, 1.0)
     with pytest.raises(AssertionError, match="got nan"):
-        monopod._between("x", float("nan"), 0.0, 1.0)
+        monopod.between("x", float("nan"), 0.0, 1.0)
 
 
 def test_the_visible_examples_are_the_law():
@@ -151,11 +153,13 @@ def test_the_visible_examples_are_the_law():
 # --- the checks, with right and wrong answers --------------------------------------------------
 G_ = 9.81
 RNG = np.random.default_rng
+REFUSED = r"the course's \(or MuJoCo's\) own implementation: 0 points"
 
 
 def _fails(check, answer, rng=None, match=""):
+    """`check` (a self-check, or a hidden check: then with `rng` if one is given) fails with `match`."""
     with pytest.raises(AssertionError, match=match):
-        check(answer, rng=rng)
+        check(answer) if rng is None else check(answer, rng=rng)
 
 
 def _capitalised(in_contact, leg_velocity):
@@ -164,17 +168,17 @@ def _capitalised(in_contact, leg_velocity):
 
 def test_check_hop_phase_accepts_any_case_and_refuses_swapped_phases_and_the_course_s():
     monopod.check_hop_phase(_capitalised)
-    assert monopod.check_hop_phase(_capitalised, rng=RNG(1)) == 1.0
+    assert hidden.check_hop_phase(_capitalised, rng=RNG(1)) == 1.0
 
     def swapped(in_contact, leg_velocity):
         return "flight" if not in_contact else ("compression" if leg_velocity > 0 else "thrust")
     _fails(monopod.check_hop_phase, swapped, match="the table says 'compression'")
-    assert monopod.check_hop_phase(swapped, rng=RNG(2)) == pytest.approx(0.4)
-    _fails(monopod.check_hop_phase, keys.hop_phase, RNG(3), match="course's own implementation")
+    assert hidden.check_hop_phase(swapped, rng=RNG(2)) == pytest.approx(0.4)
+    _fails(hidden.check_hop_phase, keys.hop_phase, RNG(3), match=REFUSED)
 
     def hop_phase(in_contact, leg_velocity):   # a student's own function with the library's name
         return _capitalised(in_contact, leg_velocity)
-    assert monopod.check_hop_phase(hop_phase, rng=RNG(4)) == 1.0
+    assert hidden.check_hop_phase(hop_phase, rng=RNG(4)) == 1.0
 
 
 def _passive(thrust_phase="thrust"):
@@ -187,15 +191,15 @@ def _passive(thrust_phase="thrust"):
 def test_check_passive_leg_force_calls_the_law_and_runs_the_hopper():
     monopod.check_passive_leg_force(_passive())
     for seed in range(3):
-        monopod.check_passive_leg_force(_passive(), rng=RNG(seed))
-        _fails(monopod.check_passive_leg_force, _passive("compression"), RNG(seed), match="thrust phase")
+        hidden.check_passive_leg_force(_passive(), rng=RNG(seed))
+        _fails(hidden.check_passive_leg_force, _passive("compression"), RNG(seed), match="thrust phase")
     _fails(monopod.check_passive_leg_force, _passive("compression"), match="neutral is thrust only")
 
     def borrowed(state, k=120.0, thrust=0.04):
         return monopod.passive_controller(k, thrust)(state, None)[0][0]
-    _fails(monopod.check_passive_leg_force, borrowed, RNG(0), match="monopod.passive_controller")
-    _fails(monopod.check_passive_leg_force, lambda s, k, t: keys.passive_leg_force(s, k, t), RNG(0),
-           match="course's own implementation")
+    _fails(hidden.check_passive_leg_force, borrowed, RNG(0), match="monopod.passive_controller")
+    _fails(hidden.check_passive_leg_force, lambda s, k, t: keys.passive_leg_force(s, k, t), RNG(0),
+           match=REFUSED)
 
 
 class PI:
@@ -265,18 +269,18 @@ class PIBorrowed(keys.GroundForcePI):
 
 def test_check_ground_force_pi_calls_the_law_directly():
     monopod.check_ground_force_pi(PI)
-    monopod.check_ground_force_pi(PI, rng=RNG(0))
-    monopod.check_ground_force_pi(PILate, rng=RNG(1))
+    hidden.check_ground_force_pi(PI, rng=RNG(0))
+    hidden.check_ground_force_pi(PILate, rng=RNG(1))
     for seed in range(3):   # every draw catches every mistake
-        _fails(monopod.check_ground_force_pi, PIRobotFoot, RNG(seed), match="the foot weight is the model's")
-        _fails(monopod.check_ground_force_pi, PIOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
-        _fails(monopod.check_ground_force_pi, PIShared, RNG(seed), match="called in turn with a second controller")
-        _fails(monopod.check_ground_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
+        _fails(hidden.check_ground_force_pi, PIRobotFoot, RNG(seed), match="the foot weight is the model's")
+        _fails(hidden.check_ground_force_pi, PIOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
+        _fails(hidden.check_ground_force_pi, PIShared, RNG(seed), match="called in turn with a second controller")
+        _fails(hidden.check_ground_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
     _fails(monopod.check_ground_force_pi, PIShared, match="not in the class or the module")
     _fails(monopod.check_ground_force_pi, PIRobotFoot, match="model foot mass of 0.12 kg")
-    for borrowed in (PIBorrowed, keys.GroundForcePI):
-        _fails(monopod.check_ground_force_pi, borrowed, match="course's own implementation")
-        _fails(monopod.check_ground_force_pi, borrowed, RNG(0), match="course's own implementation")
+    for borrowed in (PIBorrowed, keys.GroundForcePI):   # refused by the hidden check, the student's draw or a given one
+        _fails(hidden.check_ground_force_pi, borrowed, match=REFUSED)
+        _fails(hidden.check_ground_force_pi, borrowed, RNG(0), match=REFUSED)
 
 
 class Impedance:
@@ -307,21 +311,21 @@ class ImpedanceSensor(Impedance):
 
 def test_check_leg_impedance_interleaves_two_controllers_and_refuses_the_course_s():
     monopod.check_leg_impedance(Impedance)
-    monopod.check_leg_impedance(Impedance, rng=RNG(0))
+    hidden.check_leg_impedance(Impedance, rng=RNG(0))
     for seed in range(3):
-        _fails(monopod.check_leg_impedance, ImpedanceShared, RNG(seed), match="called in turn")
-        _fails(monopod.check_leg_impedance, ImpedanceSensor, RNG(seed), match="leg_velocity is NaN")
+        _fails(hidden.check_leg_impedance, ImpedanceShared, RNG(seed), match="called in turn")
+        _fails(hidden.check_leg_impedance, ImpedanceSensor, RNG(seed), match="leg_velocity is NaN")
     _fails(monopod.check_leg_impedance, ImpedanceShared, match="called in turn")
-    for check in (monopod.check_leg_impedance, monopod.check_leg_stiffness, monopod.check_leg_damping):
-        _fails(check, keys.LegImpedance, RNG(0), match="course's own implementation")
+    for check in (hidden.check_leg_impedance, hidden.check_leg_stiffness, hidden.check_leg_damping):
+        _fails(check, keys.LegImpedance, RNG(0), match=REFUSED)
     monopod.check_leg_stiffness(Impedance)
-    monopod.check_leg_damping(Impedance, rng=RNG(1))
+    hidden.check_leg_damping(Impedance, rng=RNG(1))
 
 
 def test_check_tuned_pi_gains_uses_the_reference_loop_when_hidden():
     monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, loop=PIZero)   # the student's loop: printed only
-    monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, rng=RNG(0))
-    _fails(monopod.check_tuned_pi_gains, lambda: {"K_p": 0.0, "K_i": 20.0}, RNG(0), match="too slow")
+    hidden.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, rng=RNG(0))
+    _fails(hidden.check_tuned_pi_gains, lambda: {"K_p": 0.0, "K_i": 20.0}, RNG(0), match="too slow")
     _fails(monopod.check_tuned_pi_gains, lambda: (0.5, 120.0), match="should return a dict")
 
 
@@ -405,23 +409,23 @@ def test_check_measured_force_pi_calls_the_law_on_a_recorded_sequence():
     monopod.check_measured_force_pi(Measured)
     monopod.check_measured_force_pi(MeasuredFromF)
     for seed in range(3):   # every draw catches every mistake, with its hint
-        monopod.check_measured_force_pi(Measured, rng=RNG(seed))
-        monopod.check_measured_force_pi(MeasuredFromF, rng=RNG(seed + 10))
-        _fails(monopod.check_measured_force_pi, PI, RNG(seed), match="this is the estimate loop of")
-        _fails(monopod.check_measured_force_pi, MeasuredPlusFoot, RNG(seed), match="the foot's weight included")
-        _fails(monopod.check_measured_force_pi, MeasuredRawF, RNG(seed), match="negative while the foot presses")
-        _fails(monopod.check_measured_force_pi, MeasuredOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
-        _fails(monopod.check_measured_force_pi, MeasuredShared, RNG(seed), match="called in turn with a second")
-        _fails(monopod.check_measured_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
+        hidden.check_measured_force_pi(Measured, rng=RNG(seed))
+        hidden.check_measured_force_pi(MeasuredFromF, rng=RNG(seed + 10))
+        _fails(hidden.check_measured_force_pi, PI, RNG(seed), match="this is the estimate loop of")
+        _fails(hidden.check_measured_force_pi, MeasuredPlusFoot, RNG(seed), match="the foot's weight included")
+        _fails(hidden.check_measured_force_pi, MeasuredRawF, RNG(seed), match="negative while the foot presses")
+        _fails(hidden.check_measured_force_pi, MeasuredOneMillisecond, RNG(seed), match="not by e \\* 1 ms")
+        _fails(hidden.check_measured_force_pi, MeasuredShared, RNG(seed), match="called in turn with a second")
+        _fails(hidden.check_measured_force_pi, PIZero, RNG(seed), match="returned u = 0 N")
     # the visible self-check names the same mistakes, with the inputs that failed
     _fails(monopod.check_measured_force_pi, PI,
            match=r"call 1 with leg_length = 0\.00000 m, ground_force = 0\.0000 N .* this is the estimate loop")
     _fails(monopod.check_measured_force_pi, MeasuredPlusFoot, match="the foot's weight included")
     _fails(monopod.check_measured_force_pi, MeasuredRawF, match="negative while the foot presses")
     _fails(monopod.check_measured_force_pi, MeasuredOneMillisecond, match="not by e \\* 1 ms")
-    for borrowed in (MeasuredBorrowed, keys.MeasuredForcePI):
-        _fails(monopod.check_measured_force_pi, borrowed, match="course's own implementation")
-        _fails(monopod.check_measured_force_pi, borrowed, RNG(0), match="course's own implementation")
+    for borrowed in (MeasuredBorrowed, keys.MeasuredForcePI):   # refused by the hidden check, the student's draw or a given one
+        _fails(hidden.check_measured_force_pi, borrowed, match=REFUSED)
+        _fails(hidden.check_measured_force_pi, borrowed, RNG(0), match=REFUSED)
 
 
 def test_when_the_foot_is_pulled_off_the_ground_the_estimate_loop_lets_go_and_the_measured_one_does_not():
@@ -475,8 +479,9 @@ def test_an_unanswered_stub_fails_with_the_course_s_message():
     class ImpedanceStub(Impedance):
         def __call__(self, state, model):
             raise NotImplementedError()
-    for check in (monopod.check_leg_impedance, monopod.check_leg_stiffness, monopod.check_leg_damping):
-        _fails(check, ImpedanceStub, match="LegImpedance\\(\\) " + expected)
+    _fails(monopod.check_leg_impedance, ImpedanceStub, match="LegImpedance\\(\\) " + expected)
+    for check in (monopod.check_leg_stiffness, monopod.check_leg_damping):   # in the simulation: where it stopped
+        _fails(check, ImpedanceStub, match="LegImpedance\\(k=.* standing at 500 Hz: your controller " + expected)
 
 
 def _notebook_text():

@@ -1,20 +1,24 @@
 """Reference answers of assignment 07 (the monopod), for its hidden tests only.
 
-`course_lib.monopod`'s checks read these when they are given an `rng` (the hidden
-tests); the visible self-checks use fixed numbers instead. The student release of the
-course leaves this package out, and the checks refuse these objects as answers.
+The hidden tests (hidden.py) compare with these laws; the visible self-checks use the values
+at fixed inputs instead. The student release of the course leaves this package out, and the
+hidden tests refuse these objects as answers.
 
     hop_phase(in_contact, leg_velocity)          exercise 1 (a)
     passive_leg_force(state, k, thrust)          exercise 1 (b)
     hopper(k, thrust)                            a controller for cl.simulate built from it
     GroundForcePI                                exercise 2 (a), the PI loop on the estimated ground force
+                                                 (its integral updated before or after its use)
     ground_force_pi_outputs(...)                 what that law commands for a recorded sequence (both orders)
     MeasuredForcePI                              exercise 2 (b), the same PI loop on the measured ground force
     measured_force_pi_outputs(...)               what that law commands for a recorded sequence (both orders)
+    leg_forces(controller, steps, foot_mass)     what either loop commands for recorded steps
     LegImpedance                                 exercise 3, the spring-damper with a backward difference
 """
 
 from __future__ import annotations
+
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -44,50 +48,36 @@ class GroundForcePI:
 
     f_hat = k (neutral - leg_length) + foot mass g (the model's), e = f_d - f_hat,
     I <- I + e period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length).
+    `update_first=False`: the integral grows after its use (the same law one period later, which
+    the checks accept too). Logs the estimate as "estimate"; `MeasuredForcePI` reads the sensor
+    instead, with the same law.
     """
 
-    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001):
+    log = "estimate"
+
+    def __init__(self, f_d=6.0, K_p=0.5, K_i=50.0, k=120.0, period=0.001, update_first=True):
         self.f_d, self.K_p, self.K_i, self.k, self.period = f_d, K_p, K_i, k, period
+        self.update_first = update_first
         self.reset()
 
     def reset(self):
         self.neutral, self.integral = 0.0, 0.0
 
+    def ground_force(self, state, model):
+        """The ground force the loop closes on: here the estimate from the spring and the model's foot."""
+        return self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G
+
     def __call__(self, state, model):
-        estimate = self.k * (self.neutral - state.leg_length) + model.params.foot_mass * G
-        return self._leg_force(self.f_d - estimate, state.leg_length), {"estimate": estimate}
-
-    def _leg_force(self, error, leg_length):
-        """I <- I + e period, neutral = (K_p e + K_i I) / k; u = k (neutral - leg_length), as np.array([u])."""
-        self.integral += error * self.period
-        self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
-        return np.array([self.k * (self.neutral - leg_length)])
-
-
-def ground_force_pi_outputs(leg_lengths, foot_mass, f_d, K_p, K_i, k, period, update_first=True):
-    """The leg forces (N) the PI law commands for a sequence of measured leg lengths, from reset.
-
-    `update_first`: the integral grows before it is used (the notebook's order); False: after
-    (the same law one period later, which the checks accept too)."""
-    return _pi_leg_forces(leg_lengths, lambda n, neutral, leg_length: f_d - (k * (neutral - leg_length)
-                                                                           + foot_mass * G),
-                          K_p, K_i, k, period, update_first)
-
-
-def _pi_leg_forces(leg_lengths, error_at, K_p, K_i, k, period, update_first):
-    """u = k (neutral - leg_length) along the sequence, neutral = (K_p e + K_i I) / k, with the
-    error of call n `error_at(n, previous neutral, leg_length)`."""
-    neutral, integral, out = 0.0, 0.0, []
-    for n, leg_length in enumerate(leg_lengths):
-        error = error_at(n, neutral, leg_length)
-        if update_first:
-            integral += error * period
-            neutral = (K_p * error + K_i * integral) / k
+        force = self.ground_force(state, model)
+        error = self.f_d - force
+        if self.update_first:
+            self.integral += error * self.period
+            self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
         else:
-            neutral = (K_p * error + K_i * integral) / k
-            integral += error * period
-        out.append(k * (neutral - leg_length))
-    return np.array(out)
+            self.neutral = (self.K_p * error + self.K_i * self.integral) / self.k
+            self.integral += error * self.period
+        u = np.array([self.k * (self.neutral - state.leg_length)])
+        return (u, {self.log: force}) if self.log else u
 
 
 class MeasuredForcePI(GroundForcePI):
@@ -96,16 +86,34 @@ class MeasuredForcePI(GroundForcePI):
     e = f_d - ground_force, I <- I + e period, neutral = (K_p e + K_i I) / k, u = k (neutral - leg_length).
     """
 
-    def __call__(self, state, model):
-        return self._leg_force(self.f_d - state.ground_force, state.leg_length)
+    log = None
+
+    def ground_force(self, state, model):
+        return state.ground_force
+
+
+def leg_forces(controller, steps, foot_mass=0.0):
+    """What `controller` (a PI loop from reset) commands (N) for recorded steps [(leg_length,
+    ground_force)], with a model whose foot is `foot_mass`."""
+    model = SimpleNamespace(params=SimpleNamespace(foot_mass=foot_mass))
+    out = []
+    for leg_length, ground_force in steps:
+        u = controller(SimpleNamespace(leg_length=leg_length, ground_force=ground_force), model)
+        out.append(float((u[0] if isinstance(u, tuple) else u)[0]))
+    return np.array(out)
+
+
+def ground_force_pi_outputs(leg_lengths, foot_mass, f_d, K_p, K_i, k, period, update_first=True):
+    """The leg forces (N) `GroundForcePI` commands for a sequence of measured leg lengths, from reset,
+    with a model whose foot is `foot_mass` (`update_first` as in GroundForcePI)."""
+    return leg_forces(GroundForcePI(f_d, K_p, K_i, k, period, update_first), [(x, np.nan) for x in leg_lengths],
+                      foot_mass)
 
 
 def measured_force_pi_outputs(leg_lengths, ground_forces, f_d, K_p, K_i, k, period, update_first=True):
-    """The leg forces (N) the measured-force PI law commands for recorded leg lengths and ground
-    forces, from reset (`update_first` as in `ground_force_pi_outputs`)."""
-    forces = list(ground_forces)
-    return _pi_leg_forces(list(leg_lengths)[:len(forces)], lambda n, neutral, leg_length: f_d - forces[n],
-                          K_p, K_i, k, period, update_first)
+    """The leg forces (N) `MeasuredForcePI` commands for recorded leg lengths and ground forces, from
+    reset (`update_first` as in GroundForcePI)."""
+    return leg_forces(MeasuredForcePI(f_d, K_p, K_i, k, period, update_first), zip(leg_lengths, ground_forces))
 
 
 class LegImpedance:
@@ -126,7 +134,6 @@ class LegImpedance:
 
 
 def leg_impedance_outputs(leg_lengths, k, b, period):
-    """The forces (N) the spring-damper commands for a sequence of leg lengths, from reset."""
-    lengths = np.asarray(leg_lengths, dtype=float)
-    v = np.concatenate([[0.0], np.diff(lengths) / period])
-    return -k * lengths - b * v
+    """The forces (N) `LegImpedance` commands for a sequence of leg lengths, from reset."""
+    controller = LegImpedance(k, b, period)
+    return np.array([controller(SimpleNamespace(leg_length=float(x)), None)[0] for x in leg_lengths])
