@@ -54,13 +54,13 @@ import math
 
 import numpy as np
 
-from . import checks as _checks
-from .identity import reaches as _reaches
-from . import laws as _laws
-from . import recorded as _recorded
-from .leg import boom_leg
-from .sim import SimulationError, simulate
-from .widgets import LivePlot
+from .. import checks as _checks
+from ..identity import reaches as _reaches
+from .. import laws as _laws
+from .. import recorded as _recorded
+from ..leg import boom_leg
+from ..sim import SimulationError, simulate
+from ..widgets import LivePlot
 
 HIP_HEIGHT = 0.38          # m: foot 5 mm above the ground at leg_length = 0
 GROUND_STIFFNESS = 5000.0  # N/m, the default wall
@@ -529,7 +529,7 @@ def check_command_beyond_wall(command_beyond_wall, rng=None, cases=8):
                     f"{where} returned {value:.6g} m; the simulation of the worked example's law with these numbers "
                     f"ends with x_com {expected:.6g} m beyond the unloaded surface (2 % allowed): {why}")
             continue
-        from .keys import direct_force as _keys
+        from ..keys import direct_force as _keys
         expected = _keys.command_beyond_wall(f_d, k_w, K_in)
         if not abs(value - expected) <= 5e-3 * abs(expected):
             why = next((text for wrong, text in _keys.command_beyond_wall_mistakes(f_d, k_w, K_in)
@@ -556,7 +556,7 @@ def check_inner_loop_question(answer, rng=None):
     `rng` (the hidden test) the points, 1 or 0, from the answer key."""
     if rng is None:
         return _checks.check_choice_format(answer, EXERCISE_4_OPTIONS)
-    from .keys import direct_force as _keys
+    from ..keys import direct_force as _keys
     return _checks.check_choice(answer, _keys.INNER_LOOP_QUESTION, EXERCISE_4_OPTIONS, points=1,
                                 hint="at the steady state nothing moves: which term of the inner loop produces "
                                      "the push, and what does it need for that?")
