@@ -11,6 +11,7 @@ import pytest
 import course_lib as cl
 from course_lib import direct_force as df
 from course_lib import laws
+from course_lib.keys import direct_force as hidden
 
 
 # --- the robot -----------------------------------------------------------------------------------
@@ -176,14 +177,14 @@ def with_own_helper(f_d, f, f_previous, K_p, K_v, dt):
 def test_force_to_position_check_accepts_right_answers(answer):
     df.check_force_to_position(answer)
     for seed in range(5):
-        df.check_force_to_position(answer, rng=np.random.default_rng(seed))
+        hidden.check_force_to_position(answer, rng=np.random.default_rng(seed))
 
 
 def test_force_to_position_check_fails_a_mutated_law():
     with pytest.raises(AssertionError, match="expected"):
         df.check_force_to_position(lambda *a: 0.5 * own_offset(*a))
     with pytest.raises(AssertionError, match="expected"):
-        df.check_force_to_position(lambda *a: 0.5 * own_offset(*a), rng=np.random.default_rng(1))
+        hidden.check_force_to_position(lambda *a: 0.5 * own_offset(*a), rng=np.random.default_rng(1))
 
 
 WRONG_LAWS = [
@@ -200,13 +201,13 @@ WRONG_LAWS = [
 def test_force_to_position_check_names_the_mistake_on_every_single_draw(wrong, message):
     for seed in range(200):   # class 5: every random draw alone catches it
         with pytest.raises(AssertionError, match=message) as failure:
-            df.check_force_to_position(wrong, rng=np.random.default_rng(seed), cases=1)
+            hidden.check_force_to_position(wrong, rng=np.random.default_rng(seed), cases=1)
         assert "force_to_position(f_d=" in str(failure.value) and "dt=" in str(failure.value)
 
 
 def test_force_to_position_check_passes_genuine_python_floats():
     seen = []
-    df.check_force_to_position(lambda *a: seen.append(a) or own_offset(*a), rng=np.random.default_rng(3))
+    hidden.check_force_to_position(lambda *a: seen.append(a) or own_offset(*a), rng=np.random.default_rng(3))
     assert seen and all(type(v) is float for args in seen for v in args)
 
 
@@ -224,9 +225,9 @@ def test_force_to_position_check_refuses_the_course_law_by_identity():
         return calls_through_the_package(*args)
 
     for refused in (laws.direct_force_offset, imported, calls_through_the_package, imports_it_inside,
-                    via_own_helper, lambda *a: imported(*a)):
+                    via_own_helper, lambda *a: imported(*a)):   # (the hidden test's: the law is in the keys)
         with pytest.raises(AssertionError, match="course's own"):
-            df.check_force_to_position(refused)
+            hidden.check_force_to_position(refused, rng=np.random.default_rng(0))
 
 
 # --- exercise 2: the law in the loop -----------------------------------------------------------
@@ -276,7 +277,7 @@ def closure_law(f_d, K_p, K_v, dt):   # right too: a closure instead of a class 
 @pytest.mark.parametrize("law_class", [Own, OwnPI, closure_law])
 def test_direct_force_law_check_accepts_right_laws(law_class):
     df.check_direct_force_law(law_class, cases=1)
-    df.check_direct_force_law(law_class, rng=np.random.default_rng(7), cases=1)
+    hidden.check_direct_force_law(law_class, rng=np.random.default_rng(7), cases=1)
 
 
 class WrongDt(Own):   # its offset divides by 1 ms whatever dt is
@@ -295,11 +296,11 @@ class UsesOwnOffset(Own):
 
 def test_direct_force_law_is_judged_with_the_students_own_offset_when_given():
     """A mistake of force_to_position costs Exercise 1, not Exercise 2 again."""
-    df.check_direct_force_law(UsesOwnOffset, rng=np.random.default_rng(2), offset=wrong_dt_offset, cases=1)
+    hidden.check_direct_force_law(UsesOwnOffset, rng=np.random.default_rng(2), offset=wrong_dt_offset, cases=1)
     with pytest.raises(AssertionError, match="dt = 0.001 s instead"):
-        df.check_direct_force_law(UsesOwnOffset, rng=np.random.default_rng(2), cases=1)
+        hidden.check_direct_force_law(UsesOwnOffset, rng=np.random.default_rng(2), cases=1)
     with pytest.raises(AssertionError):   # its own offset is right, the law is not: no excuse
-        df.check_direct_force_law(WrongDt, rng=np.random.default_rng(2), offset=own_offset, cases=1)
+        hidden.check_direct_force_law(WrongDt, rng=np.random.default_rng(2), offset=own_offset, cases=1)
 
 
 class Absolute(Own):
@@ -380,7 +381,10 @@ def test_direct_force_law_check_names_the_mistake(wrong, message):
         if wrong is WrongDt and rng is None:
             continue   # the visible check's first object runs at 1 ms; the second one catches it
         with pytest.raises(AssertionError, match=message) as failure:
-            df.check_direct_force_law(wrong, rng=rng, offset=own_offset, cases=1)
+            if rng is None:
+                df.check_direct_force_law(wrong, offset=own_offset, cases=1)
+            else:
+                hidden.check_direct_force_law(wrong, rng=rng, offset=own_offset, cases=1)
         assert "DirectForceLaw(f_d=" in str(failure.value) and "law(x_com_previous=" in str(failure.value)
 
 
@@ -391,7 +395,7 @@ def test_direct_force_law_check_passes_genuine_python_floats():
         def __call__(self, x, f):
             seen.append((x, f))
             return Own.__call__(self, x, f)
-    df.check_direct_force_law(Spy, rng=np.random.default_rng(5), cases=1)
+    hidden.check_direct_force_law(Spy, rng=np.random.default_rng(5), cases=1)
     assert seen and all(type(x) is float and type(f) is float for x, f in seen)
 
 
@@ -400,7 +404,7 @@ def test_regulation_check_fails_positive_feedback_in_simulation():
         def offset(self, f, f_previous):
             return -own_offset(self.f_d, f, f_previous, self.K_p, self.K_v, self.dt)
     with pytest.raises(AssertionError, match="run 1"):
-        df.check_direct_force_law(Flipped, rng=np.random.default_rng(4), offset=lambda *a: -own_offset(*a))
+        hidden.check_direct_force_law(Flipped, rng=np.random.default_rng(4), offset=lambda *a: -own_offset(*a))
 
 
 def test_the_demo_law_is_refused_by_identity():
@@ -417,7 +421,10 @@ def test_the_demo_law_is_refused_by_identity():
 def test_the_demo_law_is_refused_also_from_before_a_reload():
     import importlib
     old_demo, old_factory = df.CommandPI, df.demo_law
+    for part in (df.scenes, df.selfchecks, df.prediction, df.widgets):   # the package's files, then itself
+        importlib.reload(part)
     fresh = importlib.reload(df)
+    assert fresh.CommandPI is not old_demo and fresh.demo_law is not old_factory
     with pytest.raises(AssertionError, match="demo law"):
         fresh.check_direct_force_law(old_demo)
     with pytest.raises(AssertionError, match="demo law"):
@@ -446,7 +453,7 @@ def with_own_run(f_d, k_w, K_in):
 def test_command_beyond_wall_check_accepts_right_predictions(answer):
     df.check_command_beyond_wall(answer)
     for seed in range(5):
-        df.check_command_beyond_wall(answer, rng=np.random.default_rng(seed))
+        hidden.check_command_beyond_wall(answer, rng=np.random.default_rng(seed))
 
 
 @pytest.mark.parametrize("f_d, k_w, K_in", [(6.0, 5000.0, 3000.0), (8.0, 12000.0, 1500.0), (3.0, 20000.0, 6000.0),
@@ -473,7 +480,7 @@ WRONG_PREDICTIONS = [
 def test_command_beyond_wall_check_names_the_mistake_on_every_single_draw(wrong, message):
     for seed in range(200):
         with pytest.raises(AssertionError, match=message) as failure:
-            df.check_command_beyond_wall(wrong, rng=np.random.default_rng(seed), cases=1)
+            hidden.check_command_beyond_wall(wrong, rng=np.random.default_rng(seed), cases=1)
         assert "command_beyond_wall(f_d=" in str(failure.value) and "K_in=" in str(failure.value)
 
 
@@ -489,7 +496,7 @@ def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wron
 
 def test_command_beyond_wall_check_passes_genuine_python_floats():
     seen = []
-    df.check_command_beyond_wall(lambda *a: seen.append(a) or own_prediction(*a), rng=np.random.default_rng(3))
+    hidden.check_command_beyond_wall(lambda *a: seen.append(a) or own_prediction(*a), rng=np.random.default_rng(3))
     assert seen and all(type(v) is float for args in seen for v in args)
 
 
@@ -512,9 +519,9 @@ def test_command_beyond_wall_check_refuses_the_simulation_by_identity():
 def test_the_question_accepts_any_spelling_of_the_right_letter(capsys):
     for answer in ("b", "B", " (b) ", "b."):
         df.check_inner_loop_question(lambda: answer)
-        assert df.check_inner_loop_question(lambda: answer, rng=np.random.default_rng()) == 1.0
+        assert hidden.check_inner_loop_question(lambda: answer, rng=np.random.default_rng()) == 1.0
     for wrong in "acde":
-        assert df.check_inner_loop_question(lambda: wrong, rng=np.random.default_rng()) == 0.0
+        assert hidden.check_inner_loop_question(lambda: wrong, rng=np.random.default_rng()) == 0.0
     with pytest.raises(AssertionError, match="one of the letters"):
         df.check_inner_loop_question(lambda: "f")
 

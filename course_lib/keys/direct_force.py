@@ -1,9 +1,30 @@
-"""Answer key of assignment 05 (direct force control), read only by the hidden tests of
-`course_lib.direct_force` (the exercises' laws are compared with `course_lib.laws`)."""
+"""Answer key and hidden tests of assignment 05 (direct force control), for the grading machine only.
+
+The hidden tests draw random cases (`exercise.hidden_rng`) and call the judges of
+`course_lib.direct_force` with the real laws: `keys.laws.direct_force_offset` for Exercises 1
+and 2, the closed form below for Exercise 3; Exercise 4's points come from its key.
+
+    check_force_to_position(force_to_position, rng=None, cases=8)
+    check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0.6)
+    check_command_beyond_wall(command_beyond_wall, rng=None, cases=8)
+    check_inner_loop_question(answer, rng=None)
+    command_beyond_wall(f_d, k_w, K_in), command_beyond_wall_mistakes(...)   Exercise 3's key
+    INNER_LOOP_QUESTION                                                       Exercise 4's key
+"""
+
+from __future__ import annotations
+
+from .. import direct_force as df
+from .. import exercise
+from . import laws
 
 # Exercise 4, why x_com ends beyond the foot: the notebook's inner loop is PD, so it needs the
 # lead f_d / K_p^in to push; a PID inner loop's integral would push instead, with x_com = x.
 INNER_LOOP_QUESTION = "b"
+INNER_LOOP_HINT = ("at the steady state nothing moves: which term of the inner loop produces the push, and what "
+                   "does it need for that?")
+#: what Exercise 1's answer must not be or run: the course's law
+OFFSET_REFUSED = {"the course's own course_lib.laws.direct_force_offset": laws.direct_force_offset}
 
 
 def command_beyond_wall(f_d, k_w, K_in):
@@ -27,3 +48,102 @@ def command_beyond_wall_mistakes(f_d, k_w, K_in):
                                          "unloaded wall surface (5 mm further down)."),
         (1000 * (f_d / k_w + f_d / K_in), "that is in mm: return metres."),
     ]
+
+
+def prediction(f_d, k_w, K_in):
+    """(expected, variants) of Exercise 3 from the closed form: the hidden test's law for the judge."""
+    return command_beyond_wall(f_d, k_w, K_in), command_beyond_wall_mistakes(f_d, k_w, K_in)
+
+
+# -- random cases -------------------------------------------------------------------------------
+
+def offset_inputs(rng):
+    """One random case of the law where both of its terms matter: f_previous is 1 to 4 N away from f,
+    K_v is 1 to 10 times K_p dt, dt is never 1 ms, and the two terms never nearly cancel."""
+    while True:
+        f_d, f = rng.uniform(2.0, 20.0), rng.uniform(0.0, 25.0)
+        step = rng.uniform(1.0, 4.0) * rng.choice([-1.0, 1.0])
+        f_previous = f + step if f + step >= 0 else f - step
+        dt = float(rng.choice([0.0005, 0.002, 0.0025, 0.005]))
+        K_p = 10 ** rng.uniform(-5.3, -3.3)
+        K_v = K_p * dt * rng.uniform(1.0, 10.0)
+        e, e_previous = f_d - f, f_d - f_previous
+        proportional, derivative = K_p * e, K_v * (e - e_previous) / dt
+        if abs(e) >= 1.0 and abs(proportional + derivative) >= 0.2 * max(abs(proportional), abs(derivative)):
+            return f_d, f, f_previous, K_p, K_v, dt
+
+
+def call_sequences(rng):
+    """Two objects' parameters (f_d, K_p, K_v, dt) (two different dt, never 1 ms), their start
+    commands and six measured forces each, as plain floats."""
+    out = []
+    for dt in rng.permutation([0.0005, 0.002, 0.005])[:2]:
+        K_p = rng.uniform(1e-5, 5e-5)
+        forces = [rng.uniform(1.0, 10.0)]
+        for _ in range(5):
+            step = rng.uniform(0.5, 3.0) * rng.choice([-1.0, 1.0])
+            forces.append(forces[-1] + step if forces[-1] + step >= 0 else forces[-1] - step)
+        out.append(((rng.uniform(3.0, 12.0), K_p, K_p * float(dt) * rng.uniform(2.0, 10.0), float(dt)),
+                    rng.uniform(0.0, 0.008), forces))
+    return [((*(float(v) for v in p),), float(x0), [float(f) for f in fs]) for p, x0, fs in out]
+
+
+def run_inputs(rng):
+    """One simulated run's (f_d, wall stiffness, K_p, K_v): moderate gains around the lesson's."""
+    f_d, k_wall = float(rng.uniform(3.0, 12.0)), float(rng.uniform(2000.0, 20000.0))
+    K_p, K_v = float(rng.uniform(2e-5, 3.5e-5)), float(rng.uniform(1e-7, 3e-7))
+    return f_d, k_wall, K_p, K_v
+
+
+def prediction_inputs(rng):
+    """One random case of Exercise 3: the wall and the inner loop at least 1.3 times apart in stiffness, so
+    that "only the wall" and "only the inner loop" never give the same number."""
+    while True:
+        f_d, k_w, K_in = rng.uniform(2.0, 15.0), rng.uniform(1500.0, 25000.0), rng.uniform(1000.0, 8000.0)
+        if max(k_w, K_in) >= 1.3 * min(k_w, K_in):
+            return float(f_d), float(k_w), float(K_in)
+
+
+# -- the hidden tests ---------------------------------------------------------------------------
+
+@exercise.check
+def check_force_to_position(force_to_position, rng=None, cases=8):
+    """Exercise 1: `cases` random draws (plain floats, see `offset_inputs`) compared with
+    `laws.direct_force_offset`, so a missing or wrong-signed derivative, or a hard-coded period, fails
+    every draw. The course's law, run by the answer, is refused."""
+    rng = exercise.hidden_rng(rng)
+    inputs = [offset_inputs(rng) for _ in range(cases)]
+    return df.judge_force_to_position(force_to_position, inputs, laws.direct_force_offset, OFFSET_REFUSED)
+
+
+@exercise.check
+def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0.6):
+    """Exercise 2: two objects called directly with random numbers (`call_sequences`, dt never 1 ms),
+    compared with x_com_previous + laws.direct_force_offset (or + `offset`, the student's
+    force_to_position); then `cases` runs with random f_d, wall stiffness and gains."""
+    rng = exercise.hidden_rng(rng)
+    calls = call_sequences(rng)
+    runs = [run_inputs(rng) for _ in range(cases)]
+    return df.judge_direct_force_law(law_class, calls, runs, laws.direct_force_offset, df.DEMO_LAW,
+                                     offset=offset, duration=duration)
+
+
+@exercise.check
+def check_command_beyond_wall(answer, rng=None, cases=8):
+    """Exercise 3: `answer`, the student's command_beyond_wall, at `cases` random draws
+    (`prediction_inputs`) compared with the closed form within 0.5 %, each usual mistake named;
+    running the course's simulation (or this key) is refused."""
+    rng = exercise.hidden_rng(rng)
+    inputs = [prediction_inputs(rng) for _ in range(cases)]
+    refused = {**df.SIMULATION, "the course's answer key (course_lib.keys.direct_force.command_beyond_wall)":
+               command_beyond_wall}
+    return df.judge_command_beyond_wall(answer, inputs, prediction, refused, 5e-3,
+                                        ", expected {expected:.6g} m",
+                                        "split it as (x - x_wall) + (x_com - x): what holds each part at the "
+                                        "steady state?")
+
+
+@exercise.check
+def check_inner_loop_question(answer, rng=None):
+    """Exercise 4: 1 point or 0, from INNER_LOOP_QUESTION (the message never names the right letter)."""
+    return exercise.choice(answer, df.EXERCISE_4_OPTIONS, key=INNER_LOOP_QUESTION, points=1, hint=INNER_LOOP_HINT)
