@@ -11,12 +11,12 @@ compensation, tau = g~(q) + K_p (q_ref - q) - K_v dq, moves its reference in a s
 line from 3 cm in front of the wall to 2 cm behind its face: the contact force is then
 whatever the controller's stiffness makes of that position error.
 
-The exercises are labellings and a multiple choice, so their checks come in two kinds:
-without `rng` (the visible self-check) they look only at the format and say so; with
-`rng` (the hidden test) they score the answer against the keys in
-`course_lib.keys.interaction`, which the student release leaves out, and return the
-points (none, "flagged for review", for an answer that reads those keys). Labels
-compare case- and whitespace-insensitively (`checks.normalize`).
+The exercises are labellings and a multiple choice. Their self-checks here look only at the
+format and say so (`labelling`, the labelling cell's analogue of `exercise.choice`, and
+`exercise.choice`); the hidden tests, in `course_lib.keys.interaction` (which the student
+release leaves out), score the answer against the keys with the same functions and return the
+points (none, "flagged for review", for an answer that reads those keys). Labels compare case-
+and whitespace-insensitively (`checks.normalize`).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from . import checks as _checks
+from . import checks, exercise
 from .arm import planar_arm
 from .sim import simulate
 
@@ -155,110 +155,48 @@ _GRADED_LATER = ("Self-check passed: format OK, graded later. This check cannot 
                  "wrong one; the hidden tests score each {what} when your work is graded.")
 
 
-def _label_format(answer, items, vocabulary, what):
-    """The visible self-check of a labelling: the format, and a clear word that it is only that."""
-    _checks._finish()
-    _checks.check_label_format(answer, items, vocabulary, what=what)
-    labels = _checks.call(answer) if callable(answer) and not isinstance(answer, dict) else answer
+@exercise.check
+def labelling(answer, items, vocabulary, what, key=None, points=1):
+    """A labelling cell, as `exercise.choice` is a multiple-choice one. Without `key` (the self-check)
+    only its form: every one of `items` carries one label of `vocabulary`, and a clear word that this
+    is all it looks at; it never says whether a label is right. With `key` ({item: label}, which only
+    the hidden test knows) the score: `points` shared among the items, returned as a float. `answer`
+    is a dict {item: label} or a function returning one; labels compare case- and
+    whitespace-insensitively."""
+    if key is not None:
+        return checks.check_labels(answer, key, vocabulary, points=points, what=what)
+    checks.check_label_format(answer, items, vocabulary, what=what)
+    labels = checks.call(answer) if callable(answer) and not isinstance(answer, dict) else answer
     if isinstance(labels, dict):
-        vocab = {_checks.normalize(v) for v in vocabulary}
-        given = {_checks.normalize(k): v for k, v in labels.items() if isinstance(k, str)}
-        if set(given) == {_checks.normalize(i) for i in items} and all(
-                isinstance(v, str) and _checks.normalize(v) in vocab for v in given.values()):
+        vocab = {checks.normalize(v) for v in vocabulary}
+        given = {checks.normalize(k): v for k, v in labels.items() if isinstance(k, str)}
+        if set(given) == {checks.normalize(i) for i in items} and all(
+                isinstance(v, str) and checks.normalize(v) in vocab for v in given.values()):
             print(_GRADED_LATER.format(what="label"))
+    return None
 
 
-def _keys():
-    from .keys import interaction as keys  # hidden tests only: the student release has no keys
-    return keys
+@exercise.check
+def check_classify_tasks(classify_tasks):
+    """Exercise 1's self-check: the format (every task labelled "force" or "motion"), not whether it is
+    right (the hidden test scores it: 2 points shared among the 7 tasks)."""
+    return labelling(classify_tasks, TASKS, CONTROL_TYPES, "task")
 
 
-def _reads_keys(answer, keys):
-    """True if the answer function reaches the answer keys: imports course_lib.keys, or uses (by
-    identity) the keys module, its package or one of its objects through its globals or closure,
-    also inside the helper functions it calls."""
-    import dis
-    import sys
-    from types import FunctionType, ModuleType
-
-    forbidden = {id(keys), id(sys.modules.get("course_lib.keys"))} | {id(v) for v in vars(keys).values()
-                                                                      if isinstance(v, (dict, ModuleType))}
-    seen, stack = set(), [answer]
-    while stack:
-        function = stack.pop()
-        if not isinstance(function, FunctionType) or id(function) in seen:
-            continue
-        seen.add(id(function))
-        codes, found = [function.__code__], []
-        for cell in function.__closure__ or ():
-            try:
-                found.append(cell.cell_contents)
-            except ValueError:  # a cell not filled in yet
-                pass
-        while codes:
-            code = codes.pop()
-            codes.extend(c for c in code.co_consts if hasattr(c, "co_code"))
-            imported = ""
-            for instruction in dis.get_instructions(code):
-                if instruction.opname == "IMPORT_NAME":
-                    imported = str(instruction.argval)
-                    if imported.startswith("course_lib.keys"):
-                        return True
-                if instruction.opname == "IMPORT_FROM" and imported == "course_lib" and instruction.argval == "keys":
-                    return True
-                if instruction.opname in ("LOAD_GLOBAL", "LOAD_NAME") and instruction.argval in function.__globals__:
-                    found.append(function.__globals__[instruction.argval])
-        if any(id(value) in forbidden for value in found):
-            return True
-        stack.extend(value for value in found if isinstance(value, FunctionType))
-    return False
+@exercise.check
+def check_classify_properties(classify_properties):
+    """Exercise 2's self-check: the format (every statement labelled "passive" or "active"); the hidden
+    test scores it, 2 points shared among the 12 statements."""
+    return labelling(classify_properties, PROPERTIES, INTERACTION_TYPES, "statement")
 
 
-def _refuse_keys(answer, keys, name):
-    if _reads_keys(answer, keys):
-        _checks._finish()
-        print(f"Flagged for review: {name} reads the course's answer keys (course_lib.keys): 0 points.")
-        return True
-    return False
-
-
-def check_classify_tasks(classify_tasks, rng=None):
-    """Exercise 1: without `rng` the format (every task labelled "force" or "motion"); with `rng`
-    (the hidden test) the score, 2 points shared among the 7 tasks, returned as a float."""
-    if rng is None:
-        return _label_format(classify_tasks, TASKS, CONTROL_TYPES, "task")
-    _checks._finish()
-    if _refuse_keys(classify_tasks, _keys(), "classify_tasks"):
-        return 0.0
-    return _checks.check_labels(classify_tasks, _keys().TASK_KEY, CONTROL_TYPES, points=POINTS["tasks"],
-                                what="task")
-
-
-def check_classify_properties(classify_properties, rng=None):
-    """Exercise 2: without `rng` the format (every statement labelled "passive" or "active"); with
-    `rng` the score, 2 points shared among the 12 statements, returned as a float."""
-    if rng is None:
-        return _label_format(classify_properties, PROPERTIES, INTERACTION_TYPES, "statement")
-    _checks._finish()
-    if _refuse_keys(classify_properties, _keys(), "classify_properties"):
-        return 0.0
-    return _checks.check_labels(classify_properties, _keys().PROPERTY_KEY, INTERACTION_TYPES,
-                                points=POINTS["properties"], what="statement")
-
-
-def check_exercise_3(answer_exercise_3, rng=None):
-    """Exercise 3: without `rng` the format (one of the letters a-d); with `rng` the score, 1 point
-    or none, returned as a float (the message never names the right letter)."""
-    _checks._finish()
-    if rng is None:
-        _checks.check_choice_format(answer_exercise_3, EXERCISE_3_OPTIONS)
-        letters = {_checks.normalize(o) for o in EXERCISE_3_OPTIONS}
-        got = _checks.call(answer_exercise_3) if callable(answer_exercise_3) else answer_exercise_3
-        if isinstance(got, str) and _checks.normalize(got).strip("().") in letters:
-            print(_GRADED_LATER.format(what="choice"))
-        return None
-    if _refuse_keys(answer_exercise_3, _keys(), "answer_exercise_3"):
-        return 0.0
-    return _checks.check_choice(answer_exercise_3, _keys().EXERCISE_3_ANSWER, EXERCISE_3_OPTIONS,
-                                points=POINTS["exercise_3"],
-                                hint="re-read how each paradigm reads the relation tau = g + J^T F_tip (section 3).")
+@exercise.check
+def check_exercise_3(answer_exercise_3):
+    """Exercise 3's self-check: the format (one of the letters a-d), not whether it is right (the hidden
+    test scores it, 1 point or none)."""
+    exercise.choice(answer_exercise_3, EXERCISE_3_OPTIONS)
+    letters = {checks.normalize(o) for o in EXERCISE_3_OPTIONS}
+    got = checks.call(answer_exercise_3) if callable(answer_exercise_3) else answer_exercise_3
+    if isinstance(got, str) and checks.normalize(got).strip("().") in letters:
+        print(_GRADED_LATER.format(what="choice"))
+    return None

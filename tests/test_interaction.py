@@ -1,7 +1,8 @@
-"""course_lib/interaction.py: the wall scene of assignment 01 and the checks of its exercises.
+"""course_lib/interaction.py: the wall scene of assignment 01 and the self-checks of its exercises;
+course_lib/keys/interaction.py: their keys and hidden tests.
 
 The checks are run here directly (no nbgrader): the visible self-checks only judge the
-format and say so, the hidden ones score against course_lib.keys.interaction. The
+format and say so, the hidden ones (course_lib.keys.interaction) score against the keys. The
 nbgrader round trip of the notebook is tests/test_01_interaction_control.py.
 """
 
@@ -17,6 +18,7 @@ from test_01_interaction_control import ASSIGNMENT, PROPERTY_KEY, TASK_KEY
 
 from course_lib import interaction as ic
 from course_lib.keys import interaction as keys
+from course_lib.keys import interaction as hidden
 
 RNG = np.random.default_rng
 
@@ -73,29 +75,29 @@ def test_the_self_checks_do_not_need_the_keys(monkeypatch):
     ic.check_classify_tasks(answer(TASK_KEY))
     ic.check_classify_properties(answer(PROPERTY_KEY))
     ic.check_exercise_3(answer("c"))
-    with pytest.raises(ImportError):
-        ic.check_exercise_3(answer("c"), rng=RNG())
+    with pytest.raises(ImportError):   # the hidden tests are the grading package's, which is not there
+        from course_lib.keys import interaction as hidden_tests  # noqa: F401
 
 
 # --- the hidden tests: scores ---------------------------------------------------------------------
 def test_right_answers_earn_the_points_in_any_case_and_spacing(capsys):
-    assert ic.check_classify_tasks(answer(TASK_KEY), rng=RNG()) == 2.0
-    assert ic.check_classify_properties(answer(PROPERTY_KEY), rng=RNG()) == 2.0
-    assert ic.check_exercise_3(answer("c"), rng=RNG()) == 1.0
+    assert hidden.check_classify_tasks(answer(TASK_KEY), rng=RNG()) == 2.0
+    assert hidden.check_classify_properties(answer(PROPERTY_KEY), rng=RNG()) == 2.0
+    assert hidden.check_exercise_3(answer("c"), rng=RNG()) == 1.0
     shouted = {f"  {task.upper()} ": label.capitalize() for task, label in TASK_KEY.items()}
     assert ic.check_classify_tasks(answer(shouted)) is None  # the self-check agrees...
     assert "format OK, graded later" in capsys.readouterr().out
-    assert ic.check_classify_tasks(answer(shouted), rng=RNG()) == 2.0  # ...and so does the hidden test
-    assert ic.check_classify_properties(answer({k: f" {v.upper()}" for k, v in PROPERTY_KEY.items()}), rng=RNG()) == 2.0
-    assert ic.check_exercise_3(answer(" (C) "), rng=RNG()) == 1.0
+    assert hidden.check_classify_tasks(answer(shouted), rng=RNG()) == 2.0  # ...and so does the hidden test
+    assert hidden.check_classify_properties(answer({k: f" {v.upper()}" for k, v in PROPERTY_KEY.items()}), rng=RNG()) == 2.0
+    assert hidden.check_exercise_3(answer(" (C) "), rng=RNG()) == 1.0
 
 
 def test_partly_right_answers_earn_part_of_the_points_and_read_which_items(capsys):
     tasks = dict(TASK_KEY, **{"surface polishing": "motion", "3D printing": "force"})
-    assert ic.check_classify_tasks(answer(tasks), rng=RNG()) == pytest.approx(round(2 * 5 / 7, 3))
+    assert hidden.check_classify_tasks(answer(tasks), rng=RNG()) == pytest.approx(round(2 * 5 / 7, 3))
     out = capsys.readouterr().out
     assert "Look again at: 'surface polishing', '3D printing'." in out and "motion" not in out
-    assert ic.check_exercise_3(answer("b"), rng=RNG()) == 0.0
+    assert hidden.check_exercise_3(answer("b"), rng=RNG()) == 0.0
     out = capsys.readouterr().out
     assert "'b' is not the right statement" in out and "'c'" not in out
 
@@ -141,16 +143,16 @@ def test_an_answer_that_reads_the_keys_earns_nothing(capsys):
     def package():
         from course_lib import keys
         return dict(keys.interaction.TASK_KEY)
-    assert ic.check_classify_tasks(package, rng=RNG()) == 0.0
-    assert ic.check_classify_tasks(copied, rng=RNG()) == 0.0
+    assert hidden.check_classify_tasks(package, rng=RNG()) == 0.0
+    assert hidden.check_classify_tasks(copied, rng=RNG()) == 0.0
     assert "reads the course's answer keys" in capsys.readouterr().out
-    assert ic.check_classify_tasks(helper, rng=RNG()) == 0.0
-    assert ic.check_classify_properties(imported, rng=RNG()) == 0.0
-    assert ic.check_exercise_3(letter, rng=RNG()) == 0.0
+    assert hidden.check_classify_tasks(helper, rng=RNG()) == 0.0
+    assert hidden.check_classify_properties(imported, rng=RNG()) == 0.0
+    assert hidden.check_exercise_3(letter, rng=RNG()) == 0.0
 
     def keys():  # a name of one's own is no reason to refuse
         return dict(TASK_KEY)
-    assert ic.check_classify_tasks(keys, rng=RNG()) == 2.0
+    assert hidden.check_classify_tasks(keys, rng=RNG()) == 2.0
 
 
 # --- the numbers the notebook states about the demo (issue 13, item 11) ---------------------------
