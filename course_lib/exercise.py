@@ -90,10 +90,12 @@ def simulated(where, run, *args, hint="", **kwargs):
 
 
 def refuse(where, answer, refused, task):
-    """Fail (0 points for the cell) if `answer` is, or runs, one of `refused` ({label: object}: the
-    course's or MuJoCo's own implementation of what the exercise asks for). Judged by identity
-    (`identity.reaches`): a helper of the student's own that shares a name is never refused."""
-    found = [label for label, target in refused.items() if reaches(answer, [target])]
+    """Fail (0 points for the cell) if `answer` is, or runs, one of `refused` ({label: object, or a
+    list of objects named together}: the course's or MuJoCo's own implementation of what the exercise
+    asks for). Judged by identity (`identity.reaches`): a helper of the student's own that shares a
+    name is never refused."""
+    found = [label for label, target in refused.items()
+             if reaches(answer, list(target) if isinstance(target, (list, tuple)) else [target])]
     if found:
         fail(f"{where} runs {' and '.join(found)}, the course's (or MuJoCo's) own implementation: 0 points for "
              f"this part. {task} Helper functions of your own are fine, whatever their names.")

@@ -53,6 +53,8 @@ GENERATED = {
     "jupyter/jupyter_server_config.json": "jupyter/jupyter_server_config.json",
 }
 #: never copied into the release's course_lib
+#: the notebooks as released, which the release's set-up check runs (never the student's own copies)
+PRISTINE = Path("tests") / "notebooks"
 LEFT_OUT = ("keys", "__pycache__", "*.pyc", "*.egg-info", ".ipynb_checkpoints")
 MARKERS = ("BEGIN SOLUTION", "END SOLUTION", "BEGIN HIDDEN TESTS", "END HIDDEN TESTS")
 
@@ -87,8 +89,9 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
         found = [m for m in MARKERS if m in text]
         if found:
             raise ReleaseError(f"{notebook} still holds {', '.join(found)}: regenerate it (`make notebooks`).")
-        (out / "notebooks" / assignment).mkdir(parents=True)
-        shutil.copy2(notebook, out / "notebooks" / assignment / notebook.name)
+        for folder in (out / "notebooks", out / PRISTINE):   # the student's copy, and the set-up check's
+            (folder / assignment).mkdir(parents=True)
+            shutil.copy2(notebook, folder / assignment / notebook.name)
 
     shutil.copytree(root / "course_lib", out / "course_lib", ignore=shutil.ignore_patterns(*LEFT_OUT))
     if (out / "course_lib" / "keys").exists():
@@ -96,7 +99,7 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
     (out / "jupyter").mkdir()
     shutil.copy2(root / "jupyter" / "overrides.json", out / "jupyter" / "overrides.json")
 
-    (out / "tests").mkdir()
+    (out / "tests").mkdir(exist_ok=True)
     for name in STUDENT_TESTS:
         shutil.copy2(root / "tests" / name, out / "tests" / name)
     values = {"first_assignment": _first_assignment(chosen),

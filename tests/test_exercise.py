@@ -60,6 +60,8 @@ def test_refuse_judges_by_identity_not_by_name():
     exercise.refuse("f(1)", own, {"the course's law": course_law}, "Write it yourself.")
     with pytest.raises(CheckFailed, match=r"^f\(1\) runs the course's law, the course's .*Write it yourself\."):
         exercise.refuse("f(1)", uses_it, {"the course's law": course_law}, "Write it yourself.")
+    with pytest.raises(CheckFailed, match=r"^f\(1\) runs the course's simulation, the course's"):
+        exercise.refuse("f(1)", uses_it, {"the course's simulation": [len, course_law]}, "Write it yourself.")
 
 
 def test_expect_names_a_typical_mistake_and_otherwise_says_what_was_expected():

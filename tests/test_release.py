@@ -156,6 +156,7 @@ def test_the_release_has_its_parts_and_no_instructor_material(built):
     assert sorted(p.relative_to(release / "notebooks") for p in release.glob("notebooks/**/*.ipynb")) == notebooks
     for notebook in notebooks:
         assert (release / "notebooks" / notebook).read_bytes() == (clone / "notebooks" / notebook).read_bytes()
+        assert (release / "tests" / "notebooks" / notebook).read_bytes() == (clone / "notebooks" / notebook).read_bytes()
     first = f"{notebooks[0].parts[0]}/{notebooks[0].name}"
     assert f"FIRST  := {first}" in (release / "Makefile").read_text()
 
@@ -189,6 +190,45 @@ def test_no_course_lib_module_defines_what_a_student_must_write(built):
                 if label not in FLOOR_METHODS:
                     found.append(f"{path.relative_to(release)}:{node.lineno} defines {label}")
     assert not found, "course_lib in the release defines what students must write:\n" + "\n".join(found)
+
+
+def hidden_check_code(course_lib_dir: Path) -> list[str]:
+    """What of the grader's code a course_lib tree holds: a function with an `rng` parameter (a hidden
+    check or a case generator; `exercise.hidden_rng` is the API the grading package calls), a call of
+    `random_generator()` outside the checks' own API, a table of wrong variants, or an import of the
+    grading package."""
+    found = []
+    for path in sorted(course_lib_dir.rglob("*.py")):
+        where = path.relative_to(course_lib_dir.parent)
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                arguments = node.args.args + node.args.kwonlyargs + node.args.posonlyargs
+                if any(a.arg == "rng" for a in arguments) and not (path.name == "exercise.py"
+                                                                   and node.name == "hidden_rng"):
+                    found.append(f"{where}:{node.lineno} def {node.name}(..., rng)")
+            elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) \
+                    == "random_generator" and path.name not in ("checks.py", "exercise.py"):
+                found.append(f"{where}:{node.lineno} calls random_generator()")
+            elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node in tree.body:
+                targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+                found += [f"{where}:{node.lineno} {t.id}" for t in targets
+                          if isinstance(t, ast.Name) and "VARIANT" in t.id.upper()]
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else [a.name for a in node.names]
+                names += [a.name for a in node.names] if isinstance(node, ast.ImportFrom) else []
+                if any(n == "keys" or n.startswith("keys.") or "course_lib.keys" in n for n in names):
+                    found.append(f"{where}:{node.lineno} imports the grading package")
+    return found
+
+
+def test_the_release_holds_no_hidden_check_code(built):
+    """The grading package holds every hidden check, case generator and variant table; the release
+    leaves it out, so none of it ships (the self-checks judge at fixed inputs)."""
+    clone, release = built
+    assert hidden_check_code(clone / "course_lib"), "the scan finds the grading package's code in the clone"
+    found = hidden_check_code(release / "course_lib")
+    assert not found, "the release holds the grader's code:\n" + "\n".join(found)
 
 
 #: graded exercises whose answer is a controller or a law -> (assignment, module, notebook alias, check)
@@ -353,3 +393,28 @@ def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
     where, keys = probe.stdout.split()
     assert Path(where).resolve().is_relative_to(fresh.resolve()) and keys == "None", probe.stdout
     print(f"make test in a fresh copy of the release: {took:.0f} s; {summary[-1].strip()}")
+
+    # the same command in the student's folder once some, then all exercises are done: it checks the
+    # set-up, never the student's answers, so it passes however far the student is
+    for state in ("half done", "worked"):
+        _work_on(fresh, clone, share=0.5 if state == "half done" else 1.0)
+        again = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
+                               text=True, timeout=45 * 60)
+        lines = [line for line in (again.stdout + again.stderr).splitlines() if re.search(r"\d+ passed", line)]
+        assert again.returncode == 0 and lines and "failed" not in lines[-1], (
+            f"`{command}` in a {state} folder:\n{again.stdout[-6000:]}\n--- stderr:\n{again.stderr[-2000:]}")
+
+
+def _work_on(release: Path, clone: Path, share: float) -> None:
+    """The student's notebooks in `release` with the first `share` of their answer cells filled in from the
+    instructor's solutions (the rest as released)."""
+    import nbformat
+    from conftest import solution_answers, with_answers
+
+    for path in sorted(release.glob("notebooks/[0-9][0-9]_*/*.ipynb")):
+        assignment = path.parent.name
+        answers = solution_answers(nbformat.read(str(clone / "solutions" / assignment / path.name), as_version=4))
+        chosen = dict(list(answers.items())[:max(1, round(share * len(answers)))])
+        released = nbformat.read(str(clone / "notebooks" / assignment / path.name), as_version=4)
+        nbformat.write(with_answers(released, chosen), str(path))
+        assert path.read_bytes() != (clone / "notebooks" / assignment / path.name).read_bytes(), path

@@ -1,9 +1,12 @@
-"""Every notebook, run as you get it, the way nbgrader's Validate button runs it.
+"""Is the set-up right? Every notebook as you got it, run the way nbgrader's Validate button runs it.
 
-An untouched notebook must run cleanly up to its first exercise and fail only where an
-exercise still says `raise NotImplementedError()`: an error of any other kind, a warning
-on stderr, or a failure before the first exercise means the set-up is not right (tell
-the course staff what this test printed)."""
+This checks your installation, not your answers: it runs the copies of the notebooks kept in
+tests/notebooks/ (as released), never your own notebooks in notebooks/, so it passes whether you have
+done none, some or all of the exercises. An untouched notebook must run cleanly up to its first
+exercise and fail only where an exercise still says `raise NotImplementedError()`: an error of any
+other kind, a warning on stderr, or a failure before the first exercise means the set-up is not right
+(tell the course staff what this test printed). Whether your answers are right, the self-checks in
+each notebook tell you."""
 
 from __future__ import annotations
 
@@ -14,12 +17,12 @@ import nbformat
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*/[0-9][0-9]_*.ipynb"))
+NOTEBOOKS = sorted((ROOT / "tests" / "notebooks").glob("[0-9][0-9]_*/[0-9][0-9]_*.ipynb"))
 STUB = "raise NotImplementedError()"
 
 
 def test_there_are_notebooks():
-    assert NOTEBOOKS, f"no notebook in {ROOT / 'notebooks'}"
+    assert NOTEBOOKS, f"no notebook in {ROOT / 'tests' / 'notebooks'}: restore that folder from the release"
 
 
 @pytest.mark.parametrize("notebook", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
@@ -27,7 +30,7 @@ def test_notebook_runs_cleanly_up_to_its_first_stub(notebook, tmp_path):
     from nbgrader.validator import Validator
     from traitlets.config import Config
 
-    copy = tmp_path / notebook.name            # your own notebook is not touched
+    copy = tmp_path / notebook.name            # the released copy is not touched either
     shutil.copy2(notebook, copy)
     config = Config()
     config.Execute.timeout = 120
