@@ -1,4 +1,5 @@
-"""course_lib.hybrid: the table stroke of assignment 06, the numbers its notebook states, and its checks.
+"""course_lib.hybrid: the table stroke of assignment 06, the numbers its notebook states, and its checks
+(the self-checks `hyb.check_*`, the hidden tests `hidden.check_*` of course_lib.keys.hybrid).
 
 The demos before exercise 3 run the course's demo controllers (motion only; the force along z open
 loop); the course's closed-loop hybrid controller, exercise 3's law, is course_lib.keys.hybrid's
@@ -17,6 +18,7 @@ from course_lib import hybrid as hyb
 from course_lib import laws
 from course_lib.checks import CheckFailed
 from course_lib.keys import hybrid as keys
+from course_lib.keys import hybrid as hidden   # the hidden tests: the grading package's checks
 
 STATED = hyb.STATED
 
@@ -75,7 +77,7 @@ def test_the_course_controller_is_the_law():
     for s in ((0, 1), (1, 0), (0, 0)):
         controller = keys.HybridController(hyb.stroke_reference, (0.0, -8.0), s, 1800.0, 50.0, 0.6, 25.0, 0.002)
         integral = np.zeros(2)
-        for state in hyb._law_states(rng, 4):
+        for state in hidden.law_states(rng, 4):
             expected, integral = keys.reference_torques(state, model, hyb.stroke_reference, (0.0, -8.0), s,
                                                         1800.0, 50.0, 0.6, 25.0, 0.002, integral)
             assert np.allclose(controller(state, model), expected, rtol=1e-9, atol=1e-9)
@@ -94,7 +96,7 @@ def test_the_demo_controllers_are_the_laws_they_say_and_not_exercise_3s():
     model = hyb.table_arm().internal_model(mass_scale=1.2)
     open_loop, motion = hyb.open_loop_force_controller(), hyb.motion_only_controller()
     depth = hyb.F_PRESS / hyb.series_stiffness()
-    for state in hyb._law_states(rng, 4):
+    for state in hidden.law_states(rng, 4):
         zero = np.zeros(2)
         expected, _ = keys.stroke_torques(state, model, hyb.stroke_reference, hyb.F_D, (0, 1), hyb.K_P, hyb.K_V,
                                           0.0, 0.0, hyb.DT, zero)
@@ -110,7 +112,7 @@ def test_the_demo_controllers_are_the_laws_they_say_and_not_exercise_3s():
     with pytest.raises(CheckFailed, match="ignores the measured force"):
         hyb.check_stroke_controller(demo_as_answer)
     with pytest.raises(CheckFailed, match="ignores the measured force"):
-        hyb.check_stroke_controller(demo_as_answer, rng=np.random.default_rng(3))
+        hidden.check_stroke_controller(demo_as_answer, rng=np.random.default_rng(3))
 
 
 # --- every number the notebook states ----------------------------------------------------------------
@@ -248,11 +250,11 @@ def test_the_constraint_key_is_that_of_course_md():
 
 def test_constraints_partial_credit_per_item(capsys):
     answer = right_constraints()
-    assert hyb.check_constraints(lambda: answer, rng=np.random.default_rng()) == 3.0
+    assert hidden.check_constraints(lambda: answer, rng=np.random.default_rng()) == 3.0
     answer["crank rotation"]["vy"] = "natural"
     answer["peg in a hole"]["fz"] = "NATURAL "            # case and spaces do not matter
     del answer["sliding on a flat surface"]["mz"]
-    assert hyb.check_constraints(lambda: answer, rng=np.random.default_rng()) == pytest.approx(round(3 * 34 / 36, 3))
+    assert hidden.check_constraints(lambda: answer, rng=np.random.default_rng()) == pytest.approx(round(3 * 34 / 36, 3))
     out = capsys.readouterr().out
     assert "'crank rotation: vy'" in out and "'sliding on a flat surface: mz'" in out
 
@@ -296,7 +298,7 @@ def selection_as_list(force_axes, axes=("x", "y", "z")):
 def test_hybrid_errors_check_accepts_right_answers(selection, errors):
     hyb.check_hybrid_errors(selection, errors)
     for seed in range(20):
-        hyb.check_hybrid_errors(selection, errors, rng=np.random.default_rng(seed))
+        hidden.check_hybrid_errors(selection, errors, rng=np.random.default_rng(seed))
 
 
 WRONG_ERRORS = {
@@ -309,14 +311,20 @@ WRONG_ERRORS = {
 }
 
 
+#: mistakes only the hidden test can tell: the course's own code lives in the grading package, which
+#: the self-check (shipped to students) does not import; the hidden test refuses it with its seeded draw too
+REFUSED_BY_THE_KEYS = {"course law", "calls the course law", "course subclass", "course wrapper", "course factory"}
+
+
 @pytest.mark.parametrize("mistake", list(WRONG_ERRORS))
 def test_hybrid_errors_check_names_the_mistake_on_every_draw(mistake):
     wrong, message = WRONG_ERRORS[mistake]
+    check = hidden.check_hybrid_errors if mistake in REFUSED_BY_THE_KEYS else hyb.check_hybrid_errors
     with pytest.raises(CheckFailed, match=message):
-        hyb.check_hybrid_errors(selection_vector, wrong)
+        check(selection_vector, wrong)
     for seed in range(10):
         with pytest.raises(CheckFailed, match=message):
-            hyb.check_hybrid_errors(selection_vector, wrong, rng=np.random.default_rng(seed))
+            hidden.check_hybrid_errors(selection_vector, wrong, rng=np.random.default_rng(seed))
 
 
 def test_selection_vector_inverted_is_named_and_inputs_are_shown():
@@ -324,7 +332,7 @@ def test_selection_vector_inverted_is_named_and_inputs_are_shown():
         hyb.check_hybrid_errors(lambda force_axes, axes=("x", "y", "z"): 1 - selection_vector(force_axes, axes),
                                 hybrid_errors)
     with pytest.raises(CheckFailed, match=r"hybrid_errors\(x=\[.*s=\["):
-        hyb.check_hybrid_errors(selection_vector, lambda *args: np.zeros(len(args[0])), rng=np.random.default_rng(1))
+        hidden.check_hybrid_errors(selection_vector, lambda *args: np.zeros(len(args[0])), rng=np.random.default_rng(1))
 
 
 def test_hybrid_errors_check_passes_genuine_floats_lists_and_arrays():
@@ -334,7 +342,7 @@ def test_hybrid_errors_check_passes_genuine_floats_lists_and_arrays():
         seen.append((type(x), type(x[0]), type(s)))
         return hybrid_errors(x, x_d, f, f_d, s)
 
-    hyb.check_hybrid_errors(selection_vector, recording, rng=np.random.default_rng(0))
+    hidden.check_hybrid_errors(selection_vector, recording, rng=np.random.default_rng(0))
     assert (list, float, list) in seen and any(t[0] is np.ndarray for t in seen)
 
 
@@ -396,7 +404,7 @@ def test_stroke_controller_check_accepts_right_answers(answer, capsys):
     hyb.check_stroke_controller(answer)
     assert "Self-check passed" in capsys.readouterr().out
     started = time.process_time()
-    hyb.check_stroke_controller(answer, rng=np.random.default_rng(7))
+    hidden.check_stroke_controller(answer, rng=np.random.default_rng(7))
     assert time.process_time() - started < 5.0      # a hidden test cell takes seconds
 
 
@@ -478,16 +486,17 @@ WRONG_CONTROLLERS = {
 @pytest.mark.parametrize("mistake", list(WRONG_CONTROLLERS))
 def test_stroke_controller_check_names_the_mistake(mistake):
     wrong, message = WRONG_CONTROLLERS[mistake]
+    check = hidden.check_stroke_controller if mistake in REFUSED_BY_THE_KEYS else hyb.check_stroke_controller
     with pytest.raises(CheckFailed, match=message):
-        hyb.check_stroke_controller(wrong)
+        check(wrong)
     for seed in range(3):
         with pytest.raises(CheckFailed, match=message):
-            hyb.check_stroke_controller(wrong, rng=np.random.default_rng(seed))
+            hidden.check_stroke_controller(wrong, rng=np.random.default_rng(seed))
 
 
 def test_the_failure_states_the_inputs():
     with pytest.raises(CheckFailed) as failure:
-        hyb.check_stroke_controller(WRONG_CONTROLLERS["ignores the measured force"][0], rng=np.random.default_rng(4))
+        hidden.check_stroke_controller(WRONG_CONTROLLERS["ignores the measured force"][0], rng=np.random.default_rng(4))
     text = str(failure.value)
     for part in ("StrokeController(stroke_reference, F_d=", "K_i=", "dt=", "t = ", "q = ", "F = ", "internal model"):
         assert part in text, text
@@ -520,10 +529,10 @@ def test_the_summary_key_is_that_of_course_md():
 def test_summary_table_partial_credit_and_either_order(capsys):
     answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
     answer["hybrid"]["measured variables"] = "contact force, position"      # either order
-    assert hyb.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+    assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
     answer["force"]["applied situations"] = "free motion"
     answer["impedance"]["control objectives"] = "desired position"
-    assert hyb.check_summary_table(lambda: answer, rng=np.random.default_rng()) == pytest.approx(2 * 14 / 16)
+    assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == pytest.approx(2 * 14 / 16)
     out = capsys.readouterr().out
     assert "14 of 16 cells" in out and "'force: applied situations'" in out
 

@@ -1,5 +1,5 @@
-"""Answer keys of assignment 06 (hybrid force/motion control), read only by the hidden tests of
-`course_lib.hybrid` (`check_<exercise>(answer, rng=...)`); the self-checks never need them.
+"""Answer keys and the course's own hybrid controller of assignment 06 (hybrid force/motion control),
+read only by the hidden tests (`course_lib.keys.hybrid.hidden`); the self-checks never need them.
 
     CONSTRAINT_KEY   exercise 1: "natural" or "artificial" for the 12 components of each task's
                      contact frame (COURSE.md section 06, the lesson's frames)
@@ -21,9 +21,9 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..hybrid import DT, F_D, K_F, K_I, K_P, K_V, S_TABLE, _Dynamics, internal_model, stroke_reference, table_arm
-from ..laws import force_error, gain, position_loop_force
-from ..robot import ParameterError, as_number, as_vector
+from ...hybrid import DT, F_D, K_F, K_I, K_P, K_V, S_TABLE, Dynamics, internal_model, stroke_reference, table_arm
+from ...laws import force_error, gain, position_loop_force
+from ...robot import ParameterError, as_number, as_vector
 
 _SPLIT = {  # task -> (natural, artificial), as in COURSE.md
     "sliding on a flat surface": ("vz wx wy fx fy mz", "vx vy wz fz mx my"),
@@ -57,7 +57,7 @@ class HybridController:
         tau = g~(q) + J~(q)^T ((1 - s) F_motion + s F_force),  the integral of s F_e dt
 
     `reference(t) -> (x_d, dx_d)`; `dt` the control period (s). g~ and J~ come from plain MuJoCo calls
-    on a private MjData (course_lib.hybrid's fast dynamics; the same numbers as RobotModel's).
+    on a private MjData (course_lib.hybrid.Dynamics; the same numbers as RobotModel's).
     """
 
     def __init__(self, reference, F_d=F_D, s=S_TABLE, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
@@ -76,12 +76,13 @@ class HybridController:
         self.reset()
 
     def reset(self):
+        """Clear the integral of the force error."""
         self.integral = np.zeros(2)
 
     def __call__(self, state, model):
         dynamics = self._dynamics.get(id(model))
         if dynamics is None:
-            dynamics = self._dynamics[id(model)] = _Dynamics(model)
+            dynamics = self._dynamics[id(model)] = Dynamics(model)
         g, J = dynamics(state.q)
         x_d, dx_d = self.reference(float(state.t))
         error = force_error(self.F_d, state.F)
@@ -123,7 +124,8 @@ def reference_torques(state, model, reference, F_d, s, K_p, K_v, K_f, K_i, dt, i
     return stroke_torques(state, model, reference, F_d, s, K_p, K_v, K_f, K_i, dt, integral)
 
 
-#: exercise 3's law and its typical wrong forms, as switches of `stroke_torques` (course_lib.hybrid names them)
+#: exercise 3's law and its typical wrong forms, as switches of `stroke_torques` (course_lib.hybrid's
+#: STROKE_MISTAKES names them)
 STROKE_VARIANTS = {
     "right": {},
     "later": dict(use_before=True),
