@@ -216,6 +216,8 @@ def student_build(built):
     spec.loader.exec_module(module)
     modules = {p.stem: importlib.import_module(f"release_course_lib.{p.stem}") for p in sorted(package.glob("*.py"))
                if p.stem != "__init__"}
+    modules.update({p.parent.name: importlib.import_module(f"release_course_lib.{p.parent.name}")  # an assignment
+                    for p in sorted(package.glob("*/__init__.py"))})                             # as a package
     assert importlib.util.find_spec("release_course_lib.keys") is None
     yield modules
     for name in [m for m in sys.modules if m == "release_course_lib" or m.startswith("release_course_lib.")]:
@@ -259,9 +261,16 @@ def _as_answer(candidate, signature):
 def _defined_callables(modules):
     """(label, object) of every function and class the modules define (not those they import)."""
     for name, module in modules.items():
-        for attr, obj in sorted(vars(module).items()):
-            if (inspect.isfunction(obj) or inspect.isclass(obj)) and obj.__module__ == module.__name__:
-                yield f"course_lib.{name}.{attr}", obj
+        # an assignment as a package (course_lib/hybrid/): what its files define, under the package's name
+        inside = [module] + [m for m in vars(module).values() if inspect.ismodule(m)
+                             and m.__name__.startswith(module.__name__ + ".")]
+        seen = set()
+        for space in inside:
+            for attr, obj in sorted(vars(space).items()):
+                if (inspect.isfunction(obj) or inspect.isclass(obj)) and id(obj) not in seen and (
+                        obj.__module__ == module.__name__ or obj.__module__.startswith(module.__name__ + ".")):
+                    seen.add(id(obj))
+                    yield f"course_lib.{name}.{attr}", obj
 
 
 @pytest.mark.parametrize("exercise", list(GRADED))
@@ -272,7 +281,8 @@ def test_no_course_lib_module_holds_a_working_graded_controller(student_build, e
 
     assignment, module_name, alias, check_name = GRADED[exercise]
     module = importlib.import_module(f"course_lib.{module_name}")
-    check = getattr(module, check_name)
+    hidden = importlib.import_module(f"course_lib.keys.{module_name}")
+    check = getattr(hidden, check_name, None) or getattr(module, check_name)   # the hidden test, once in the keys
     solution = record.solution_answers(assignment, alias, module)[exercise]
     signature = _signature(solution)
     # the instructor's answer, called through the same adapter, passes: the test can tell a working answer

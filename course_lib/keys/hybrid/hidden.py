@@ -24,12 +24,12 @@ from .reference import (CONSTRAINT_KEY, SUMMARY_KEY, HybridController, hybrid_co
 #: exercise 2's answer as the course's (and the keys') own code, refused by identity
 REFUSED_ERRORS = {"the course's own course_lib.laws.hybrid_errors": laws.hybrid_errors}
 #: exercise 3's answer as the course's own hybrid controller and law, refused by identity
-REFUSED_STROKE = {
+REFUSED_STROKE = {   # labels read in order: "... runs the course's own hybrid controller and its ... factory"
     "the course's own hybrid controller": HybridController,
-    "the course's own hybrid controller of the table stroke": hybrid_controller,
-    "the course's own hybrid controller with exercise 3's signature": stroke_controller,
+    "its table-stroke factory": hybrid_controller,
+    "its exercise-3 factory": stroke_controller,
     "the course's own hybrid law": stroke_torques,
-    "the course's own hybrid law (its reference)": reference_torques,
+    "its reference": reference_torques,
 }
 
 
