@@ -9,8 +9,8 @@ What each file holds:
     selfchecks.py  exercises 2 and 3: judges (shared with the hidden tests) and self-checks
 
 The hidden tests, the answer keys and the course's own hybrid controller are the grading package's,
-`course_lib.keys.hybrid` (`from course_lib.keys import hybrid as hidden`), which the student release
-leaves out; nothing here imports it.
+`course_lib.keys.hybrid` (the notebook's hidden regions call it as `hidden`), which the student
+release leaves out; nothing here imports it.
 """
 
 from .scenes import (CONTROL_RATE, DEMO_FRICTION, DEMO_TILT, DT, DURATION, F_D, F_PRESS, FORCE_MEAN_BOUND,
