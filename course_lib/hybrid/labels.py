@@ -36,7 +36,6 @@ def nested_labels(answer, what, kind):
     """{"group: column": label} from the student's nested dict {group: {column: label}} (plain str
     copies); None, after saying why (`exercise.complain`), if it is not a dict of dicts."""
     value = checks.call(answer) if callable(answer) and not isinstance(answer, (dict, type)) else answer
-    checks._finish()
     if not isinstance(value, dict):
         exercise.complain(f"{what} should return a dict {{{kind}: {{...}}}}, got a {type(value).__name__}. Hint: "
                           "copy the template in the docstring and replace every `...`.")
@@ -88,7 +87,6 @@ def judge_constraints(natural_and_artificial, key=None):
             print(GRADED_LATER.format(what="label"))
         return None
     flat_key = {f"{task}: {c}": label for task, labels in key.items() for c, label in labels.items()}
-    checks._finish()
     return checks.check_labels(flat if flat is not None else {}, flat_key, CONSTRAINT_TYPES,
                                points=POINTS["constraints"], what="component")
 
@@ -142,7 +140,6 @@ def judge_summary_table(summary_table, key=None):
     flat_key = {f"{scheme}: {column}": canonical(label) for scheme, row in key.items() for column, label in row.items()}
     answers = {item: canonical(label) for item, label in (flat or {}).items()}
     vocabulary = sorted({canonical(o) for options in COLUMNS.values() for o in options})
-    checks._finish()
     return checks.check_labels(answers, flat_key, vocabulary, points=POINTS["summary_table"], what="cell")
 
 
