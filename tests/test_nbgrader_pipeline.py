@@ -119,28 +119,36 @@ def test_every_hidden_region_is_a_call_into_the_assignment_module(assignment):
             assert "reload" not in region and f"{alias}.check_" in region, (grade_id, region)
 
 
-def test_assignment_modules_stand_side_by_side():
-    """No assignment module imports another; what they share lives on the floor."""
+def _course_lib_imports(path: Path) -> set[str]:
+    """The course_lib modules a file of course_lib imports (relative imports resolved, lazy ones too)."""
     import ast
 
+    module = ".".join(path.relative_to(REPO).with_suffix("").parts)
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    package = package.removesuffix(".__init__")
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([base] if base else []))
+            found |= {base} | {f"{base}.{a.name}" for a in node.names}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names}
+    return {name for name in found if name.startswith("course_lib")}
+
+
+def test_assignment_modules_stand_side_by_side():
+    """No assignment module or package imports another; what they share lives on the floor."""
     names = {module for module, _ in MODULES.values()}
     for module in sorted(names):
-        path = REPO / "course_lib" / f"{module}.py"
-        if not path.exists():
-            continue
-        imported = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                package = node.module or ""
-                if node.level:                                   # from .x import y, from . import x
-                    package = "course_lib." + package if package else "course_lib"
-                if package == "course_lib":
-                    imported |= {a.name for a in node.names}
-                elif package.startswith("course_lib."):
-                    imported.add(package.split(".")[1])
-            elif isinstance(node, ast.Import):
-                imported |= {a.name.split(".")[1] for a in node.names if a.name.startswith("course_lib.")}
-        assert not (imported & names) - {module}, f"course_lib/{module}.py imports {(imported & names) - {module}}"
+        files = [REPO / "course_lib" / f"{module}.py"] + sorted((REPO / "course_lib" / module).glob("*.py"))
+        files = [f for f in files if f.exists()]
+        assert files, f"course_lib has no module or package {module}"
+        for path in files:
+            others = {name.split(".")[1] for name in _course_lib_imports(path) if name.count(".") >= 1} & names
+            assert not others - {module}, f"{path.relative_to(REPO)} imports {others - {module}}"
 
 
 def test_only_checks_asks_whether_nbgrader_runs():
