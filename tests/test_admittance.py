@@ -1,5 +1,7 @@
-"""course_lib/admittance.py: the scenes and the course's controllers, every number the notebook states,
-the checks on right and wrong answers (the law judged directly, on every random draw), the widget."""
+"""course_lib/admittance/ (and its grading side course_lib/keys/admittance/): the scenes and the course's
+controllers, every number the notebook states, the checks on right and wrong answers (the self-checks
+`adm.check_<exercise>(answer)`, the hidden tests `hidden.check_<exercise>(answer, rng=...)`; the law
+judged directly, on every random draw), the widget."""
 
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ matplotlib.use("Agg")
 import course_lib as cl  # noqa: E402
 from course_lib import admittance as adm  # noqa: E402
 from course_lib import laws  # noqa: E402
+from course_lib.keys import admittance as hidden  # noqa: E402
 from conftest import read, solution_path  # noqa: E402
 
 ASSIGNMENT = "04_admittance_control"
@@ -127,11 +130,10 @@ def test_the_ringing_boundary_is_K_STAR_and_the_estimate_is_on_the_safe_side(sta
 
 def test_the_prediction_draws_agree_with_the_simulation():
     """The hidden test's pairs are decided by the simple rule, and MuJoCo agrees with it on each."""
-    from course_lib.keys import admittance as keys
     for seed in (0, 1, 2):
-        for k_wall, K_p in adm._prediction_cases(np.random.default_rng(seed)):
+        for k_wall, K_p in hidden.prediction_cases(np.random.default_rng(seed)):
             assert 5000 <= k_wall <= 100000 and 5000 <= K_p <= 100000
-            expected = keys.choose_controller(k_wall, K_p, adm.K_STAR)
+            expected = hidden.choose_controller(k_wall, K_p, adm.K_STAR)
             assert adm.rings(adm.admittance_presses(k_wall, K_p)) == (expected == "impedance"), (k_wall, K_p)
 
 
@@ -225,7 +227,7 @@ RIGHT_STEPS = [semi_implicit, explicit, implicit, runge_kutta, scalar_only_when_
 def test_the_step_check_accepts_every_consistent_integrator(step):
     adm.check_admittance_step(step)
     for seed in range(3):
-        adm.check_admittance_step(step, rng=np.random.default_rng(seed))
+        hidden.check_admittance_step(step, rng=np.random.default_rng(seed))
 
 
 def _wrong(acceleration):
@@ -264,7 +266,7 @@ def test_the_step_check_names_the_mistake_on_every_single_draw(wrong, message):
     for seed in range(12):                   # each draw alone catches it (a draw at 1 ms skips the fixed dt)
         rng = np.random.default_rng(seed)
         with pytest.raises(AssertionError, match=message) as failure:
-            adm.check_admittance_step(wrong, rng=rng)
+            hidden.check_admittance_step(wrong, rng=rng)
         assert "M_d = " in str(failure.value) and "dt = " in str(failure.value)
     if wrong is not fixed_dt:
         with pytest.raises(AssertionError, match=message):
@@ -283,7 +285,7 @@ def spied(answer):
 
 def test_the_step_check_passes_genuine_floats_for_one_axis_and_matrices_for_more():
     spy, seen = spied(semi_implicit)
-    adm.check_admittance_step(spy, rng=np.random.default_rng(3))
+    hidden.check_admittance_step(spy, rng=np.random.default_rng(3))
     one_axis = [a for a in seen if np.ndim(a[0]) == 0]
     assert one_axis and all(type(v) is float for a in one_axis for v in a)
     shapes = {np.shape(a[4]) for a in seen}
@@ -305,13 +307,19 @@ def test_the_step_check_refuses_the_course_law_by_identity():
         from course_lib.laws import admittance_step as law
         return law(*args)
 
-    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a)):
+    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a),
+                    adm.own_step, adm.semi_implicit_map, lambda *a: adm.own_step(*a)):
         with pytest.raises(AssertionError, match="course's own"):
+            hidden.check_admittance_step(refused, rng=np.random.default_rng(0))
+    # the self-check, which ships without the grading package, refuses the course's own step it ships
+    for refused in (adm.own_step, lambda *a: adm.own_step(*a), lambda *a: cl.admittance.semi_implicit_map(*a)):
+        with pytest.raises(AssertionError, match="course's own step adm"):
             adm.check_admittance_step(refused)
 
     def admittance_step(*args):          # a student's own function named like the course's: fine
         return semi_implicit(*args)
     adm.check_admittance_step(admittance_step)
+    hidden.check_admittance_step(admittance_step, rng=np.random.default_rng(0))
 
 
 def test_the_step_check_reports_unfinished_and_malformed_answers():
@@ -368,7 +376,7 @@ def with_explicit(*args):
                                         (with_explicit, explicit)])
 def test_the_controller_check_accepts_right_controllers(make, step):
     adm.check_admittance_controller(make, step=step)
-    adm.check_admittance_controller(make, rng=np.random.default_rng(5), step=step)
+    hidden.check_admittance_controller(make, rng=np.random.default_rng(5), step=step)
 
 
 def variant(**changes):
@@ -402,15 +410,20 @@ WRONG_CONTROLLERS = [
 def test_the_controller_check_names_the_mistake_on_every_draw(wrong, message):
     for rng in [None] + [np.random.default_rng(seed) for seed in range(6)]:
         with pytest.raises(AssertionError, match=message) as failure:
-            adm.check_admittance_controller(wrong, rng=rng, step=semi_implicit)
+            if rng is None:
+                adm.check_admittance_controller(wrong, step=semi_implicit)
+            else:
+                hidden.check_admittance_controller(wrong, rng=rng, step=semi_implicit)
         assert "AdmittanceController(x_r=" in str(failure.value) and "dt=" in str(failure.value)
 
 
 def test_a_wrong_own_step_costs_the_controller_too_and_says_so():
     missing_M = _wrong(lambda x, v, f, r, M, B, K: f - B @ v - K @ (x - r))
     with pytest.raises(AssertionError, match="does not pass Exercise 3"):
-        adm.check_admittance_controller(lambda *a: Own(*a, step=missing_M), rng=np.random.default_rng(1),
-                                        step=missing_M)
+        hidden.check_admittance_controller(lambda *a: Own(*a, step=missing_M), rng=np.random.default_rng(1),
+                                           step=missing_M)
+    with pytest.raises(AssertionError, match="does not pass Exercise 3"):     # the self-check says so too
+        adm.check_admittance_controller(lambda *a: Own(*a, step=missing_M), step=missing_M)
 
 
 def test_the_simulation_catches_what_calls_alone_cannot():
@@ -421,11 +434,14 @@ def test_the_simulation_catches_what_calls_alone_cannot():
             F = 0.01 * self.K_p * (self.x_c - state.x) + 0.1 * self.K_v * (self.dx_c - state.dx)
             return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F
     with pytest.raises(AssertionError):
-        adm.check_admittance_controller(SoftInner, rng=np.random.default_rng(2))
+        hidden.check_admittance_controller(SoftInner, rng=np.random.default_rng(2))
+    with pytest.raises(AssertionError):
+        adm.check_admittance_controller(SoftInner)
     for seed in range(3):
-        x_r, M_d, B_d, K_d, hand = adm._push_case(np.random.default_rng(seed))
+        case = hidden.push_case(np.random.default_rng(seed))
+        x_r, M_d, B_d, K_d, hand = case
         assert np.abs(M_d - np.diag(np.diag(M_d))).max() > 0 and np.abs(K_d - np.diag(np.diag(K_d))).max() > 0
-        adm._check_push(Own, np.random.default_rng(seed), 1)
+        adm.judge_push(Own, case, 1)
 
 
 def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inner_loop():
@@ -434,13 +450,18 @@ def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inn
             return laws.admittance_step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, self.K_d, self.dt)
     for refused in (UsesLaws, adm.AdmittanceArm, lambda *a: adm.AdmittanceArm(*a)):
         with pytest.raises(AssertionError, match="course's own outer loop"):
+            hidden.check_admittance_controller(refused, rng=np.random.default_rng(0))
+    # the self-check, which ships without the grading package, refuses the course's own controller it ships
+    for refused in (adm.AdmittanceArm, lambda *a: adm.AdmittanceArm(*a)):
+        with pytest.raises(AssertionError, match="course's own outer loop"):
             adm.check_admittance_controller(refused)
     adm.check_admittance_controller(closure)      # laws.position_loop_force inside: fine
+    hidden.check_admittance_controller(closure, rng=np.random.default_rng(0))
 
 
 def test_the_controller_check_passes_genuine_floats_and_matrices():
     spy, seen = spied(Own)
-    adm.check_admittance_controller(spy, rng=np.random.default_rng(8))
+    hidden.check_admittance_controller(spy, rng=np.random.default_rng(8))
     for x_r, M_d, B_d, K_d, K_p, K_v, dt in seen:
         assert type(K_p) is float and type(K_v) is float and type(dt) is float
         assert all(np.shape(m) == (2, 2) for m in (M_d, B_d, K_d))
@@ -452,9 +473,9 @@ def test_the_course_controller_is_the_promised_law():
     rng = np.random.default_rng(0)
     model = adm.free_arm().internal_model(mass_scale=1.3)
     ours = adm.AdmittanceArm()
-    reference = adm._Reference(np.asarray(adm.X_R), np.eye(2) * adm.M_D, np.eye(2) * adm.B_D, np.eye(2) * adm.K_D,
-                               adm.INNER_K_P, adm.INNER_K_V, adm.DT)
-    for state in adm._call_states(rng, model):
+    reference = hidden.Reference(np.asarray(adm.X_R), np.eye(2) * adm.M_D, np.eye(2) * adm.B_D, np.eye(2) * adm.K_D,
+                                 adm.INNER_K_P, adm.INNER_K_V, adm.DT)
+    for state in adm.states_at(model, *hidden.call_states(rng, model)):
         tau, _ = ours(state, model)
         np.testing.assert_allclose(tau, reference(state, model), rtol=1e-7, atol=1e-7)
 
@@ -463,31 +484,35 @@ def test_the_course_controller_is_the_promised_law():
 def test_the_questions_score_from_the_keys(capsys):
     for answer in ("b", "B", "(b)"):
         adm.check_outer_loop_role(lambda: answer)
-        assert adm.check_outer_loop_role(lambda: answer, rng=np.random.default_rng()) == 1.0
-    assert adm.check_outer_loop_role(lambda: "a", rng=np.random.default_rng()) == 0.0
-    assert adm.check_larger_damping(lambda: "d", rng=np.random.default_rng()) == 1.0
-    assert adm.check_larger_damping(lambda: "a", rng=np.random.default_rng()) == 0.0
+        assert hidden.check_outer_loop_role(lambda: answer, rng=np.random.default_rng()) == 1.0
+    assert hidden.check_outer_loop_role(lambda: "a", rng=np.random.default_rng()) == 0.0
+    assert hidden.check_larger_damping(lambda: "d", rng=np.random.default_rng()) == 1.0
+    assert hidden.check_larger_damping(lambda: "a", rng=np.random.default_rng()) == 0.0
     with pytest.raises(AssertionError, match="one of the letters"):
         adm.check_larger_damping(lambda: "e")
 
 
 def test_the_self_checks_need_no_answer_key(monkeypatch):
     import sys
-    monkeypatch.setitem(sys.modules, "course_lib.keys.admittance", None)    # the student release has no keys
+    for name in [m for m in list(sys.modules) if m.startswith("course_lib.keys.admittance")]:
+        monkeypatch.setitem(sys.modules, name, None)                        # the student release has no keys
     adm.check_outer_loop_role(lambda: "a")
     adm.check_larger_damping(lambda: "a")
     adm.check_choose_controller(lambda k_wall, K_p: "impedance")
 
 
 def test_the_transfer_function_check():
-    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M),
-                            rng=np.random.default_rng(1))
+    hidden.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M),
+                               rng=np.random.default_rng(1))
+    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M))
     adm.check_admittance_tf(lambda M, B, K: 1 / control.tf([M, B, K], [1]), lambda M, B, K: [K / B, B / M])
     with pytest.raises(AssertionError, match="That is Z"):
         adm.check_admittance_tf(lambda M, B, K: control.tf([M, B, K], [1.0]), lambda M, B, K: (K / B, B / M))
     with pytest.raises(AssertionError, match="corner_frequencies"):
-        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B),
-                                rng=np.random.default_rng(2))
+        hidden.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B),
+                                   rng=np.random.default_rng(2))
+    with pytest.raises(AssertionError, match="corner_frequencies"):
+        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B))
     with pytest.raises(AssertionError, match="continuous-time"):
         adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K], 0.001), lambda M, B, K: (K / B, B / M))
     with pytest.raises(AssertionError, match="TransferFunction"):
@@ -506,10 +531,10 @@ def series(k_wall, K_p):
     lambda k_wall, K_p: "impedance",
 ])
 def test_the_prediction_check_catches_each_wrong_rule_on_every_draw(wrong):
-    adm.check_choose_controller(series, rng=np.random.default_rng(0))
+    hidden.check_choose_controller(series, rng=np.random.default_rng(0))
     for seed in range(20):
         with pytest.raises(AssertionError, match="not the right choice") as failure:
-            adm.check_choose_controller(wrong, rng=np.random.default_rng(seed))
+            hidden.check_choose_controller(wrong, rng=np.random.default_rng(seed))
         assert "k_wall=" in str(failure.value) and "K_p=" in str(failure.value)
 
 
@@ -546,9 +571,10 @@ def test_the_widget_redraws_within_a_tenth_of_a_second():
 def test_the_course_step_is_the_lessons_law():
     rng = np.random.default_rng(0)
     for n in (1, 2, 3):
-        M, B, K = (adm._random_spd(rng, n, 0.5, 2.0), adm._random_spd(rng, n, 5.0, 20.0), adm._random_spd(rng, n, 50.0, 200.0))
+        M, B, K = (hidden.random_spd(rng, n, 0.5, 2.0), hidden.random_spd(rng, n, 5.0, 20.0),
+                   hidden.random_spd(rng, n, 50.0, 200.0))
         x, v, f, r = rng.normal(size=(4, n))
-        for got, expected in zip(adm._own_step(x, v, f, r, M, B, K, 0.002), laws.admittance_step(x, v, f, r, M, B, K, 0.002)):
+        for got, expected in zip(adm.own_step(x, v, f, r, M, B, K, 0.002), laws.admittance_step(x, v, f, r, M, B, K, 0.002)):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
 
@@ -565,3 +591,32 @@ def test_demos_and_self_checks_run_without_the_answer_keys(monkeypatch):
     adm.check_admittance_step(semi_implicit)
     adm.check_admittance_controller(Own, step=semi_implicit)
     adm.check_choose_controller(series)
+
+
+# --- one direction: the public package never reaches the grading package -------------------------------------
+def test_the_public_package_imports_nothing_of_the_grading_package_and_its_files_stay_short():
+    import ast
+    from pathlib import Path
+
+    root = Path(adm.__file__).parent
+    files = sorted(root.glob("*.py")) + sorted((root.parent / "keys" / "admittance").glob("*.py"))
+    assert {p.name for p in files} >= {"scenes.py", "selfchecks.py", "hidden.py", "reference.py"}
+    for path in files:
+        assert len(path.read_text(encoding="utf-8").splitlines()) <= 400, path
+    for path in sorted(root.glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom):
+                names = [node.module or ""] + [a.name for a in node.names]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            assert not any("keys" in n.split(".") for n in names), (path.name, ast.dump(node))
+        assert "keys" not in {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)}, path.name
+    # and the grading package uses only public names of the public one
+    for path in sorted((root.parent / "keys" / "admittance").glob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        used = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)
+                and isinstance(n.value, ast.Name) and n.value.id == "adm"}
+        assert not [n for n in used if n.startswith("_")], (path.name, used)

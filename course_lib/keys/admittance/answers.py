@@ -1,5 +1,5 @@
-"""Answer keys of assignment 04 (admittance control), read by `course_lib.admittance`'s hidden
-tests only (`check_<exercise>(answer, rng=...)`); the self-checks never need them."""
+"""Answer keys of assignment 04 (admittance control), read by the hidden tests
+(`course_lib.keys.admittance.hidden`) and recorded for the self-checks (`corner_frequencies`)."""
 
 #: Exercise 1: the outer loop reads the external force and shifts the motion the robot is asked to make.
 OUTER_LOOP_ROLE = "b"
