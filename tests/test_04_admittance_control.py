@@ -149,7 +149,7 @@ def test_the_instructor_answers_agree_with_the_keys():
     namespace = _solution_namespace()
     assert namespace["corner_frequencies"](1.0, 40.0, 400.0) == pytest.approx(keys.corner_frequencies(1.0, 40.0, 400.0))
     rng = np.random.default_rng(0)
-    for k_wall, K_p in adm._prediction_cases(rng):
+    for k_wall, K_p in keys.prediction_cases(rng):
         assert namespace["choose_controller"](k_wall, K_p) == keys.choose_controller(k_wall, K_p, adm.K_STAR)
 
 

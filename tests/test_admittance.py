@@ -307,14 +307,17 @@ def test_the_step_check_refuses_the_course_law_by_identity():
         from course_lib.laws import admittance_step as law
         return law(*args)
 
-    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a),
-                    adm.own_step, adm.semi_implicit_map, lambda *a: adm.own_step(*a)):
+    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a)):
         with pytest.raises(AssertionError, match="course's own"):
             hidden.check_admittance_step(refused, rng=np.random.default_rng(0))
-    # the self-check, which ships without the grading package, refuses the course's own step it ships
+    # the course's own step of the public package, refused by the hidden test and by the self-check (which
+    # ships without the grading package)
     for refused in (adm.own_step, lambda *a: adm.own_step(*a), lambda *a: cl.admittance.semi_implicit_map(*a)):
-        with pytest.raises(AssertionError, match="course's own step adm"):
-            adm.check_admittance_step(refused)
+        for check in (adm.check_admittance_step,
+                      lambda step: hidden.check_admittance_step(step, rng=np.random.default_rng(0))):
+            with pytest.raises(AssertionError, match=r"^admittance_step runs .*adm\.(own_step|semi_implicit_map), "
+                                                     r"the course's \(or MuJoCo's\) own implementation"):
+                check(refused)
 
     def admittance_step(*args):          # a student's own function named like the course's: fine
         return semi_implicit(*args)

@@ -49,13 +49,12 @@ LARGER_DAMPING_OPTIONS = {
 }
 
 # -- what the checks refuse (by identity): the course's own outer step and controller ------------------------
-#: Exercise 3: the course's own steps, {what the student reads: the object}
-COURSE_STEPS = {"the course's own step adm.own_step": own_step,
-                "the course's own step adm.semi_implicit_map": semi_implicit_map}
+#: Exercise 3: the course's own steps, {what the student reads: the object} (the message joins the
+#: labels of all an answer runs with "and": adm.own_step runs adm.semi_implicit_map)
+COURSE_STEPS = {"the course's own step adm.own_step": own_step, "adm.semi_implicit_map": semi_implicit_map}
 #: Exercise 4: the course's own outer loop (the inner loop course_lib.laws.position_loop_force is welcome)
-COURSE_OUTER_LOOPS = {"the course's own outer loop adm.AdmittanceArm": AdmittanceArm,
-                      "the course's own outer loop adm.own_step": own_step,
-                      "the course's own outer loop adm.semi_implicit_map": semi_implicit_map}
+COURSE_OUTER_LOOPS = {"the course's own outer loop adm.AdmittanceArm": AdmittanceArm, "adm.own_step": own_step,
+                      "adm.semi_implicit_map": semi_implicit_map}
 
 # -- Exercises 5 and 6 ------------------------------------------------------------------------------------------
 CONTROLLERS = ("admittance", "impedance")
