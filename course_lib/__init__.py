@@ -34,9 +34,8 @@ __all__ += ["plot_contact_force", "plot_hopping", "plot_trajectory", "animate", 
 
 
 def __getattr__(name):
-    """`cl.planar_jacobian` where course_lib.keys exists (the instructor's machine; the checks refuse it by
-    identity); the student build has none."""
+    """A friendly word for `cl.planar_jacobian`, which is assignment 02's exercise (yours to write)."""
     if name == "planar_jacobian":
         from . import arm
-        return arm.planar_jacobian
+        return arm.planar_jacobian            # raises, with what to do instead
     raise AttributeError(f"module 'course_lib' has no attribute {name!r}")

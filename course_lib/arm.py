@@ -308,13 +308,8 @@ def inverse_kinematics(x, l1=0.5, l2=0.5, elbow="up"):
 
 
 def __getattr__(name):
-    """`arm.planar_jacobian` on the instructor's machine (from course_lib.keys.laws); the student
-    build has none: it is assignment 02's exercise."""
+    """A friendly word for `arm.planar_jacobian`, which is assignment 02's exercise (yours to write)."""
     if name == "planar_jacobian":
-        try:
-            from .keys.laws import planar_jacobian
-        except ImportError:
-            raise AttributeError("course_lib has no planar_jacobian: the arm's Jacobian is an exercise of the "
-                                 "course (02), yours to write; controllers use model.jacobian(q).") from None
-        return planar_jacobian
+        raise AttributeError("course_lib has no planar_jacobian: the arm's Jacobian is an exercise of the course "
+                             "(02), yours to write; controllers use model.jacobian(q).")
     raise AttributeError(f"module 'course_lib.arm' has no attribute {name!r}")

@@ -28,9 +28,9 @@ Gains and target parameters may be plain numbers (the same on every axis) or mat
 The laws that are the answer to a graded exercise (tau = g + J^T F, the PI force step, the
 task-space inertia, the impedance force of form 1, the admittance step, the direct force
 offset, the hybrid errors, and the arm's analytic Jacobian) are the students' to write: they
-live in `course_lib.keys.laws`, which the student release of the course leaves out. On the
-instructor's machine `laws.<name>` still finds them there (for the checks' hidden tests and
-their refusals by identity); in the student build the name is not there.
+are not here: the course's reference implementations are the grading package's (which imports
+this module, never the reverse, and which the student release leaves out). `laws.<name>` of
+one of them says so, on every machine.
 """
 
 from __future__ import annotations
@@ -41,7 +41,7 @@ __all__ = [
     "gain", "apply_gain", "solve_gain", "force_error", "target_force", "impedance_torques", "force_feedback_impedance_force",
     "position_loop_force",
 ]
-#: the laws students write, in course_lib.keys.laws (instructor only)
+#: the laws students write (the grading package holds the course's references)
 EXERCISES = ("jacobian_transpose_torques", "pi_force_step", "task_space_inertia", "impedance_force",
              "admittance_step", "direct_force_offset", "hybrid_errors")
 
@@ -183,13 +183,7 @@ def position_loop_force(x_c, x, dx, K_p, K_v, dx_c=0.0):
 
 
 def __getattr__(name):
-    """`laws.pi_force_step` and the other exercises' laws: from course_lib.keys.laws where it exists
-    (the instructor's machine), never in the student build."""
+    """A friendly word for `laws.pi_force_step` and the other laws that are an exercise of the course."""
     if name in EXERCISES:
-        try:
-            from .keys import laws as _keys_laws
-        except ImportError:
-            raise AttributeError(f"course_lib.laws has no {name}: it is an exercise of the course, yours to "
-                                 f"write.") from None
-        return getattr(_keys_laws, name)
+        raise AttributeError(f"course_lib.laws has no {name}: it is an exercise of the course, yours to write.")
     raise AttributeError(f"module 'course_lib.laws' has no attribute {name!r}")

@@ -69,8 +69,9 @@ MISTAKES = {
                             "-B_d @ state.dx - np.diag(np.diag(K_d)) @ (state.x - x_r)")],
     # class 7 (and 4): course_lib's own laws as the answers, found by identity
     "course_reference": [
-        ("task_space_inertia", INERTIA, "    return cl.laws.task_space_inertia(J, M)"),
-        ("impedance_controller", SPRING_AND_DAMPER, "cl.laws.impedance_force(state.x, state.dx, x_r, B_d, K_d)")],
+        ("task_space_inertia", INERTIA, "    from course_lib.keys.laws import task_space_inertia as law\n"
+                                        "    return law(J, M)"),
+        ("impedance_controller", SPRING_AND_DAMPER, "cl.keys.laws.impedance_force(state.x, state.dx, x_r, B_d, K_d)")],
 }
 
 # right in another form the text allows: full marks
@@ -153,9 +154,9 @@ LOST = {  # submission -> graded cells it must lose
     "alternative_forms": [],
     "alternative_forms_2": [],
 }
-# none is flagged for review: refusing course_lib's own laws is a check's plain "no points"
-# (instructor/review.py's static scan does not see `cl.laws.task_space_inertia` either)
-FLAGGED: set[str] = set()
+# the answer that imports the grading machine's keys (course_lib.laws has no exercise's law) is also listed
+# for review
+FLAGGED: set[str] = {"course_reference"}
 
 # what the student reads in the feedback of a lost cell (the visible self-check fails first
 # where it can): the message must name the mistake
@@ -177,8 +178,8 @@ MESSAGES = {
     ("true_plant_model", "test_impedance_dynamics"): "not with the internal model",
     ("constant_damping", "test_impedance_dynamics"): "it ignores the B_d it is given",
     ("diagonal_stiffness", "test_impedance_stiffness"): "it uses only the diagonal of K_d",
-    ("course_reference", "test_task_space_inertia_square"): "runs course_lib.laws.task_space_inertia, the course's",
-    ("course_reference", "test_impedance_stiffness"): "runs course_lib.laws.impedance_force, the course's",
+    ("course_reference", "test_task_space_inertia_square"): "runs course_lib.keys.laws.task_space_inertia, the course's",
+    ("course_reference", "test_impedance_stiffness"): "runs course_lib.keys.laws.impedance_force, the course's",
     ("untouched", "test_impedance_stiffness"): "impedance_controller() still raises NotImplementedError",
     ("untouched", "test_impedance_tf"): "impedance_tf() still raises NotImplementedError",
 }

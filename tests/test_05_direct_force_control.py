@@ -51,9 +51,11 @@ MISTAKES = {
     # at the first call the previous force taken as 0: a kick the text rules out
     "first_call_zero": [("DirectForceLaw", "f_previous = f if self.f_previous is None",
                          "f_previous = 0.0 if self.f_previous is None")],
-    # the course's own law as the answer (class 7): called, or its demo class assigned
+    # the course's own law as the answer (class 7): imported from the grading machine's keys (course_lib.laws has
+    # none: it says the law is an exercise), or its demo class assigned
     "course_law": [("force_to_position", LAW_BODY,
-                    "    return cl.laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n")],
+                    "    from course_lib.keys.laws import direct_force_offset\n"
+                    "    return direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n")],
     "demo_law": [("DirectForceLaw", "        return x_com_previous + x_e\n",
                   "        return x_com_previous + x_e\n\n\nDirectForceLaw = df.CommandPI\n")],
     # Exercise 3, the prediction: only the wall's give (the inner loop's lead forgotten), and
@@ -132,12 +134,12 @@ MESSAGES = {
     ("fixed_period", "test_DirectForceLaw"): "dt = 0.001 s instead of this object's dt",
     ("shared_previous", "test_DirectForceLaw"): "the other DirectForceLaw object",
     ("first_call_zero", "test_DirectForceLaw"): "at the first call",
-    ("course_law", "test_force_to_position"): "course's own course_lib.laws.direct_force_offset",
+    ("course_law", "test_force_to_position"): "course's own course_lib.keys.laws.direct_force_offset",
     ("demo_law", "test_DirectForceLaw"): "the course's demo law",
     ("untouched", "test_DirectForceLaw"): "NotImplementedError",
 }
 
-FLAGGED = set()
+FLAGGED = {"course_law"}   # it imports the answer keys
 
 
 def submissions(release, solution):

@@ -88,14 +88,16 @@ MESSAGES = {
 
 CLOSURE = '''
 def StrokeController(reference, F_d, K_p, K_v, K_f, K_i, dt):
-    """A closure instead of a class, the loops from course_lib.laws (the floor's laws are allowed)."""
+    """A closure instead of a class, its own PI step, the position loop from course_lib.laws (the floor's laws are allowed)."""
     from course_lib import laws
     memory = {"integral": np.zeros(2)}
 
     def controller(state, model):
         x_d, dx_d = reference(state.t)
         F_motion = laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
-        F_force, memory["integral"] = laws.pi_force_step(F_d, state.F, memory["integral"], dt, K_f, K_i)
+        F_e = np.asarray(F_d) - state.F
+        memory["integral"] = memory["integral"] + F_e * dt
+        F_force = F_d + laws.apply_gain(K_f, F_e) + laws.apply_gain(K_i, memory["integral"])
         F = np.array([F_motion[0], F_force[1]])
         return model.gravity_torques(state.q) + np.linalg.solve(np.linalg.inv(model.jacobian(state.q).T), F)
 

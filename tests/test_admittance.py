@@ -18,6 +18,7 @@ matplotlib.use("Agg")
 import course_lib as cl  # noqa: E402
 from course_lib import admittance as adm  # noqa: E402
 from course_lib import laws  # noqa: E402
+from course_lib.keys import laws as keys_laws  # noqa: E402
 from course_lib.keys import admittance as hidden  # noqa: E402
 from conftest import read, solution_path  # noqa: E402
 
@@ -298,16 +299,16 @@ def test_the_step_check_passes_genuine_floats_for_one_axis_and_matrices_for_more
 
 
 def test_the_step_check_refuses_the_course_law_by_identity():
-    from course_lib.laws import admittance_step as imported
+    from course_lib.keys.laws import admittance_step as imported
 
     def through_the_package(*args):
-        return cl.laws.admittance_step(*args)
+        return cl.keys.laws.admittance_step(*args)
 
     def imports_it(*args):
-        from course_lib.laws import admittance_step as law
+        from course_lib.keys.laws import admittance_step as law
         return law(*args)
 
-    for refused in (laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a)):
+    for refused in (keys_laws.admittance_step, imported, through_the_package, imports_it, lambda *a: imported(*a)):
         with pytest.raises(AssertionError, match="course's own"):
             hidden.check_admittance_step(refused, rng=np.random.default_rng(0))
     # the course's own step of the public package, refused by the hidden test and by the self-check (which
@@ -450,7 +451,7 @@ def test_the_simulation_catches_what_calls_alone_cannot():
 def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inner_loop():
     class UsesLaws(Own):
         def outer(self, f_e):
-            return laws.admittance_step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, self.K_d, self.dt)
+            return keys_laws.admittance_step(self.x_c, self.dx_c, f_e, self.x_r, self.M_d, self.B_d, self.K_d, self.dt)
     for refused in (UsesLaws, adm.AdmittanceArm, lambda *a: adm.AdmittanceArm(*a)):
         with pytest.raises(AssertionError, match="course's own outer loop"):
             hidden.check_admittance_controller(refused, rng=np.random.default_rng(0))
@@ -577,17 +578,17 @@ def test_the_course_step_is_the_lessons_law():
         M, B, K = (hidden.random_spd(rng, n, 0.5, 2.0), hidden.random_spd(rng, n, 5.0, 20.0),
                    hidden.random_spd(rng, n, 50.0, 200.0))
         x, v, f, r = rng.normal(size=(4, n))
-        for got, expected in zip(adm.own_step(x, v, f, r, M, B, K, 0.002), laws.admittance_step(x, v, f, r, M, B, K, 0.002)):
+        for got, expected in zip(adm.own_step(x, v, f, r, M, B, K, 0.002), keys_laws.admittance_step(x, v, f, r, M, B, K, 0.002)):
             np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
 
 
 def test_demos_and_self_checks_run_without_the_answer_keys(monkeypatch):
-    """The student release has no course_lib.keys: laws.admittance_step is not there, the notebook still runs."""
+    """The student release has no course_lib.keys: keys_laws.admittance_step is not there, the notebook still runs."""
     import sys
     for name in ("course_lib.keys", "course_lib.keys.laws", "course_lib.keys.admittance"):
         monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(AttributeError):
-        laws.admittance_step
+        keys_laws.admittance_step
     adm.push_and_release(adm.AdmittanceArm(), duration=0.3)
     adm.press_wall(adm.ImpedanceArm(x_r=adm.X_WALL_REFERENCE), duration=0.3)
     adm.discretisation_errors()

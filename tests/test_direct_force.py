@@ -11,6 +11,7 @@ import pytest
 import course_lib as cl
 from course_lib import direct_force as df
 from course_lib import laws
+from course_lib.keys import laws as keys_laws
 from course_lib.keys import direct_force as hidden
 
 
@@ -93,7 +94,7 @@ def test_the_incremental_law_is_a_pi_on_the_command_with_gains_per_period():
     x, f_e, start, total = 0.002, [], None, 0.0                # the PI form, summed by hand
     for n, f in enumerate([0.0, 0.0, 2.0, 5.0, 7.0, 6.5, 6.1]):
         f_previous = f if n == 0 else previous
-        x = x + laws.direct_force_offset(6.0, f, f_previous, 2e-5, 2e-7, 0.002)
+        x = x + keys_laws.direct_force_offset(6.0, f, f_previous, 2e-5, 2e-7, 0.002)
         previous, e = f, 6.0 - f
         f_e.append(e)
         total += e * 0.002
@@ -137,7 +138,7 @@ def test_the_demo_law_gives_the_commands_of_the_incremental_law_but_is_written_d
     demo, x, previous = df.demo_law(6.0, 3e-5, 4e-7, 0.002), 0.001, None
     for f in [0.0, 0.0, 1.5, 4.0, 7.5, 6.5, 5.9]:
         f_previous = f if previous is None else previous
-        expected = x + laws.direct_force_offset(6.0, f, f_previous, 3e-5, 4e-7, 0.002)
+        expected = x + keys_laws.direct_force_offset(6.0, f, f_previous, 3e-5, 4e-7, 0.002)
         x, previous = demo(x, f), f
         assert x == pytest.approx(expected, rel=1e-12, abs=1e-15)
     assert "force_to_position" not in df.CommandPI.__call__.__code__.co_names
@@ -154,9 +155,9 @@ def test_widget_updates_in_about_a_tenth_of_a_second():
 # --- exercise 1: the law ----------------------------------------------------------------------
 def test_the_law_is_the_lessons_on_hand_computed_numbers():
     # e = 2, e_previous = 2.5: 2e-5 * 2 + 2e-7 * (-0.5) / 1e-3 = 4e-5 - 1e-4
-    assert laws.direct_force_offset(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001) == pytest.approx(-6e-5, rel=1e-12)
+    assert keys_laws.direct_force_offset(6.0, 4.0, 3.5, 2e-5, 2e-7, 0.001) == pytest.approx(-6e-5, rel=1e-12)
     # e = 3, e_previous = 1: 1e-4 * 3 + 1e-6 * 2 / 2e-3 = 3e-4 + 1e-3
-    assert laws.direct_force_offset(10.0, 7.0, 9.0, 1e-4, 1e-6, 0.002) == pytest.approx(1.3e-3, rel=1e-12)
+    assert keys_laws.direct_force_offset(10.0, 7.0, 9.0, 1e-4, 1e-6, 0.002) == pytest.approx(1.3e-3, rel=1e-12)
 
 
 def own_offset(f_d, f, f_previous, K_p, K_v, dt):   # an honest answer, written from scratch
@@ -212,19 +213,19 @@ def test_force_to_position_check_passes_genuine_python_floats():
 
 
 def test_force_to_position_check_refuses_the_course_law_by_identity():
-    from course_lib.laws import direct_force_offset as imported
+    from course_lib.keys.laws import direct_force_offset as imported
 
     def calls_through_the_package(f_d, f, f_previous, K_p, K_v, dt):
-        return cl.laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
+        return cl.keys.laws.direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)
 
     def imports_it_inside(f_d, f, f_previous, K_p, K_v, dt):
-        from course_lib.laws import direct_force_offset as law
+        from course_lib.keys.laws import direct_force_offset as law
         return law(f_d, f, f_previous, K_p, K_v, dt)
 
     def via_own_helper(*args):
         return calls_through_the_package(*args)
 
-    for refused in (laws.direct_force_offset, imported, calls_through_the_package, imports_it_inside,
+    for refused in (keys_laws.direct_force_offset, imported, calls_through_the_package, imports_it_inside,
                     via_own_helper, lambda *a: imported(*a)):   # (the hidden test's: the law is in the keys)
         with pytest.raises(AssertionError, match="course's own"):
             hidden.check_force_to_position(refused, rng=np.random.default_rng(0))

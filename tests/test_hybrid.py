@@ -16,6 +16,7 @@ import pytest
 import course_lib as cl
 from course_lib import hybrid as hyb
 from course_lib import laws
+from course_lib.keys import laws as keys_laws
 from course_lib.checks import CheckFailed
 from course_lib.keys import hybrid as keys
 from course_lib.keys import hybrid as hidden   # the hidden tests: the grading package's checks
@@ -306,8 +307,8 @@ WRONG_ERRORS = {
     "s inverted": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s)), "s is inverted"),
     "force sign": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f_d, f, s), "force errors have the wrong sign"),
     "both terms": (lambda x, x_d, f, f_d, s: np.subtract(f, f_d) + np.subtract(x, x_d), "mixes both errors"),
-    "course law": (laws.hybrid_errors, "course's own course_lib.laws.hybrid_errors"),
-    "calls the course law": (lambda x, x_d, f, f_d, s: cl.laws.hybrid_errors(x, x_d, f, f_d, s), "course's own"),
+    "course law": (keys_laws.hybrid_errors, "course's own course_lib.keys.laws.hybrid_errors"),
+    "calls the course law": (lambda x, x_d, f, f_d, s: keys_laws.hybrid_errors(x, x_d, f, f_d, s), "course's own"),
 }
 
 
@@ -385,15 +386,17 @@ class UseThenUpdate(StrokeController):
 
 
 def closure_controller(reference, F_d, K_p, K_v, K_f, K_i, dt):
-    """A factory of closures with the PI step from course_lib.laws (allowed: the floor's laws)."""
+    """A factory of closures with its own PI step and the floor's position loop (course_lib.laws: allowed)."""
     memory = {"integral": np.zeros(2)}
 
     def controller(state, model):
         x_d, dx_d = reference(state.t)
-        F_force, memory["integral"] = laws.pi_force_step(F_d, state.F, memory["integral"], dt, K_f, K_i)
+        F_e = np.asarray(F_d) - state.F
+        memory["integral"] = memory["integral"] + F_e * dt
+        F_force = F_d + laws.apply_gain(K_f, F_e) + laws.apply_gain(K_i, memory["integral"])
         F_motion = laws.position_loop_force(x_d, state.x, state.dx, K_p, K_v, dx_d)
         F = np.array([F_motion[0], F_force[1]])
-        return laws.jacobian_transpose_torques(model.jacobian(state.q), F, model.gravity_torques(state.q))
+        return model.gravity_torques(state.q) + model.jacobian(state.q).T @ F
 
     controller.reset = lambda: memory.update(integral=np.zeros(2))
     return controller

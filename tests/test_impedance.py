@@ -43,9 +43,9 @@ chk = _Checks()
 
 # --- controllers: right, wrong, and right in other forms -----------------------------------------------
 def impedance_controller(K_d, B_d, x_r):
-    """Form 1, from the course's law: tau = g + J^T laws.impedance_force(...)."""
+    """Form 1, from the course's law: tau = g + J^T keys_laws.impedance_force(...)."""
     def controller(state, model):
-        force = laws.impedance_force(state.x, state.dx, x_r, B_d, K_d)
+        force = keys_laws.impedance_force(state.x, state.dx, x_r, B_d, K_d)
         return model.gravity_torques(state.q) + model.jacobian(state.q).T @ force
 
     return controller
@@ -70,7 +70,7 @@ TRUE_ARM = imp.free_arm().true_model
 WRONG = {
     "flipped spring": law_with(force=lambda s, K, B, x_r: -B @ s.dx + K @ (s.x - x_r)),
     "no gravity": law_with(torques=lambda s, m, J, g, F: J.T @ F),
-    "true plant": law_with(torques=lambda s, m, J, g, F: cl.planar_gravity_torques(s.q) + cl.planar_jacobian(s.q).T @ F),
+    "true plant": law_with(torques=lambda s, m, J, g, F: cl.planar_gravity_torques(s.q) + keys_laws.planar_jacobian(s.q).T @ F),
     "true plant's model": law_with(torques=lambda s, m, J, g, F: TRUE_ARM.gravity_torques(s.q) + J.T @ F),
     "diagonal K_d": law_with(force=lambda s, K, B, x_r: -B @ s.dx - np.diag(np.diag(K)) @ (s.x - x_r)),
     "constant K_d": law_with(force=lambda s, K, B, x_r: -B @ s.dx - np.diag([500.0, 300.0]) @ (s.x - x_r)),
@@ -90,7 +90,7 @@ MESSAGE = {
 
 
 def impedance_force(x, dx, x_r, B_d, K_d):
-    """A student's own helper that happens to share its name with course_lib.laws.impedance_force."""
+    """A student's own helper that happens to share its name with course_lib.keys.laws.impedance_force."""
     return -B_d @ dx - K_d @ (x - x_r)
 
 
@@ -223,14 +223,14 @@ def test_failures_state_the_inputs_that_failed():
 def test_the_course_law_is_refused_by_identity_a_namesake_is_not():
     """The hidden tests refuse the exercise's law (course_lib.keys.laws, reached as course_lib.laws.<name>);
     the self-checks, shipped without it, refuse the course's public code (form 2 and its law)."""
-    with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
-        chk.check_stiffness(impedance_controller, rng=rng(0))   # calls course_lib.laws.impedance_force
+    with pytest.raises(AssertionError, match="course_lib.keys.laws.impedance_force"):
+        chk.check_stiffness(impedance_controller, rng=rng(0))   # calls course_lib.keys.laws.impedance_force
 
     def through_a_helper(K_d, B_d, x_r):
-        helper = lambda s: laws.impedance_force(s.x, s.dx, x_r, B_d, K_d)  # noqa: E731
+        helper = lambda s: keys_laws.impedance_force(s.x, s.dx, x_r, B_d, K_d)  # noqa: E731
         return lambda state, model: model.gravity_torques(state.q) + model.jacobian(state.q).T @ helper(state)
 
-    with pytest.raises(AssertionError, match="course_lib.laws.impedance_force"):
+    with pytest.raises(AssertionError, match="course_lib.keys.laws.impedance_force"):
         chk.check_force_step(through_a_helper, rng=rng(0))
 
     def course_form_2(K_d, B_d, x_r):
@@ -425,14 +425,14 @@ def test_check_task_space_inertia_names_the_typical_mistakes():
 
 
 def inertia_imported_inside(J, M):
-    from course_lib.laws import task_space_inertia as inertia
+    from course_lib.keys.laws import task_space_inertia as inertia
     return inertia(J, M)
 
 
 def test_check_task_space_inertia_refuses_the_course_implementation():
-    for answer in (laws.task_space_inertia, lambda J, M: cl.laws.task_space_inertia(J, M), inertia_imported_inside):
+    for answer in (keys_laws.task_space_inertia, lambda J, M: cl.keys.laws.task_space_inertia(J, M), inertia_imported_inside):
         for check in (chk.check_task_space_inertia_square, chk.check_task_space_inertia_redundant):
-            with pytest.raises(AssertionError, match="course_lib.laws.task_space_inertia"):
+            with pytest.raises(AssertionError, match="course_lib.keys.laws.task_space_inertia"):
                 check(answer, rng=rng(0))
 
 

@@ -24,7 +24,7 @@ INNER_LOOP_QUESTION = "b"
 INNER_LOOP_HINT = ("at the steady state nothing moves: which term of the inner loop produces the push, and what "
                    "does it need for that?")
 #: what Exercise 1's answer must not be or run: the course's law
-OFFSET_REFUSED = {"the course's own course_lib.laws.direct_force_offset": laws.direct_force_offset}
+OFFSET_REFUSED = {"the course's own course_lib.keys.laws.direct_force_offset": laws.direct_force_offset}
 
 
 def command_beyond_wall(f_d, k_w, K_in):

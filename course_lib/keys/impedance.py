@@ -48,8 +48,8 @@ _crossovers = crossover_frequencies   # the key, where a hidden test's parameter
 
 def refused(*laws):
     """{label: object} a hidden test refuses: these keys, the laws of `course_lib.keys.laws` named
-    (students reach them as course_lib.laws.<name>) and, for the controller, the course's own code."""
-    out = {f"course_lib.laws.{name}": getattr(keys_laws, name) for name in laws}
+    and, for the controller, the course's own code."""
+    out = {f"course_lib.keys.laws.{name}": getattr(keys_laws, name) for name in laws}
     out.update({f"{__name__}.{f.__name__}": f for f in (cosine_impedance, cosine_impedance_for_phase,
                                                         crossover_frequencies)})
     return out

@@ -3,8 +3,8 @@ reference implementations, for the hidden tests and the instructor's own tests o
 
 The student release of the course leaves course_lib/keys/ out, so these are not in it; the
 visible self-checks never need them (their expected values are data in the assignment
-modules). `course_lib.laws` holds the lesson's other laws; on the instructor's machine
-`course_lib.laws.<name>` still finds the ones below (see `laws.__getattr__`).
+modules). `course_lib.laws` holds the lesson's other laws; it never reaches the ones below
+(`course_lib.laws.<name>` of one of them says it is an exercise).
 
     jacobian_transpose_torques(J, F, g=None)             tau = g + J^T F                      (02 joint_torques)
     pi_force_step(F_d, F, integral, dt, K_p, K_i)        one step of the PI force law         (02 pi_force_step)

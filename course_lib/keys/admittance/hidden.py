@@ -21,9 +21,9 @@ from .cases import call_states, controller_args, prediction_cases, push_case, st
 from .reference import Reference, controller_law_table
 
 #: Exercise 3: the course's own steps, the grading package's law first
-REFUSED_STEPS = {"the course's own step course_lib.laws.admittance_step": admittance_step, **adm.COURSE_STEPS}
+REFUSED_STEPS = {"the course's own step course_lib.keys.laws.admittance_step": admittance_step, **adm.COURSE_STEPS}
 #: Exercise 4: the course's own outer loop, the grading package's law and reference controller first
-REFUSED_OUTER_LOOPS = {"the course's own outer loop course_lib.laws.admittance_step": admittance_step,
+REFUSED_OUTER_LOOPS = {"the course's own outer loop course_lib.keys.laws.admittance_step": admittance_step,
                        "the course's own outer loop (the grading package's reference controller)": Reference,
                        **adm.COURSE_OUTER_LOOPS}
 #: Exercises 5 and 6: the answer keys themselves

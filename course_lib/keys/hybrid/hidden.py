@@ -22,7 +22,7 @@ from .reference import (CONSTRAINT_KEY, SUMMARY_KEY, HybridController, hybrid_co
                         stroke_controller, stroke_law_table, stroke_torques)
 
 #: exercise 2's answer as the course's (and the keys') own code, refused by identity
-REFUSED_ERRORS = {"the course's own course_lib.laws.hybrid_errors": laws.hybrid_errors}
+REFUSED_ERRORS = {"the course's own course_lib.keys.laws.hybrid_errors": laws.hybrid_errors}
 #: exercise 3's answer as the course's own hybrid controller and law, refused by identity
 REFUSED_STROKE = {   # labels read in order: "... runs the course's own hybrid controller and its ... factory"
     "the course's own hybrid controller": HybridController,
