@@ -150,8 +150,8 @@ MESSAGES = {
     ("module_level_integral", "test_pi_reset"): "the integral is shared between controllers",
     ("do_nothing", "test_pi_reset"): "its torques should change",
     ("do_nothing", "test_pi_closed_loop"): "tau: expected",
-    ("library_jacobian", "test_tip_jacobian"): "ran course_lib.planar_jacobian",
-    ("library_laws", "test_pi_closed_loop"): "ran course_lib.laws.pi_force_step",
+    ("library_jacobian", "test_tip_jacobian"): "runs course_lib.planar_jacobian",
+    ("library_laws", "test_pi_closed_loop"): "runs course_lib.laws.pi_force_step",
     ("elementwise_gains", "test_pi_force_step"): "multiply with @",
 }
 

@@ -124,18 +124,24 @@ def test_a_self_check_at_inputs_it_never_recorded_says_which_what_it_knows_and_w
 
 
 def test_a_hidden_test_without_the_keys_says_so(monkeypatch):
-    """In the student build (no course_lib.keys) a check called with rng says it is a hidden test."""
+    """In the student build (no course_lib.keys) a hidden test cannot run by mistake: the public
+    self-check takes no rng (it never draws random inputs it has no law for), and the hidden checks
+    live in the grading package alone, whose import fails naming it."""
+    import inspect
+
     from course_lib import force_feedback as ff
 
+    for name in ("check_tip_jacobian", "check_joint_torques", "check_pi_step", "check_pi_controller", "check_pi_reset"):
+        assert "rng" not in inspect.signature(getattr(ff, name)).parameters, name
+    with pytest.raises(TypeError, match="rng"):
+        ff.check_joint_torques(lambda J, F, g=None: np.asarray(J).T @ F, rng=np.random.default_rng(0))
     for name in [m for m in sys.modules if m == "course_lib.keys" or m.startswith("course_lib.keys.")]:
         monkeypatch.setitem(sys.modules, name, None)
-    try:
-        ff.check_joint_torques(lambda J, F, g=None: np.asarray(J).T @ F, rng=np.random.default_rng(0))
-    except recorded.CheckFailed as error:
-        assert "ff.check_joint_torques(..., rng=...) is a hidden test" in str(error)
-        assert "without rng" in str(error)
-    else:
-        raise AssertionError("a hidden test ran without the keys")
+    monkeypatch.setitem(sys.modules, "course_lib.keys", None)
+    with pytest.raises(ImportError) as error:
+        from course_lib.keys import force_feedback as hidden  # noqa: F401
+    assert "course_lib.keys" in str(error.value)
+    ff.check_joint_torques(lambda J, F, g=None: np.asarray(J).T @ F)   # the self-check runs without them
 
 
 def test_self_checks_pass_the_instructor_answers_without_the_keys():

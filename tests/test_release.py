@@ -216,6 +216,11 @@ def student_build(built):
     spec.loader.exec_module(module)
     modules = {p.stem: importlib.import_module(f"release_course_lib.{p.stem}") for p in sorted(package.glob("*.py"))
                if p.stem != "__init__"}
+    for init in sorted(package.glob("*/__init__.py")):   # an assignment that is a package: it and each of its files
+        name = init.parent.name
+        modules[name] = importlib.import_module(f"release_course_lib.{name}")
+        modules.update({f"{name}.{p.stem}": importlib.import_module(f"release_course_lib.{name}.{p.stem}")
+                        for p in sorted(init.parent.glob("*.py")) if p.stem != "__init__"})
     assert importlib.util.find_spec("release_course_lib.keys") is None
     yield modules
     for name in [m for m in sys.modules if m == "release_course_lib" or m.startswith("release_course_lib.")]:
@@ -272,7 +277,9 @@ def test_no_course_lib_module_holds_a_working_graded_controller(student_build, e
 
     assignment, module_name, alias, check_name = GRADED[exercise]
     module = importlib.import_module(f"course_lib.{module_name}")
-    check = getattr(module, check_name)
+    # the hidden test (rng): in the grading package where it lives there (02), else the module's own check
+    check = getattr(importlib.import_module(f"course_lib.keys.{module_name}"), check_name, None) \
+        or getattr(module, check_name)
     solution = record.solution_answers(assignment, alias, module)[exercise]
     signature = _signature(solution)
     # the instructor's answer, called through the same adapter, passes: the test can tell a working answer
@@ -289,8 +296,9 @@ def test_no_course_lib_module_holds_a_working_graded_controller(student_build, e
             continue
         passed.append(label)
     assert not passed, f"the student build holds working versions of {exercise}: {passed}"
-    for name, moved in MOVED.items():
-        assert not [m for m in moved if hasattr(student_build[name], m)], (name, moved)
+    for name, moved in MOVED.items():   # in the module, or in any file of the package it became
+        parts = [part for key, part in student_build.items() if key == name or key.startswith(f"{name}.")]
+        assert parts and not [m for m in moved for part in parts if hasattr(part, m)], (name, moved)
     if exercise == "StrokeController":   # the demos' controllers are among those refused
         assert {"course_lib.hybrid.OpenLoopForceController", "course_lib.hybrid.open_loop_force_controller",
                 "course_lib.hybrid.motion_only_controller"} <= set(tried), tried
