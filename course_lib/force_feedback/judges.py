@@ -73,8 +73,7 @@ def judge_joint_torques(joint_torques, cases, law, refused):
         if n == m:
             variants.append((J @ F + (0.0 if g is None else g), "returned J @ F: a force maps to joint torques "
                                                                 "through the transpose, tau = g + J.T @ F."))
-        if g is not None:
-            variants.append((law(J, F, None), "left out the gravity torques g: tau = g + J^T F."))
+        variants += [] if g is None else [(law(J, F, None), "left out the gravity torques g: tau = g + J^T F.")]
         exercise.expect(where, got, expected, variants,
                         hint=f"expected one torque per joint, a flat array of {m} numbers.")
 
