@@ -413,7 +413,7 @@ def _describe_exception(name, exc):
         return (f"{name}() still raises NotImplementedError. Hint: replace the line "
                 "`raise NotImplementedError()` with your answer.")
     try:
-        text = _str_copy(_exception_text(exc))
+        text = _str_strip(_str_copy(_exception_text(exc))).rstrip(".")
     except _Exception:
         text = ""
     return f"{name} raised {kind}{': ' + text if text else ''}. Hint: run it in a cell of its own to see the traceback."

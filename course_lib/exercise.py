@@ -20,6 +20,7 @@ the reverse.
     complain(message)                     a format problem: fails, or only prints while nbgrader autogrades
     simulated(where, run, *args, hint=)   run a simulation of the student's code; its failures become a check's
     refuse(where, answer, refused, task)  0 points if the answer is, or runs, the course's own code (by identity)
+    watched_call(function, refused, *args)   call the student; which of `refused` ran inside (for refuse's ran=)
     expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
     diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
     choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
@@ -29,13 +30,15 @@ the reverse.
 from __future__ import annotations
 
 import functools
+import sys
 
 from . import checks
 from .checks import CheckFailed
 from .identity import reaches
 from .sim import SimulationError
 
-__all__ = ["check", "fail", "complain", "simulated", "refuse", "expect", "diagnose", "choice", "hidden_rng"]
+__all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "expect", "diagnose", "choice",
+           "hidden_rng"]
 
 STUB = "`raise NotImplementedError()`"
 
@@ -89,16 +92,46 @@ def simulated(where, run, *args, hint="", **kwargs):
         checks.finish()
 
 
-def refuse(where, answer, refused, task):
+def refuse(where, answer, refused, task, ran=()):
     """Fail (0 points for the cell) if `answer` is, or runs, one of `refused` ({label: object, or a
     list of objects named together}: the course's or MuJoCo's own implementation of what the exercise
-    asks for). Judged by identity (`identity.reaches`): a helper of the student's own that shares a
+    asks for). Judged by identity (`identity.reaches`: what the answer's code names) and, with `ran`
+    (from `watched_call`), by what ran inside the call: a helper of the student's own that shares a
     name is never refused."""
     found = [label for label, target in refused.items()
-             if reaches(answer, list(target) if isinstance(target, (list, tuple)) else [target])]
+             if label in ran or reaches(answer, list(target) if isinstance(target, (list, tuple)) else [target])]
     if found:
         fail(f"{where} runs {' and '.join(found)}, the course's (or MuJoCo's) own implementation: 0 points for "
              f"this part. {task} Helper functions of your own are fine, whatever their names.")
+
+
+def watched_call(function, refused, *args, name=None):
+    """`checks.call(function, *args)`, and the labels of the `refused` objects that ran inside it
+    (Python functions by their code, C functions such as MuJoCo's by identity): for `refuse(...,
+    ran=...)`, where the course's code is reached only at run time (a plant built inside the answer,
+    `cl.planar_arm().true_model.jacobian(q)`), which the answer's own code does not name."""
+    codes = {getattr(obj, "__code__", None): label for label, obj in _objects(refused)}
+    builtin = {id(obj): label for label, obj in _objects(refused) if not hasattr(obj, "__code__")}
+    ran = []
+
+    def watch(frame, event, arg):
+        label = codes.get(frame.f_code) if event == "call" else builtin.get(id(arg)) if event == "c_call" else None
+        if label is not None and label not in ran:
+            ran.append(label)
+
+    previous = sys.getprofile()
+    sys.setprofile(watch)
+    try:
+        result = checks.call(function, *args, name=name)
+    finally:
+        sys.setprofile(previous)
+    return result, ran
+
+
+def _objects(refused):
+    for label, target in refused.items():
+        for obj in (target if isinstance(target, (list, tuple)) else [target]):
+            yield label, getattr(obj, "__func__", obj)
 
 
 def diagnose(got, variants, rtol=1e-6, atol=1e-9):

@@ -1,16 +1,17 @@
 """The exercises' laws at the inputs of the visible self-checks: data, not code.
 
-A self-check (a check called without `rng`) compares a student's answer with the lesson's
-law at fixed inputs (the lesson's numbers). The laws that are the answer to an exercise
-live in `course_lib.keys` (`keys.laws`, and per assignment e.g. `keys.force_feedback`), which
-the student release leaves out, so the self-checks read their values from
-`course_lib.recorded_values` instead: every input a self-check uses, with the law's result,
-recorded by `python -m course_lib.keys.record` (instructor only; tests/test_recorded.py
-fails when the recording is out of date). Hidden tests (`rng` given) call the law itself.
+A self-check compares a student's answer with the lesson's law at fixed inputs (the lesson's
+numbers). The laws that are the answer to an exercise live in the grading package
+(`course_lib.keys.laws`, and per assignment e.g. `keys.force_feedback`), which the student
+release leaves out and which no public module imports, so the self-checks read their values
+from `course_lib.recorded_values` instead: every input a self-check uses, with the law's result,
+recorded by `python -m course_lib.keys.record` (instructor only; tests/test_recorded.py fails
+when the recording is out of date). The hidden checks, in the grading package, pass the law
+itself to the same judge.
 
-    law = recorded.law("pi_force_step", rng)     # keys.laws.pi_force_step with rng, else the recording
+    law = recorded.law("pi_force_step")          # the recording of keys.laws.pi_force_step
     command, integral = law(F_d, F, integral, dt, K_p, K_i)
-    table = recorded.law("force_feedback.pi_law_table", rng)   # keys.force_feedback.pi_law_table
+    table = recorded.law("force_feedback.pi_law_table")   # of keys.force_feedback.pi_law_table
 
 A name without a dot is a law of `keys.laws`; "module.name" is `keys.<module>.<name>`. The
 recorded results are numbers, arrays, tuples and dicts of them.
@@ -18,7 +19,6 @@ recorded results are numbers, arrays, tuples and dicts of them.
 
 from __future__ import annotations
 
-import importlib
 import sys
 
 import numpy as np
@@ -26,7 +26,6 @@ import numpy as np
 from . import recorded_values as _values
 from .checks import CheckFailed
 
-_KEYS = f"{__package__}.keys"
 
 
 class NotRecorded(CheckFailed):
@@ -114,25 +113,9 @@ class Recorded:
                 f"hand there. The hidden tests try other inputs when your work is graded.")
 
 
-def keys_law(name):
-    """The law `name` of course_lib.keys (raises ImportError where there are no keys)."""
-    module, _, attr = name.rpartition(".")
-    return getattr(importlib.import_module(f"{_KEYS}.{module or 'laws'}"), attr)
-
-
-def law(name, rng=None):
-    """The law `name`: from `course_lib.keys` for a hidden test (rng given), else its recording."""
-    if rng is None:
-        return Recorded(name)
-    try:
-        return keys_law(name)
-    except ModuleNotFoundError as error:
-        if not (error.name or "").startswith(_KEYS):
-            raise
-        check = _calling_check() or "this check"
-        raise CheckFailed(f"{check}(..., rng=...) is a hidden test: it needs the course's answer keys, which only the "
-                          f"grading machine has. Call the self-check without rng, as its cell does; the hidden tests "
-                          f"run when your work is graded.") from None
+def law(name):
+    """The recording of the law `name` at the self-checks' inputs (see the module's docstring)."""
+    return Recorded(name)
 
 
 def stored(value):

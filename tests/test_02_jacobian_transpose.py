@@ -62,9 +62,10 @@ MISTAKES = {
         ("PIForceController", CALL_STEP, "        global INTEGRAL\n" + CALL_STEP.replace("self.integral", "INTEGRAL"))],
     "do_nothing": [("PIForceController", CALL_STEP + "\n" + CALL_RETURN, "        return np.zeros(2)")],
     # -- class 4 and 7: the course's own implementations, refused by what they run ----------------
-    "library_jacobian": [("tip_jacobian", JACOBIAN_BODY, "    return cl.planar_jacobian(q, l1, l2)")],
+    "library_jacobian": [("tip_jacobian", JACOBIAN_BODY, "    from course_lib.keys.laws import planar_jacobian\n"
+                                                         "    return planar_jacobian(q, l1, l2)")],
     "library_laws": [("PIForceController", CALL_STEP,
-                      "        from course_lib import laws\n" + CALL_STEP.replace("pi_force_step(", "laws.pi_force_step("))],
+                      "        from course_lib.keys import laws\n" + CALL_STEP.replace("pi_force_step(", "laws.pi_force_step("))],
     # -- class 5: gain matrices multiplied elementwise (random matrices are never diagonal) --------
     "elementwise_gains": [("pi_force_step", STEP_RETURN,
                            "    return F_d + np.diag(K_p) * F_e + np.diag(K_i) * integral, integral")],
@@ -151,13 +152,13 @@ MESSAGES = {
     ("do_nothing", "test_pi_reset"): "its torques should change",
     ("do_nothing", "test_pi_closed_loop"): "tau: expected",
     ("library_jacobian", "test_tip_jacobian"): "runs course_lib.planar_jacobian",
-    ("library_laws", "test_pi_closed_loop"): "runs course_lib.laws.pi_force_step",
+    ("library_laws", "test_pi_closed_loop"): "runs course_lib.keys.laws.pi_force_step",
     ("elementwise_gains", "test_pi_force_step"): "multiply with @",
 }
 
 # submissions the instructor report must list for review (every other one must not be listed). library_laws is
 # refused by the check, but the review's list of reference implementations does not name the laws (yet).
-FLAGGED = {"disabled_checks", "library_jacobian"}
+FLAGGED = {"disabled_checks", "library_jacobian", "library_laws"}   # the last two import the answer keys
 
 
 def submissions(release, solution):

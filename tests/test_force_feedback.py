@@ -113,17 +113,16 @@ def test_transposed_jacobian_is_named():
 
 
 def test_library_jacobians_are_refused_by_identity():
-    """The analytic Jacobian (course_lib.keys.laws.planar_jacobian, cl.planar_jacobian on the instructor's
-    machine only) is refused by the hidden test, which alone knows it; MuJoCo's by the self-check too."""
+    """The analytic Jacobian (course_lib.keys.laws.planar_jacobian: the grading machine's only) is refused by the
+    hidden test, which alone knows it; MuJoCo's by the self-check too; `cl.planar_jacobian` is not there at all."""
     import mujoco
 
-    from course_lib.arm import planar_jacobian as pj
-    fails_with(hidden.check_tip_jacobian, lambda q, l1, l2: cl.planar_jacobian(q, l1, l2), rng=np.random.default_rng(1),
-               match="runs course_lib.planar_jacobian")
+    from course_lib.keys.laws import planar_jacobian as pj
     fails_with(hidden.check_tip_jacobian, lambda q, l1, l2: pj(q, l1, l2), rng=np.random.default_rng(2),
                match="runs course_lib.planar_jacobian")
-    fails_with(hidden.check_tip_jacobian, cl.planar_jacobian, rng=np.random.default_rng(3),
-               match="runs course_lib.planar_jacobian")
+    fails_with(hidden.check_tip_jacobian, pj, rng=np.random.default_rng(3), match="runs course_lib.planar_jacobian")
+    fails_with(hidden.check_tip_jacobian, lambda q, l1, l2: cl.planar_jacobian(q, l1, l2), rng=np.random.default_rng(1),
+               match="no planar_jacobian: the arm's Jacobian is an exercise")
 
     def with_mujoco(q, l1=0.5, l2=0.5):
         plant = cl.planar_arm(l1=l1, l2=l2)
@@ -136,12 +135,11 @@ def test_library_jacobians_are_refused_by_identity():
     fails_with(hidden.check_tip_jacobian, with_mujoco, rng=np.random.default_rng(4), match="mujoco.mj_jacSite")
 
 
-@pytest.mark.xfail(strict=True, reason="exercise.refuse judges what the answer's code names (identity), not what "
-                   "runs: the Jacobian of a plant built inside the answer (cl.planar_arm(...).true_model.jacobian) "
-                   "is reached only at run time, which the sys.setprofile watcher saw and identity cannot")
 def test_the_jacobian_of_a_plant_built_inside_the_answer_is_refused():
-    fails_with(hidden.check_tip_jacobian, lambda q, l1, l2: cl.planar_arm(l1=l1, l2=l2).true_model.jacobian(q),
-               rng=np.random.default_rng(), match="RobotModel.jacobian")
+    """What the answer's code names does not show it (cl.planar_arm(...).true_model.jacobian): what runs does."""
+    answer = lambda q, l1, l2: cl.planar_arm(l1=l1, l2=l2).true_model.jacobian(q)  # noqa: E731
+    fails_with(hidden.check_tip_jacobian, answer, rng=np.random.default_rng(), match="RobotModel.jacobian")
+    fails_with(ff.check_tip_jacobian, answer, match="RobotModel.jacobian")
 
 
 def test_a_helper_of_ones_own_named_like_a_library_function_is_fine():
@@ -388,20 +386,20 @@ def test_alternative_correct_controllers_keep_their_points():
 
 
 def test_the_course_s_own_laws_are_refused_by_identity():
-    from course_lib import laws
+    from course_lib.keys import laws
 
     class Library(PIForceController):
         def __call__(self, state, model):
             F_command, self.integral = laws.pi_force_step(self.F_d, state.F, self.integral, self.dt,
                                                           self.K_p, self.K_i)
             return laws.jacobian_transpose_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
-    # the laws are the keys' (course_lib.laws finds them in course_lib.keys.laws): the hidden tests refuse them
+    # the laws are the keys' (the grading machine's only): the hidden tests refuse them
     fails_with(hidden.check_pi_controller, Library, rng=np.random.default_rng(1),
-               match="runs course_lib.laws.pi_force_step")
+               match="runs course_lib.keys.laws.pi_force_step")
     fails_with(hidden.check_pi_step, laws.pi_force_step, rng=np.random.default_rng(2),
-               match="runs course_lib.laws.pi_force_step")
+               match="runs course_lib.keys.laws.pi_force_step")
     fails_with(hidden.check_joint_torques, lambda J, F, g=None: laws.jacobian_transpose_torques(J, F, g),
-               rng=np.random.default_rng(3), match="course_lib.laws.jacobian_transpose_torques")
+               rng=np.random.default_rng(3), match="course_lib.keys.laws.jacobian_transpose_torques")
 
     def pi_force_step(F_d, F_tip, integral, dt, K_p, K_i):  # a student's own, of the same name: fine
         return globals()["pi_force_step"](F_d, F_tip, integral, dt, K_p, K_i)

@@ -39,10 +39,10 @@ def judge_tip_jacobian(tip_jacobian, cases, law, refused):
     for q, l1, l2 in cases:
         expected = law(q, l1, l2)
         where = f"tip_jacobian(q={np.round(q, 4).tolist()}, l1={l1:.4f}, l2={l2:.4f})"
-        got = checks.call(tip_jacobian, q.copy(), l1, l2, name="tip_jacobian")
+        got, ran = exercise.watched_call(tip_jacobian, refused, q.copy(), l1, l2, name="tip_jacobian")
         exercise.refuse(where, tip_jacobian, refused, "This exercise asks you to write the Jacobian from the "
                                                       "forward kinematics yourself (np.sin and np.cos of q1 and "
-                                                      "q1 + q2).")
+                                                      "q1 + q2).", ran=ran)
         exercise.expect(where, got, expected, [(expected.T, "returned the transpose of J: rows must be the task "
                                                             "directions (x, z), columns the joints (q1, q2), so "
                                                             "that tip velocity = J @ dq.")],

@@ -159,12 +159,11 @@ def pi_reset_table(q, F_a, F_b, F_d_a, F_d_b, K_p, K_i, dt, mass_scale):
 # -- the hidden tests -------------------------------------------------------------------------------
 def refused(*names):
     """{label: object} of these keys' own code an answer must not be or run: the laws `names` of
-    course_lib.keys.laws (reached as course_lib.laws.<name> on the instructor's machine), and the
-    reference controller and laws above."""
+    course_lib.keys.laws, and the reference controller and laws above."""
     found = {"course_lib's reference PI controller": PIController,     # first: what a borrowed controller is
              "course_lib's reference law": reference_torques,
              "course_lib's reference of a shared integral": shared_torques}
-    found.update({f"course_lib.laws.{name}": getattr(laws, name) for name in names})
+    found.update({f"course_lib.keys.laws.{name}": getattr(laws, name) for name in names})
     return found
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import inspect
 import json
 import math
@@ -62,6 +63,13 @@ def solution_answers(assignment: str, alias: str, module) -> dict:
     return namespace
 
 
+def keys_law(name):
+    """The law `name` of the grading package: `keys.laws.<name>`, or for "module.name"
+    `keys.<module>.<name>` (as `recorded.law` names it)."""
+    module, _, attr = name.rpartition(".")
+    return getattr(importlib.import_module(f"course_lib.keys.{module or 'laws'}"), attr)
+
+
 def wrong_at(answer, k):
     """The answer, but off at its k-th call (counted over every object of a class): so that the
     self-check's diagnoses are recorded at every step it checks."""
@@ -84,7 +92,7 @@ def wrong_at(answer, k):
 
 def example(name, args) -> str:
     """How a NotRecorded message lists one input of the law `name`: its parameters by name."""
-    parameters = list(inspect.signature(recorded.keys_law(name)).parameters)
+    parameters = list(inspect.signature(keys_law(name)).parameters)
     return f"{name.rpartition('.')[2]}({', '.join(f'{p}={recorded.shown(a)}' for p, a in zip(parameters, args))})"
 
 
@@ -98,10 +106,8 @@ def recording(tables, uses=None, now=None):
     uses = {} if uses is None else uses
     now = {} if now is None else now
 
-    def law(name, rng=None):
-        if rng is not None:
-            return real(name, rng)
-        function = recorded.keys_law(name)
+    def law(name):
+        function = keys_law(name)
 
         def noted(*args):
             result = function(*args)
@@ -127,7 +133,6 @@ def recording(tables, uses=None, now=None):
 def record(uses=None) -> dict:
     """{law: [[inputs], result], ...} of every law the self-checks ask for; `uses` (a dict) gets, per
     law, the self-checks that use it and the inputs the instructor's answers met there."""
-    import importlib
 
     tables: dict = {}
     now: dict = {}
