@@ -224,7 +224,8 @@ def test_points_are_those_of_the_course():
 def test_no_reference_implementation_is_shown_before_its_exercise():
     """The demos use other laws (the phase state machine, the velocity sensor) or the student's own code."""
     solution = read(solution_path(ASSIGNMENT))
-    given = "\n".join(c.source for c in solution.cells if c.cell_type == "code" and not nbgrader_meta(c).get("solution"))
+    given = "\n".join(c.source.split("### BEGIN HIDDEN TESTS")[0] for c in solution.cells
+                      if c.cell_type == "code" and not nbgrader_meta(c).get("solution"))   # what students see
     for name in ("ReferenceImpedance", "monopod.GroundForcePI", "monopod.MeasuredForcePI", "monopod.hop_phase",
                  "course_lib.keys"):
         assert name not in given
