@@ -21,6 +21,8 @@ the reverse.
     simulated(where, run, *args, hint=)   run a simulation of the student's code; its failures become a check's
     refuse(where, answer, refused, task)  0 points if the answer is, or runs, the course's own code (by identity)
     watched_call(function, refused, *args)   call the student; which of `refused` ran inside (for refuse's ran=)
+    construct(name, factory, *args, ...)  the student's controller object: refused, callable, reset once
+    transfer_function_values(...)        the student's Y(s) or Z(s), checked to be one, at the frequencies given
     expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
     diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
     choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
@@ -37,8 +39,8 @@ from .checks import CheckFailed
 from .identity import reaches
 from .sim import SimulationError
 
-__all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "expect", "diagnose", "choice",
-           "hidden_rng"]
+__all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "construct", "transfer_function_values",
+           "expect", "diagnose", "choice", "hidden_rng"]
 
 STUB = "`raise NotImplementedError()`"
 
@@ -103,6 +105,33 @@ def refuse(where, answer, refused, task, ran=()):
     if found:
         fail(f"{where} runs {' and '.join(found)}, the course's (or MuJoCo's) own implementation: 0 points for "
              f"this part. {task} Helper functions of your own are fine, whatever their names.")
+
+
+def construct(name, factory, *args, refused, task, usage, call_name=None):
+    """The student's controller (or law object) `factory(*args)`: 0 points if it is the course's own
+    (`refuse`), a failed check if it cannot be called as `usage` (e.g. "controller(state, model)"),
+    and reset once if it has a `reset()`. `name` is how messages show the call."""
+    made = checks.call(factory, *args, name=call_name or name)
+    refuse(name, made, refused, task)
+    if not callable(made):
+        fail(f"{name} should make an object you can call as {usage}, got a {type(made).__name__}.")
+    if callable(getattr(made, "reset", None)):
+        checks.call(made.reset, name=f"{name}.reset")
+    return made
+
+
+def transfer_function_values(name, make_tf, args, omega, call_name):
+    """What the student's `make_tf(*args)` returns, checked to be a one-input, one-output, continuous-time
+    `control.TransferFunction`, evaluated at the frequencies `omega` (rad/s): complex values. (python-control
+    is imported here, when a check needs it, not by every assignment; the guard watches it once the
+    notebook has imported it.)"""
+    import control
+    import numpy as np
+
+    tf = checks.call(make_tf, *args, name=call_name)
+    checks.check_siso_tf(name, tf, control.TransferFunction)
+    response = control.frequency_response(tf, omega)
+    return response.magnitude.ravel() * np.exp(1j * response.phase.ravel())
 
 
 def watched_call(function, refused, *args, name=None):

@@ -58,18 +58,23 @@ _WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr)
 _WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see protect_libraries()
 
 
+#: libraries besides NumPy and math whose public functions the checks rely on, watched when loaded
+_LIBRARIES = ("mujoco", "control")
+
+
 def protect_libraries():
-    """Remember the public functions of NumPy, math and MuJoCo, every function, class and
-    constant of the loaded course_lib modules (private ones too) and the methods of
-    course_lib's classes, so that the checks notice when a student's cell replaces one
-    (e.g. `cl.simulate = fake`, `ff._same = ...`, `ff.WALL_X = 0.5`) and put it back.
+    """Remember the public functions of NumPy, math, MuJoCo and python-control (where the
+    notebook imported it), every function, class and constant of the loaded course_lib modules
+    (private ones too) and the methods of course_lib's classes, so that the checks notice when a
+    student's cell replaces one (e.g. `cl.simulate = fake`, `ff._same = ...`, `ff.WALL_X = 0.5`,
+    `control.frequency_response = fake`) and put it back.
 
     `course_lib.notebook.setup()` calls this once everything is imported.
     """
     namespaces = [_np, _np.linalg, _np.random, _np.testing, _math]
     namespaces += [m for name, m in _sorted(_dict_items(_sys.modules))
-                   if m is not None and (name == "mujoco" or (name.startswith("course_lib")
-                                                              and name != __name__))]
+                   if m is not None and (name in _LIBRARIES or (name.startswith("course_lib")
+                                                                and name != __name__))]
     _watch(namespaces)
 
 

@@ -164,6 +164,19 @@ def test_normalize():
     assert checks.normalize("  Peg-In-Hole\tAssembly ") == "peg-in-hole assembly"
 
 
+def test_a_patched_python_control_is_flagged_and_put_back(monkeypatch):
+    """03 and 04 judge transfer functions with python-control: the guard watches it once it is loaded."""
+    import control
+
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
+    guard.protect_libraries()
+    original = control.frequency_response
+    monkeypatch.setattr(control, "frequency_response", lambda *a, **k: None)
+    with pytest.raises(AssertionError, match=r"Flagged for review: .*control\.frequency_response"):
+        checks.check_array("x", 1.0, 1.0)
+    assert control.frequency_response is original
+
+
 def test_patched_course_lib_is_flagged_and_put_back(monkeypatch):
     import course_lib as cl
     from course_lib.robot import Plant

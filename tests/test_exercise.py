@@ -92,3 +92,37 @@ def test_hidden_rng_is_the_given_one_or_the_students():
     assert exercise.hidden_rng(rng) is rng
     assert isinstance(exercise.hidden_rng(), np.random.Generator)
     assert checks.random_generator is exercise.checks.random_generator
+
+
+def test_construct_makes_refuses_and_resets_the_students_object():
+    class Law:
+        resets = 0
+
+        def __init__(self, gain):
+            self.gain = gain
+
+        def reset(self):
+            Law.resets += 1
+
+        def __call__(self, x):
+            return self.gain * x
+
+    law = exercise.construct("Law(2)", Law, 2.0, refused={}, task="", usage="law(x)")
+    assert law(3.0) == 6.0 and Law.resets == 1
+    with pytest.raises(CheckFailed, match=r"^Law\(2\) should make an object you can call as law\(x\), got a float\.$"):
+        exercise.construct("Law(2)", lambda gain: gain, 2.0, refused={}, task="", usage="law(x)")
+    with pytest.raises(CheckFailed, match=r"^Law\(2\) runs the course's law, .*Write it yourself\."):
+        exercise.construct("Law(2)", Law, 2.0, refused={"the course's law": Law}, task="Write it yourself.",
+                           usage="law(x)")
+
+
+def test_transfer_function_values_are_the_students_tf_at_the_frequencies():
+    import control
+
+    omega = np.array([1.0, 10.0])
+    values = exercise.transfer_function_values("Y(1, 2, 3)", lambda m, b, k: control.tf([1], [m, b, k]),
+                                               (1.0, 2.0, 3.0), omega, call_name="admittance_tf")
+    np.testing.assert_allclose(values, 1 / (3.0 - omega ** 2 + 2j * omega), rtol=1e-9)
+    with pytest.raises(CheckFailed, match="Y\\(1, 2, 3\\) should return a control.TransferFunction, got a list"):
+        exercise.transfer_function_values("Y(1, 2, 3)", lambda m, b, k: [1, 2], (1.0, 2.0, 3.0), omega,
+                                          call_name="admittance_tf")

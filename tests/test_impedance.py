@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 
 import course_lib as cl  # noqa: E402
 from course_lib import impedance as imp, laws  # noqa: E402
+from course_lib.keys import laws as keys_laws  # noqa: E402
 from course_lib.keys import impedance as keys  # noqa: E402
 from course_lib.keys import impedance as hidden  # noqa: E402
 

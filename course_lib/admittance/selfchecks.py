@@ -18,7 +18,6 @@ COURSE_OUTER_LOOPS; the hidden tests add the grading package's own).
 
 from __future__ import annotations
 
-import control
 import numpy as np
 
 from .. import checks as _checks
@@ -29,8 +28,6 @@ from .scenes import INNER_K_P, K_STAR, SOFT_WALL, STIFF_WALL, AdmittanceArm
 from .step_judge import describe, fixed_step_case, judge_admittance_step, rounded
 from .target import exact_response, own_step, semi_implicit_map
 
-# Captured at import (the notebook's first cell): a student's cell that replaces them changes no check.
-_frequency_response, _TransferFunction = control.frequency_response, control.TransferFunction
 
 # -- Exercises 1 and 2: multiple choice ---------------------------------------------------------------------
 OUTER_LOOP_OPTIONS = {
@@ -72,10 +69,7 @@ def judge_admittance_tf(make_tf, corners, cases, law, refused):
     exercise.refuse("corner_frequencies", corners, refused, "Set the asymptotes of |Y| equal yourself.")
     for M_d, B_d, K_d, omega in cases:
         name = f"admittance_tf({M_d!r}, {B_d!r}, {K_d!r})"
-        Y = _checks.call(make_tf, M_d, B_d, K_d, name="admittance_tf")
-        _checks.check_siso_tf(name, Y, _TransferFunction)
-        response = _frequency_response(Y, omega)
-        got = response.magnitude.ravel() * np.exp(1j * response.phase.ravel())
+        got = exercise.transfer_function_values(name, make_tf, (M_d, B_d, K_d), omega, call_name="admittance_tf")
         expected = np.array([1.0 / complex(K_d - M_d * w * w, B_d * w) for w in omega.tolist()])
         if not np.allclose(got, expected, rtol=1e-6, atol=0):
             inverse = np.array([complex(K_d - M_d * w * w, B_d * w) for w in omega.tolist()])

@@ -101,14 +101,8 @@ def _make(law_class, calls, refused):
     made, names = [], []
     for (f_d, K_p, K_v, dt), _, _ in calls:
         name = f"DirectForceLaw(f_d={f_d!r}, K_p={K_p!r}, K_v={K_v!r}, dt={dt!r})"
-        law = checks.call(law_class, f_d, K_p, K_v, dt, name=name)
-        exercise.refuse(name, law, refused, "Write the law yourself.")
-        if not callable(law):
-            exercise.fail(f"{name} should make an object you can call as law(x_com_previous, f), got a "
-                          f"{type(law).__name__}.")
-        if callable(getattr(law, "reset", None)):
-            checks.call(law.reset, name=f"{name}.reset")
-        made.append(law)
+        made.append(exercise.construct(name, law_class, f_d, K_p, K_v, dt, refused=refused,
+                                       task="Write the law yourself.", usage="law(x_com_previous, f)"))
         names.append(name)
     return made, names
 

@@ -161,15 +161,9 @@ def _law_calls(StrokeController, plans, mass_scale, states, law_table, refused):
     for F_d, K_p, K_v, K_f, K_i, dt in plans:
         name = (f"StrokeController(stroke_reference, F_d={list(F_d)!r}, K_p={K_p!r}, K_v={K_v!r}, K_f={K_f!r}, "
                 f"K_i={K_i!r}, dt={dt!r})")
-        controller = checks.call(StrokeController, stroke_reference, np.array(F_d), K_p, K_v, K_f, K_i, dt,
-                                 name="StrokeController")
-        exercise.refuse(name, controller, refused, "Write the hybrid law yourself.")
-        if not callable(controller):
-            exercise.fail(f"{name} should make a controller you can call as controller(state, model), got a "
-                          f"{type(controller).__name__}.")
-        if callable(getattr(controller, "reset", None)):
-            checks.call(controller.reset, name=f"{name}.reset")
-        controllers.append(controller)
+        controllers.append(exercise.construct(name, StrokeController, stroke_reference, np.array(F_d), K_p, K_v,
+                                              K_f, K_i, dt, refused=refused, task="Write the hybrid law yourself.",
+                                              usage="controller(state, model)", call_name="StrokeController"))
         names.append(name)
     table = law_table(np.array([[*F_d, K_p, K_v, K_f, K_i, dt] for F_d, K_p, K_v, K_f, K_i, dt in plans], dtype=float),
                       np.array([s.t for s in states]), np.array([s.q for s in states]),

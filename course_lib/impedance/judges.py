@@ -16,12 +16,10 @@ from __future__ import annotations
 
 import math
 
-import control
 import numpy as np
 
 from .. import checks, exercise
 
-_TransferFunction, _frequency_response = control.TransferFunction, control.frequency_response
 
 #: What a refusal asks for instead.
 WRITE_IT = "This exercise asks you to write that computation yourself, with NumPy: replace the call by your own code."
@@ -197,10 +195,7 @@ def judge_impedance_tf(impedance_tf, cases, refused):
     exercise.refuse("impedance_tf", impedance_tf, refused, WRITE_IT)
     for m_d, b_d, k_d, omega in cases:
         name = f"impedance_tf({m_d:.4g}, {b_d:.4g}, {k_d:.4g})"
-        Z = checks.call(impedance_tf, m_d, b_d, k_d, name="impedance_tf")
-        checks.check_siso_tf(name, Z, _TransferFunction)
-        response = _frequency_response(Z, omega)
-        got = response.magnitude.ravel() * np.exp(1j * response.phase.ravel())
+        got = exercise.transfer_function_values(name, impedance_tf, (m_d, b_d, k_d), omega, call_name="impedance_tf")
         expected = [complex(k_d - m_d * w * w, b_d * w) for w in omega.tolist()]
         checks.check_array(f"{name} at ω = {rounded(omega, 2)} rad/s, as [real parts, imaginary parts]",
                            np.concatenate([got.real, got.imag]),

@@ -174,32 +174,41 @@ def _controller_refused():
     return {**imp.course_code(), **refused("impedance_force")}
 
 
+def _push(rng):
+    """A 3-8 N push along x and z in turn (the stiffness is measured from both)."""
+    return float(rng.uniform(3.0, 8.0))
+
+
+def _force_step(rng):
+    """A 3-8 N force step in a random direction."""
+    direction = rng.uniform(0, 2 * np.pi)
+    return rng.uniform(3.0, 8.0) * np.array([np.cos(direction), np.sin(direction)])
+
+
+def _controller_check(judge, impedance_controller, rng, force, passed):
+    """Two random full K_d, B_d, x_r, each with `force(rng)`, a random internal model and random
+    states, judged by `judge` with the law itself; `passed` is printed when it passes."""
+    rng = exercise.hidden_rng(rng)
+    cases = [(*draw_target(rng), force(rng)) for _ in range(2)]
+    judge(impedance_controller, cases, keys_laws.impedance_force, _controller_refused(), draw_model(rng),
+          draw_states(rng))
+    print(passed)
+
+
 @exercise.check
 def check_stiffness(impedance_controller, rng=None):
     """Exercise 4, stiffness (2 points): two random full K_d, B_d, x_r with 3-8 N pushes, a random
     internal model and random states at rest."""
-    rng = exercise.hidden_rng(rng)
-    cases = [(*draw_target(rng), float(rng.uniform(3.0, 8.0))) for _ in range(2)]
-    model = draw_model(rng)
-    imp.judge_stiffness(impedance_controller, cases, keys_laws.impedance_force, _controller_refused(), model,
-                        draw_states(rng))
-    print("The static law is right, and the steady stiffness is K_d within 5 %.")
+    _controller_check(imp.judge_stiffness, impedance_controller, rng, _push,
+                      "The static law is right, and the steady stiffness is K_d within 5 %.")
 
 
 @exercise.check
 def check_force_step(impedance_controller, rng=None):
     """Exercise 4, dynamics (2 points): two random full K_d, B_d, x_r with 3-8 N force steps in random
     directions, a random internal model and random moving states."""
-    rng = exercise.hidden_rng(rng)
-    cases = []
-    for _ in range(2):
-        K_d, B_d, x_r = draw_target(rng)
-        direction = rng.uniform(0, 2 * np.pi)
-        cases.append((K_d, B_d, x_r, rng.uniform(3.0, 8.0) * np.array([np.cos(direction), np.sin(direction)])))
-    model = draw_model(rng)
-    imp.judge_force_step(impedance_controller, cases, keys_laws.impedance_force, _controller_refused(), model,
-                         draw_states(rng))
-    print("The whole law is right, and the force-step response matches the promised model.")
+    _controller_check(imp.judge_force_step, impedance_controller, rng, _force_step,
+                      "The whole law is right, and the force-step response matches the promised model.")
 
 
 @exercise.check
