@@ -583,12 +583,13 @@ def test_the_course_step_is_the_lessons_law():
 
 
 def test_demos_and_self_checks_run_without_the_answer_keys(monkeypatch):
-    """The student release has no course_lib.keys: keys_laws.admittance_step is not there, the notebook still runs."""
+    """The student release has no course_lib.keys: laws.admittance_step is not there (it says it is an exercise),
+    the notebook still runs."""
     import sys
     for name in ("course_lib.keys", "course_lib.keys.laws", "course_lib.keys.admittance"):
         monkeypatch.setitem(sys.modules, name, None)
-    with pytest.raises(AttributeError):
-        keys_laws.admittance_step
+    with pytest.raises(AttributeError, match="an exercise of the course"):
+        laws.admittance_step
     adm.push_and_release(adm.AdmittanceArm(), duration=0.3)
     adm.press_wall(adm.ImpedanceArm(x_r=adm.X_WALL_REFERENCE), duration=0.3)
     adm.discretisation_errors()
