@@ -54,7 +54,7 @@ def kernel_start(sandboxed: bool, cwd: Path) -> float:
 
 def grade_once(root: Path, assignment: str, sandboxed: bool) -> tuple[float, dict]:
     from instructor.autograde import autograde_all
-    from instructor.grading_state import marker_path
+    from instructor.grading_paths import marker_path
 
     for marker in marker_path(root, assignment, "x").parent.glob("*.json"):
         marker.unlink()

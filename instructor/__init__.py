@@ -7,7 +7,7 @@
                                                                  file a folder or a Canvas / Moodle zip
     .venv/bin/python instructor/grade_class.py ASSIGNMENT [...] [--student S] [--force] [--clear-manual]
                                                                  autograde the class in parallel (recommended)
-    .venv/bin/python instructor/autograde.py ASSIGNMENT [--student S]   the same, one student at a time
+    .venv/bin/python instructor/autograde.py ASSIGNMENT [--student S]   the same grader, one worker
     .venv/bin/python instructor/report.py [ASSIGNMENT ...]       instructor report (CSV + JSON)
     .venv/bin/python instructor/manual_grade.py ASSIGNMENT STUDENT [GRADE_ID SCORE | --list | --clear ID | --keep CELL]
                                                                  manual grades without formgrader
@@ -19,11 +19,15 @@
 Each is a thin layer over nbgrader's own API, commands and plugins, configured by
 nbgrader_config.py at the repo root; deadlines come from term.toml.
 
-What they share: common.py (nbgrader's API, assignments, leak check), grading_state.py
-(the grading state on disk, the failure rules, what a grade depends on), term.py (term.toml,
+What they share: common.py (nbgrader's API, assignments, leak check); the grading state:
+grading_paths.py (where it lives on disk, markers, logs), instructor_lock.py, gradebook_safety.py
+(damage check, copies, backups), staleness.py (what a grade depends on), resubmissions.py
+(earlier submissions, their manual grades), failure_rules.py (statuses, what makes a student
+FAILED); the grader grade_class.py = grading_plan.py + grading_workers.py + grading_record.py
+(autograde.py is it with one worker); term.py (term.toml,
 the late-penalty plugin, times in the course zone), lms_collect.py and lms_export.py (the
 Canvas and Moodle collector and export plugins), review.py (what needs a human look),
 seeds.py (the course secret and each student's grading seed), sandbox.py and integrity.py
-(what a student's kernel can reach and change), report.py (the report), nbgrader_hooks.py
-(the other nbgrader plugins).
+(what a student's kernel can reach and change), report.py (the report), safe_unzip.py (LMS zips
+unpacked for collect.py), nbgrader_hooks.py (the other nbgrader plugins).
 """

@@ -44,7 +44,7 @@ What is refused, and named in the printed report:
   submission): never followed;
 - in a zip: entries outside the extraction folder (`../x`, `/etc/x`), more than
   `MAX_MEMBERS` entries, an entry larger than `MAX_FILE` or a total larger than
-  `MAX_TOTAL` once unpacked (sizes are counted while unpacking, not believed from the zip),
+  `MAX_TOTAL` once unpacked (instructor/safe_unzip.py) (sizes are counted while unpacking, not believed from the zip),
   and nested archives (a zip in the zip is not unpacked).
 
 Resubmissions: several versions of one notebook from one student (`NN.ipynb`,
@@ -56,13 +56,9 @@ and the report says which was kept and which were left out.
 from __future__ import annotations
 
 import argparse
-import os
-import re
 import shutil
-import stat
 import sys
 import unicodedata
-import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
 from zoneinfo import ZoneInfo
@@ -70,25 +66,23 @@ from zoneinfo import ZoneInfo
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from instructor.common import ROOT, check_assignments, load_config
-from instructor.grading_state import (check_gradebook, db_file, downloaded_dir, instructor_lock, submitted_dir,
+from instructor.common import ROOT, check_assignments
+from instructor.gradebook_safety import check_gradebook
+from instructor.grading_paths import (db_file, downloaded_dir, gradebook_url, released_dir, submitted_dir,
                                       submitted_students, unsafe_id)
+from instructor.instructor_lock import instructor_lock
 from instructor.lms_collect import (CLUTTER, COLLECTORS, LAYOUTS, TITLES, LayoutError, detect_layout,
-                                    download_files, entry_time, notebook_version, released_name,
-                                    zip_entry_times)
+                                    download_files, notebook_version, released_name, zip_entry_times)
+from instructor.safe_unzip import UnsafeZip, unpack
 from instructor.term import load_term
 
 IGNORED = CLUTTER
-MAX_MEMBERS = 10_000
-MAX_FILE = 50 << 20          # bytes, one unpacked file
-MAX_TOTAL = 1 << 30          # bytes, everything unpacked
-ARCHIVES = (".zip", ".tar", ".tgz", ".gz", ".bz2", ".xz", ".7z", ".rar", ".jar", ".whl")
 #: The start of the line of a student whose different submission was not replaced (exit 1).
 CONFLICT = "refused: a different submission is already collected"
 
 
 def released_notebooks(assignment: str, root: Path = ROOT) -> list[str]:
-    return sorted(p.name for p in (Path(root) / "notebooks" / assignment).glob("*.ipynb"))
+    return sorted(p.name for p in released_dir(root, assignment).glob("*.ipynb"))
 
 
 def _released_or_exit(assignment: str, root: Path) -> list[str]:
@@ -295,9 +289,8 @@ def record_names(names: dict[str, dict], root: Path = ROOT) -> None:
     if not names:
         return
     from nbgrader.api import Gradebook
-    from nbgrader.coursedir import CourseDirectory
 
-    url = CourseDirectory(config=load_config(root)).db_url
+    url = gradebook_url(root)
     check_gradebook(root, db_file(url))
     with Gradebook(url) as gb:
         for student, fields in names.items():
@@ -305,81 +298,6 @@ def record_names(names: dict[str, dict], root: Path = ROOT) -> None:
 
 
 # --- zips -------------------------------------------------------------------------------------------
-class UnsafeZip(Exception):
-    pass
-
-
-def _is_symlink(info: zipfile.ZipInfo) -> bool:
-    return stat.S_ISLNK(info.external_attr >> 16)
-
-
-def unpack(archive: Path, dest: Path, max_members=MAX_MEMBERS, max_file=MAX_FILE, max_total=MAX_TOTAL,
-           zone: ZoneInfo | None = None) -> list[str]:
-    """Unpack `archive` into `dest` (emptied first), safely; the entries left out, each with why.
-    UnsafeZip when the whole zip is refused (too many entries, too large once unpacked).
-    With `zone`, each file's modification time is its zip entry's time read in that zone."""
-    if dest.exists():
-        shutil.rmtree(dest)
-    dest.mkdir(parents=True)
-    base = dest.resolve()
-    notes, total = [], 0
-    try:
-        zf = zipfile.ZipFile(archive)
-    except (zipfile.BadZipFile, OSError) as exc:
-        raise UnsafeZip(f"{archive.name} is not a readable zip ({exc})") from None
-    with zf:
-        members = zf.infolist()
-        if len(members) > max_members:
-            raise UnsafeZip(f"{archive.name} holds {len(members)} entries (at most {max_members} are unpacked)")
-        for info in members:
-            name = info.filename
-            parts = [p for p in name.replace("\\", "/").split("/") if p not in ("", ".")]
-            if name.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", name) or ".." in parts:
-                notes.append(f"{name}: refused, a path outside the zip's folder")
-                continue
-            if _is_symlink(info):
-                notes.append(f"{name}: refused, a symbolic link")
-                continue
-            if any(p in IGNORED or p.startswith("._") for p in parts) or not parts:
-                continue
-            target = base.joinpath(*parts)
-            if not str(target.resolve()).startswith(str(base) + "/"):
-                notes.append(f"{name}: refused, a path outside the zip's folder")
-                continue
-            if info.is_dir():
-                target.mkdir(parents=True, exist_ok=True)
-                continue
-            if name.lower().endswith(ARCHIVES):
-                notes.append(f"{name}: not unpacked (an archive inside the archive)")
-                continue
-            if info.file_size > max_file:
-                notes.append(f"{name}: refused, {info.file_size} bytes unpacked (at most {max_file})")
-                continue
-            target.parent.mkdir(parents=True, exist_ok=True)
-            written = 0
-            with zf.open(info) as src, open(target, "wb") as out:
-                while True:   # count what really comes out: the sizes in a zip can lie
-                    chunk = src.read(1 << 20)
-                    if not chunk:
-                        break
-                    written += len(chunk)
-                    total += len(chunk)
-                    if written > max_file:
-                        break
-                    if total > max_total:
-                        raise UnsafeZip(f"{archive.name} unpacks to more than {max_total} bytes: refused "
-                                        "(a zip bomb?)")
-                    out.write(chunk)
-            if written > max_file:
-                target.unlink()
-                notes.append(f"{name}: refused, more than {max_file} bytes unpacked")
-                continue
-            when = entry_time(info, zone) if zone else None
-            if when is not None:
-                os.utime(target, (when.timestamp(), when.timestamp()))
-    return notes
-
-
 def zip_students(folder: Path, assignment: str) -> tuple[dict[str, list[Path]], list[str]]:
     """{student: notebooks} of an unpacked LMS zip: a notebook's folder names the student
     (or the folder above, in nbgrader's layout <student>/<assignment>/<notebook>)."""

@@ -1,8 +1,8 @@
 """What the instructor scripts share: the course root, nbgrader's API configured
-from nbgrader_config.py, the list of assignments (and making sure the gradebook knows one),
-and the hidden-test leak check. The grading state on disk, the statuses and the failure
-rules are in instructor/grading_state.py, the review notes in instructor/review.py,
-the course secret and grading seeds in instructor/seeds.py."""
+from nbgrader_config.py, the list of assignments and the hidden-test leak check. It imports no other instructor
+module. Where the grading state lives is instructor/grading_paths.py, the statuses and the
+failure rules instructor/failure_rules.py, the review notes instructor/review.py, the course
+secret and grading seeds instructor/seeds.py."""
 
 from __future__ import annotations
 
@@ -59,6 +59,16 @@ def assignments(root: Path = ROOT) -> list[str]:
 
 def solution_notebooks(assignment: str, root: Path = ROOT) -> list[Path]:
     return sorted((Path(root) / "solutions" / assignment).glob("*.ipynb"))
+
+
+def find_submission(gb, assignment: str, student: str):
+    """The student's submission of `assignment` in nbgrader's gradebook `gb`, None when it has none."""
+    from nbgrader.api import MissingEntry
+
+    try:
+        return gb.find_submission(assignment, student)
+    except MissingEntry:
+        return None
 
 
 def check_assignments(names, root: Path = ROOT) -> list[str]:
@@ -164,24 +174,3 @@ def leaked_lines(html_text: str, hidden_lines) -> list[str]:
         shown.add(_TRACEBACK_PREFIX.sub("", line).strip())
     leaks = [line for line in hidden_lines if line in shown]
     return ([HIDDEN_BEGIN] if HIDDEN_BEGIN in text else []) + leaks
-
-
-def ensure_assignment(api, assignment: str) -> bool:
-    """Make sure the gradebook knows the assignment: on a fresh clone (grading/ is not in
-    git) run generate_assignment first. True if it had to."""
-    from nbgrader.api import Gradebook, MissingEntry
-
-    with Gradebook(api.coursedir.db_url) as gb:
-        try:
-            gb.find_assignment(assignment)
-            return False
-        except MissingEntry:
-            pass
-    print(f"{assignment} is not in the gradebook yet: running generate_assignment first", flush=True)
-    result = api.generate_assignment(assignment, force=True, create=True)
-    if not result["success"]:
-        raise SystemExit(result.get("log", "") + (result.get("error", "") or ""))
-    from instructor.regenerate import remember_generated   # what it was generated from, for the next check
-
-    remember_generated(assignment, Path(api.coursedir.root), api.coursedir.db_url)
-    return True

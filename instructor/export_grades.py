@@ -28,7 +28,9 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, load_config
-from instructor.grading_state import check_gradebook, db_file, grades_csv_path, instructor_lock
+from instructor.gradebook_safety import check_gradebook
+from instructor.grading_paths import db_file, gradebook_url, grades_csv_path
+from instructor.instructor_lock import instructor_lock
 
 FORMATS = ("nbgrader", "canvas", "moodle")
 
@@ -82,14 +84,13 @@ def run_export(fmt: str = "nbgrader", to: Path | None = None, assignments=(), st
     """Write the export of `fmt` (default file: grading/grades.csv, or for an LMS
     grading/exports/<assignment>_<fmt>.csv) under the instructor lock."""
     from nbgrader.api import Gradebook
-    from nbgrader.coursedir import CourseDirectory
 
     check_options(fmt, column, out_of, include_all, feedback)
     config = load_config(root)
     if fmt == "nbgrader" and not to:
         to = grades_csv_path(root)
     plugin = make_plugin(fmt, config, to, assignments, students, column, out_of, include_all, feedback)
-    url = CourseDirectory(config=config).db_url
+    url = gradebook_url(root)
     with instructor_lock(root, "export_grades.py"):
         check_gradebook(root, db_file(url))
         with Gradebook(url) as gb:

@@ -22,7 +22,9 @@ if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from instructor.common import ROOT, all_hidden_test_lines, check_assignments, leaked_lines, nbgrader_api
-from instructor.grading_state import check_gradebook, db_file, feedback_pages, instructor_lock
+from instructor.gradebook_safety import check_gradebook
+from instructor.grading_paths import db_file, feedback_pages
+from instructor.instructor_lock import instructor_lock
 from instructor.seeds import read_secret
 
 

@@ -27,7 +27,8 @@ import shutil
 import sqlite3
 from pathlib import Path
 
-from instructor.grading_state import copy_db, grading_dir
+from instructor.gradebook_safety import copy_db
+from instructor.grading_paths import autograded_dir, grading_dir, nbgrader_folder
 
 COURSE_FILES = ("solutions", "notebooks", "instructor", "nbgrader_config.py", "term.toml", ".course_secret",
                 "grading/source_with_tests", "grading/release")
@@ -148,12 +149,12 @@ class Guard:
         self.root, self.db = Path(root), Path(db)
         self.work = Path(work)
         self._take_copy()
-        submitted = grading_dir(root) / "submitted"
+        submitted = nbgrader_folder(root, "submitted")
         self.files = FileSet([self.root / p for p in COURSE_FILES if (self.root / p).exists()]
                              + ([submitted] if submitted.is_dir() else []))
         for assignment, student in graded:
             self.watch_graded(assignment, student)
-        for feedback in (grading_dir(root) / "feedback").glob("*/*"):
+        for feedback in nbgrader_folder(root, "feedback").glob("*/*"):
             self.files.add(feedback)
 
     def _take_copy(self) -> None:
@@ -169,7 +170,7 @@ class Guard:
 
     def watch_graded(self, assignment: str, student: str) -> None:
         """Watch the autograded folder of a student already graded in this assignment."""
-        folder = grading_dir(self.root) / "autograded" / student / assignment
+        folder = autograded_dir(self.root, assignment, student)
         if folder.is_dir():
             self.files.add(folder)
 
@@ -201,3 +202,43 @@ class Guard:
         """After `student`'s grades were merged: the gradebook as it is now is the copy."""
         self._take_copy()
         self.watch_graded(assignment, student)
+
+
+# --- course_lib on disk ----------------------------------------------------------------------------
+def course_lib_files() -> dict[Path, bytes]:
+    """The source files of the course_lib the kernels import (a student's code could
+    rewrite them on disk, e.g. the checks, for itself and every later student)."""
+    import importlib.util
+
+    spec = importlib.util.find_spec("course_lib")
+    if spec is None or not spec.submodule_search_locations:
+        return {}
+    folder = Path(list(spec.submodule_search_locations)[0])
+    return {p: p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file() and p.suffix in (".py", ".xml")}
+
+
+def changed_files(originals: dict[Path, bytes]) -> list[str]:
+    """The course_lib files whose content differs from `originals` (names). Only reported,
+    never written back: the instructor decides (someone may be editing course_lib)."""
+    changed = []
+    for path, content in originals.items():
+        try:
+            same = path.read_bytes() == content
+        except OSError:
+            same = False
+        if not same:
+            changed.append(path.name)
+    return changed
+
+
+class CourseLibWatch:
+    """course_lib's files as they were when last looked at: `changes()` names what changed since."""
+
+    def __init__(self):
+        self.files = course_lib_files()
+
+    def changes(self) -> list[str]:
+        changed = changed_files(self.files)
+        if changed:   # each change is reported once, with the student(s) graded at that moment
+            self.files = course_lib_files()
+        return changed

@@ -36,7 +36,8 @@ from pathlib import Path
 from nbgrader.plugins import CsvExportPlugin, ExportPlugin
 from traitlets import Bool, Float, Unicode
 
-from instructor.grading_state import grading_dir, is_failed, read_marker
+from instructor.failure_rules import is_failed
+from instructor.grading_paths import grading_dir, read_marker
 
 #: nbgrader's CsvExportPlugin columns, in its order.
 NBGRADER_COLUMNS = ["assignment", "duedate", "timestamp", "student_id", "last_name", "first_name", "email",

@@ -24,7 +24,7 @@ the same fields formgrader writes, so both can be used side by side:
 
 A manual grade given here belongs to the submission that was graded: it is not "given to an
 earlier submission" until a newer submission of the student is graded. The commands that write
-take the instructor lock (instructor/grading_state.py); --list does not.
+take the instructor lock (instructor/instructor_lock.py); --list does not.
 """
 
 from __future__ import annotations
@@ -40,10 +40,13 @@ if __package__ in (None, ""):
 
 import nbformat
 
-from instructor.common import ROOT, load_config
-from instructor.grading_state import (check_gradebook, db_file, format_when, instructor_lock, nbgrader_meta, read_marker,
-                                      stale_manual_notes, standing_stale, submission_hash, submitted_dir,
-                                      write_marker)
+from instructor.common import ROOT
+from instructor.failure_rules import nbgrader_meta
+from instructor.gradebook_safety import check_gradebook
+from instructor.grading_paths import db_file, gradebook_url, read_marker, solutions_dir, submitted_dir, write_marker
+from instructor.instructor_lock import instructor_lock
+from instructor.resubmissions import format_when, stale_manual_notes, standing_stale
+from instructor.staleness import submission_hash
 
 SCRIPT = ".venv/bin/python instructor/manual_grade.py"
 
@@ -112,7 +115,7 @@ def comment_cell(gb, root: Path, submission, notebook: str, grade_id: str) -> st
     if grade_id in comments:
         return grade_id
     assignment = submission.assignment.name
-    path = Path(root) / "solutions" / assignment / f"{notebook}.ipynb"
+    path = solutions_dir(root, assignment) / f"{notebook}.ipynb"
     above = None
     for cell in nbformat.read(str(path), as_version=4).cells if path.is_file() else []:
         meta = nbgrader_meta(cell)
@@ -247,7 +250,7 @@ def run(root: Path, args) -> list[str]:
     """Open the gradebook and do what the arguments say (writes under the instructor lock)."""
     from nbgrader.api import Gradebook
 
-    db_url = load_config(root).CourseDirectory.db_url
+    db_url = gradebook_url(root)
     check_gradebook(root, db_file(db_url))
     if args.list:
         with Gradebook(db_url) as gb:

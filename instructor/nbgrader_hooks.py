@@ -12,7 +12,7 @@ from nbgrader.plugins import FileNameCollectorPlugin
 from nbgrader.preprocessors import ClearHiddenTests, DeduplicateIds
 from traitlets import List
 
-from instructor.grading_state import unsafe_id
+from instructor.grading_paths import unsafe_id
 from instructor.lms_collect import MOODLE_NAME, canvas_entry, nbgrader_unpacked, released_name
 
 

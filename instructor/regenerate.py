@@ -30,8 +30,10 @@ if __package__ in (None, ""):
 import nbformat
 
 from instructor.common import ROOT, check_assignments, load_config, nbgrader_api, solution_notebooks
-from instructor.grading_state import (assignment_version, copy_db, db_file, describe_change, grading_dir, gradebook_path,
-                                      real_cause, solutions_dir, tree_hash)
+from instructor.failure_rules import real_cause
+from instructor.gradebook_safety import copy_db
+from instructor.grading_paths import db_file, gradebook_path, grading_dir, solutions_dir
+from instructor.staleness import assignment_version, describe_change, tree_hash
 
 
 def clear_outputs(notebook: Path) -> bool:
@@ -109,10 +111,29 @@ def _remembered(assignment: str, root: Path, current: dict) -> bool:
     return record == {"solutions": tree_hash(solutions_dir(root, assignment)), "version": current["hash"]}
 
 
+def ensure_assignment(api, assignment: str) -> bool:
+    """Make sure the gradebook knows the assignment: on a fresh clone (grading/ is not in
+    git) run generate_assignment first. True if it had to."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    with Gradebook(api.coursedir.db_url) as gb:
+        try:
+            gb.find_assignment(assignment)
+            return False
+        except MissingEntry:
+            pass
+    print(f"{assignment} is not in the gradebook yet: running generate_assignment first", flush=True)
+    result = api.generate_assignment(assignment, force=True, create=True)
+    if not result["success"]:
+        raise SystemExit(result.get("log", "") + (result.get("error", "") or ""))
+    remember_generated(assignment, Path(api.coursedir.root), api.coursedir.db_url)
+    return True
+
+
 def generation_problem(assignment: str, root: Path = ROOT, db_url: str | None = None) -> str:
     """"" when the gradebook holds `assignment` as solutions/NN generates it now; else what changed and
     what to run. Found out by nbgrader itself: generate_assignment into a copy of the gradebook (and a
-    temporary release folder), then the two versions compared (instructor/grading_state.py
+    temporary release folder), then the two versions compared (instructor/staleness.py
     `assignment_version`). A match is remembered until solutions/NN or the gradebook changes."""
     root = Path(root)
     db_url = db_url or f"sqlite:///{gradebook_path(root)}"

@@ -62,11 +62,13 @@ if __package__ in (None, ""):
 
 import nbformat
 
-from instructor.common import ROOT, load_config
-from instructor.grading_state import (GRADED, autograde_table_path, autograded_dir, autograded_notebooks,
-                                      cell_failures, cell_name, check_gradebook, db_file, instructor_lock, kernel_died,
-                                      read_log, recorded_status, reports_dir, stale_manual_notes,
-                                      submission_notes, submission_score, submitted_students)
+from instructor.common import ROOT, find_submission
+from instructor.failure_rules import GRADED, cell_failures, cell_name, kernel_died, recorded_status, submission_score
+from instructor.gradebook_safety import check_gradebook
+from instructor.grading_paths import (autograde_table_path, autograded_dir, autograded_notebooks, db_file, gradebook_url,
+                                      read_log, reports_dir, submitted_students)
+from instructor.instructor_lock import instructor_lock
+from instructor.resubmissions import stale_manual_notes, submission_notes
 from instructor.review import runtime_flags, submission_review
 from instructor.sandbox import NO_SANDBOX_WARNING
 from instructor.seeds import read_secret
@@ -216,11 +218,8 @@ def entry_lost_points(entry: str) -> bool:
 def cell_entries(gb, root: Path, assignment: str, student: str) -> list[str]:
     """The `cells` column: every graded cell of the student's submission, in notebook order
     (the autograded notebook's; cells it lacks last), scored from the gradebook."""
-    from nbgrader.api import MissingEntry
-
-    try:
-        submission = gb.find_submission(assignment, student)
-    except MissingEntry:
+    submission = find_submission(gb, assignment, student)
+    if submission is None:
         return []
     entries = []
     for notebook in sorted(submission.notebooks, key=lambda n: n.name):
@@ -289,11 +288,10 @@ def student_row(gb, root: Path, assignment: str, student: str, secret: str | Non
 def build_report(assignments=(), students=(), root: Path = ROOT) -> list[dict]:
     """One row per (assignment, student) with a submission."""
     from nbgrader.api import Gradebook
-    from nbgrader.coursedir import CourseDirectory
 
     root = Path(root).resolve()
     secret = read_secret(root)
-    url = CourseDirectory(config=load_config(root)).db_url
+    url = gradebook_url(root)
     check_gradebook(root, db_file(url))
     with Gradebook(url) as gb:
         names = list(assignments) or [a.name for a in gb.assignments]

@@ -33,7 +33,8 @@ from pathlib import Path
 import nbformat
 
 from instructor.common import ROOT
-from instructor.grading_state import FLAGGED, TIMEOUT_ERRORS, code_outputs, nbgrader_meta, submitted_notebooks
+from instructor.failure_rules import FLAGGED, TIMEOUT_ERRORS, code_outputs, nbgrader_meta
+from instructor.grading_paths import released_dir, solutions_dir, submitted_notebooks
 
 # Code a student never needs for this course, but would need to fool the grading.
 # "{aliases}" stands for the names under which the notebook imported numpy, math
@@ -120,7 +121,7 @@ def reference_names(assignment: str, root: Path = ROOT) -> set[str]:
     plus the course_lib names equal to one of the assignment's answer functions."""
     names = set(REFERENCE_IMPLEMENTATIONS)
     answers = set()
-    for nb_path in sorted((Path(root) / "solutions" / assignment).glob("*.ipynb")):
+    for nb_path in sorted(solutions_dir(root, assignment).glob("*.ipynb")):
         nb = nbformat.read(str(nb_path), as_version=4)
         for cell in nb.cells:
             if nbgrader_meta(cell).get("solution"):
@@ -133,7 +134,7 @@ def reference_names(assignment: str, root: Path = ROOT) -> set[str]:
 
 def restored_cells(assignment: str, notebook_name: str, root: Path = ROOT) -> set[str]:
     """grade_ids of the read-only and test cells, which nbgrader restores before grading."""
-    released = Path(root) / "notebooks" / assignment / notebook_name
+    released = released_dir(root, assignment) / notebook_name
     if not released.is_file():
         return set()
     nb = nbformat.read(str(released), as_version=4)
@@ -258,7 +259,7 @@ def review_notes(notebook: Path, restored: set[str] = frozenset(), assignment: s
     if assignment is not None:
         versions = released_versions(root, assignment, Path(notebook).name)
         given = {c.source for version in versions for c in version.cells}
-        solution = Path(root) / "solutions" / assignment / Path(notebook).name
+        solution = solutions_dir(root, assignment) / Path(notebook).name
         if solution.is_file():
             given |= {c.source for c in nbformat.read(str(solution), as_version=4).cells}
     aliases = module_aliases(c.source for c in nb.cells if c.cell_type == "code")

@@ -1,4 +1,4 @@
-"""Collecting and bookkeeping against hostile input (instructor/collect.py, grading_state.py).
+"""Collecting and bookkeeping against hostile input (instructor/collect.py, grading_paths.py, instructor_lock.py, gradebook_safety.py, failure_rules.py).
 
 - LMS zips (Canvas and Moodle: tests/test_lms_collect.py): path traversal, symbolic links, a zip bomb, a nested zip, odd student ids and
   resubmissions (`NN (2).ipynb`): each refused or resolved, and named in the report;
@@ -88,7 +88,8 @@ def test_zip_symlinks_are_refused(course, tmp_path):
 
 
 def test_zip_bomb_is_refused(course, tmp_path):
-    from instructor.collect import collect_zip, unpack
+    from instructor.collect import collect_zip
+    from instructor.safe_unzip import unpack
 
     archive = tmp_path / "bomb.zip"
     with zipfile.ZipFile(archive, "w", compression=zipfile.ZIP_DEFLATED) as z:
@@ -102,8 +103,8 @@ def test_zip_bomb_is_refused(course, tmp_path):
         unpack(archive, tmp_path / "out2", max_total=64 << 20)
     assert collect_zip(A1, archive, course, report=report) == 0 or any("refused" in v for v in report.values())
     # the limits are counted while unpacking: a member that lies about its size is cut off too
-    from instructor import collect
-    assert collect.MAX_TOTAL <= 1 << 30 and collect.MAX_FILE <= 50 << 20
+    from instructor import safe_unzip
+    assert safe_unzip.MAX_TOTAL <= 1 << 30 and safe_unzip.MAX_FILE <= 50 << 20
 
 
 def test_nested_zip_is_not_unpacked(course, tmp_path):
@@ -214,7 +215,7 @@ def test_folder_resubmission_latest_wins(course, tmp_path):
 def test_every_writing_command_takes_the_one_lock(course):
     import subprocess
 
-    from instructor.grading_state import instructor_lock
+    from instructor.instructor_lock import instructor_lock
 
     env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
     commands = [["instructor/grade_class.py", A1], ["instructor/autograde.py", A1], ["instructor/feedback.py", A1],
@@ -231,7 +232,8 @@ def test_every_writing_command_takes_the_one_lock(course):
 def test_corrupt_gradebook_is_one_line_with_the_backup(course):
     import subprocess
 
-    from instructor.grading_state import backup_gradebook, check_gradebook, gradebook_path
+    from instructor.gradebook_safety import backup_gradebook, check_gradebook
+    from instructor.grading_paths import gradebook_path
 
     db = gradebook_path(course)
     db.parent.mkdir(parents=True, exist_ok=True)
@@ -256,7 +258,7 @@ def test_corrupt_gradebook_is_one_line_with_the_backup(course):
 
 
 def test_failed_status_names_the_real_cause():
-    from instructor.grading_state import failure_status
+    from instructor.failure_rules import failure_status
 
     log = ("[ERROR] Traceback (most recent call last):\n"
            "    json.decoder.JSONDecodeError: Expecting value: line 1 column 1 (char 0)\n"
@@ -328,7 +330,7 @@ def test_leak_check_reads_base64():
 def test_marker_without_grades_is_not_believed(graded_course):
     """A deleted gradebook, markers still in place: everyone is graded again, not skipped."""
     from instructor.grade_class import grade_class
-    from instructor.grading_state import gradebook_path
+    from instructor.grading_paths import gradebook_path
 
     root, statuses, _ = graded_course
     gradebook_path(root).unlink()

@@ -87,7 +87,7 @@ def course(tmp_path_factory):
     from nbgrader.api import Gradebook
 
     from instructor.common import nbgrader_api
-    from instructor.grading_state import write_marker
+    from instructor.grading_paths import write_marker
 
     root = copy_course(tmp_path_factory.mktemp("exports") / "course")
     api = nbgrader_api(root)

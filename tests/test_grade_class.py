@@ -11,7 +11,7 @@
 - the command grades as many students at once as there are cores (observed: the
   workers' pids and grading intervals), shows progress, and refuses a second
   concurrent run;
-- the one copy of a gradebook (grading_state.copy_db: snapshot, backups, the integrity
+- the one copy of a gradebook (gradebook_safety.copy_db: snapshot, backups, the integrity
   copy) copies an open gradebook, restores in place, replaces junk, never copies junk.
 
 Resubmissions and manual grades: tests/test_resubmission.py; a test changed mid-term:
@@ -129,7 +129,8 @@ def _markers(root: Path, assignment: str) -> int:
 def crash_run(tamper_class, tmp_path_factory):
     """A class graded by a command killed after some students, then by a run with a worker that
     crashes, then by a plain re-run."""
-    from instructor.grade_class import CRASH_ENV, grade_class
+    from instructor.grade_class import grade_class
+    from instructor.grading_workers import CRASH_ENV
     from instructor.regenerate import regenerate
     from test_tamper import CELL_TIMEOUT
 
@@ -176,7 +177,9 @@ def test_a_crashed_run_resumes_without_loss_or_duplicates(tamper_class, crash_ru
 
 def test_rerun_and_repeated_merge_change_nothing(crash_run):
     from instructor.common import load_config
-    from instructor.grade_class import grade_class, merge, snapshot
+    from instructor.grade_class import grade_class
+    from instructor.gradebook_safety import snapshot
+    from instructor.grading_record import merge
 
     root, pairs, *_ = crash_run
     before = gradebook_rows(root, pairs)
@@ -213,7 +216,7 @@ def test_uses_every_core(tamper_class):
     """The workers really grade side by side: each one records its pid and when it started
     and finished a student; at some moment as many students are being graded as the
     process has cores (the tamper class, graded with the default --jobs)."""
-    from instructor.grading_state import read_marker
+    from instructor.grading_paths import read_marker
 
     workers = [m["worker"] for m in (read_marker(tamper_class.root, a, s) for a, s in tamper_class.submissions)
                if m and m.get("worker")]
@@ -233,7 +236,7 @@ def test_course_lib_rewritten_on_disk_is_reported(tmp_path):
     """A notebook could rewrite course_lib's files (the hidden tests reload modules from
     disk); grade_class.py compares them after every student and reports a change (it
     never writes them back: someone may be editing course_lib)."""
-    from instructor.grade_class import changed_files, course_lib_files
+    from instructor.integrity import changed_files, course_lib_files
 
     originals = course_lib_files()
     assert any(p.name == "checks.py" for p in originals) and any(p.name == "force_feedback.py" for p in originals)
@@ -246,9 +249,9 @@ def test_course_lib_rewritten_on_disk_is_reported(tmp_path):
 
 
 def test_copy_db_copies_and_restores_a_gradebook_in_place(tmp_path):
-    """grading_state.copy_db, the one copy of a gradebook (snapshot, backups, the integrity copy):
+    """gradebook_safety.copy_db, the one copy of a gradebook (snapshot, backups, the integrity copy):
     a consistent copy while the source is open, and a restore that overwrites the file in place."""
-    from instructor.grading_state import copy_db
+    from instructor.gradebook_safety import copy_db
 
     db = tmp_path / "gradebook.db"
     con = sqlite3.connect(str(db))

@@ -15,7 +15,7 @@ copy of the course (assignment 02, three students).
 5. An extension in term.toml for one student changes that student's deadline: only that
    student is regraded, with a message.
 
-And the rules themselves (grading_state.regrade_reason, describe_change) on hand-made markers.
+And the rules themselves (staleness.regrade_reason, describe_change) on hand-made markers.
 """
 
 from __future__ import annotations
@@ -198,21 +198,21 @@ DUE = {"due": None, "late_penalty": {"penalty_method": "none"}}
     ({"submission": "s", "status": "graded", "version": V2, "deadline": DUE}, ""),
 ])
 def test_regrade_reason(marker, reason):
-    from instructor.grading_state import is_up_to_date, regrade_reason
+    from instructor.staleness import is_up_to_date, regrade_reason
 
     assert regrade_reason(marker, "s", V2, DUE) == reason
     assert is_up_to_date(marker, "s", V2, DUE) == (reason == "")
 
 
 def test_without_a_version_only_the_submission_counts():
-    from instructor.grading_state import is_up_to_date
+    from instructor.staleness import is_up_to_date
 
     assert is_up_to_date({"submission": "s", "status": "graded"}, "s")
     assert not is_up_to_date({"submission": "s", "status": "graded"}, "t")
 
 
 def test_describe_change():
-    from instructor.grading_state import describe_change
+    from instructor.staleness import describe_change
 
     assert describe_change(V1, V2) == "max score 9 -> 10; test_b changed; test_c added"
     assert describe_change(V2, V1) == "max score 10 -> 9; test_b changed; test_c removed"

@@ -79,7 +79,7 @@ def notes(root: Path, student: str) -> dict:
     from nbgrader.api import Gradebook
 
     from instructor.common import load_config
-    from instructor.grading_state import stale_manual_notes, submission_notes
+    from instructor.resubmissions import stale_manual_notes, submission_notes
 
     with Gradebook(load_config(root).CourseDirectory.db_url) as gb:
         return {"stale": stale_manual_notes(gb, root, A2, student), "submission": submission_notes(root, A2, student)}

@@ -244,7 +244,8 @@ def hostile_class(tmp_path_factory):
     for student, nb in students.items():
         place(root, student, nb)
     # the course secret and source_with_tests exist before grading (so a read could find them)
-    from instructor.common import ensure_assignment, nbgrader_api
+    from instructor.common import nbgrader_api
+    from instructor.regenerate import ensure_assignment
     from instructor.seeds import course_secret
     course_secret(root)
     api = nbgrader_api(root)
@@ -324,7 +325,7 @@ def test_resources_are_contained(hostile_class):
 def test_no_kernel_left_behind(hostile_class):
     """No process left with the uid of a kernel of this class (BASE_UID + the worker's pid;
     other courses grading on the machine have kernels of their own)."""
-    from instructor.grading_state import read_marker
+    from instructor.grading_paths import read_marker
     from instructor.sandbox import BASE_UID
 
     uids = {BASE_UID + m["worker"]["pid"] for m in (read_marker(hostile_class["root"], A1, s)
