@@ -1,19 +1,17 @@
 """One instructor command that writes grading state at a time: the course's lock,
-grading/.grade_class/lock."""
+grading/.grade_class/lock (the `filelock` package), and who holds it, in lock.holder."""
 
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import sys
 import time
 from pathlib import Path
 
+from filelock import FileLock, Timeout
+
 from instructor.grading_paths import lock_path
-
-
-_HELD: dict[str, list] = {}   # lock file -> [open file, depth]: re-entrant within one process
 
 
 @contextlib.contextmanager
@@ -22,33 +20,19 @@ def instructor_lock(root: Path, command: str = ""):
     (collect, grade_class, autograde, feedback, report, export); SystemExit naming the
     command that holds it. Re-entrant: a command may call another inside."""
     path = lock_path(Path(root).resolve())
-    key = str(path)
-    if key in _HELD:
-        _HELD[key][1] += 1
-        try:
-            yield
-        finally:
-            _HELD[key][1] -= 1
-        return
     path.parent.mkdir(parents=True, exist_ok=True)
-    held = open(path, "a+")
+    holder = path.with_name("lock.holder")
+    lock = FileLock(path, timeout=0, is_singleton=True)     # one object per file: re-entrant
     try:
-        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        held.seek(0)
-        who = held.read().strip() or "another instructor command"
-        held.close()
+        lock.acquire()
+    except Timeout:
+        who = (holder.read_text().strip() if holder.is_file() else "") or "another instructor command"
         raise SystemExit(f"another instructor command is writing this course's grading state ({who}); "
                          "wait for it to finish") from None
-    held.seek(0)
-    held.truncate()
-    held.write(f"{command or Path(sys.argv[0]).name} (pid {os.getpid()}, since {time.strftime('%H:%M:%S')})\n")
-    held.flush()
-    _HELD[key] = [held, 1]
     try:
+        if lock.lock_counter == 1:
+            holder.write_text(f"{command or Path(sys.argv[0]).name} (pid {os.getpid()}, "
+                              f"since {time.strftime('%H:%M:%S')})\n")
         yield
     finally:
-        del _HELD[key]
-        held.close()
-
-
+        lock.release()
