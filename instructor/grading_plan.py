@@ -12,9 +12,9 @@ from pathlib import Path
 from instructor.common import check_assignments, find_submission
 from instructor.failure_rules import FAILED, GRADED
 from instructor.gradebook_safety import snapshot
-from instructor.grading_workers import Task
 from instructor.grading_paths import (read_marker, submitted_dir, submitted_students, symlinks_in, unsafe_id,
                                       work_dir, write_marker)
+from instructor.grading_workers import Task
 from instructor.regenerate import ensure_assignment, generation_problem
 from instructor.resubmissions import clear_stale_manual, describe_manual
 from instructor.seeds import course_secret, grading_seed
