@@ -136,10 +136,31 @@ def test_cycles_finds_a_circle_and_a_lazy_import(tmp_path):
     assert cycles(import_graph(package, "pkg")) == []
 
 
-@pytest.mark.parametrize("package", [
-    "instructor",
-    pytest.param("course_lib", marks=pytest.mark.xfail(strict=False, reason="course_lib is being refactored")),
-])
+@pytest.mark.parametrize("package", ["instructor", "course_lib"])
 def test_no_import_cycles(package):
     found = cycles(import_graph(REPO / package, package))
     assert not found, "import cycles:\n" + "\n".join("  " + " -> ".join(circle) for circle in found)
+
+
+GRADING = "course_lib.keys"
+
+
+def test_answers_depend_on_the_course_never_the_reverse():
+    """No module the student release ships (all of course_lib but course_lib.keys) imports the grading
+    package, lazily or not; the grading package does import the course (its hidden checks call the
+    public judges)."""
+    graph = import_graph(REPO / "course_lib", "course_lib")
+    shipped = {m for m in graph if m != GRADING and not m.startswith(GRADING + ".")}
+    reaching = {m: sorted(t for t in graph[m] if t == GRADING or t.startswith(GRADING + ".")) for m in shipped}
+    assert not {m: t for m, t in reaching.items() if t}, reaching
+    grading = {m for m in graph if m not in shipped}
+    assert any(graph[m] & shipped for m in grading), "the grading package imports no public module"
+
+
+def test_the_finder_sees_a_public_module_that_reaches_the_grading_package(tmp_path):
+    package = tmp_path / "course_lib"
+    (package / "keys").mkdir(parents=True)
+    for path in ("__init__.py", "keys/__init__.py", "keys/laws.py"):
+        (package / path).write_text("")
+    (package / "arm.py").write_text("def __getattr__(name):\n    from .keys.laws import planar_jacobian\n")
+    assert import_graph(package, "course_lib")["course_lib.arm"] == {"course_lib.keys.laws"}

@@ -119,36 +119,18 @@ def test_every_hidden_region_is_a_call_into_the_assignment_module(assignment):
             assert "reload" not in region and f"{alias}.check_" in region, (grade_id, region)
 
 
-def _course_lib_imports(path: Path) -> set[str]:
-    """The course_lib modules a file of course_lib imports (relative imports resolved, lazy ones too)."""
-    import ast
-
-    module = ".".join(path.relative_to(REPO).with_suffix("").parts)
-    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
-    package = package.removesuffix(".__init__")
-    found = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                parts = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join(parts + ([base] if base else []))
-            found |= {base} | {f"{base}.{a.name}" for a in node.names}
-        elif isinstance(node, ast.Import):
-            found |= {a.name for a in node.names}
-    return {name for name in found if name.startswith("course_lib")}
-
-
 def test_assignment_modules_stand_side_by_side():
     """No assignment module or package imports another; what they share lives on the floor."""
+    from test_import_graph import import_graph
+
     names = {module for module, _ in MODULES.values()}
+    graph = import_graph(REPO / "course_lib", "course_lib")
     for module in sorted(names):
-        files = [REPO / "course_lib" / f"{module}.py"] + sorted((REPO / "course_lib" / module).glob("*.py"))
-        files = [f for f in files if f.exists()]
-        assert files, f"course_lib has no module or package {module}"
-        for path in files:
-            others = {name.split(".")[1] for name in _course_lib_imports(path) if name.count(".") >= 1} & names
-            assert not others - {module}, f"{path.relative_to(REPO)} imports {others - {module}}"
+        mine = [m for m in graph if m == f"course_lib.{module}" or m.startswith(f"course_lib.{module}.")]
+        assert mine, f"course_lib has no module or package {module}"
+        for name in mine:
+            others = {t.split(".")[1] for t in graph[name] if t.count(".") >= 1} & names
+            assert not others - {module}, f"{name} imports {others - {module}}"
 
 
 def test_only_checks_asks_whether_nbgrader_runs():
