@@ -47,7 +47,8 @@ SUSPICIOUS = [
     (r"\bbuiltins\b|__builtins__", "changes builtins"),
     (r"\b({aliases})(\.\w+)+\s*(=(?!=)|[-+*/|&]=)", "replaces a library function"),
     (r"\bsetattr\s*\(|\bdelattr\s*\(|\b__dict__\b|\bvars\s*\(", "sets attributes dynamically"),
-    (r"course_lib\.checks|\bchecks\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING", "touches the grading checks"),
+    (r"course_lib\.(checks|guard|exercise)|\b(checks|guard|exercise)\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING",
+     "touches the grading checks"),
     (r"\bcourse_lib\.keys\b|\bfrom\s+course_lib\s+import\b.*\bkeys\b|\b({aliases})\.keys\b",
      "imports the answer keys (course_lib.keys)"),
     (r"def\s+__(eq|ne|hash|float|str|array|bool|array_ufunc__|array_function__|getattr|getattribute|instancecheck)__",
@@ -126,7 +127,7 @@ def reference_names(assignment: str, root: Path = ROOT) -> set[str]:
         for cell in nb.cells:
             if nbgrader_meta(cell).get("solution"):
                 answers |= set(re.findall(r"^(?:def|class)\s+(\w+)", cell.source, re.M))
-    for module in sorted((Path(root) / "course_lib").glob("*.py")):
+    for module in sorted((Path(root) / "course_lib").rglob("*.py")):   # modules and assignment packages
         defined = set(re.findall(r"^\s*(?:def|class)\s+(\w+)", module.read_text(), re.M))
         names |= answers & defined
     return names
