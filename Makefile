@@ -1,13 +1,13 @@
 # Two entry points for a fresh machine with Python >= 3.10 and make:
 #   make course   set everything up, then open JupyterLab on notebooks/
-#   make test     set everything up, then run the whole test suite
+#   make test     set everything up, then run the whole test suite (make test-fast: its fast tier)
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test setup browser sandbox notebooks check-notebooks collect autograde feedback grades release
+.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -17,6 +17,9 @@ course: setup           ## open JupyterLab on notebooks/, at the first assignmen
 
 test: setup browser sandbox
 	$(BIN)/python -m pytest
+
+test-fast: setup        ## the edit loop: every test that grades, drives a browser or builds the release left out
+	$(BIN)/python -m pytest -m "not integration and not browser and not release" -q
 
 setup: $(VENV)/.installed $(LAB_SETTINGS)
 

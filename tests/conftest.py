@@ -237,6 +237,30 @@ def pytest_configure(config):
     config.addinivalue_line("filterwarnings", "ignore:Cell is missing an id field")
 
 
+# --- tiers (pyproject.toml registers the marks; `make test-fast` runs the tests with none) -----------------
+#: test modules that are one tier as a whole: they drive a browser, build the release, or grade through
+#: nbgrader and the instructor scripts in every test
+MODULE_TIERS = {
+    "test_browser.py": "browser", "test_release.py": "release",
+    **{name: "integration" for name in (
+        "test_round_trips.py", "test_tamper.py", "test_sandbox.py", "test_seeds.py", "test_grade_class.py",
+        "test_resubmission.py", "test_midterm_change.py", "test_report.py", "test_lms_round_trip.py",
+        "test_released_versions.py", "test_instructor_guide.py", "test_exports.py", "test_collect.py",
+        "test_lms_collect.py")},
+}
+#: fixtures that grade a class through nbgrader: a test that uses one is an integration test wherever it is
+GRADING_FIXTURES = {"grading_run", "tamper_class", "graded_class"}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        tier = MODULE_TIERS.get(item.path.name)
+        if tier is None and GRADING_FIXTURES & set(getattr(item, "fixturenames", ())):
+            tier = "integration"
+        if tier is not None:
+            item.add_marker(getattr(pytest.mark, tier))
+
+
 def _needs_round_trip(item):
     if "grading_run" not in getattr(item, "fixturenames", ()):
         return None

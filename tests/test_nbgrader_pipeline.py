@@ -51,6 +51,7 @@ def test_grading_folder_is_git_ignored():
 
 
 # --- instructor notebooks ---------------------------------------------------------------
+@pytest.mark.integration
 @pytest.mark.parametrize("notebook", [solution_path(a) for a in ASSIGNMENTS]
                          + sorted((REPO / "solutions" / "_template").glob("*.ipynb")),
                          ids=lambda p: p.parent.name)
@@ -140,10 +141,12 @@ def test_only_checks_asks_whether_nbgrader_runs():
 
 
 # --- student notebooks -----------------------------------------------------------------
+@pytest.mark.integration
 def test_notebooks_are_what_regenerating_from_solutions_gives():
     assert differences((), REPO) == []
 
 
+@pytest.mark.integration
 def test_regenerating_twice_gives_identical_bytes():
     with tempfile.TemporaryDirectory() as one, tempfile.TemporaryDirectory() as two:
         regenerate(ASSIGNMENTS, REPO, release_dir=Path(one), clean=False)
@@ -176,6 +179,7 @@ def test_student_notebook_holds_no_outputs_solutions_or_hidden_tests(assignment)
             assert "raise NotImplementedError()" in cell.source
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
 def test_student_notebook_run_as_is_fails_only_in_the_stubs(assignment, tmp_path):
     """nbgrader's Validator (what the Validate button runs), on every code cell."""
@@ -243,6 +247,7 @@ def test_untouched_feedback_says_what_is_missing(assignment, grading_run):
 
 
 # --- placing submissions ---------------------------------------------------------------------
+@pytest.mark.integration
 def test_collect_a_folder_per_student(tmp_path):
     from instructor.collect import collect_folder
 
@@ -263,6 +268,7 @@ def test_collect_a_folder_per_student(tmp_path):
     assert collect_folder(assignment, incoming, root)["bob"].startswith("unchanged")
 
 
+@pytest.mark.integration
 def test_collect_an_lms_zip_with_nbgrader_zip_collect(tmp_path):
     import zipfile
 
@@ -283,6 +289,7 @@ def test_collect_an_lms_zip_with_nbgrader_zip_collect(tmp_path):
 
 
 # --- nbgrader's own command line ------------------------------------------------------------------
+@pytest.mark.integration
 def test_standard_nbgrader_commands_work_from_the_course_root(tmp_path):
     """generate_assignment, autograde, generate_feedback and export, as an instructor types them."""
     assignment = ASSIGNMENTS[0]
