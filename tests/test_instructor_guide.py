@@ -251,6 +251,7 @@ EXERCISED: dict[str, list[str]] = {
     "make release A=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make sandbox": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make setup": [HERE + "test_make_targets_run_the_documented_scripts"],
+    "make test-fast": ["tests/test_tiers.py::test_make_test_fast_runs_the_fast_tier"],
     "make test": [
         HERE + "test_make_targets_run_the_documented_scripts",
         "tests/test_release.py::test_a_fresh_copy_passes_its_own_readme_test_command",
