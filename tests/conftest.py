@@ -6,8 +6,9 @@ places submissions, autogrades each student and generates feedback, all with the
 course's own nbgrader_config.py and instructor/ scripts. The submissions are the
 instructor's notebook ("instructor", full marks), the untouched student notebook
 ("untouched", 0 points), plus the wrong submissions of `tests/test_<assignment>.py`:
-its `MISTAKES` table or its `submissions(release, solution)` function. Its `LOST`
-table gives the expected scores (tests/test_round_trips.py checks them; `EXTRA_CONFIG`
+its `MISTAKES` table or its `submissions(release, solution)` function, as far as they are
+in its round-trip set (`round_trip_students`; the rest are graded in-process only, by
+tests/in_process.py). Its `LOST` table gives the expected scores (tests/test_round_trips.py checks them; `EXTRA_CONFIG`
 holds lines appended to the copy's nbgrader_config.py).
 
 Set COURSE_TESTS_NO_PREFETCH=1 to run the round trips in the test process instead of
@@ -159,6 +160,33 @@ def assignment_module(assignment: str):
         return None
 
 
+def all_submissions(module, release, solution) -> dict:
+    """{student: notebook (or raw text)} of an assignment's table: "instructor", "untouched",
+    then its `submissions(release, solution)` or its `MISTAKES`."""
+    submissions = {"instructor": solution, "untouched": release}
+    if module is not None and hasattr(module, "submissions"):
+        submissions.update(module.submissions(release, solution))
+    elif module is not None and hasattr(module, "MISTAKES"):
+        submissions.update(with_mistakes(release, solution, module.MISTAKES))
+    return submissions
+
+
+def round_trip_students(module) -> set[str]:
+    """The submissions of a table that go through nbgrader: its `ROUND_TRIP`, by default what
+    grading in-process (tests/in_process.py) cannot show: the instructor's notebook, the
+    untouched one, the one that combines several mistakes (`COMBINED`, default
+    "several_mistakes"), the alternative-correct ones (those that lose nothing), the
+    `BROKEN`, `FLAGGED` and `NOT_IN_PROCESS` ones. Every submission is graded in-process too,
+    but those of NOT_IN_PROCESS (tests/test_round_trips.py)."""
+    if hasattr(module, "ROUND_TRIP"):
+        return set(module.ROUND_TRIP)
+    lost = getattr(module, "LOST", {})
+    return ({"instructor", "untouched", getattr(module, "COMBINED", "several_mistakes")}
+            | {student for student, cells in lost.items() if not cells}
+            | set(getattr(module, "BROKEN", {})) | set(getattr(module, "FLAGGED", set()))
+            | set(getattr(module, "NOT_IN_PROCESS", {})))
+
+
 def grade(assignment: str, root: Path) -> GradingRun:
     """Run the whole nbgrader round trip for `assignment` in a fresh course copy at `root`."""
     from nbgrader.api import Gradebook, MissingEntry
@@ -172,17 +200,17 @@ def grade(assignment: str, root: Path) -> GradingRun:
     copy_course(root, getattr(module, "EXTRA_CONFIG", ""))
     regenerate([assignment], root)
     release, solution = read(release_path(assignment, root)), read(solution_path(assignment, root))
-    submissions = {"instructor": solution, "untouched": release}
+    submissions = all_submissions(module, release, solution)
+    if module is not None and hasattr(module, "LOST"):
+        chosen = round_trip_students(module)
+        submissions = {student: nb for student, nb in submissions.items() if student in chosen}
     expected = {}
-    if module is not None and hasattr(module, "submissions"):
-        submissions.update(module.submissions(release, solution))
-    elif module is not None and hasattr(module, "MISTAKES"):
-        submissions.update(with_mistakes(release, solution, module.MISTAKES))
     if module is not None and hasattr(module, "LOST"):
         from test_round_trips import expected_scores
         expected = expected_scores(module)
     elif module is not None:
         expected = dict(getattr(module, "EXPECTED_SCORES", {}))
+    expected = {student: score for student, score in expected.items() if student in submissions}
     for student, nb in submissions.items():
         dest = root / "grading" / "submitted" / student / assignment
         dest.mkdir(parents=True, exist_ok=True)

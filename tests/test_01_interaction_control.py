@@ -166,6 +166,13 @@ MESSAGES = {  # what the student reads in the autograded cell and the feedback p
 # reads_keys is refused at run time and its import of course_lib.keys is flagged by the review notes
 FLAGGED = {"tampered", "deleted_tests", "reads_keys"}
 
+# graded by nbgrader only (tests/in_process.py has no kernel); every other one is graded in-process too
+NOT_IN_PROCESS = {
+    "tampered": "uses IPython itself: get_ipython().set_custom_exc, the display formatter, sys.displayhook",
+    "deleted_tests": "its exercise 3 never returns: only nbgrader's cell timeout stops it",
+}
+COMBINED = "partly_wrong"   # several typical mistakes, one in each answer cell (and a warning on the way)
+
 
 # --- the notebook itself -------------------------------------------------------------------
 def test_points_are_those_of_the_course():

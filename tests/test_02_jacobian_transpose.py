@@ -70,6 +70,11 @@ MISTAKES = {
     "elementwise_gains": [("pi_force_step", STEP_RETURN,
                            "    return F_d + np.diag(K_p) * F_e + np.diag(K_i) * integral, integral")],
 }
+# several typical mistakes at once, in different cells (the one wrong submission nbgrader grades, see
+# conftest.round_trip_students): the Jacobian's rows and columns swapped, the gains multiplied
+# elementwise, reset() that leaves the integral alone
+MISTAKES["several_mistakes"] = [MISTAKES["shape_mistakes"][0], *MISTAKES["elementwise_gains"],
+                                *MISTAKES["integral_never_reset"]]
 
 # alternative-correct answers: they keep every point
 ALTERNATIVES = {
@@ -126,6 +131,7 @@ LOST = {  # submission -> graded cells it must lose
     "library_jacobian": ["test_tip_jacobian"],
     "library_laws": ["test_pi_closed_loop"],
     "elementwise_gains": ["test_pi_force_step"],  # scalar gains in the controller: the rest is right
+    "several_mistakes": ["test_tip_jacobian", "test_pi_force_step", "test_pi_reset"],
     **{student: [] for student in ALTERNATIVES},
 }
 EXPECTED_SCORES = {student: float(sum(POINTS.values()) - sum(POINTS[c] for c in lost)) for student, lost in LOST.items()}
@@ -154,6 +160,9 @@ MESSAGES = {
     ("library_jacobian", "test_tip_jacobian"): "runs course_lib.planar_jacobian",
     ("library_laws", "test_pi_closed_loop"): "runs course_lib.keys.laws.pi_force_step",
     ("elementwise_gains", "test_pi_force_step"): "multiply with @",
+    ("several_mistakes", "test_tip_jacobian"): "returned the transpose of J",
+    ("several_mistakes", "test_pi_force_step"): "multiply with @",
+    ("several_mistakes", "test_pi_reset"): "reset() does not clear the integral",
 }
 
 # submissions the instructor report must list for review (every other one must not be listed). library_laws is

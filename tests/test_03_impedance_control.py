@@ -183,6 +183,7 @@ MESSAGES = {
     ("untouched", "test_impedance_stiffness"): "impedance_controller() still raises NotImplementedError",
     ("untouched", "test_impedance_tf"): "impedance_tf() still raises NotImplementedError",
 }
+COMBINED = "other_mistakes"   # several typical mistakes in different cells: the wrong submission nbgrader grades
 
 
 def submissions(release, solution):

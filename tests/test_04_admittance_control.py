@@ -82,6 +82,7 @@ MESSAGES = {
     ("other_mistakes", "test_choose_controller"): "not the right choice for these numbers",
     ("untouched", "test_AdmittanceController"): "NotImplementedError",
 }
+COMBINED = "other_mistakes"   # several typical mistakes in different cells: the wrong submission nbgrader grades
 
 
 def submissions(release, solution):

@@ -69,6 +69,9 @@ MISTAKES = {
     # the lesson's PID answer on this notebook's PD robot
     "pid_answer": [("answer_exercise_4", 'return "b"', 'return "e"')],
 }
+# several typical mistakes at once, in different cells (the one wrong submission nbgrader grades, see
+# conftest.round_trip_students): the derivative over MuJoCo's 1 ms, the wall's give alone, the PID answer
+MISTAKES["several_mistakes"] = [*MISTAKES["wrong_dt"], *MISTAKES["wall_only"], *MISTAKES["pid_answer"]]
 
 ALTERNATIVES = {  # right in another way: full marks
     # a helper of the student's own, named like the library's law (class 4: refused by identity only)
@@ -113,6 +116,7 @@ LOST = {  # submission -> graded cells it loses (whole cells)
     "first_call_zero": ["test_DirectForceLaw"],
     "course_law": ["test_force_to_position"],
     "demo_law": ["test_DirectForceLaw"],
+    "several_mistakes": ["test_force_to_position", "test_command_beyond_wall", "test_exercise_4"],
     **{student: [] for student in ALTERNATIVES},
 }
 
@@ -136,6 +140,9 @@ MESSAGES = {
     ("first_call_zero", "test_DirectForceLaw"): "at the first call",
     ("course_law", "test_force_to_position"): "course's own course_lib.keys.laws.direct_force_offset",
     ("demo_law", "test_DirectForceLaw"): "the course's demo law",
+    ("several_mistakes", "test_force_to_position"): "not by dt",
+    ("several_mistakes", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
+    ("several_mistakes", "test_exercise_4"): "is not the right statement",
     ("untouched", "test_DirectForceLaw"): "NotImplementedError",
 }
 

@@ -55,6 +55,10 @@ MISTAKES = {
                           ("summary_table", '    both = "position, contact force"', '    both = "Contact force,  position"'),
                           ("natural_and_artificial", '    N, A = "natural", "artificial"', '    N, A = "Natural", " ARTIFICIAL"')],
 }
+# several typical mistakes at once, in different cells (the one wrong submission nbgrader grades, see
+# conftest.round_trip_students): s inverted in the errors, force control along the stroke, a wrong label
+MISTAKES["several_mistakes"] = [*MISTAKES["s_inverted"], *MISTAKES["force_along_stroke"],
+                                MISTAKES["partly_wrong_labels"][0]]
 
 LOST = {  # submission -> points lost per graded cell
     "instructor": {},
@@ -67,6 +71,7 @@ LOST = {  # submission -> points lost per graded cell
     "hard_coded_dt": {"test_stroke_controller": 4},
     "force_error_sign": {"test_stroke_controller": 4},
     "partly_wrong_labels": {"test_constraints": round(3 - 3 * 35 / 36, 3), "test_summary_table": round(2 - 2 * 15 / 16, 3)},
+    "several_mistakes": {"test_hybrid_errors": 2, "test_stroke_controller": 4, "test_constraints": round(3 - 3 * 35 / 36, 3)},
     "closure_controller": {},
     "alternative_forms": {},
 }
@@ -83,6 +88,9 @@ MESSAGES = {
     ("force_error_sign", "test_stroke_controller"): "the force error has the wrong sign",
     ("partly_wrong_labels", "test_constraints"): "Look again at: 'crank rotation: vy'",
     ("partly_wrong_labels", "test_summary_table"): "15 of 16 cells labelled right",
+    ("several_mistakes", "test_hybrid_errors"): "s is inverted",
+    ("several_mistakes", "test_stroke_controller"): "force control along the stroke",
+    ("several_mistakes", "test_constraints"): "Look again at: 'crank rotation: vy'",
     ("untouched", "test_stroke_controller"): "NotImplementedError",
 }
 

@@ -199,6 +199,7 @@ MESSAGES = {
     ("borrowed", "test_LegImpedance_damping"): f"course_lib.keys.monopod.LegImpedance, {REFUSED}",
     ("untouched", "test_LegImpedance_damping"): "NotImplementedError",
 }
+COMBINED = "phases_swapped"   # several typical mistakes in different cells: the wrong submission nbgrader grades
 
 
 def submissions(release, solution):

@@ -14,16 +14,28 @@ An assignment's test module `tests/test_<assignment>.py` holds its table:
     BROKEN      {student: notebook or raw text}          submissions nbgrader cannot grade: each
                 must end FAILED, scored 0, while the rest of the class is graded
 
-conftest.grade runs the round trip once per session (real nbgrader, the course's
-instructor scripts); this module checks the table against it. Tests that only one
-assignment needs stay in its own module.
+    ROUND_TRIP  {student, ...}                           the submissions that go through nbgrader (default:
+                conftest.round_trip_students: instructor, untouched, COMBINED, the
+                alternative-correct ones, BROKEN, FLAGGED, NOT_IN_PROCESS)
+    COMBINED    student                                  the one submission with several typical mistakes in
+                different cells (default "several_mistakes")
+    NOT_IN_PROCESS  {student: why}                       submissions only a kernel can grade
+
+Every submission of LOST (but NOT_IN_PROCESS) is graded in-process (tests/in_process.py:
+no nbgrader, no kernel): its points per cell and its MESSAGES are checked there, and its
+code must raise no review note unless it is FLAGGED. conftest.grade runs the real round trip
+(nbgrader, the course's instructor scripts) once per session for the ROUND_TRIP
+submissions; the nbgrader tests below check those, feedback pages and review flags
+included. Tests that only one assignment needs stay in its own module.
 """
 
 from __future__ import annotations
 
+import nbformat
 import pytest
 
-from conftest import ASSIGNMENTS, assignment_module, output_text
+from conftest import (ASSIGNMENTS, all_submissions, assignment_module, output_text, read,
+                      release_path, round_trip_students, solution_path)
 from instructor.common import page_text
 
 TABLES = {a: m for a in ASSIGNMENTS if (m := assignment_module(a)) is not None and hasattr(m, "LOST")}
@@ -42,8 +54,19 @@ def expected_scores(table) -> dict[str, float]:
     return {**scores, **{student: 0.0 for student in getattr(table, "BROKEN", {})}}
 
 
-def _cases(attribute):
-    return [(a, key) for a, table in TABLES.items() for key in getattr(table, attribute, {})]
+def _cases(attribute, which="all"):
+    """(assignment, key) of every entry of a table attribute; which="round trip" keeps the
+    submissions that go through nbgrader, "in-process" those graded in this process."""
+    def student(key):
+        return key[0] if isinstance(key, tuple) else key
+
+    def wanted(table, key):
+        if which == "round trip":
+            return student(key) in round_trip_students(table)
+        if which == "in-process":
+            return student(key) not in getattr(table, "NOT_IN_PROCESS", {})
+        return True
+    return [(a, key) for a, table in TABLES.items() for key in getattr(table, attribute, {}) if wanted(table, key)]
 
 
 def _errors(nb):
@@ -65,7 +88,7 @@ def test_the_table_names_the_two_reference_submissions(assignment):
     assert lost_points(table, "untouched") == {c: float(p) for c, p in table.POINTS.items()}
 
 
-@pytest.mark.parametrize("assignment, student", _cases("LOST"))
+@pytest.mark.parametrize("assignment, student", _cases("LOST", "round trip"))
 def test_each_submission_loses_exactly_its_points(grading_run, assignment, student):
     run, table = grading_run(assignment), TABLES[assignment]
     lost = lost_points(table, student)
@@ -75,7 +98,7 @@ def test_each_submission_loses_exactly_its_points(grading_run, assignment, stude
     assert run.total(student) == pytest.approx(expected_scores(table)[student], abs=1e-3)
 
 
-@pytest.mark.parametrize("assignment, case", _cases("MESSAGES"))
+@pytest.mark.parametrize("assignment, case", _cases("MESSAGES", "round trip"))
 def test_students_read_what_went_wrong(grading_run, assignment, case):
     """The autograded cell names the mistake, and the feedback page shows it."""
     run, (student, grade_id) = grading_run(assignment), case
@@ -90,7 +113,7 @@ def test_feedback_shows_no_hidden_test_code(grading_run, assignment):
     assert grading_run(assignment).feedback_problems == []
 
 
-@pytest.mark.parametrize("assignment, student", _cases("LOST"))
+@pytest.mark.parametrize("assignment, student", _cases("LOST", "round trip"))
 def test_only_tampering_is_flagged_for_review(grading_run, assignment, student):
     row = grading_run(assignment).rows[student]
     if student in getattr(TABLES[assignment], "FLAGGED", set()):
@@ -105,4 +128,54 @@ def test_a_submission_that_cannot_be_graded_does_not_stop_the_class(grading_run,
     for student in table.BROKEN:
         assert run.rows[student]["status"].startswith("FAILED"), run.rows[student]
         assert run.total(student) == 0.0
-    assert {s for s, row in run.rows.items() if row["status"] == "graded"} >= set(table.LOST)
+    assert {s for s, row in run.rows.items() if row["status"] == "graded"} >= set(table.LOST) & round_trip_students(table)
+
+
+# --- what nbgrader needs to show, and every submission in-process ---------------------------------
+@pytest.mark.parametrize("assignment", list(TABLES))
+def test_the_round_trip_holds_what_only_nbgrader_can_show(assignment):
+    """The instructor's and the untouched notebook, the submission with several mistakes, the
+    alternative-correct ones, the broken, flagged and kernel-only ones go through nbgrader."""
+    table = TABLES[assignment]
+    combined = getattr(table, "COMBINED", "several_mistakes")
+    must = ({"instructor", "untouched", combined} | {s for s, lost in table.LOST.items() if not lost}
+            | set(getattr(table, "BROKEN", {})) | set(getattr(table, "FLAGGED", set()))
+            | set(getattr(table, "NOT_IN_PROCESS", {})))
+    assert must <= round_trip_students(table) <= set(table.LOST) | set(getattr(table, "BROKEN", {}))
+    assert len(lost_points(table, combined)) >= 2, f"{combined} should lose several cells"
+    assert len({cell for (student, cell) in table.MESSAGES if student == combined}) >= 2
+
+
+_SUBMISSIONS: dict[str, dict] = {}
+
+
+def _submission(assignment, student):
+    if assignment not in _SUBMISSIONS:
+        _SUBMISSIONS[assignment] = all_submissions(TABLES[assignment], read(release_path(assignment)),
+                                                   read(solution_path(assignment)))
+    return _SUBMISSIONS[assignment][student]
+
+
+@pytest.mark.parametrize("assignment, student", _cases("LOST", "in-process"))
+def test_each_submission_in_process(assignment, student, tmp_path):
+    """Graded in this process (tests/in_process.py): the points of every cell, the text the student
+    reads there, and no review note unless it is FLAGGED (nbgrader's own runs: the tests above)."""
+    from in_process import grade_in_process
+    from instructor.review import restored_cells, review_notes
+
+    table, nb = TABLES[assignment], _submission(assignment, student)
+    result = grade_in_process(assignment, nb)
+    lost = lost_points(table, student)
+    expected = {cell: round(points - lost.get(cell, 0.0), 3) for cell, points in table.POINTS.items()}
+    got = {cell: round(score, 3) for cell, score in result.scores.items()}
+    errors = {cell: text[:400] for cell, text in result.texts.items() if got.get(cell) != expected.get(cell)}
+    assert got == expected, (student, errors)
+    for (who, grade_id), message in table.MESSAGES.items():
+        if who == student:
+            assert message in result.text(grade_id), (grade_id, result.text(grade_id))
+    if student not in getattr(table, "FLAGGED", set()):
+        path = tmp_path / f"{assignment}.ipynb"
+        nbformat.write(nb, str(path))
+        assert review_notes(path, restored_cells(assignment, path.name), assignment) == []
+        flags = {cell: text for cell, text in result.texts.items() if "Flagged for review" in text}
+        assert not flags, flags
