@@ -17,11 +17,13 @@ cell for the checks' random generators and, before a hidden-test cell, puts back
 student cell replaced.
 
 **Which demo cells run.** A demo cell (a plot, a widget, an animation, a worked example) runs
-only if it binds a name that a later cell that runs reads: the names are found statically
-(every name a cell assigns, defines or imports; every name it reads, anywhere in its code),
-going backwards from the end, where set-up, read-only, answer and test cells always run. So a
-worked example whose `F_d` or `plant` the tests or an answer use runs (and so do the demo
-cells it needs in turn); a figure, widget or animation nobody reads from is skipped.
+only if it binds a name that a later cell that runs reads without binding it itself. The names
+are found statically, anywhere in a cell's code: it binds what it assigns, defines, imports or
+takes as a parameter, and reads every other name it loads. Going backwards from the end:
+set-up, read-only, answer and test cells always run, a demo cell runs if it binds a name read
+further down by a cell that runs. So a worked example whose `F_d` or `plant` the tests or an
+answer use runs (and so do the demo cells it needs in turn); a figure, widget or animation
+nobody reads from is skipped.
 
 A graded cell scores as nbgrader scores it (nbgrader.utils.determine_grade): 0 if it raised
 or wrote to stderr (but for what nbgrader_config.py's IgnorePattern drops: warnings); if its last statement is an expression whose value displays as a number
@@ -78,7 +80,8 @@ class Result:
 
 
 def _names(source: str) -> tuple[frozenset, frozenset]:
-    """(names the code binds, names it reads), over all of its code."""
+    """(names the code binds, names it reads and does not bind itself), over all of its code
+    (function parameters and bodies too: a rough but simple over-approximation of its free names)."""
     try:
         tree = ast.parse(source)
     except SyntaxError:
@@ -91,9 +94,11 @@ def _names(source: str) -> tuple[frozenset, frozenset]:
             bound.add(node.name)
         elif isinstance(node, (ast.Import, ast.ImportFrom)):
             bound |= {(a.asname or a.name).split(".")[0] for a in node.names}
+        elif isinstance(node, ast.arg):
+            bound.add(node.arg)
         elif isinstance(node, (ast.Global, ast.Nonlocal)):
             bound |= set(node.names)
-    return frozenset(bound), frozenset(reads)
+    return frozenset(bound), frozenset(reads - bound)
 
 
 @lru_cache(maxsize=None)
