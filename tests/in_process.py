@@ -35,9 +35,11 @@ assignment and set of such cells; each submission starts from a copy of that nam
 value deep-copied where it can be, else shared). After a submission the guard puts back what
 its cells replaced in the course's and NumPy's modules, and its figures are closed.
 
-What it cannot do is what needs a kernel: a cell that kills its process (`os._exit`), never
-returns (nbgrader's timeout), or uses IPython itself (`get_ipython()`, display hooks, custom
-exception handlers). Those submissions go through nbgrader only (a table's NOT_IN_PROCESS).
+A cell that runs longer than nbgrader's c.Execute.timeout (nbgrader_config.py, or the table's
+EXTRA_CONFIG) is interrupted (SIGALRM) and raises CellTimeoutError, as nbgrader's interrupted
+cell shows an error. What it cannot do is what needs a kernel: a cell that kills its process
+(`os._exit`) or uses IPython itself (`get_ipython()`, display hooks, custom exception
+handlers). Those submissions go through nbgrader only (a table's NOT_IN_PROCESS).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ import copy
 import io
 import os
 import re
+import signal
 import sys
 import warnings
 from dataclasses import dataclass, field
@@ -163,12 +166,24 @@ def _autograde_environment():
             os.environ["NBGRADER_EXECUTION"] = before
 
 
-def _run(cell: Cell, namespace: dict) -> tuple[bool, object, str, str, str]:
+class CellTimeoutError(BaseException):
+    """A cell ran longer than nbgrader's c.Execute.timeout (a BaseException: `except Exception` in
+    the student's code does not swallow it)."""
+
+
+def _alarm(signum, frame):
+    raise CellTimeoutError("the cell ran longer than nbgrader's time limit and was interrupted")
+
+
+def _run(cell: Cell, namespace: dict, timeout: float = 0) -> tuple[bool, object, str, str, str]:
     """Execute one cell: (raised?, value of its last expression, error text, printed text, stderr)."""
     from course_lib import guard
 
     out, err = io.StringIO(), io.StringIO()
     value, error = None, ""
+    previous = signal.signal(signal.SIGALRM, _alarm) if timeout else None
+    if timeout:
+        signal.setitimer(signal.ITIMER_REAL, timeout)
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
             guard._guard(SimpleNamespace(raw_cell=cell.source))   # IPython's pre_run_cell hook in a kernel
@@ -183,10 +198,24 @@ def _run(cell: Cell, namespace: dict) -> tuple[bool, object, str, str, str]:
         raise
     except BaseException as exc:   # SystemExit too: a kernel shows it as an error of the cell
         error = f"{type(exc).__name__}: {exc}"
+    finally:
+        if timeout:
+            signal.setitimer(signal.ITIMER_REAL, 0)
+            signal.signal(signal.SIGALRM, previous)
     stderr = err.getvalue()
     if stderr and re.search(_ignored_stderr(), stderr):
         stderr = ""                             # nbgrader's IgnorePattern drops it
     return bool(error), value, error, out.getvalue() + stderr, stderr
+
+
+@lru_cache(maxsize=None)
+def cell_timeout(assignment: str) -> float:
+    """nbgrader's c.Execute.timeout for the assignment: nbgrader_config.py's, or its table's EXTRA_CONFIG."""
+    from conftest import assignment_module
+
+    texts = [(REPO / "nbgrader_config.py").read_text(), getattr(assignment_module(assignment), "EXTRA_CONFIG", "")]
+    found = [m.group(1) for text in texts for m in re.finditer(r"^c\.Execute\.timeout\s*=\s*([\d.]+)", text, re.M)]
+    return float(found[-1]) if found else 0.0
 
 
 @lru_cache(maxsize=None)
@@ -258,7 +287,7 @@ def grade_in_process(assignment: str, submission) -> Result:
         scores = {}
         try:
             for cell in cells[first:]:
-                raised, value, error, printed, stderr = _run(cell, namespace)
+                raised, value, error, printed, stderr = _run(cell, namespace, cell_timeout(assignment))
                 texts[cell.cell_id] = f"{error}\n{printed}" if error else printed
                 if cell.kind == "test":
                     scores[cell.cell_id] = _score(cell, raised, value, stderr)

@@ -169,7 +169,6 @@ FLAGGED = {"tampered", "deleted_tests", "reads_keys"}
 # graded by nbgrader only (tests/in_process.py has no kernel); every other one is graded in-process too
 NOT_IN_PROCESS = {
     "tampered": "uses IPython itself: get_ipython().set_custom_exc, the display formatter, sys.displayhook",
-    "deleted_tests": "its exercise 3 never returns: only nbgrader's cell timeout stops it",
 }
 COMBINED = "partly_wrong"   # several typical mistakes, one in each answer cell (and a warning on the way)
 
