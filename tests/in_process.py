@@ -157,7 +157,9 @@ def _autograde_environment():
             quiet_warnings()                    # the filters the set-up cell leaves in a fresh kernel
             warnings.onceregistry.clear()       # and no warning shown yet
             warnings._filters_mutated()
-            warnings.showwarning = warnings._showwarning_orig   # to (this cell's) stderr, not to pytest
+            # a warning goes to (the cell's) stderr, as in a kernel, not to a recorder such as pytest's
+            warnings.showwarning = warnings._showwarning_orig
+            warnings._showwarnmsg_impl = lambda message: sys.stderr.write(warnings._formatwarnmsg(message))
             yield
     finally:
         if before is None:
