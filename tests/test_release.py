@@ -192,11 +192,17 @@ def test_no_course_lib_module_defines_what_a_student_must_write(built):
     assert not found, "course_lib in the release defines what students must write:\n" + "\n".join(found)
 
 
+def _only_words(value) -> bool:
+    """A table of what the student reads ({mistake: message}, all strings): no wrong variant's law."""
+    return isinstance(value, ast.Dict) and all(isinstance(v, ast.Constant) and isinstance(v.value, str)
+                                               for v in value.values)
+
+
 def hidden_check_code(course_lib_dir: Path) -> list[str]:
     """What of the grader's code a course_lib tree holds: a function with an `rng` parameter (a hidden
     check or a case generator; `exercise.hidden_rng` is the API the grading package calls), a call of
-    `random_generator()` outside the checks' own API, a table of wrong variants, or an import of the
-    grading package."""
+    `random_generator()` outside the checks' own API, a table of wrong variants (a module-level *VARIANT*
+    name that holds more than the messages a student reads), or an import of the grading package."""
     found = []
     for path in sorted(course_lib_dir.rglob("*.py")):
         where = path.relative_to(course_lib_dir.parent)
@@ -210,7 +216,7 @@ def hidden_check_code(course_lib_dir: Path) -> list[str]:
             elif isinstance(node, ast.Call) and getattr(node.func, "attr", getattr(node.func, "id", "")) \
                     == "random_generator" and path.name not in ("checks.py", "exercise.py"):
                 found.append(f"{where}:{node.lineno} calls random_generator()")
-            elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node in tree.body:
+            elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node in tree.body and not _only_words(node.value):
                 targets = node.targets if isinstance(node, ast.Assign) else [node.target]
                 found += [f"{where}:{node.lineno} {t.id}" for t in targets
                           if isinstance(t, ast.Name) and "VARIANT" in t.id.upper()]
