@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 
-from course_lib import laws
 from course_lib.identity import reaches, used_objects
 from course_lib.keys import laws as key_laws
 
@@ -13,7 +12,7 @@ def test_the_course_function_and_code_that_runs_it_are_refused():
     direct = key_laws.pi_force_step
 
     def through_a_module(*args):
-        return laws.pi_force_step(*args)
+        return key_laws.pi_force_step(*args)
 
     def through_an_import(*args):
         from course_lib.keys.laws import pi_force_step as step

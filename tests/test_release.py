@@ -363,9 +363,14 @@ def _dependencies(pyproject: Path) -> list[str]:
     return re.findall(r'"([^"]+)"', block)
 
 
+#: what only the instructor's scripts use (instructor/ does not ship)
+INSTRUCTOR_ONLY = ("filelock",)
+
+
 def test_release_asks_for_the_course_s_pinned_dependencies(built):
     clone, release = built
-    assert _dependencies(release / "pyproject.toml") == _dependencies(clone / "pyproject.toml")
+    course = [d for d in _dependencies(clone / "pyproject.toml") if not d.startswith(INSTRUCTOR_ONLY)]
+    assert _dependencies(release / "pyproject.toml") == course
     assert '"course_lib.keys"' not in (release / "pyproject.toml").read_text()
 
 
@@ -389,7 +394,7 @@ def _clean_environment() -> dict:
 
 
 def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
-    _, release = built
+    clone, release = built
     fresh = tmp_path / "course"
     shutil.copytree(release, fresh)
     command = _readme_test_command(fresh)
