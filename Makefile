@@ -1,4 +1,4 @@
-# Two entry points for a fresh machine with Python >= 3.10 and make:
+# Two entry points for a fresh machine with Python 3.11 to 3.14 and make:
 #   make course   set everything up, then open JupyterLab on notebooks/
 #   make test     set everything up, then run the whole test suite (make test-fast: its fast tier)
 PYTHON ?= python3
@@ -13,7 +13,7 @@ FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
 course: setup           ## open JupyterLab on notebooks/, at the first assignment
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=notebooks \
-	  --ServerApp.default_url=/lab/tree/$(FIRST)
+	  --LabApp.default_url=/lab/tree/$(FIRST)
 
 test: setup browser sandbox
 	$(BIN)/python -m pytest

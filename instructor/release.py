@@ -11,8 +11,12 @@
     tests/                            course_lib's student-side unit tests and a run of every notebook
     jupyter/                          the course's JupyterLab settings (overrides.json, as for `make course`
                                       here) and the student's view of nbgrader (Validate only)
-    README.md, Makefile, pyproject.toml, nbgrader_config.py, .ci/run, .gitignore
-                                      from the templates in instructor/release_files/
+    course.py, README.md, Makefile, pyproject.toml, nbgrader_config.py, .ci/run, .gitignore
+                                      from the templates in instructor/release_files/; course.py sets
+                                      up and opens the course on Windows, macOS and Linux
+
+Every notebook ends with a "Handing in" cell (how, where, the due date and the late rule), and the
+README with the same for every assignment: from term.toml's [course] and [due] (instructor/hand_in.py).
 
 and nothing else: no solutions/, no instructor/, no grading/. Everything is copied from the
 repository or generated from the templates, so the same commit gives the same release. The
@@ -33,6 +37,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from instructor import hand_in
 from instructor.common import ROOT, assignments
 
 TEMPLATES = Path(__file__).resolve().parent / "release_files"
@@ -51,6 +56,7 @@ GENERATED = {
     "tests/conftest.py": "tests/conftest.py",
     "jupyter/page_config.json": "jupyter/page_config.json",
     "jupyter/jupyter_server_config.json": "jupyter/jupyter_server_config.json",
+    "course.py": "course.py",
 }
 #: never copied into the release's course_lib
 #: the notebooks as released, which the release's set-up check runs (never the student's own copies)
@@ -61,6 +67,21 @@ MARKERS = ("BEGIN SOLUTION", "END SOLUTION", "BEGIN HIDDEN TESTS", "END HIDDEN T
 
 class ReleaseError(RuntimeError):
     pass
+
+
+#: the id of the cell the release appends to every notebook (how to hand it in)
+HAND_IN_CELL = "course-hand-in"
+
+
+def with_hand_in(text: str, info: hand_in.HandIn, assignment: str) -> str:
+    """The notebook `text` with a last markdown cell saying how to hand it in and when it is due."""
+    import nbformat
+
+    notebook = nbformat.reads(text, as_version=4)
+    cell = nbformat.v4.new_markdown_cell("\n".join(["## Handing in", ""] + info.lines(assignment)))
+    cell.id = HAND_IN_CELL
+    notebook.cells.append(cell)
+    return nbformat.writes(notebook) + "\n"
 
 
 def _first_assignment(chosen: list[str]) -> str:
@@ -81,6 +102,7 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
         shutil.rmtree(out)
     out.mkdir(parents=True)
 
+    info = hand_in.load(root)
     for assignment in chosen:
         notebook = root / "notebooks" / assignment / f"{assignment}.ipynb"
         if not notebook.is_file():
@@ -89,9 +111,10 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
         found = [m for m in MARKERS if m in text]
         if found:
             raise ReleaseError(f"{notebook} still holds {', '.join(found)}: regenerate it (`make notebooks`).")
+        released = with_hand_in(text, info, assignment)
         for folder in (out / "notebooks", out / PRISTINE):   # the student's copy, and the set-up check's
             (folder / assignment).mkdir(parents=True)
-            shutil.copy2(notebook, folder / assignment / notebook.name)
+            (folder / assignment / notebook.name).write_text(released, encoding="utf-8")
 
     shutil.copytree(root / "course_lib", out / "course_lib", ignore=shutil.ignore_patterns(*LEFT_OUT))
     if (out / "course_lib" / "keys").exists():
@@ -103,7 +126,9 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
     for name in STUDENT_TESTS:
         shutil.copy2(root / "tests" / name, out / "tests" / name)
     values = {"first_assignment": _first_assignment(chosen),
-              "assignment_list": "\n".join(f"| {a[:2]} | `notebooks/{a}/{a}.ipynb` |" for a in chosen)}
+              "assignment_list": "\n".join(f"| {a[:2]} | `notebooks/{a}/{a}.ipynb` |" for a in chosen),
+              "course_name": info.name or "Robot force control",
+              "hand_in": "\n".join(info.lines())}
     for template, target in GENERATED.items():
         text = (TEMPLATES / template).read_text(encoding="utf-8")
         for key, value in values.items():
@@ -125,6 +150,9 @@ def main(argv=None) -> int:
     except ReleaseError as error:
         print(f"release: {error}", file=sys.stderr)
         return 1
+    if not hand_in.load().how:
+        print("release: term.toml has no [course] hand_in, so the release only says that the course will tell "
+              "students how to hand in; docs/term.example.toml shows the [course] table", file=sys.stderr)
     files = sorted(p.relative_to(out) for p in out.rglob("*") if p.is_file())
     print(f"wrote the student release to {out} ({len(files)} files): "
           f"{', '.join(sorted({p.parts[0] for p in files}))}")

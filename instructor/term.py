@@ -63,7 +63,7 @@ from instructor.common import ROOT, assignments
 
 TERM_FILE = "term.toml"
 PENALTY_METHODS = ("none", "zero", "per_day", "per_hour")
-ENTRIES = ("timezone", "late_penalty", "due", "extensions")
+ENTRIES = ("timezone", "late_penalty", "due", "extensions", "course")   # [course]: instructor/hand_in.py
 PENALTY_ENTRIES = ("method", "percent", "grace_minutes")
 #: seconds in the unit of a per_day / per_hour penalty
 UNIT_SECONDS = {"per_day": 86400, "per_hour": 3600}
@@ -215,11 +215,11 @@ def _penalty(data: dict) -> tuple[str, float, float]:
     return method, numbers["percent"], numbers["grace_minutes"]
 
 
-def load_term(root: Path = ROOT) -> Term:
-    """The term of the course at `root` (an empty Term when there is no term.toml)."""
+def term_data(root: Path = ROOT) -> dict:
+    """term.toml of the course at `root`, read and its top-level entries checked ({} when there is none)."""
     path = term_path(root)
     if not path.is_file():
-        return Term()
+        return {}
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
@@ -227,7 +227,15 @@ def load_term(root: Path = ROOT) -> Term:
     unknown = sorted(set(data) - set(ENTRIES))
     if unknown:
         raise TermError(f"term.toml: {unknown[0]} is not an entry; the file holds timezone, [late_penalty], "
-                        "[due] and [extensions.NN] (see docs/term.example.toml)")
+                        "[due], [extensions.NN] and [course] (see docs/term.example.toml)")
+    return data
+
+
+def load_term(root: Path = ROOT) -> Term:
+    """The term of the course at `root` (an empty Term when there is no term.toml)."""
+    data = term_data(root)
+    if not data:
+        return Term()
     name = data.get("timezone", "UTC")
     try:
         zone = ZoneInfo(name)

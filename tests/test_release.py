@@ -13,7 +13,7 @@ repository (so only committed files count), holds no answers and works on its ow
   exercise's hidden test, run on the instructor's side; the instructor's own answer, called the
   same way, passes it (so the test can tell);
 - its pyproject.toml asks for the same pinned ranges as this repository's;
-- a fresh copy of it passes its own README's test command (`make test`: a new virtual
+- a fresh copy of it passes its own README's test command (`python3 course.py test`: a new virtual
   environment, course_lib's student-side tests, every notebook run as a student would).
   That installs the whole course from PyPI (pip's cache is reused) and takes a few minutes.
 """
@@ -33,6 +33,7 @@ import sys
 import time
 from pathlib import Path
 
+import nbformat
 import numpy as np
 import pytest
 
@@ -41,6 +42,7 @@ MARKERS = ("BEGIN SOLUTION", "END SOLUTION", "BEGIN HIDDEN TESTS", "END HIDDEN T
 #: methods of the simulation floor that share a name with an exercise: MuJoCo's own quantities of
 #: the robot at a configuration q, which the notebooks introduce as given (not the exercise's function)
 FLOOR_METHODS = {"RobotModel.task_space_inertia", "Plant.tip_jacobian"}
+HAND_IN_CELL = "course-hand-in"
 
 
 def _git(*args, cwd):
@@ -144,8 +146,8 @@ def _files(release: Path):
 def test_the_release_has_its_parts_and_no_instructor_material(built):
     clone, release = built
     top = {p.name for p in release.iterdir()}
-    assert top == {"README.md", "Makefile", "pyproject.toml", "nbgrader_config.py", ".gitignore", ".ci",
-                   "notebooks", "course_lib", "tests", "jupyter"}, top
+    assert top == {"README.md", "Makefile", "course.py", "pyproject.toml", "nbgrader_config.py", ".gitignore",
+                   ".ci", "notebooks", "course_lib", "tests", "jupyter"}, top
     for path in release.rglob("*"):
         assert path.name not in ("solutions", "instructor", "grading", "keys", ".course_secret", ".git"), path
     assert os.access(release / ".ci" / "run", os.X_OK)
@@ -155,10 +157,15 @@ def test_the_release_has_its_parts_and_no_instructor_material(built):
     notebooks = sorted(p.relative_to(clone / "notebooks") for p in clone.glob("notebooks/[0-9][0-9]_*/*.ipynb"))
     assert sorted(p.relative_to(release / "notebooks") for p in release.glob("notebooks/**/*.ipynb")) == notebooks
     for notebook in notebooks:
-        assert (release / "notebooks" / notebook).read_bytes() == (clone / "notebooks" / notebook).read_bytes()
-        assert (release / "tests" / "notebooks" / notebook).read_bytes() == (clone / "notebooks" / notebook).read_bytes()
+        # as committed, and one cell more at the end: how to hand it in
+        committed = nbformat.read(str(clone / "notebooks" / notebook), as_version=4)
+        for copy in (release / "notebooks" / notebook, release / "tests" / "notebooks" / notebook):
+            released = nbformat.read(str(copy), as_version=4)
+            assert released.cells[:-1] == committed.cells and released.metadata == committed.metadata, copy
+            assert released.cells[-1].id == HAND_IN_CELL and released.cells[-1].cell_type == "markdown", copy
     first = f"{notebooks[0].parts[0]}/{notebooks[0].name}"
-    assert f"FIRST  := {first}" in (release / "Makefile").read_text()
+    assert f'FIRST = "{first}"' in (release / "course.py").read_text()
+    assert "python3 course.py" in (release / "Makefile").read_text()
 
 
 def test_no_file_holds_a_marker_or_a_line_of_a_solution_or_hidden_test(built):
@@ -398,7 +405,7 @@ def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
     fresh = tmp_path / "course"
     shutil.copytree(release, fresh)
     command = _readme_test_command(fresh)
-    assert command == "make test"
+    assert command == "python3 course.py test"
     start = time.monotonic()
     result = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
                             text=True, timeout=45 * 60)
