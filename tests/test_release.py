@@ -449,3 +449,30 @@ def _work_on(release: Path, clone: Path, share: float) -> None:
         released = nbformat.read(str(clone / "notebooks" / assignment / path.name), as_version=4)
         nbformat.write(with_answers(released, chosen), str(path))
         assert path.read_bytes() != (clone / "notebooks" / assignment / path.name).read_bytes(), path
+
+
+@pytest.mark.parametrize("end", ["oldest", "newest", "below the range"])
+def test_every_dependency_has_wheels_for_the_oldest_and_newest_supported_python(built, end, tmp_path):
+    """A student's laptop needs no compiler: pip finds a binary wheel of every dependency (and of theirs)
+    for both ends of the Python range the release states, and not for the version below it (so the range
+    is the real one). Only one Python is installed on this machine, so pip resolves for the other versions
+    without installing (--dry-run, --python-version)."""
+    import tomllib
+
+    clone, release = built
+    spec = importlib.util.spec_from_file_location("released_course", release / "course.py")
+    course = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(course)
+    low, high = course.SUPPORTED
+    version = {"oldest": low, "newest": high, "below the range": (low[0], low[1] - 1)}[end]
+    project = tomllib.loads((release / "pyproject.toml").read_text())["project"]
+    result = subprocess.run(
+        [sys.executable, "-m", "pip", "install", "--dry-run", "--quiet", "--ignore-installed",
+         "--disable-pip-version-check", "--only-binary=:all:", "--python-version", "%d.%d" % version,
+         "--target", str(tmp_path / "target"), *project["dependencies"], *project["optional-dependencies"]["test"]],
+        capture_output=True, text=True, timeout=600)
+    errors = [line for line in result.stderr.splitlines() if line.startswith("ERROR")]
+    if end == "below the range":
+        assert result.returncode != 0 and errors, f"Python %d.%d has every wheel: widen SUPPORTED" % version
+    else:
+        assert result.returncode == 0, "Python %d.%d: " % version + "\n".join(errors or [result.stderr[-2000:]])
