@@ -28,8 +28,8 @@ notebooks: setup        ## regenerate notebooks/ from solutions/
 	$(BIN)/python instructor/regenerate.py
 check-notebooks: setup  ## fail if notebooks/ is not what solutions/ generates
 	$(BIN)/python instructor/regenerate.py --check
-collect: setup          ## file a folder or an LMS zip: make collect A=... FROM=... [LMS=canvas|moodle|folders] [FORCE=1]
-	$(BIN)/python instructor/collect.py $(A) $(FROM)$(if $(LMS), --lms $(LMS))$(if $(filter-out 0,$(FORCE)), --force)
+collect: setup          ## file a folder or an LMS zip: make collect A=... FROM=... [LMS=canvas|moodle|folders] [TIMES=file] [FORCE=1]
+	$(BIN)/python instructor/collect.py $(A) $(FROM)$(if $(LMS), --lms $(LMS))$(if $(TIMES), --times $(TIMES))$(if $(filter-out 0,$(FORCE)), --force)
 autograde: setup sandbox ## grade every submission of A on every core: make autograde A=...
 	$(BIN)/python instructor/grade_class.py $(A)
 feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...

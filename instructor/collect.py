@@ -28,7 +28,9 @@ from a zip, the date and time the LMS stored with the file in the zip, read in t
 (term.toml's `timezone`, UTC without it) and written as ISO 8601 with the offset
 ("2027-03-01T23:59:00+01:00"); a student folder's own timestamp.txt wins over the zip's time. A
 folder keeps the timestamp.txt a student folder holds; an unpacked LMS download given as a folder
-has no times (collect the .zip instead).
+has no times (collect the .zip instead). `--times FILE` (the LMS's own submission times) wins over
+the zip's; Canvas's LATE mark stands in when the zip's times are its build time
+(instructor/submission_times.py says which source counts, and the report says which was used).
 
 Collecting again: a student whose submission is already collected is "unchanged" when the new
 one is identical (notebooks and timestamp.txt); when it differs it is NOT replaced without
@@ -74,6 +76,7 @@ from instructor.instructor_lock import instructor_lock
 from instructor.lms_collect import (CLUTTER, COLLECTORS, LAYOUTS, TITLES, LayoutError, detect_layout,
                                     download_files, notebook_version, released_name, zip_entry_times)
 from instructor.safe_unzip import UnsafeZip, unpack
+from instructor.submission_times import read_times, settle
 from instructor.term import load_term
 
 IGNORED = CLUTTER
@@ -239,11 +242,14 @@ def _collect_student_folders(assignment: str, source: Path, root: Path, force: b
 
 # --- Canvas and Moodle ------------------------------------------------------------------------------
 def collect_lms(assignment: str, tree: Path, layout: str, root: Path, force: bool, released: list[str],
-                unpacked=(), zone: ZoneInfo | None = None) -> dict[str, str]:
+                unpacked=(), zone: ZoneInfo | None = None, times: Path | None = None) -> dict[str, str]:
     """File a Canvas or Moodle download unpacked in `tree` (from the zip `unpacked` = [(zip, tree)],
     for the times) through its nbgrader collector plugin; write the students' names into the
-    gradebook; return {student id or entry: what happened}."""
-    zone = zone or load_term(root).timezone
+    gradebook; return {student id or entry: what happened}. Submission times: `times` (a times
+    file), else the zip's, unless they look like a download (instructor/submission_times.py)."""
+    term = load_term(root)
+    zone = zone or term.timezone
+    trusted = read_times(times, zone) if times is not None else None
     plugin = COLLECTORS[layout](course_root=str(root), released=released, download=str(tree),
                                 unpacked=[(str(a), str(f)) for a, f in unpacked])
     report, students = {}, {}
@@ -254,7 +260,7 @@ def collect_lms(assignment: str, tree: Path, layout: str, root: Path, force: boo
             report[key] = f"skipped: not a file of a {TITLES[layout]} download"
             continue
         one = students.setdefault(entry.student_id, {"entry": entry, "notebooks": [], "names": {}, "times": {},
-                                                     "late": False, "others": []})
+                                                     "late": False, "others": [], "extras": []})
         if path.is_symlink():
             report[key] = "refused, a symbolic link"
             continue
@@ -267,8 +273,11 @@ def collect_lms(assignment: str, tree: Path, layout: str, root: Path, force: boo
         one["late"] |= info["late"]
         if info["timestamp"] is not None:
             one["times"][str(path)] = info["timestamp"]
+    note = settle(students, layout, term, assignment, trusted, Path(times).name if times else "")
+    if note:
+        report["submission times"] = note
     for student, one in sorted(students.items(), key=lambda item: sort_key(item[1]["entry"].name)):
-        extras = ["marked LATE by Canvas"] * one["late"]
+        extras = ["marked LATE by Canvas"] * one["late"] + one["extras"]
         if one["others"]:
             extras.append("left out (not a notebook): " + ", ".join(one["others"]))
         report[student] = file_student(assignment, student, one["notebooks"], released, Path(root), force, extras,
@@ -335,7 +344,7 @@ def collect_zip(assignment: str, archive: Path, root: Path = ROOT, force=False, 
 
 
 def _collect_zip(assignment: str, archive: Path, root: Path, force: bool, lms: str, released: list[str],
-                 zone: ZoneInfo) -> dict[str, str]:
+                 zone: ZoneInfo, trusted_times: Path | None = None) -> dict[str, str]:
     report: dict[str, str] = {}
     extracted = downloaded_dir(root, assignment) / "extracted"
     try:
@@ -345,10 +354,14 @@ def _collect_zip(assignment: str, archive: Path, root: Path, force: bool, lms: s
         shutil.rmtree(extracted, ignore_errors=True)      # refused: nothing of it is kept, nothing filed
         raise
     if layout != "folders":
-        report.update(collect_lms(assignment, extracted, layout, root, force, released, [(archive, extracted)], zone))
+        report.update(collect_lms(assignment, extracted, layout, root, force, released, [(archive, extracted)], zone,
+                                  trusted_times))
         return report
     times = zip_entry_times(Path(archive), extracted, zone)
     students, more = zip_students(extracted, assignment)
+    if trusted_times is not None:       # the instructor's times file wins over the zip's times
+        given = read_times(trusted_times, zone)
+        times.update({str(nb): given[s] for s, notebooks in students.items() if s in given for nb in notebooks})
     _entry_notes(more, report)
     for student, notebooks in students.items():
         own = [n for n in report if f"/{student}/" in f"/{n}"]
@@ -358,7 +371,8 @@ def _collect_zip(assignment: str, archive: Path, root: Path, force: bool, lms: s
 
 
 # --- one collect run ----------------------------------------------------------------------------------
-def collect(assignment: str, source: Path, root: Path = ROOT, force=False, lms="auto") -> tuple[dict[str, str], int]:
+def collect(assignment: str, source: Path, root: Path = ROOT, force=False, lms="auto",
+            times: Path | None = None) -> tuple[dict[str, str], int]:
     """File a download of `assignment` (a folder or a .zip, of the layout `lms`: auto or one of
     LAYOUTS) under the instructor lock; ({student or entry: what happened}, exit code): 1 when
     the download was refused or a different submission was kept (see CONFLICT)."""
@@ -372,15 +386,19 @@ def collect(assignment: str, source: Path, root: Path = ROOT, force=False, lms="
                              "or the LMS's download (.zip)")
         try:
             if is_zip:
-                report = _collect_zip(assignment, source, root, force, lms, released, zone)
+                report = _collect_zip(assignment, source, root, force, lms, released, zone, times)
             else:
                 layout = detect_layout(download_files(source), lms)
                 if layout == "folders":
+                    if times is not None:
+                        raise SystemExit("--times: a folder of student folders keeps each student's own "
+                                         "timestamp.txt; give --times with an LMS download or a .zip")
                     report = _collect_student_folders(assignment, source, root, force, released, zone)
                 else:
-                    report = collect_lms(assignment, source, layout, root, force, released, zone=zone)
-                    report[source.name] = ("note: a folder keeps no LMS times, so no timestamp.txt was written "
-                                           "(collect the .zip to keep them)")
+                    report = collect_lms(assignment, source, layout, root, force, released, zone=zone, times=times)
+                    if times is None:
+                        report[source.name] = ("note: a folder keeps no LMS times, so no timestamp.txt was written "
+                                               "(collect the .zip, or give --times)")
         except (UnsafeZip, LayoutError) as exc:
             return {source.name: f"refused: {exc}"}, 1
     return report, int(any(v.startswith(CONFLICT) for v in report.values()))
@@ -421,11 +439,13 @@ def main(argv=None):
                         help="the download's layout (default auto: detected; an unknown or mixed one is refused)")
     parser.add_argument("--force", action="store_true",
                         help="replace a submission collected before when this one differs")
+    parser.add_argument("--times", type=Path, help="the LMS's submission times (Canvas API JSON, Moodle grading "
+                        "worksheet CSV, or student_id,submitted_at CSV): lateness from them, not the zip")
     args = parser.parse_args(argv)
     check_assignments([args.assignment])
     if not args.source.exists():
         raise SystemExit(f"{args.source} does not exist: give the folder of submissions or the LMS's download (.zip)")
-    report, code = collect(args.assignment, args.source, force=args.force, lms=args.lms)
+    report, code = collect(args.assignment, args.source, force=args.force, lms=args.lms, times=args.times)
     print_report(report, args.assignment)
     return code
 
