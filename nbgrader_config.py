@@ -33,7 +33,8 @@ os.environ["PATH"] = os.path.dirname(sys.executable) + os.pathsep + os.environ.g
 # Our nbgrader plugins (feedback filter, LMS zip collector) live in instructor/.
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
-from instructor.nbgrader_hooks import CourseZipCollector, DropDuplicateIds, HideHiddenTests  # noqa: E402
+from instructor.nbgrader_hooks import (AfterGradingExplanations, CourseZipCollector, DropAfterGrading,  # noqa: E402
+                                       DropDuplicateIds, HideHiddenTests)
 
 # --- where things are ----------------------------------------------------------
 c.CourseDirectory.root = ROOT
@@ -47,6 +48,15 @@ c.CourseDirectory.solution_directory = "grading/solution"
 c.CourseDirectory.source_with_tests_directory = "grading/source_with_tests"
 c.CourseDirectory.db_url = "sqlite:///" + os.path.join(GRADING, "gradebook.db")
 c.CourseDirectory.ignore = [".ipynb_checkpoints", "*.pyc", "__pycache__", "feedback", ".DS_Store"]
+
+# --- the student notebooks (generate_assignment) ------------------------------------
+# An explanation of a graded answer is a markdown cell of solutions/ with the metadata
+# {"course": {"after_grading": "<grade_id>"}}: it stays out of notebooks/ (and the release)
+# and reaches the student in the feedback page, right after that graded cell.
+from nbgrader.converters import GenerateAssignment  # noqa: E402
+
+c.GenerateAssignment.preprocessors = [DropAfterGrading,
+                                      *GenerateAssignment.class_traits()["preprocessors"].default()]
 
 # --- autograding ---------------------------------------------------------------
 # A cell that runs longer than this is interrupted and scores 0 (infinite loops).
@@ -97,9 +107,12 @@ c.AssignLatePenalties.plugin_class = CourseLatePenalty
 # nbgrader's feedback shows the autograded notebook, hidden tests included.
 # HideHiddenTests removes the hidden regions from the sources and replaces the
 # tracebacks of those cells (which quote the hidden code) by their last line.
+# AfterGradingExplanations puts each explanation of solutions/ (course.after_grading
+# metadata) right after the graded cell it explains.
 c.GenerateFeedback.preprocessors = [
     "nbgrader.preprocessors.GetGrades",
     HideHiddenTests,
+    AfterGradingExplanations,
     "nbconvert.preprocessors.CSSHTMLHeaderPreprocessor",
 ]
 

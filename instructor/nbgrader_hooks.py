@@ -1,19 +1,91 @@
-"""Two small nbgrader plugins, wired in by nbgrader_config.py.
+"""Small nbgrader plugins, wired in by nbgrader_config.py.
 
+`DropAfterGrading`  generate_assignment preprocessor: the explanations of graded answers stay out of
+                    the student notebooks (and so out of the release).
 `HideHiddenTests`   feedback preprocessor: the feedback HTML shows no hidden test code.
+`AfterGradingExplanations`  feedback preprocessor: each explanation, taken from solutions/, right
+                    after the graded cell it explains.
 `CourseZipCollector` zip_collect plugin: tolerant of renamed notebooks and LMS clutter
                      (Canvas and Moodle downloads: instructor/lms_collect.py).
 `DropDuplicateIds`  autograde sanitizer: a copied graded cell cannot crash the autograder.
 """
 
+from __future__ import annotations
+
 import os
 
+import nbformat
+from nbgrader.coursedir import CourseDirectory
 from nbgrader.plugins import FileNameCollectorPlugin
-from nbgrader.preprocessors import ClearHiddenTests, DeduplicateIds
+from nbgrader.preprocessors import ClearHiddenTests, DeduplicateIds, NbGraderPreprocessor
 from traitlets import List
 
 from instructor.grading_paths import unsafe_id
 from instructor.lms_collect import MOODLE_NAME, canvas_entry, nbgrader_unpacked, released_name
+
+
+#: The metadata of an explanation of a graded answer (a markdown cell of solutions/ only):
+#: {"course": {"after_grading": "<grade_id of the graded cell it explains>"}}.
+AFTER_GRADING = "after_grading"
+
+
+def explains(cell) -> str | None:
+    """The grade_id an after-grading explanation cell explains, else None."""
+    course = cell.get("metadata", {}).get("course", {})
+    grade_id = course.get(AFTER_GRADING) if isinstance(course, dict) else None
+    return grade_id if isinstance(grade_id, str) and grade_id else None
+
+
+class DropAfterGrading(NbGraderPreprocessor):
+    """generate_assignment: leave the explanations of graded answers (`explains(cell)`) out of the
+    student notebook. They reach the student in the feedback page (`AfterGradingExplanations`)."""
+
+    def preprocess(self, nb, resources):
+        nb.cells = [cell for cell in nb.cells if explains(cell) is None]
+        return nb, resources
+
+
+class AfterGradingExplanations(NbGraderPreprocessor):
+    """generate_feedback: put each explanation cell of the instructor's notebook (solutions/NN/NN.ipynb,
+    metadata course.after_grading = grade_id) right after the graded cell it explains. The feedback is
+    made from the student's autograded notebook, which never held these cells; one whose graded cell is
+    missing there goes at the end. Cells the student added with such metadata are dropped: only the
+    instructor's source speaks here."""
+
+    display_data_priority = List(
+        ["text/html", "application/pdf", "text/latex", "image/svg+xml", "image/png", "image/jpeg",
+         "text/plain"]).tag(config=True)
+
+    def preprocess(self, nb, resources):
+        explanations = self.explanations(resources)
+        cells = [cell for cell in nb.cells if explains(cell) is None]
+        if explanations:
+            placed = []
+            for cell in cells:
+                placed.append(cell)
+                grade_id = cell.get("metadata", {}).get("nbgrader", {}).get("grade_id")
+                placed += explanations.pop(grade_id, [])
+            cells = placed + [cell for rest in explanations.values() for cell in rest]
+        nb.cells = cells
+        return nb, resources
+
+    def explanations(self, resources) -> dict:
+        """{grade_id: [explanation cells]} of the source notebook of this feedback, in source order."""
+        info = resources.get("nbgrader", {})
+        assignment, notebook = info.get("assignment"), info.get("notebook")
+        if not assignment or not notebook:
+            return {}
+        coursedir = CourseDirectory(config=self.config)
+        source = os.path.join(coursedir.format_path(coursedir.source_directory, ".", assignment),
+                              f"{notebook}.ipynb")
+        if not os.path.isfile(source):
+            return {}
+        found = {}
+        for cell in nbformat.read(source, as_version=nbformat.NO_CONVERT).cells:
+            grade_id = explains(cell)
+            if grade_id is not None:
+                found.setdefault(grade_id, []).append(nbformat.from_dict(dict(cell)))
+        return found
 
 
 class HideHiddenTests(ClearHiddenTests):

@@ -89,6 +89,10 @@ def build(out: Path, chosen: list[str] | None = None, root: Path = ROOT) -> Path
         found = [m for m in MARKERS if m in text]
         if found:
             raise ReleaseError(f"{notebook} still holds {', '.join(found)}: regenerate it (`make notebooks`).")
+        if '"after_grading"' in text or "<details" in text:
+            raise ReleaseError(f"{notebook} holds an explanation of a graded answer (a <details> block or an "
+                               "after_grading cell): explanations go in solutions/ only (docs/TEMPLATE.md), "
+                               "regenerate it (`make notebooks`).")
         for folder in (out / "notebooks", out / PRISTINE):   # the student's copy, and the set-up check's
             (folder / assignment).mkdir(parents=True)
             shutil.copy2(notebook, folder / assignment / notebook.name)
