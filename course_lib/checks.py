@@ -11,10 +11,15 @@ A graded cell holds the visible self-check first and the hidden test after it, s
 that *Validate* shows students a failing self-check. The format checks
 (`check_label_format`, `check_choice_format`) therefore only *print* what is wrong
 while nbgrader autogrades: one misspelt label must cost that item, not the cell.
+A format check that passes says "graded later" (`graded_later`): under Validate it
+writes one line to stderr (FORMAT_ONLY_NOTE), so that Validate lists the cell as
+format-only instead of "Success! Your notebook passes all the tests."; never while
+grading, where stderr would cost the cell its points.
 
     check_label_format(answers, items, vocabulary)     visible: every item has a valid label
     check_labels(answers, key, vocabulary, points)     hidden: points for the share of right labels
     check_choice_format(answer, options)               visible: one of the offered letters
+    graded_later()                                     a self-check that saw the form only says so (Validate too)
     check_choice(answer, correct, options, points)     hidden: all or nothing
     check_array(name, got, expected, rtol, atol, hint) numbers: shape, finiteness, values
     agrees(got, expected, rtol, atol)                  the same, as True or False
@@ -60,7 +65,8 @@ import numpy as _np
 __all__ = [
     "check_label_format", "check_labels", "check_choice_format", "check_choice",
     "check_array", "call", "random_generator", "normalize", "finish",
-    "is_grading", "nbgrader_mode", "CheckFailed", "agrees", "check_siso_tf",
+    "is_grading", "nbgrader_mode", "CheckFailed", "agrees", "check_siso_tf", "graded_later",
+    "FORMAT_ONLY_NOTE",
 ]
 
 # --- trusted references, captured at import time ---------------------------------
@@ -110,6 +116,26 @@ class CheckFailed(_AssertionError):
 
 
 # --- visible self-checks ------------------------------------------------------------
+#: What a self-check that looks only at the form of an answer writes to stderr under Validate:
+#: nbgrader's Validate then lists its cell (with this line) instead of reporting success.
+FORMAT_ONLY_NOTE = ("Format OK \u2014 not graded yet: this answer is checked after the deadline "
+                    "(Validate lists it for that reason, not because it is wrong).")
+_format_only = [False]   # set by graded_later(); course_lib.exercise.check reads it for the standing
+
+
+def graded_later():
+    """The self-check that is running looked only at the form of the answer, and it is fine.
+
+    Notes it for the standing (`course_lib.exercise.standing`) and, under nbgrader's Validate, writes
+    FORMAT_ONLY_NOTE to stderr: Validate then lists the cell as format-only, never "passes all the
+    tests". Never while the instructor grades (nbgrader autograde, the course's scripts: the grading
+    seed is set, or NBGRADER_EXECUTION is "autograde"), where any stderr scores a test cell 0.
+    """
+    _format_only[0] = True
+    if nbgrader_mode() == "validate" and _GRADING_SEED is None:
+        _print(FORMAT_ONLY_NOTE, file=_sys.stderr)
+
+
 def check_label_format(answers, items, vocabulary, *, what="item"):
     """Visible self-check: every item of `items` has one label from `vocabulary`.
 
@@ -141,6 +167,7 @@ def check_label_format(answers, items, vocabulary, *, what="item"):
         return
     _print(f"Format OK: all {_len(wanted)} {what}s carry a label from {_quoted(vocab, ' / ')}. "
            "Whether they are right is checked by the hidden tests.")
+    graded_later()
 
 
 def check_choice_format(answer, options):
@@ -156,6 +183,7 @@ def check_choice_format(answer, options):
                   "Hint: return just the letter as a string, e.g. \"a\".")
         return
     _print(f"Format OK: you chose {got!r}. Whether it is right is checked by the hidden tests.")
+    graded_later()
 
 
 # --- hidden tests: scores --------------------------------------------------------------

@@ -26,7 +26,9 @@ the reverse.
     expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
     diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
     choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
+    graded_later()                        a self-check that saw only the form says so (Validate lists its cell)
     hidden_rng(rng)                       a hidden test's random inputs: `rng`, or the student's seeded generator
+    standing({label: self_check, ...})    per exercise: checked and right, format only — graded later, or not done
 """
 
 from __future__ import annotations
@@ -40,9 +42,18 @@ from .identity import reaches
 from .sim import SimulationError
 
 __all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "construct", "transfer_function_values",
-           "expect", "diagnose", "choice", "hidden_rng"]
+           "expect", "diagnose", "choice", "hidden_rng", "graded_later", "standing", "STANDING_WORDS"]
 
 STUB = "`raise NotImplementedError()`"
+graded_later = checks.graded_later
+
+#: What the standing says of a self-check, by what it found when it last ran in this kernel.
+STANDING_WORDS = {"right": "checked and right (on the self-check's own cases)",
+                  "format": "format only \u2014 graded later",
+                  "failed": "not done (its self-check fails)",
+                  None: "not done (its self-check has not run)"}
+_standing = {}        # "module.name" of a self-check (the outermost check of a call) -> "right", "format", "failed"
+_depth = [0]          # how many checks are running, one inside the other
 
 
 def fail(message):
@@ -63,21 +74,57 @@ def check(function):
     """Decorate every check and judge: the guard runs before the check and after it (pass or
     fail), and a student's stub that still raises NotImplementedError, met anywhere in the check,
     becomes the course's one message for it."""
+    name = f"{function.__module__}.{function.__qualname__}"
+
     @functools.wraps(function)
     def checked(*args, **kwargs):
-        checks.finish()
+        outermost, done = _depth[0] == 0, False
+        if outermost:
+            checks._format_only[0] = False
+        _depth[0] += 1
         try:
-            result = function(*args, **kwargs)
-        except NotImplementedError:
-            fail(f"Your code still raises NotImplementedError. Hint: replace the line {STUB} with your answer.")
-        except SimulationError as error:
-            if isinstance(error.__cause__, NotImplementedError):
-                fail(f"Your controller still raises NotImplementedError. Hint: replace the line {STUB} with your "
-                     f"code.")
-            fail(f"The simulation of your code stopped: {error}")
-        checks.finish(scoring=True)
-        return result
+            checks.finish()
+            try:
+                result = function(*args, **kwargs)
+            except NotImplementedError:
+                fail(f"Your code still raises NotImplementedError. Hint: replace the line {STUB} with your answer.")
+            except SimulationError as error:
+                if isinstance(error.__cause__, NotImplementedError):
+                    fail(f"Your controller still raises NotImplementedError. Hint: replace the line {STUB} with "
+                         f"your code.")
+                fail(f"The simulation of your code stopped: {error}")
+            checks.finish(scoring=True)
+            done = True
+            return result
+        finally:
+            _depth[0] -= 1
+            if outermost:
+                _standing[name] = ("format" if checks._format_only[0] else "right") if done else "failed"
+    checked.course_check = name
     return checked
+
+
+def standing(exercises):
+    """Print, per exercise, what its self-check found when it last ran in this kernel: "checked and
+    right" (on the self-check's own cases; the hidden tests still grade it), "format only — graded
+    later" (a labelling or a letter: only its form can be checked before grading) or "not done" (the
+    self-check fails, or has not run). `exercises` is {label: self-check}, e.g. {"Exercise 1,
+    classify_tasks": ic.check_classify_tasks}; the last cell of every notebook calls it. Grades
+    nothing; returns {label: "right" | "format" | "failed" | None}."""
+    found = {}
+    for label, self_check in dict(exercises).items():
+        name = getattr(self_check, "course_check", None)
+        if name is None:
+            raise TypeError(f"standing: {label!r} is not a course self-check (one decorated with @exercise.check)")
+        found[label] = _standing.get(name)
+    width = max([len(label) for label in found] + [8])
+    lines = ["Your standing, from the self-checks as you last ran them (nothing here is a grade):"]
+    lines += [f"  {label:<{width}}  {STANDING_WORDS[state]}" for label, state in found.items()]
+    if any(state == "format" for state in found.values()):
+        lines.append("Format only: a self-check cannot tell a right label or letter from a wrong one; the hidden "
+                     "tests score it when your work is graded.")
+    print("\n".join(lines))
+    return found
 
 
 def simulated(where, run, *args, hint="", **kwargs):

@@ -126,3 +126,167 @@ def test_transfer_function_values_are_the_students_tf_at_the_frequencies():
     with pytest.raises(CheckFailed, match="Y\\(1, 2, 3\\) should return a control.TransferFunction, got a list"):
         exercise.transfer_function_values("Y(1, 2, 3)", lambda m, b, k: [1, 2], (1.0, 2.0, 3.0), omega,
                                           call_name="admittance_tf")
+
+
+# --- the standing: per exercise, what its self-check found ------------------------------------------------
+def test_standing_says_right_format_only_or_not_done(capsys, monkeypatch):
+    monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+
+    @exercise.check
+    def check_numbers(answer):
+        exercise.expect("answer()", checks.call(answer), 2.0)
+
+    @exercise.check
+    def check_letter(answer):
+        return exercise.choice(answer, {"a": "one", "b": "two"})
+
+    @exercise.check
+    def check_unrun(answer):
+        return None
+
+    check_numbers(lambda: 2.0)
+    check_letter(lambda: "a")
+    exercises = {"Exercise 1, numbers": check_numbers, "Exercise 2, letter": check_letter,
+                 "Exercise 3, unrun": check_unrun}
+    assert exercise.standing(exercises) == {"Exercise 1, numbers": "right", "Exercise 2, letter": "format",
+                                            "Exercise 3, unrun": None}
+    out = capsys.readouterr().out
+    assert "Exercise 1, numbers  checked and right" in out
+    assert "Exercise 2, letter   format only \u2014 graded later" in out
+    assert "Exercise 3, unrun    not done (its self-check has not run)" in out
+    with pytest.raises(CheckFailed):
+        check_numbers(lambda: 3.0)                       # now wrong: the last run counts
+    with pytest.raises(CheckFailed):
+        check_letter(lambda: "z")
+    assert set(exercise.standing(exercises).values()) == {"failed", None}
+    assert "not done (its self-check fails)" in capsys.readouterr().out
+    with pytest.raises(TypeError, match="not a course self-check"):
+        exercise.standing({"Exercise 4": lambda answer: None})
+
+
+def test_a_check_inside_a_check_does_not_count_for_the_standing():
+    @exercise.check
+    def inner(answer):
+        return exercise.choice(answer, {"a": "one"})
+
+    @exercise.check
+    def outer(answer):
+        inner(answer)
+        exercise.expect("x", 1.0, 1.0)
+
+    outer(lambda: "a")
+    assert exercise.standing({"outer": outer, "inner": inner}) == {"outer": "format", "inner": None}
+
+
+def standing_source(nb) -> str:
+    """The standing cell a notebook ends with: one row per graded cell, labelled by its exercise (the
+    heading "### Exercise N" above it) and the answer its self-check is called with (the first
+    `alias.check_...(answer, ...)` call before the hidden tests)."""
+    import ast
+    import re
+
+    rows, number = [], "?"
+    for cell in nb.cells:
+        if cell.cell_type == "markdown":
+            found = re.findall(r"^#{2,4}\s*Exercise\s+(\d+)", cell.source, flags=re.M)
+            number = found[-1] if found else number
+            continue
+        meta = cell.metadata.get("nbgrader", {})
+        if not (meta.get("grade") and cell.cell_type == "code"):
+            continue
+        visible = cell.source.split("### BEGIN HIDDEN TESTS")[0]
+        call = next(node for node in ast.walk(ast.parse(visible))
+                    if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                    and node.func.attr.startswith("check_") and isinstance(node.func.value, ast.Name))
+        args = ", ".join(a.id for a in call.args if isinstance(a, ast.Name))
+        rows.append([f"Exercise {number}, {args}", f"{call.func.value.id}.{call.func.attr}"])
+    labels = [label for label, _ in rows]
+    for row in rows:
+        if labels.count(row[0]) > 1:
+            row[0] += f" ({row[1].split('.check_')[1]})"
+    lines = ["# Your standing: per exercise, what its self-check found when you last ran it (nothing here is a grade).",
+             "from course_lib.exercise import standing", "", "standing({"]
+    lines += [f"    {label!r}: {check}," for label, check in rows]
+    lines.append("});")
+    return "\n".join(lines)
+
+
+# --- Validate tells the truth -----------------------------------------------------------------------------
+def test_format_checks_write_the_note_to_stderr_under_validate_only(capsys, monkeypatch):
+    options = {"a": "one", "b": "two"}
+    for mode, written in ((None, False), ("autograde", False), ("validate", True)):
+        if mode is None:
+            monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+        else:
+            monkeypatch.setenv("NBGRADER_EXECUTION", mode)
+        exercise.choice("b", options)
+        checks.check_label_format({"x": "force"}, ["x"], ["force", "motion"])
+        captured = capsys.readouterr()
+        assert "Format OK: you chose 'b'" in captured.out
+        assert captured.err == (checks.FORMAT_ONLY_NOTE + "\n") * 2 * written, (mode, captured.err)
+    # while the instructor grades (the grading seed is in the kernel), never, whatever nbgrader's mode says
+    monkeypatch.setattr(checks, "_GRADING_SEED", "seed-of-a-student")
+    exercise.choice("b", options)
+    assert capsys.readouterr().err == ""
+    # a wrong form is a failed check, not a note; a scored choice writes no note either
+    monkeypatch.setattr(checks, "_GRADING_SEED", None)
+    with pytest.raises(CheckFailed):
+        exercise.choice("z", options)
+    exercise.choice("a", options, key="b")
+    assert capsys.readouterr().err == ""
+    assert "not because it is wrong" in checks.FORMAT_ONLY_NOTE and "pass" not in checks.FORMAT_ONLY_NOTE
+
+
+def _every_label_wrong(release):
+    """01's student notebook with every label and the letter wrong (the keys flipped)."""
+    from conftest import with_answers
+    from course_lib.keys import interaction as keys
+
+    flip = {"force": "motion", "motion": "force", "passive": "active", "active": "passive"}
+
+    def returning(name, key):
+        body = "".join(f"        {item!r}: {flip[label]!r},\n" for item, label in key.items())
+        return f"def {name}():\n    return {{\n{body}    }}\n"
+
+    wrong_letter = next(letter for letter in keys.ic.EXERCISE_3_OPTIONS if letter != keys.EXERCISE_3_ANSWER)
+    return with_answers(release, {
+        "classify_tasks": returning("classify_tasks", keys.TASK_KEY),
+        "classify_properties": returning("classify_properties", keys.PROPERTY_KEY),
+        "answer_exercise_3": f"def answer_exercise_3():\n    return {wrong_letter!r}\n"})
+
+
+@pytest.mark.integration
+def test_validate_on_01_with_every_label_wrong_names_the_cells_format_only(tmp_path):
+    """nbgrader's Validator, as the server runs it for the Validate button: with every label wrong the
+    format is fine, and the result is no success but the three graded cells, each with the note."""
+    from nbgrader.validator import Validator
+
+    from conftest import ASSIGNMENTS, copy_course, read, release_path
+    from course_lib.keys import interaction as keys
+    from instructor.common import load_config
+
+    assignment = ASSIGNMENTS[0]
+    root = copy_course(tmp_path)
+    path = release_path(assignment, root)
+    wrong = _every_label_wrong(read(path))
+    nbformat_write(wrong, path)
+    results = Validator(config=load_config(root)).validate(str(path))
+    assert set(results) == {"failed"}, results           # not a success
+    failed = results["failed"]
+    assert len(failed) == 3, [cell["source"][:80] for cell in failed]
+    for cell, check in zip(failed, ("check_classify_tasks", "check_classify_properties", "check_exercise_3")):
+        assert f"ic.{check}(" in cell["source"]
+        assert cell["raw_error"].strip().endswith(checks.FORMAT_ONLY_NOTE), cell["raw_error"]
+        assert "Traceback" not in cell["raw_error"] and "passes" not in cell["raw_error"]
+    # and the same notebook, graded, loses exactly the points of its wrong labels, with no note in stderr
+    from in_process import grade_in_process
+
+    result = grade_in_process(assignment, wrong)
+    assert result.scores == {"test_classify_tasks": 0.0, "test_classify_properties": 0.0, "test_exercise_3": 0.0}
+    assert all(checks.FORMAT_ONLY_NOTE not in text for text in result.texts.values())
+
+
+def nbformat_write(nb, path):
+    import nbformat
+
+    nbformat.write(nb, str(path))

@@ -136,6 +136,7 @@ def judge_summary_table(summary_table, key=None):
             return None
         print(f"Format OK: all {len(items)} cells carry one of their column's options. "
               + GRADED_LATER.format(what="cell"))
+        exercise.graded_later()
         return None
     flat_key = {f"{scheme}: {column}": canonical(label) for scheme, row in key.items() for column, label in row.items()}
     answers = {item: canonical(label) for item, label in (flat or {}).items()}
