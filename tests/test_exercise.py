@@ -290,3 +290,33 @@ def nbformat_write(nb, path):
     import nbformat
 
     nbformat.write(nb, str(path))
+
+
+def test_every_notebook_ends_with_its_standing():
+    """The last cell of every solution (and so student) notebook is the standing, one row per graded cell,
+    labelled by its exercise; every self-check it names is a course check. (After changing the graded cells,
+    replace the last cell's source by the one this test prints.)"""
+    from conftest import ASSIGNMENTS, read, release_path, solution_path
+
+    for assignment in ASSIGNMENTS:
+        for path in (solution_path(assignment), release_path(assignment)):
+            nb = read(path)
+            assert nb.cells[-1].cell_type == "code" and nb.cells[-1].get("id") == "standing", path
+            assert nb.cells[-1].source == standing_source(nb), (
+                f"{path}: the standing is not the one of its graded cells; it should be:\n{standing_source(nb)}")
+
+
+def test_every_standing_names_course_self_checks(monkeypatch):
+    import importlib
+    import re
+
+    from conftest import ASSIGNMENTS, read, solution_path
+
+    monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+    for assignment in ASSIGNMENTS:
+        setup = next(c.source for c in read(solution_path(assignment)).cells if c.get("id") == "setup")
+        aliases = {alias: module for module, alias in re.findall(r"from course_lib import (\w+) as (\w+)", setup)}
+        aliases.update({m: m for m in re.findall(r"from course_lib import (\w+)$", setup, flags=re.M)})
+        for alias, name in re.findall(r"(\w+)\.(check_\w+),", read(solution_path(assignment)).cells[-1].source):
+            check = getattr(importlib.import_module(f"course_lib.{aliases[alias]}"), name)
+            assert getattr(check, "course_check", None), (assignment, name)
