@@ -231,8 +231,11 @@ def test_each_labelling_exercise_is_followed_by_its_why_without_the_key():
     assert order.index("ex1-why") == order.index("test_classify_tasks") + 1
     assert order.index("ex2-why") == order.index("test_classify_properties") + 1
     cells = _notebook_cells()
-    for cell_id in ("ex1-why", "ex2-why"):
-        assert cells[cell_id].startswith("<details><summary><b>Why</b> (open after you have answered)")
+    solution = {cell.get("id"): cell for cell in read(solution_path(ASSIGNMENT)).cells}
+    for cell_id, graded, n in (("ex1-why", "test_classify_tasks", 1), ("ex2-why", "test_classify_properties", 2)):
+        # an explanation shown after grading only (docs/TEMPLATE.md; tests/test_stated_answers.py)
+        assert solution[cell_id].metadata["course"] == {"after_grading": graded}
+        assert cells[cell_id].startswith(f"**Why (Exercise {n}).** ")
         for item in ic.TASKS + ic.PROPERTIES:   # the reasons, not a list of the answers
             assert f'"{item}"' not in cells[cell_id]
 
