@@ -278,6 +278,10 @@ def test_validate_on_01_with_every_label_wrong_names_the_cells_format_only(tmp_p
         assert f"ic.{check}(" in cell["source"]
         assert cell["raw_error"].strip().endswith(checks.FORMAT_ONLY_NOTE), cell["raw_error"]
         assert "Traceback" not in cell["raw_error"] and "passes" not in cell["raw_error"]
+    # what 01's text tells the student Validate shows
+    said = next(c.source for c in read(path).cells if c.get("id") == "exercises")
+    assert '"Format OK \u2014 not graded yet"' in " ".join(said.split())
+    assert checks.FORMAT_ONLY_NOTE.startswith("Format OK \u2014 not graded yet")
     # and the same notebook, graded, loses exactly the points of its wrong labels, with no note in stderr
     from in_process import grade_in_process
 

@@ -385,3 +385,26 @@ def test_a_graded_submissions_feedback_shows_the_explanation_after_its_cell(grad
             assert page.rindex(cell, 0, where) >= 0 and page.index(f"{following} \u2014", where) > where, student
     page = page_text(run.feedback_html("instructor"))
     assert "What decides it is whether the contact" in page and "Ask where the compliance lives" in page
+
+
+def test_the_release_refuses_a_notebook_with_an_explanation(tmp_path):
+    """instructor/release.py builds no release from a student notebook that holds an explanation."""
+    import shutil
+
+    from instructor.release import ReleaseError, build
+
+    assignment = "01_interaction_control"
+    root = tmp_path / "course"
+    root.mkdir()
+    for name in ("solutions", "course_lib", "jupyter", "tests"):
+        (root / name).symlink_to(REPO / name)
+    for planted in ("<details><summary>Why</summary>Because.</details>", None):
+        shutil.rmtree(root / "notebooks", ignore_errors=True)
+        shutil.copytree(REPO / "notebooks", root / "notebooks")
+        nb = _planted(assignment, planted or "Why: because.", "test_classify_tasks",
+                      None if planted else {"course": {"after_grading": "test_classify_tasks"}})
+        nbformat.write(nb, str(root / "notebooks" / assignment / f"{assignment}.ipynb"))
+        with pytest.raises(ReleaseError, match="explanation of a graded answer"):
+            build(tmp_path / "out", [assignment], root=root)
+    shutil.copytree(REPO / "notebooks", root / "notebooks", dirs_exist_ok=True)     # as committed: it builds
+    assert (build(tmp_path / "out", [assignment], root=root) / "notebooks" / assignment).is_dir()
