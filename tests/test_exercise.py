@@ -146,14 +146,13 @@ def test_standing_says_right_format_only_or_not_done(capsys, monkeypatch):
 
     check_numbers(lambda: 2.0)
     check_letter(lambda: "a")
-    exercises = {"Exercise 1, numbers": check_numbers, "Exercise 2, letter": check_letter,
-                 "Exercise 3, unrun": check_unrun}
-    assert exercise.standing(exercises) == {"Exercise 1, numbers": "right", "Exercise 2, letter": "format",
-                                            "Exercise 3, unrun": None}
+    exercises = {"Exercise 1 (numbers)": check_numbers, "Exercise 2": check_letter, "Exercise 3": check_unrun}
+    assert exercise.standing(exercises) == {"Exercise 1 (numbers)": "right", "Exercise 2": "format",
+                                            "Exercise 3": None}
     out = capsys.readouterr().out
-    assert "Exercise 1, numbers  checked and right" in out
-    assert "Exercise 2, letter   format only \u2014 graded later" in out
-    assert "Exercise 3, unrun    not done (its self-check has not run)" in out
+    assert "Exercise 1 (numbers)  checked and right" in out
+    assert "Exercise 2            format only \u2014 graded later" in out
+    assert "Exercise 3            not done (its self-check has not run)" in out
     with pytest.raises(CheckFailed):
         check_numbers(lambda: 3.0)                       # now wrong: the last run counts
     with pytest.raises(CheckFailed):
@@ -180,8 +179,8 @@ def test_a_check_inside_a_check_does_not_count_for_the_standing():
 
 def standing_source(nb) -> str:
     """The standing cell a notebook ends with: one row per graded cell, labelled by its exercise (the
-    heading "### Exercise N" above it) and the answer its self-check is called with (the first
-    `alias.check_...(answer, ...)` call before the hidden tests)."""
+    heading "### Exercise N" above it) and, where an exercise has several graded cells, by the name of
+    its self-check (the first `alias.check_...(answer, ...)` call before the hidden tests)."""
     import ast
     import re
 
@@ -198,12 +197,11 @@ def standing_source(nb) -> str:
         call = next(node for node in ast.walk(ast.parse(visible))
                     if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
                     and node.func.attr.startswith("check_") and isinstance(node.func.value, ast.Name))
-        args = ", ".join(a.id for a in call.args if isinstance(a, ast.Name))
-        rows.append([f"Exercise {number}, {args}", f"{call.func.value.id}.{call.func.attr}"])
+        rows.append([f"Exercise {number}", f"{call.func.value.id}.{call.func.attr}"])
     labels = [label for label, _ in rows]
     for row in rows:
         if labels.count(row[0]) > 1:
-            row[0] += f" ({row[1].split('.check_')[1]})"
+            row[0] += f" ({row[1].split('.check_')[1].replace('_', ' ')})"
     lines = ["# Your standing: per exercise, what its self-check found when you last ran it (nothing here is a grade).",
              "from course_lib.exercise import standing", "", "standing({"]
     lines += [f"    {label!r}: {check}," for label, check in rows]

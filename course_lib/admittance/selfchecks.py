@@ -111,6 +111,7 @@ def judge_choose_controller(choose, cases, law, refused):
     if law is None:
         print("Format OK: your function answers \"admittance\" or \"impedance\". Whether it chooses right is "
               "checked by the hidden tests.")
+        exercise.graded_later()
 
 
 # -- the self-checks ------------------------------------------------------------------------------------------
