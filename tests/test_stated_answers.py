@@ -232,6 +232,7 @@ def test_no_student_notebook_states_a_graded_answer(assignment):
     assert stated_answers(assignment, read(release_path(assignment))) == []
 
 
+@pytest.mark.release
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
 def test_no_released_notebook_states_a_graded_answer(assignment, release):
     released = student_notebooks(release)[assignment]
@@ -387,6 +388,7 @@ def test_a_graded_submissions_feedback_shows_the_explanation_after_its_cell(grad
     assert "What decides it is whether the contact" in page and "Ask where the compliance lives" in page
 
 
+@pytest.mark.release
 def test_the_release_refuses_a_notebook_with_an_explanation(tmp_path):
     """instructor/release.py builds no release from a student notebook that holds an explanation."""
     import shutil
