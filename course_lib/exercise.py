@@ -108,8 +108,8 @@ def standing(exercises):
     """Print, per exercise, what its self-check found when it last ran in this kernel: "checked and
     right" (on the self-check's own cases; the hidden tests still grade it), "format only — graded
     later" (a labelling or a letter: only its form can be checked before grading) or "not done" (the
-    self-check fails, or has not run). `exercises` is {label: self-check}, e.g. {"Exercise 1,
-    classify_tasks": ic.check_classify_tasks}; the last cell of every notebook calls it. Grades
+    self-check fails, or has not run). `exercises` is {label: self-check}, e.g. {"Exercise 1":
+    ic.check_classify_tasks}; the last cell of every notebook calls it. Grades
     nothing; returns {label: "right" | "format" | "failed" | None}."""
     found = {}
     for label, self_check in dict(exercises).items():
