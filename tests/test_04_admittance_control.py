@@ -2,8 +2,9 @@
 
 Each wrong submission is the instructor's notebook with small edits of its answer cells, the way
 a student gets it wrong; `LOST` says which graded cells each must lose. The alternative-correct
-submission (another integrator, a closure with the course's inner loop, Y as 1/Z, the series
-stiffness written another way) keeps full marks. tests/test_round_trips.py runs the table.
+submissions (another integrator, a closure with the course's inner loop, Y as 1/Z, the series
+stiffness written another way; a controller that starts over when a run begins at t = 0) keep full
+marks. tests/test_round_trips.py runs the table.
 """
 
 from __future__ import annotations
@@ -69,6 +70,7 @@ LOST = {
     "step_missing_dt": ["test_admittance_step", "test_AdmittanceController"],
     "other_mistakes": ["test_exercise_1", "test_exercise_2", "test_admittance_tf", "test_choose_controller"],
     "alternatives": [],
+    "restarts_at_zero": [],
 }
 
 MESSAGES = {
@@ -86,7 +88,7 @@ COMBINED = "other_mistakes"   # several typical mistakes in different cells: the
 
 
 def submissions(release, solution):
-    """The wrong submissions of MISTAKES, and one alternative-correct submission."""
+    """The wrong submissions of MISTAKES, and the alternative-correct submissions."""
     out = with_mistakes(release, solution, MISTAKES)
     answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells if nbgrader_meta(c).get("solution")}
     alternatives = {
@@ -98,6 +100,10 @@ def submissions(release, solution):
             ("choose_controller", 'return "admittance" if', 'return "ADMITTANCE" if'),
         ],
     }
+    # a controller that restarts itself at the first period of a run (t = 0): what a simulation does
+    alternatives["restarts_at_zero"] = [
+        ("AdmittanceController", FORCE, "        if state.t == 0.0:                           # a run begins: start over\n"
+                                        "            self.reset()\n" + FORCE)]
     out.update(with_mistakes(release, solution, alternatives))
     return out
 

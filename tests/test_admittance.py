@@ -376,8 +376,15 @@ def with_explicit(*args):
     return Own(*args, step=explicit)
 
 
+class RestartsAtZero(Own):   # starts over at the first period of a run (t = 0), as in a simulation: right too
+    def __call__(self, state, model):
+        if state.t == 0.0:
+            self.reset()
+        return super().__call__(state, model)
+
+
 @pytest.mark.parametrize("make, step", [(Own, semi_implicit), (StepsAfter, None), (closure, None),
-                                        (with_explicit, explicit)])
+                                        (with_explicit, explicit), (RestartsAtZero, semi_implicit)])
 def test_the_controller_check_accepts_right_controllers(make, step):
     adm.check_admittance_controller(make, step=step)
     hidden.check_admittance_controller(make, rng=np.random.default_rng(5), step=step)
@@ -463,6 +470,24 @@ def test_the_controller_check_refuses_the_course_outer_loop_but_welcomes_its_inn
     hidden.check_admittance_controller(closure, rng=np.random.default_rng(0))
 
 
+def test_the_direct_calls_are_successive_periods_of_one_run():
+    """The five direct calls are stamped t = 0, dt, 2 dt, ... with the controller's own dt (a controller
+    that restarts at t = 0 restarts once, as it does in a simulation)."""
+    spy_states = []
+
+    class Spy(Own):
+        def __call__(self, state, model):
+            spy_states.append(state.t)
+            return super().__call__(state, model)
+    adm.check_admittance_controller(Spy, step=semi_implicit)
+    assert spy_states[:5] == pytest.approx([0.0, 0.002, 0.004, 0.006, 0.008])
+    spy_states.clear()
+    rng = np.random.default_rng(5)
+    args = hidden.controller_args(np.random.default_rng(5))
+    hidden.check_admittance_controller(Spy, rng=rng, step=semi_implicit)
+    assert spy_states[:5] == pytest.approx([k * args[6] for k in range(5)])
+
+
 def test_the_controller_check_passes_genuine_floats_and_matrices():
     spy, seen = spied(Own)
     hidden.check_admittance_controller(spy, rng=np.random.default_rng(8))
@@ -479,7 +504,7 @@ def test_the_course_controller_is_the_promised_law():
     ours = adm.AdmittanceArm()
     reference = hidden.Reference(np.asarray(adm.X_R), np.eye(2) * adm.M_D, np.eye(2) * adm.B_D, np.eye(2) * adm.K_D,
                                  adm.INNER_K_P, adm.INNER_K_V, adm.DT)
-    for state in adm.states_at(model, *hidden.call_states(rng, model)):
+    for state in adm.states_at(model, *hidden.call_states(rng, model), adm.DT):
         tau, _ = ours(state, model)
         np.testing.assert_allclose(tau, reference(state, model), rtol=1e-7, atol=1e-7)
 

@@ -4,8 +4,9 @@ its typical wrong variants), then simulated under a hand's push (the yield K_d�
 x_r, no more oscillation than the target model has).
 
     judge_admittance_controller(make, law_case, push_cases, law, refused, step=None, own_step_failed=False)
-    law_case(args, qs, dqs, Fs)     the direct calls: the controller's arguments and the states' q, q̇, F
-    states_at(model, qs, dqs, Fs)   those states as the controller sees them (x, ẋ from the model)
+    law_case(args, qs, dqs, Fs)         the direct calls: the controller's arguments and the states' q, q̇, F
+    states_at(model, qs, dqs, Fs, dt)   those states as the controller sees them (x, ẋ from the model,
+                                        t = 0, dt, 2 dt, ...: successive periods of one run)
 
 `law(qs, dqs, Fs, x_r, M_d, B_d, K_d, K_p, K_v, dt, mass_scale)` gives the expected torques over the
 states: {"new": ..., "old": ..., <variant>: ...} (either order of stepping, and each typical
@@ -61,10 +62,12 @@ VARIANT_MESSAGES = {
 }
 
 
-def states_at(model, qs, dqs, Fs):
+def states_at(model, qs, dqs, Fs, dt):
     """The states of the direct calls: joint angles `qs`, velocities `dqs`, wrist forces `Fs`, the
-    tip's x and ẋ from `model` (the controller's own), at t = 0 and out of contact."""
-    return [SimpleNamespace(t=k * 0.0, q=np.asarray(q, dtype=float), dq=np.asarray(dq, dtype=float),
+    tip's x and ẋ from `model` (the controller's own), out of contact, stamped t = k dt: successive
+    periods of one run from t = 0, as a simulation calls the controller (one that restarts itself at
+    t = 0 does so once, as in a run)."""
+    return [SimpleNamespace(t=k * float(dt), q=np.asarray(q, dtype=float), dq=np.asarray(dq, dtype=float),
                             x=model.tip_position(np.asarray(q, dtype=float)),
                             dx=model.tip_velocity(np.asarray(q, dtype=float), np.asarray(dq, dtype=float)),
                             F=np.asarray(F, dtype=float), in_contact=False)
@@ -78,7 +81,7 @@ def law_case(args, qs, dqs, Fs, mass_scale=MASS_SCALE):
     model = plant.internal_model(mass_scale=mass_scale)
     qs, dqs, Fs = (np.asarray(a, dtype=float) for a in (qs, dqs, Fs))
     return SimpleNamespace(args=tuple(args), qs=qs, dqs=dqs, Fs=Fs, mass_scale=float(mass_scale), plant=plant,
-                           model=model, states=states_at(model, qs, dqs, Fs))
+                           model=model, states=states_at(model, qs, dqs, Fs, args[6]))
 
 
 def fixed_law_case():

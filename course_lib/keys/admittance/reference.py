@@ -66,7 +66,7 @@ def controller_law_table(qs, dqs, Fs, x_r, M_d, B_d, K_d, K_p, K_v, dt, mass_sca
     arm's internal model `mass_scale` times heavier: the promised law in either order of stepping, and
     each typical mistake of VARIANTS, from x_c = x_r at rest."""
     model = _model(mass_scale)
-    states = adm.states_at(model, qs, dqs, Fs)
+    states = adm.states_at(model, qs, dqs, Fs, dt)
     args = (np.asarray(x_r, dtype=float), M_d, B_d, K_d, float(K_p), float(K_v), float(dt))
     controllers = {"new": Reference(*args), "old": Reference(*args, order="old"),
                    **{v: Reference(*args, variant=v) for v in VARIANTS}}
