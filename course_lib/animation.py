@@ -97,7 +97,7 @@ def _draw_arm(traj):
             x0, z0 = rest
             surface.set_xy((x0 + deflection[k], z0) if p.environment == "wall" else (x0, z0 + deflection[k]))
         title.set_text(f"t = {traj.t[k]:.2f} s   |F| = {np.linalg.norm(traj.F[k]):.1f} N\n"
-                       f"red: force on the surface, 1 cm per N")
+                       f"red: {getattr(traj, 'force_label', 'force on the surface')}, 1 cm per N")
         return arm_line, force_line, title
     return fig, update
 

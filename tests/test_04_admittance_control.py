@@ -2,8 +2,8 @@
 
 Each wrong submission is the instructor's notebook with small edits of its answer cells, the way
 a student gets it wrong; `LOST` says which graded cells each must lose. The alternative-correct
-submissions (another integrator, a closure with the course's inner loop, Y as 1/Z, the series
-stiffness written another way; a controller that starts over when a run begins at t = 0) keep full
+submissions (another integrator, a closure with the course's inner loop, Y as 1/Z, the design and
+the series compliance written another way, the force as an array; a controller that starts over when a run begins at t = 0) keep full
 marks. tests/test_round_trips.py runs the table.
 """
 
@@ -16,14 +16,15 @@ from conftest import nbgrader_meta, read, release_path, solution_path, with_mist
 
 ASSIGNMENT = "04_admittance_control"
 POINTS = {"test_exercise_1": 1, "test_exercise_2": 1, "test_admittance_step": 3,
-          "test_AdmittanceController": 3, "test_admittance_tf": 1, "test_choose_controller": 1}
+          "test_AdmittanceController": 3, "test_admittance_tf": 1, "test_steady_force": 1}
 TOTAL = sum(POINTS.values())
 
 STEP_ACCELERATION = "    ddx_c = np.linalg.solve(M_d, f_e - B_d @ dx_c - K_d @ (x_c - x_r))\n"
 STEP_UPDATE = "    dx_c = dx_c + ddx_c * dt\n    x_c = x_c + dx_c * dt\n"
 FORCE = "        f_e = -np.asarray(state.F, dtype=float)      # the force on the robot\n"
 OUTER_GAINS = "self.M_d, self.B_d, self.K_d, self.dt)"
-CHOICE = "    k_contact = 1.0 / (1.0 / k_wall + 1.0 / K_p)     # wall and inner loop in series\n"
+SERIES = "    compliance = 1.0 / K_d + 1.0 / K_p + 1.0 / k_wall     # the target, the inner loop and the wall in series\n"
+DESIGN = "    B_d = K_d / w_spring_damper              # 1/K_d = 1/(B_d w) at the first corner\n"
 
 ALTERNATIVE_STEP = '''def admittance_step(x_c, dx_c, f_e, x_r, M_d, B_d, K_d, dt):
     """Explicit Euler this time, with an inverse instead of solve."""
@@ -57,8 +58,12 @@ MISTAKES = {
         ("answer_exercise_1", 'return "b"', 'return "c"'),                  # the inner loop's job
         ("answer_exercise_2", 'return "d"', 'return "a"'),                  # damping taken for compliance
         ("admittance_tf", "control.tf([1.0], [M_d, B_d, K_d])", "control.tf([M_d, B_d, K_d], [1.0])"),   # Z(s)
-        ("choose_controller", CHOICE, "    k_contact = k_wall                 # the wall alone\n"),
+        ("steady_force", SERIES, "    compliance = 1.0 / K_d                # the target's spring alone\n"),
     ],
+    # Exercise 5 (b) with the corners read the wrong way round, Exercise 6 without the inner loop's give
+    "design_corners_swapped": [("admittance_tf", DESIGN, "    B_d = K_d / w_damper_mass\n"),
+                               ("admittance_tf", "    M_d = B_d / w_damper_mass ", "    M_d = B_d / w_spring_damper ")],
+    "force_without_inner_loop": [("steady_force", SERIES, "    compliance = 1.0 / K_d + 1.0 / k_wall\n")],
 }
 
 LOST = {
@@ -68,7 +73,9 @@ LOST = {
     "force_sign_flipped": ["test_AdmittanceController"],
     "yield_with_inner_gain": ["test_AdmittanceController"],
     "step_missing_dt": ["test_admittance_step", "test_AdmittanceController"],
-    "other_mistakes": ["test_exercise_1", "test_exercise_2", "test_admittance_tf", "test_choose_controller"],
+    "other_mistakes": ["test_exercise_1", "test_exercise_2", "test_admittance_tf", "test_steady_force"],
+    "design_corners_swapped": ["test_admittance_tf"],
+    "force_without_inner_loop": ["test_steady_force"],
     "alternatives": [],
     "restarts_at_zero": [],
 }
@@ -81,7 +88,9 @@ MESSAGES = {
     ("step_missing_dt", "test_admittance_step"): "forgets the period dt",
     ("other_mistakes", "test_exercise_1"): "'c' is not the right statement",
     ("other_mistakes", "test_admittance_tf"): "That is Z(s), the impedance",
-    ("other_mistakes", "test_choose_controller"): "not the right choice for these numbers",
+    ("other_mistakes", "test_steady_force"): "the target's spring alone",
+    ("design_corners_swapped", "test_admittance_tf"): "corners come out swapped",
+    ("force_without_inner_loop", "test_steady_force"): "the inner loop's own give",
     ("untouched", "test_AdmittanceController"): "NotImplementedError",
 }
 COMBINED = "other_mistakes"   # several typical mistakes in different cells: the wrong submission nbgrader grades
@@ -96,8 +105,9 @@ def submissions(release, solution):
             ("admittance_step", answers["admittance_step"], ALTERNATIVE_STEP),
             ("AdmittanceController", answers["AdmittanceController"], ALTERNATIVE_CONTROLLER),
             ("admittance_tf", "control.tf([1.0], [M_d, B_d, K_d])", "1 / control.tf([M_d, B_d, K_d], [1])"),
-            ("choose_controller", CHOICE, "    k_contact = K_p * k_wall / (K_p + k_wall)\n"),
-            ("choose_controller", 'return "admittance" if', 'return "ADMITTANCE" if'),
+            ("admittance_tf", DESIGN, "    B_d = 1.0 / (compliance * w_spring_damper)\n"),
+            ("steady_force", SERIES, "    compliance = (K_p * k_wall + K_d * k_wall + K_d * K_p) / (K_d * K_p * k_wall)\n"),
+            ("steady_force", "    return gap / compliance", "    return np.array([gap / compliance])"),
         ],
     }
     # a controller that restarts itself at the first period of a run (t = 0): what a simulation does
@@ -154,17 +164,18 @@ def test_the_instructor_answers_agree_with_the_keys():
     from course_lib.keys import admittance as keys
 
     namespace = _solution_namespace()
-    assert namespace["corner_frequencies"](1.0, 40.0, 400.0) == pytest.approx(keys.corner_frequencies(1.0, 40.0, 400.0))
     rng = np.random.default_rng(0)
-    for k_wall, K_p in keys.prediction_cases(rng):
-        assert namespace["choose_controller"](k_wall, K_p) == keys.choose_controller(k_wall, K_p, adm.K_STAR)
+    for case in keys.design_cases(rng):
+        assert namespace["target_for"](*case) == pytest.approx(keys.target_for(*case), rel=1e-12)
+    for case in keys.force_cases(rng) + adm.FIXED_FORCE_CASES:
+        assert namespace["steady_force"](*case) == pytest.approx(keys.steady_force(*case), rel=1e-12)
 
 
 def test_student_notebook_keeps_the_statements_and_stubs():
     release = read(release_path(ASSIGNMENT))
     stubs = {nbgrader_meta(c)["grade_id"]: c.source for c in release.cells if nbgrader_meta(c).get("solution")}
     assert set(stubs) == {"answer_exercise_1", "answer_exercise_2", "admittance_step", "AdmittanceController",
-                          "admittance_tf", "choose_controller"}
+                          "admittance_tf", "steady_force"}
     assert "def reset(self):" in stubs["AdmittanceController"]          # given: only __call__ is to write
     assert stubs["admittance_tf"].count("raise NotImplementedError()") == 2
 
@@ -173,3 +184,34 @@ def test_previous_and_next_links():
     title = read(solution_path(ASSIGNMENT)).cells[0].source
     assert "../03_impedance_control/03_impedance_control.ipynb" in title
     assert "../05_direct_force_control/05_direct_force_control.ipynb" in title
+
+
+#: what the student notebook must not state: each graded answer's key, its formula or its self-check number
+#: (the table tests/test_stated_answers.py holds for 04)
+STATED = [
+    ("test_exercise_1", r'return\s*"b"'),
+    ("test_exercise_2", r'return\s*"d"'),
+    ("test_admittance_tf", r"K_d\s*=\s*1(\.0)?\s*/\s*compliance"),
+    ("test_admittance_tf", r"B_d\s*=\s*K_d\s*/\s*w_spring_damper"),
+    ("test_admittance_tf", r"M_d\s*=\s*B_d\s*/\s*w_damper_mass"),
+    ("test_admittance_tf", r"M_d\s*=\s*2(\.0)?\s*kg|B_d\s*=\s*100(\.0)?\s*N·s/m|K_d\s*=\s*500(\.0)?\s*N/m"),
+    ("test_steady_force", r"1(\.0)?\s*/\s*K_d\s*\+\s*1(\.0)?\s*/\s*K_p\s*\+\s*1(\.0)?\s*/\s*k_w"),
+    ("test_steady_force", r"\\frac\{1\}\{K_d\}\s*\+\s*\\frac\{1\}\{K_p\}"),
+    ("test_steady_force", r"5\.71\d*\s*N"),
+]
+
+
+def test_the_student_notebook_states_no_answer():
+    """No key, key formula or self-check answer of STATED in the student notebook (text and code)."""
+    import re
+
+    release = read(release_path(ASSIGNMENT))
+    text = "\n".join(c.source for c in release.cells)
+    for exercise, pattern in STATED:
+        assert not re.search(pattern, text), (exercise, pattern, re.search(pattern, text).group(0))
+    solution = "\n".join(c.source for c in read(solution_path(ASSIGNMENT)).cells)
+    for exercise, pattern in STATED[2:5] + STATED[6:7]:           # the key formulas are in the instructor's answers
+        assert re.search(pattern, solution), (exercise, pattern)
+    from course_lib.keys import admittance as keys
+    assert f"{keys.steady_force(*__import__('course_lib').admittance.FIXED_FORCE_CASES[0]):.2f}" == "5.71"
+    assert keys.target_for(0.002, 5.0, 50.0) == pytest.approx((2.0, 100.0, 500.0))

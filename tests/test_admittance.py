@@ -77,19 +77,53 @@ def test_the_push_yields_by_F_over_K_d_and_returns(stated):
     assert "between 0.3 and 1.5 kg depending on the direction" in stated
 
 
+def _distance_at(run, times):
+    error = np.linalg.norm(run.x - np.asarray(adm.X_R), axis=1)
+    return [float(error[min(np.searchsorted(run.t, T - 1e-9), len(run.t) - 1)]) for T in times]
+
+
 def test_friction_makes_impedance_stop_short_but_not_admittance(stated):
+    """The rough arm's joints hold (the stiff friction constraint), as the text says, over 5 s."""
     rough = adm.free_arm(joint_friction=adm.JOINT_FRICTION)
     assert np.all(rough.mj_model.dof_frictionloss[rough.dof_index] == 0.3)
+    np.testing.assert_allclose(rough.mj_model.dof_solref[rough.dof_index], [adm.STICTION_SOLREF] * 2)
+    np.testing.assert_allclose(rough.mj_model.dof_solimp[rough.dof_index], [adm.STICTION_SOLIMP] * 2)
     assert np.all(adm.free_arm().mj_model.dof_frictionloss == 0.0)     # the friction-free arm keeps none
-    impedance = adm.settle_after_release(adm.ImpedanceArm(), rough)
-    admittance = adm.settle_after_release(adm.AdmittanceArm(), rough)
-    short = np.linalg.norm(impedance.x[-1] - np.asarray(adm.X_R))
-    assert f"{1000 * short:.2f}" == "0.86" and "still 0.86 mm short of $x_r$" in stated
-    assert np.linalg.norm(admittance.x[-1] - np.asarray(adm.X_R)) < 1e-5    # "within hundredths of a millimetre"
-    assert f"{100 * np.linalg.norm([0.03, 0.02]):.1f}" == "3.6" and "at rest 3.6 cm from $x_r$" in stated
+    impedance = adm.settle_after_release(adm.ImpedanceArm(), rough, duration=5.0)
+    admittance = adm.settle_after_release(adm.AdmittanceArm(), rough, duration=5.0)
+    imp = _distance_at(impedance, (1.0, 3.0, 5.0))
+    adm_ = _distance_at(admittance, (1.0, 3.0, 5.0))
+    # "it stops 1.85 mm short of x_r and is still 1.85 mm short two seconds later": and it holds over 5 s
+    assert [f"{1000 * e:.2f}" for e in imp[:2]] == ["1.85", "1.85"]
+    assert "it stops 1.85 mm short of $x_r$ and is still 1.85 mm short two\nseconds later" in stated
+    assert abs(imp[2] - imp[0]) < 0.005 * imp[0]                        # sticks: under 0.5 % over 4 s
+    speed = np.linalg.norm(impedance.dx[impedance.t >= 4.5], axis=1)
+    assert speed.max() < 2e-6                                           # m/s: 0.002 mm/s at most
+    # "the tip stops 0.02 mm from x_r, about 90 times closer"; "about 0.01 mm" the friction over K_p
+    assert all(f"{1000 * e:.2f}" == "0.02" for e in adm_[:2]) and "the tip stops 0.02 mm from $x_r$, about 90 times\ncloser" in stated
+    assert abs(imp[1] / adm_[1] - 90) < 5
+    assert f"{1000 * 0.6 / adm.INNER_K_P:.2f}" == "0.01" and "0.6 N / 50 000 N/m ≈ 0.01 mm" in stated
+    assert f"{1000 * 0.6 / adm.K_D:.1f}" == "1.5" and "(about 1.5 mm of error at 400 N/m)" in stated
+    assert f"{100 * np.linalg.norm([0.03, 0.02]):.1f}" == "3.6" and "at rest 3.6 cm from\n$x_r$" in stated
     assert f"{adm.JOINT_FRICTION / 0.5:.1f}" == "0.6" and "0.5\\,\\text{m} \\approx 0.6$ N" in stated
     smooth = adm.settle_after_release(adm.ImpedanceArm(), adm.free_arm())
-    assert np.linalg.norm(smooth.x[-1] - np.asarray(adm.X_R)) < 0.1 * short      # it is the friction
+    assert np.linalg.norm(smooth.x[-1] - np.asarray(adm.X_R)) < 0.1 * imp[0]      # it is the friction
+
+
+def test_mujocos_default_dry_friction_creeps_as_the_text_says(stated):
+    """With MuJoCo's default friction constraint the 'stuck' arm still slides: about 0.8 mm/s after a
+    second, within 0.1 mm of x_r after five (why the rough arm sets a stiff one)."""
+    from course_lib.arm import planar_arm
+
+    creeping = planar_arm(environment="none")
+    creeping.mj_model.dof_frictionloss[creeping.dof_index] = adm.JOINT_FRICTION
+    np.testing.assert_allclose(creeping.mj_model.dof_solref[creeping.dof_index], [[0.02, 1.0]] * 2)   # the defaults
+    run = adm.settle_after_release(adm.ImpedanceArm(), creeping, duration=5.0)
+    k = np.searchsorted(run.t, 1.0 - 1e-9)
+    assert f"{1000 * np.linalg.norm(run.dx[k]):.1f}" == "0.8"
+    assert _distance_at(run, (5.0,))[0] < 1e-4
+    assert ("the impedance-controlled tip below would still slide at about 0.8 mm/s after a second, and\nbe within "
+            "0.1 mm of $x_r$ after five") in stated
 
 
 def _press(controller, stiffness):
@@ -103,19 +137,25 @@ def test_the_stiff_wall_makes_admittance_ring_and_impedance_settles(stated):
     soft_adm, soft_imp = _press(adm.AdmittanceArm(x_r=x_r), adm.SOFT_WALL), _press(adm.ImpedanceArm(x_r=x_r), adm.SOFT_WALL)
     stiff_adm, stiff_imp = (_press(adm.AdmittanceArm(x_r=x_r), adm.STIFF_WALL),
                             _press(adm.ImpedanceArm(x_r=x_r), adm.STIFF_WALL))
-    assert abs(soft_adm[0] - 9.2) < 0.1 and abs(soft_imp[0] - 9.2) < 0.1 and max(soft_adm[1], soft_imp[1]) < 0.01
-    assert "both settle, on about 9.2 N" in stated
+    assert f"{soft_adm[0]:.2f}" == "9.19" and f"{soft_imp[0]:.2f}" == "9.27" and max(soft_adm[1], soft_imp[1]) < 0.01
+    assert "both settle, admittance on 9.19 N and impedance on 9.27 N" in stated
+    # "each a little under the 10 N the target asks for: the surface gives way too, and for admittance the inner loop"
+    assert f"{adm.K_D * 0.025:.0f}" == "10" and soft_imp[0] < 10 and soft_adm[0] < soft_imp[0]
+    assert soft_adm[0] == pytest.approx(hidden.steady_force(adm.SOFT_WALL, adm.INNER_K_P, adm.K_D, 0.025), rel=1e-3)
     assert f"{stiff_imp[0]:.1f}" == "9.9" and stiff_imp[1] < 0.01 and "still\nsettles (9.9 N)" in stated
     assert f"{stiff_adm[1]:.0f}" == "39" and "swings by about 39 N peak to peak" in stated
     assert adm.ring_amplitude(adm.press_wall(adm.AdmittanceArm(x_r=x_r), adm.wall_arm(adm.STIFF_WALL), delay=0.0)) < 0.01
+    assert "With the sensor on time\n(`delay=0`) the same press settles" in stated
     assert f"{adm.contact_stiffness(adm.STIFF_WALL, adm.INNER_K_P):.0f}" == "25000"
     assert f"{adm.contact_stiffness(adm.SOFT_WALL, adm.INNER_K_P):.0f}" == "4545"
     assert "$k_c$ = 25 000 N/m" in stated and "$k_c$ = 4500 N/m" in stated
 
 
-def test_the_ringing_boundary_is_K_STAR_and_the_estimate_is_on_the_safe_side(stated):
+def test_the_ringing_boundary_is_K_STAR_on_the_map(stated):
     """On the map's whole grid: below 0.8 k* every press settles, above 1.5 k* every press rings."""
     grid = adm.ringing_grid()
+    assert (min(adm.GRID_WALLS), max(adm.GRID_WALLS), min(adm.GRID_GAINS), max(adm.GRID_GAINS)) == (3000, 1e5, 5000, 1e5)
+    assert "On this map (walls from 3000 to 100 000 N/m, inner gains from 5000 to 100 000 N/m)" in stated
     decided = 0
     for (k_wall, K_p), rang in grid.items():
         ratio = adm.contact_stiffness(k_wall, K_p) / adm.K_STAR
@@ -123,19 +163,78 @@ def test_the_ringing_boundary_is_K_STAR_and_the_estimate_is_on_the_safe_side(sta
             assert rang == (ratio > 1), (k_wall, K_p, ratio)
             decided += 1
     assert decided >= 20 and any(grid.values()) and not all(grid.values())
+    assert ("every press\nwith $k_c$ below $0.8\\,k^*$ settles and every press with $k_c$ above $1.5\\,k^*$ rings" in stated)
     assert "boundary near $k^* =$ 15 000 N/m" in stated and adm.K_STAR == 15000.0
     estimate = adm.estimated_k_star()
     assert f"{round(estimate, -2):.0f}" == "11300" and "that estimate gives 11 300 N/m" in stated
-    assert estimate < adm.K_STAR
+    assert estimate < adm.K_STAR and "The estimate is lower, but it is no guarantee" in stated
+    # "a 100 000 N/m wall with K_p = 12 000 N/m (k_c = 10 700 N/m, below the estimate too) rings at 20.7 N"
+    k_c = adm.contact_stiffness(1e5, 12000.0)
+    assert f"{round(k_c, -2):.0f}" == "10700" and k_c < estimate
+    assert f"{adm.ring_amplitude(adm.admittance_presses(1e5, 12000.0)):.1f}" == "20.7"
+    assert ("a 100 000 N/m wall with $K_p$ = 12 000 N/m ($k_c$ = 10 700 N/m, below\nthe estimate too) rings at 20.7 N "
+            "peak to peak") in stated
 
 
-def test_the_prediction_draws_agree_with_the_simulation():
-    """The hidden test's pairs are decided by the simple rule, and MuJoCo agrees with it on each."""
-    for seed in (0, 1, 2):
-        for k_wall, K_p in hidden.prediction_cases(np.random.default_rng(seed)):
-            assert 5000 <= k_wall <= 100000 and 5000 <= K_p <= 100000
-            expected = hidden.choose_controller(k_wall, K_p, adm.K_STAR)
-            assert adm.rings(adm.admittance_presses(k_wall, K_p)) == (expected == "impedance"), (k_wall, K_p)
+def _contact_damping_ratio(k_wall, K_p, m=0.8):
+    return adm.inner_velocity_gain(K_p) / (2 * math.sqrt(m * (K_p + k_wall)))
+
+
+def _bounces(run):
+    """The press rings and the tip leaves the wall (zero contact force) in the last 0.5 s."""
+    late = run.F[run.t >= run.t[-1] - 0.5, 0]
+    return adm.rings(run) and late.min() <= 1e-9
+
+
+def test_the_first_mechanism_is_the_late_sensor(stated):
+    """With the sensor on time every press of the map settles but one (100 000 N/m, 50 000 N/m); a
+    150 000 N/m inner loop (settled in free air) rings at 14 to 16 N on every wall of 3000 to 25 000 N/m
+    with the 2 ms sensor, though k_c < k_w < k*, and settles with the sensor on time."""
+    on_time = adm.ringing_grid(delay=0.0)
+    assert [pair for pair, rang in on_time.items() if rang] == [(1e5, 50000.0)]
+    assert "with the sensor on time, every press of the\n   map settles but one" in stated
+    free = adm.push_and_release(adm.AdmittanceArm(K_p=150000.0, K_v=adm.inner_velocity_gain(150000.0)))
+    assert adm.push_summary(free)["left"] < 1e-5                                        # settles in free air
+    for k_wall in (3000.0, 6000.0, 12000.0, 25000.0):
+        assert adm.contact_stiffness(k_wall, 150000.0) < k_wall < adm.K_STAR * 2
+        amplitude = adm.ring_amplitude(adm.admittance_presses(k_wall, 150000.0))
+        assert 14.0 <= amplitude < 16.5, (k_wall, amplitude)        # "14 to 16 N" (rounded to whole newtons)
+        assert not adm.rings(adm.admittance_presses(k_wall, 150000.0, delay=0.0)), k_wall
+    assert ("with $K_p$ = 150 000 N/m (which settles in free air) the press rings at 14 to\n   16 N peak to peak on "
+            "every wall from 3000 to 25 000 N/m, and settles with the sensor on time") in stated
+
+
+def test_the_second_mechanism_is_the_lightly_damped_contact(stated):
+    """With no sensor delay, a 200 000 N/m wall bounces at about 20 N with inner gains 5000, 10 000 and
+    20 000 N/m (zeta 0.11, 0.15, 0.21), and 100 000 / 50 000 (zeta 0.40) too; 200 000 / 12 000 (0.17) settles."""
+    for k_wall, K_p, zeta in ((2e5, 5000.0, "0.11"), (2e5, 10000.0, "0.15"), (2e5, 20000.0, "0.21"),
+                              (1e5, 50000.0, "0.40")):
+        assert f"{_contact_damping_ratio(k_wall, K_p):.2f}" == zeta
+        run = adm.admittance_presses(k_wall, K_p, delay=0.0)
+        assert _bounces(run) and abs(adm.ring_amplitude(run) - 20.0) < 2.0, (k_wall, K_p, adm.ring_amplitude(run))
+    assert f"{_contact_damping_ratio(2e5, 12000.0):.2f}" == "0.17"
+    assert not adm.rings(adm.admittance_presses(2e5, 12000.0, delay=0.0))
+    assert ("On a 200 000 N/m wall, with inner gains\n   of 5000, 10 000 and 20 000 N/m ($\\zeta$ = 0.11, 0.15 and "
+            "0.21), the tip bounces at about 20 N peak to peak **with no\n   sensor delay at all**") in stated
+    assert "the 100 000 N/m wall with $K_p$ = 50 000 N/m ($\\zeta$ = 0.40)" in stated
+    assert "(200 000 N/m with 12 000 N/m, $\\zeta$ = 0.17, happens to settle)" in stated
+    assert "$m \\approx 0.8$ kg at the tip" in stated and adm.inner_velocity_gain(1.0, tip_mass=0.8) == pytest.approx(
+        2 * adm.INNER_DAMPING_RATIO * math.sqrt(0.8))
+
+
+def test_the_steady_force_prediction_is_what_mujoco_measures():
+    """Exercise 6's key against the simulation: the self-check's press, section 5.2's soft wall, and
+    settling hidden draws (the target's x_r `gap` behind the contact point at 0.58 m)."""
+    cases = [adm.FIXED_FORCE_CASES[0], (adm.SOFT_WALL, adm.INNER_K_P, adm.K_D, 0.025)]
+    cases += [case for case in hidden.force_cases(np.random.default_rng(0))
+              if adm.contact_stiffness(case[0], case[1]) < 0.6 * adm.K_STAR][:2]
+    assert len(cases) >= 3
+    for k_wall, K_p, K_d, gap in cases:
+        controller = adm.AdmittanceArm(x_r=(0.58 + gap, 0.0), K_d=K_d, K_p=K_p, K_v=adm.inner_velocity_gain(K_p))
+        run = adm.press_wall(controller, adm.wall_arm(k_wall), duration=2.0)
+        assert not adm.rings(run)
+        measured = run.F[run.t > 1.5, 0].mean()
+        assert measured == pytest.approx(hidden.steady_force(k_wall, K_p, K_d, gap), rel=2e-3), (k_wall, K_p, K_d, gap)
 
 
 def test_impedance_settles_on_every_wall_of_the_map():
@@ -527,49 +626,111 @@ def test_the_self_checks_need_no_answer_key(monkeypatch):
         monkeypatch.setitem(sys.modules, name, None)                        # the student release has no keys
     adm.check_outer_loop_role(lambda: "a")
     adm.check_larger_damping(lambda: "a")
-    adm.check_choose_controller(lambda k_wall, K_p: "impedance")
+    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), design)
+    adm.check_steady_force(steady)
+
+
+def design(compliance, w_1, w_2):
+    K = 1.0 / compliance
+    return K / w_1 / w_2, K / w_1, K
+
+
+def design_as_list(compliance, w_1, w_2):      # another way to the same target: a list, from B_d
+    B = 1.0 / (compliance * w_1)
+    return [B / w_2, B, B * w_1]
 
 
 def test_the_transfer_function_check():
-    hidden.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M),
-                               rng=np.random.default_rng(1))
-    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (K / B, B / M))
-    adm.check_admittance_tf(lambda M, B, K: 1 / control.tf([M, B, K], [1]), lambda M, B, K: [K / B, B / M])
+    Y = lambda M, B, K: control.tf([1.0], [M, B, K])          # noqa: E731
+    for rng in [np.random.default_rng(seed) for seed in range(3)]:
+        hidden.check_admittance_tf(Y, design, rng=rng)
+    for rng in [np.random.default_rng(seed) for seed in range(3)]:
+        hidden.check_admittance_tf(lambda M, B, K: 1 / control.tf([M, B, K], [1]), design_as_list, rng=rng)
+    adm.check_admittance_tf(Y, design)
+    adm.check_admittance_tf(lambda M, B, K: 1 / control.tf([M, B, K], [1]), design_as_list)
     with pytest.raises(AssertionError, match="That is Z"):
-        adm.check_admittance_tf(lambda M, B, K: control.tf([M, B, K], [1.0]), lambda M, B, K: (K / B, B / M))
-    with pytest.raises(AssertionError, match="corner_frequencies"):
-        hidden.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B),
-                                   rng=np.random.default_rng(2))
-    with pytest.raises(AssertionError, match="corner_frequencies"):
-        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), lambda M, B, K: (B / K, M / B))
+        adm.check_admittance_tf(lambda M, B, K: control.tf([M, B, K], [1.0]), design)
     with pytest.raises(AssertionError, match="continuous-time"):
-        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K], 0.001), lambda M, B, K: (K / B, B / M))
+        adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K], 0.001), design)
     with pytest.raises(AssertionError, match="TransferFunction"):
-        adm.check_admittance_tf(lambda M, B, K: "Y", lambda M, B, K: (K / B, B / M))
+        adm.check_admittance_tf(lambda M, B, K: "Y", design)
+    with pytest.raises(AssertionError, match="three positive numbers"):
+        adm.check_admittance_tf(Y, lambda c, w_1, w_2: (1.0, 2.0))
 
 
-def series(k_wall, K_p):
-    return "admittance" if adm.contact_stiffness(k_wall, K_p) < adm.K_STAR else "impedance"
+WRONG_DESIGNS = [
+    (lambda c, w_1, w_2: (1 / c / w_2 / w_1, 1 / c / w_2, 1 / c), "corners come out swapped"),
+    (lambda c, w_1, w_2: (c / w_1 / w_2, c / w_1, c), "K_d is a stiffness"),
+    (lambda c, w_1, w_2: (1 / c * w_1 / w_2, 1 / c * w_1, 1 / c), r"Hint: \|Y\| follows 1/K_d"),     # B_d = K_d w
+    (lambda c, w_1, w_2: (1 / c / w_1 * w_2, 1 / c / w_1, 1 / c), "Hint"),                           # M_d = B_d w
+]
 
 
-@pytest.mark.parametrize("wrong", [
-    lambda k_wall, K_p: "admittance" if k_wall < adm.K_STAR else "impedance",          # the wall alone
-    lambda k_wall, K_p: "admittance" if K_p < adm.K_STAR else "impedance",             # the inner loop alone
-    lambda k_wall, K_p: "admittance" if k_wall + K_p < adm.K_STAR else "impedance",    # in parallel
-    lambda k_wall, K_p: "admittance",
-    lambda k_wall, K_p: "impedance",
-])
-def test_the_prediction_check_catches_each_wrong_rule_on_every_draw(wrong):
-    hidden.check_choose_controller(series, rng=np.random.default_rng(0))
-    for seed in range(20):
-        with pytest.raises(AssertionError, match="not the right choice") as failure:
-            hidden.check_choose_controller(wrong, rng=np.random.default_rng(seed))
-        assert "k_wall=" in str(failure.value) and "K_p=" in str(failure.value)
+@pytest.mark.parametrize("wrong, message", WRONG_DESIGNS)
+def test_the_design_check_catches_each_wrong_design_on_every_draw(wrong, message):
+    Y = lambda M, B, K: control.tf([1.0], [M, B, K])          # noqa: E731
+    with pytest.raises(AssertionError, match=message):
+        adm.check_admittance_tf(Y, wrong)
+    for seed in range(12):
+        with pytest.raises(AssertionError, match=message) as failure:
+            hidden.check_admittance_tf(Y, wrong, rng=np.random.default_rng(seed))
+        assert "target_for(compliance=" in str(failure.value) and "asked for" in str(failure.value)
 
 
-def test_the_prediction_check_wants_one_of_the_two_words():
-    with pytest.raises(AssertionError, match="expected \"admittance\" or \"impedance\""):
-        adm.check_choose_controller(lambda k_wall, K_p: True)
+def test_the_design_draws_have_a_damper_band():
+    for seed in range(5):
+        for compliance, w_1, w_2 in hidden.design_cases(np.random.default_rng(seed)):
+            M, B, K = hidden.target_for(compliance, w_1, w_2)
+            assert B * B > M * K and 3 <= w_2 / w_1 <= 20 and 1e-4 <= compliance <= 1e-2
+    with pytest.raises(AssertionError, match="answer key's target_for"):
+        hidden.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), hidden.target_for,
+                                   rng=np.random.default_rng(0))
+
+
+def steady(k_wall, K_p, K_d, gap):
+    return gap / (1 / K_d + 1 / K_p + 1 / k_wall)
+
+
+def steady_with_stiffness(k_wall, K_p, K_d, gap):    # the series stiffness first, as an array
+    return np.array(gap * K_d * K_p * k_wall / (K_p * k_wall + K_d * k_wall + K_d * K_p))
+
+
+WRONG_FORCES = [
+    (lambda k_wall, K_p, K_d, gap: K_d * gap, "the target's spring alone"),
+    (lambda k_wall, K_p, K_d, gap: gap / (1 / K_d + 1 / k_wall), "inner loop's own give"),
+    (lambda k_wall, K_p, K_d, gap: gap / (1 / K_d + 1 / K_p), "wall's own give"),
+    (lambda k_wall, K_p, K_d, gap: gap / (1 / K_p + 1 / k_wall), "target's spring K_d is missing"),
+    (lambda k_wall, K_p, K_d, gap: gap * (K_d + K_p + k_wall), "side by side"),
+    (lambda k_wall, K_p, K_d, gap: -steady(k_wall, K_p, K_d, gap), "Hint: at rest every spring"),
+]
+
+
+def test_the_force_check_accepts_right_forms():
+    for answer in (steady, steady_with_stiffness):
+        adm.check_steady_force(answer)
+        for seed in range(5):
+            hidden.check_steady_force(answer, rng=np.random.default_rng(seed))
+
+
+@pytest.mark.parametrize("wrong, message", WRONG_FORCES)
+def test_the_force_check_names_each_mistake_on_every_draw(wrong, message):
+    with pytest.raises(AssertionError, match=r"steady_force\(k_wall=20000.0 N/m"):
+        adm.check_steady_force(wrong)
+    for seed in range(12):
+        with pytest.raises(AssertionError, match=message) as failure:
+            hidden.check_steady_force(wrong, rng=np.random.default_rng(seed))
+        assert "k_wall=" in str(failure.value) and "gap=" in str(failure.value)
+
+
+def test_the_force_check_refuses_the_key_and_wants_a_number():
+    with pytest.raises(AssertionError, match="answer key's steady_force"):
+        hidden.check_steady_force(hidden.steady_force, rng=np.random.default_rng(0))
+    with pytest.raises(AssertionError, match="expected one number"):
+        adm.check_steady_force(lambda *a: "ten")
+    for seed in range(5):                          # every term's give is at least 1 % of the gap
+        for k_wall, K_p, K_d, gap in hidden.force_cases(np.random.default_rng(seed)):
+            total = 1 / K_d + 1 / K_p + 1 / k_wall
+            assert min(1 / K_d, 1 / K_p, 1 / k_wall) / total > 0.01
 
 
 # --- the widget ------------------------------------------------------------------------------------------------
@@ -620,7 +781,8 @@ def test_demos_and_self_checks_run_without_the_answer_keys(monkeypatch):
     adm.discretisation_errors()
     adm.check_admittance_step(semi_implicit)
     adm.check_admittance_controller(Own, step=semi_implicit)
-    adm.check_choose_controller(series)
+    adm.check_admittance_tf(lambda M, B, K: control.tf([1.0], [M, B, K]), design)
+    adm.check_steady_force(steady)
 
 
 # --- one direction: the public package never reaches the grading package -------------------------------------
@@ -650,3 +812,85 @@ def test_the_public_package_imports_nothing_of_the_grading_package_and_its_files
         used = {n.attr for n in ast.walk(tree) if isinstance(n, ast.Attribute)
                 and isinstance(n.value, ast.Name) and n.value.id == "adm"}
         assert not [n for n in used if n.startswith("_")], (path.name, used)
+
+
+# --- the figures: the block diagram crosses nothing, legends sit beside the data ------------------------------
+def _cell(cell_id):
+    return next(c.source for c in read(solution_path(ASSIGNMENT)).cells if c.get("id") == cell_id)
+
+
+def _run_cell(cell_id, namespace=None):
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+    namespace = {"np": np, "plt": plt, "control": control, "cl": cl, "adm": adm, **(namespace or {})}
+    exec(_cell(cell_id), namespace)
+    return plt.gcf(), namespace
+
+
+def test_the_block_diagram_crosses_no_box():
+    """Every line of the diagram (arrows, feedback paths) stays out of the three boxes' insides, and no label
+    outside a box overlaps one: the sensor's path runs above the boxes, the measured motion's below."""
+    from matplotlib.patches import Rectangle
+
+    fig, _ = _run_cell("two-loops-diagram")
+    ax = fig.axes[0]
+    boxes = [p for p in ax.patches if isinstance(p, Rectangle)]
+    assert len(boxes) == 3
+    inside = [(b.get_x() + 1e-6, b.get_x() + b.get_width() - 1e-6, b.get_y() + 1e-6, b.get_y() + b.get_height() - 1e-6)
+              for b in boxes]
+    lines = ax.get_lines()
+    assert len(lines) == 5                        # x_r, x_c, F, the measured motion, the wrist sensor
+    for line in lines:
+        xs, ys = (np.asarray(v, dtype=float) for v in line.get_data())
+        for (x0, y0), (x1, y1) in zip(zip(xs[:-1], ys[:-1]), zip(xs[1:], ys[1:])):
+            for s in np.linspace(0, 1, 201):
+                x, y = x0 + s * (x1 - x0), y0 + s * (y1 - y0)
+                assert not any(a < x < b and c < y < d for a, b, c, d in inside), (line.get_color(), x, y)
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    extents = [b.get_window_extent(renderer) for b in boxes]
+    labels = [t for t in ax.texts if t.get_text() and not any(
+        e.contains(*ax.transData.transform(t.get_position())) for e in extents)]
+    assert len(labels) == 5                       # x_r, x_c, F, the two feedbacks' labels
+    for text in labels:
+        assert not any(text.get_window_extent(renderer).overlaps(e) for e in extents), text.get_text()
+    sensor = [t for t in labels if "wrist force sensor" in t.get_text()][0]
+    assert sensor.get_position()[1] > max(b.get_y() + b.get_height() for b in boxes)
+
+
+def _legends_beside(fig):
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    legends = [(ax, ax.get_legend()) for ax in fig.axes if ax.get_legend() is not None]
+    assert legends
+    for ax, legend in legends:
+        box = legend.get_window_extent(renderer)
+        for other in fig.axes:
+            assert not box.overlaps(other.get_window_extent(renderer)), (ax.get_title(), other.get_title())
+
+
+def test_the_legends_sit_beside_the_data():
+    """The explorer, the friction demo, the wall demo, the ringing map and Exercise 5's plot: no legend
+    inside any axes (the curves and the map's markers fill them)."""
+    _legends_beside(adm.admittance_explorer().figure)
+    for cell_id in ("friction-demo", "wall-demo", "boundary"):
+        fig, _ = _run_cell(cell_id)
+        _legends_beside(fig)
+    fig, _ = _run_cell("ex5-demo", {"target_for": design, "admittance_tf": lambda M, B, K: control.tf([1.0], [M, B, K])})
+    _legends_beside(fig)
+
+
+def test_the_animation_draws_and_names_the_tips_force_on_the_hand(stated):
+    run = adm.push_and_release(adm.AdmittanceArm(), duration=0.3)
+    shown = adm.for_animation(run)
+    np.testing.assert_allclose(shown.F, -run.hand)          # the course's F: what the tip applies on the hand
+    assert shown.force_label == "the tip's force on the hand"
+    assert shown.F[np.searchsorted(run.t, 0.2), 0] < 0       # the hand pushes along +x, the tip pushes back
+    assert "the caption says \"the tip's force on the hand\"" in stated and "it points against the push" in stated
+
+
+def test_no_reference_to_the_lesson_in_the_student_text():
+    """Students do not have the lesson: the notebook never leans on it."""
+    text = "\n".join(c.source for c in read(solution_path(ASSIGNMENT)).cells)
+    assert "lesson" not in text.lower()

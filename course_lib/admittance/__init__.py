@@ -10,7 +10,7 @@ Admittance control has two loops. The outer one integrates the target
 M_d ẍ_c + B_d ẋ_c + K_d (x_c - x_r) = f_e from the measured external force f_e and
 gives the compliant reference x_c; the inner one, a stiff position loop, makes the tip
 track it:  F = K_p (x_c - x) + K_v (ẋ_c - ẋ),  τ = g̃(q) + J̃ᵀ F  (`laws.position_loop_force`).
-The lesson calls the inner derivative gain K_d; the course calls it K_v, since K_d is the
+Many texts call the inner derivative gain K_d; the course calls it K_v, since K_d is the
 target's stiffness.
 
 **The wrist sensor.** In this assignment's scenes `state.F` is a force/torque sensor at the
@@ -43,7 +43,8 @@ package, `course_lib.keys.admittance`, which imports this package and never the 
 
 from .scenes import (
     B_D, CONTROL_RATE, DT, GRID_GAINS, GRID_WALLS, INNER_DAMPING_RATIO, INNER_K_P, INNER_K_V, JOINT_FRICTION, K_D,
-    K_STAR, M_D, PUSH, PUSH_DURATION, PUSH_END, PUSH_START, RING_THRESHOLD, SENSOR_DELAY, SOFT_WALL, STIFF_WALL,
+    K_STAR, M_D, PUSH, PUSH_DURATION, PUSH_END, PUSH_START, RING_THRESHOLD, SENSOR_DELAY, SOFT_WALL, STICTION_SOLIMP,
+    STICTION_SOLREF, STIFF_WALL,
     WALL_X, X_R, X_WALL_REFERENCE, AdmittanceArm, Hand, ImpedanceArm, WristSensor, admittance_presses,
     contact_stiffness, estimated_k_star, free_arm, inner_velocity_gain, press_wall, push_and_release, push_summary,
     ring_amplitude, ringing_grid, rings, settle_after_release, wall_arm,
@@ -62,8 +63,8 @@ from .controller_judge import (
     judge_law_calls, judge_push, law_case, states_at,
 )
 from .selfchecks import (
-    CONTROLLERS, COURSE_OUTER_LOOPS, COURSE_STEPS, FIXED_PREDICTION_CASES, FIXED_TF_CASES, LARGER_DAMPING_OPTIONS,
-    OUTER_LOOP_OPTIONS, check_admittance_controller, check_admittance_step, check_admittance_tf,
-    check_choose_controller, check_larger_damping, check_outer_loop_role, judge_admittance_tf,
-    judge_choose_controller, passes_own_step,
+    COURSE_OUTER_LOOPS, COURSE_STEPS, FIXED_DESIGN_CASES, FIXED_FORCE_CASES, FIXED_TF_CASES, FORCE_TOLERANCE,
+    LARGER_DAMPING_OPTIONS, OUTER_LOOP_OPTIONS, check_admittance_controller, check_admittance_step, check_admittance_tf,
+    check_larger_damping, check_outer_loop_role, check_steady_force, judge_admittance_tf, judge_steady_force,
+    judge_target_design, passes_own_step,
 )

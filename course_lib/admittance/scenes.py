@@ -1,4 +1,4 @@
-"""Assignment 04's scenes: the numbers of the lesson, the arm in free space and at a wall, the hand
+"""Assignment 04's scenes: the worked examples' numbers, the arm in free space and at a wall, the hand
 and the wrist sensor, the course's own controllers (AdmittanceArm, ImpedanceArm) and the runs of
 the worked examples (a push and its release, a press on a wall, where admittance rings).
 
@@ -41,6 +41,11 @@ SENSOR_DELAY = 0.002         # s, a filtered force/torque sensor
 K_STAR = 15000.0             # N/m, contact-loop stiffness above which the example's admittance rings
 RING_THRESHOLD = 1.0         # N, peak-to-peak contact force over the last 0.5 s of a press that "rings"
 
+#: the dry-friction constraint of the rough arm, stiff enough that a joint below the threshold holds:
+#: a time constant of two physics steps (1 ms) and an impedance of 0.9999, MuJoCo's largest
+STICTION_SOLREF = (0.002, 1.0)
+STICTION_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+
 _TIP_RADIUS = 0.02
 _plants = {}
 
@@ -50,13 +55,22 @@ def free_arm(joint_friction=0.0):
     """The arm in free space, with Coulomb friction `joint_friction` (N·m) in both joints.
 
     MuJoCo's `dof_frictionloss` of the built plant: the joint sticks until the torque on it
-    exceeds this much. (The arm's model has viscous joint damping but no dry friction.)"""
+    exceeds this much. (The arm's model has viscous joint damping but no dry friction.)
+
+    MuJoCo solves dry friction as a *soft* constraint: with its default settings (`dof_solref`
+    0.02 s, `dof_solimp` 0.9-0.95) a joint held below the threshold still slides slowly, about
+    0.8 mm/s at the tip in the friction demo, so a "stuck" arm creeps on to x_r in seconds. The
+    rough arm sets that constraint as stiff as MuJoCo takes (STICTION_SOLREF, STICTION_SOLIMP):
+    it holds, as Coulomb friction does (tests/test_admittance.py measures the hold over 5 s)."""
     joint_friction = as_number("joint_friction", joint_friction, "zero or a positive torque in N·m",
                                minimum=0.0, example=0.3)
     key = ("free", joint_friction)
     if key not in _plants:
         plant = planar_arm(environment="none")
         plant.mj_model.dof_frictionloss[plant.dof_index] = joint_friction
+        if joint_friction > 0:
+            plant.mj_model.dof_solref[plant.dof_index] = STICTION_SOLREF
+            plant.mj_model.dof_solimp[plant.dof_index] = STICTION_SOLIMP
         _plants[key] = plant
     return _plants[key]
 

@@ -1,4 +1,4 @@
-"""Assignment 04's visible self-checks (the lesson's fixed inputs, what the notebook's test cells call
+"""Assignment 04's visible self-checks (fixed inputs, what the notebook's test cells call
 as `adm.check_<exercise>(answer)`) and the judges of Exercises 5 and 6. The judges of Exercises 3 and
 4 are in step_judge.py and controller_judge.py; the hidden tests, which call the same judges with
 random cases and the laws themselves, are in `course_lib.keys.admittance` (the grading package).
@@ -7,10 +7,10 @@ random cases and the laws themselves, are in `course_lib.keys.admittance` (the g
     check_larger_damping(answer)                         Exercise 2: the letter's form only
     check_admittance_step(step)                          Exercise 3: a 10 N step on 2 kg at 1 ms
     check_admittance_controller(make, step=None)         Exercise 4: five direct calls, one push
-    check_admittance_tf(make_tf, corners)                Exercise 5: the example target
-    check_choose_controller(choose)                      Exercise 6: the form of the answers only
+    check_admittance_tf(make_tf, design)                 Exercise 5: Y(s) of the example, one target to design
+    check_steady_force(answer)                           Exercise 6: one wall, inner loop and target
 
-The laws that are answers (the controller's torques over the direct calls, the corner frequencies)
+The laws that are answers (the controller's torques over the direct calls, the steady force)
 come from the recorded values (`course_lib.recorded`), never from the grading package. An answer
 that is, or runs, the course's own step or controller is refused by identity (COURSE_STEPS,
 COURSE_OUTER_LOOPS; the hidden tests add the grading package's own).
@@ -18,13 +18,15 @@ COURSE_OUTER_LOOPS; the hidden tests add the grading package's own).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .. import checks as _checks
 from .. import exercise
 from .. import recorded as _recorded
 from .controller_judge import fixed_law_case, fixed_push_case, judge_admittance_controller
-from .scenes import INNER_K_P, K_STAR, SOFT_WALL, STIFF_WALL, AdmittanceArm
+from .scenes import AdmittanceArm
 from .step_judge import describe, fixed_step_case, judge_admittance_step, rounded
 from .target import exact_response, own_step, semi_implicit_map
 
@@ -54,19 +56,55 @@ COURSE_OUTER_LOOPS = {"the course's own outer loop adm.AdmittanceArm": Admittanc
                       "adm.semi_implicit_map": semi_implicit_map}
 
 # -- Exercises 5 and 6 ------------------------------------------------------------------------------------------
-CONTROLLERS = ("admittance", "impedance")
-#: Exercise 5's self-check: the example target and four frequencies (rad/s)
+#: Exercise 5's self-check: (a) the example target and four frequencies (rad/s); (b) a target to design:
+#: a compliance (m/N) and the two corners asked for (rad/s)
 FIXED_TF_CASES = [(1.0, 40.0, 400.0, np.array([0.3, 3.0, 30.0, 300.0]))]
-#: Exercise 6's self-check: the soft and the stiff wall of section 5.2, the example's inner loop
-FIXED_PREDICTION_CASES = [(SOFT_WALL, INNER_K_P), (STIFF_WALL, INNER_K_P)]
+FIXED_DESIGN_CASES = [(0.002, 5.0, 50.0)]
+#: Exercise 6's self-check: (k_wall, K_p, K_d, gap) in N/m, N/m, N/m, m (a case no section prints)
+FIXED_FORCE_CASES = [(20000.0, 30000.0, 600.0, 0.01)]
+FORCE_TOLERANCE = 1e-3      # relative, on the steady force
+
+
+def _three_numbers(got, call):
+    try:
+        values = np.array(got, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        values = np.zeros(0)
+    if values.shape != (3,) or not np.all(np.isfinite(values)) or not np.all(values > 0):
+        exercise.fail(f"{call} should return three positive numbers (M_d, B_d, K_d) in kg, N·s/m, N/m, got "
+                      f"{describe(got)}. Hint: `return M_d, B_d, K_d`.")
+    return values
+
+
+def judge_target_design(design, cases):
+    """`design(compliance, w_spring_damper, w_damper_mass)` returns (M_d, B_d, K_d) whose |Y| is
+    `compliance` (m/N) at low frequency and whose spring-damper and damper-mass corners are where
+    asked (rad/s): judged on what the returned target does (its asymptotes), for each of `cases`."""
+    for compliance, w_1, w_2 in cases:
+        call = (f"target_for(compliance={compliance!r} m/N, w_spring_damper={w_1!r} rad/s, "
+                f"w_damper_mass={w_2!r} rad/s)")
+        M_d, B_d, K_d = _three_numbers(_checks.call(design, compliance, w_1, w_2, name="target_for"), call)
+        low, corners = 1.0 / K_d, np.array([K_d / B_d, B_d / M_d])
+        if np.allclose([low, *corners], [compliance, w_1, w_2], rtol=1e-6, atol=0):
+            continue
+        if np.isclose(low, compliance, rtol=1e-6) and np.allclose(corners, [w_2, w_1], rtol=1e-6):
+            why = " The two corners come out swapped: which two asymptotes meet at the lower one?"
+        elif not np.isclose(low, compliance, rtol=1e-6) and np.isclose(K_d, compliance, rtol=1e-6):
+            why = " K_d is a stiffness (N/m): the compliance asked for is metres per newton."
+        else:
+            why = (" Hint: |Y| follows 1/K_d, then 1/(B_d ω), then 1/(M_d ω²); each corner is where two of them "
+                   "meet. Fix K_d from the low-frequency level first, then B_d, then M_d.")
+        exercise.fail(f"{call} returned M_d = {M_d:.6g} kg, B_d = {B_d:.6g} N·s/m, K_d = {K_d:.6g} N/m: that "
+                      f"target's |Y| is {low:.6g} m/N at low frequency and its corners are at {corners[0]:.6g} and "
+                      f"{corners[1]:.6g} rad/s, not the {compliance!r} m/N, {w_1!r} and {w_2!r} rad/s asked for.{why}")
 
 
 @exercise.check
-def judge_admittance_tf(make_tf, corners, cases, law, refused):
-    """`make_tf(M_d, B_d, K_d)` is Y(s) = 1/(M_d s² + B_d s + K_d) (a continuous control.TransferFunction),
-    compared at each case's frequencies (M_d, B_d, K_d, omega); `corners(M_d, B_d, K_d)` its corner
-    frequencies, compared with `law(M_d, B_d, K_d)` (rad/s). 0 points for an answer in `refused`."""
-    exercise.refuse("corner_frequencies", corners, refused, "Set the asymptotes of |Y| equal yourself.")
+def judge_admittance_tf(make_tf, design, cases, design_cases, refused):
+    """(a) `make_tf(M_d, B_d, K_d)` is Y(s) = 1/(M_d s² + B_d s + K_d) (a continuous control.TransferFunction),
+    compared at each case's frequencies (M_d, B_d, K_d, omega); (b) `design` meets each of `design_cases`
+    (`judge_target_design`). 0 points for an answer in `refused`."""
+    exercise.refuse("target_for", design, refused, "Read the target off the asymptotes of |Y| yourself.")
     for M_d, B_d, K_d, omega in cases:
         name = f"admittance_tf({M_d!r}, {B_d!r}, {K_d!r})"
         got = exercise.transfer_function_values(name, make_tf, (M_d, B_d, K_d), omega, call_name="admittance_tf")
@@ -78,39 +116,36 @@ def judge_admittance_tf(make_tf, corners, cases, law, refused):
                     " Hint: Y(jω) = 1 / (K_d − M_d ω² + j B_d ω).")
             exercise.fail(f"{name} at ω = {rounded(omega, 2)} rad/s: |Y| = {rounded(np.abs(got), 8)} m/N, expected "
                           f"{rounded(np.abs(expected), 8)} m/N.{hint}")
-        got_corners = _checks.call(corners, M_d, B_d, K_d, name="corner_frequencies")
-        try:
-            values = np.array(got_corners, dtype=float).reshape(-1)
-        except (TypeError, ValueError):
-            values = np.zeros(0)
-        if values.shape != (2,):
-            exercise.fail(f"corner_frequencies({M_d!r}, {B_d!r}, {K_d!r}) should return two numbers (rad/s), got "
-                          f"{describe(got_corners)}. Hint: `return w_spring_damper, w_damper_mass`.")
-        _checks.check_array(f"corner_frequencies({M_d!r}, {B_d!r}, {K_d!r}) (rad/s)", values,
-                            np.asarray(law(M_d, B_d, K_d), dtype=float),
-                            rtol=1e-6, hint="set two asymptotes of |Y| equal: 1/K_d = 1/(B_d ω), and "
-                                            "1/(B_d ω) = 1/(M_d ω²); the spring-damper corner first.")
+    judge_target_design(design, design_cases)
 
 
 @exercise.check
-def judge_choose_controller(choose, cases, law, refused):
-    """`choose(k_wall, K_p)` answers "admittance" or "impedance" for every (k_wall, K_p) of `cases`; with
-    `law` (the hidden test: `law(k_wall, K_p, K_STAR)` the right word) every answer must be right, without
-    it (the self-check) only its form is judged. 0 points for an answer in `refused`."""
-    exercise.refuse("choose_controller", choose, refused, "Decide from the two stiffnesses yourself.")
-    for k_wall, K_p in cases:
-        got = _checks.call(choose, k_wall, K_p, name="choose_controller")
-        plain = _checks.normalize(got) if isinstance(got, str) else None
-        if plain not in CONTROLLERS:
-            exercise.fail(f"choose_controller(k_wall={k_wall!r}, K_p={K_p!r}) returned {describe(got)}; expected "
-                          "\"admittance\" or \"impedance\".")
-        if law is not None and plain != law(k_wall, K_p, K_STAR):
-            exercise.fail(f"choose_controller(k_wall={k_wall!r} N/m, K_p={K_p!r} N/m) returned {plain!r}, which is "
-                          "not the right choice for these numbers. Hint: what stiffness does the outer loop feel "
-                          "through the contact, the wall and the inner position loop one behind the other?")
-    if law is None:
-        print("Format OK: your function answers \"admittance\" or \"impedance\". Whether it chooses right is "
-              "checked by the hidden tests.")
+def judge_steady_force(answer, cases, law, refused, variants=None):
+    """`answer(k_wall, K_p, K_d, gap)` is the steady force (N) of the admittance controller pressing on a
+    wall, `law(k_wall, K_p, K_d, gap)` within FORCE_TOLERANCE for every case; `variants(k_wall, K_p, K_d,
+    gap)`, {what the student reads: the force a typical mistake gives} (the hidden test's), names the
+    mistake. 0 points for an answer in `refused`."""
+    exercise.refuse("steady_force", answer, refused, "Combine the stiffnesses yourself.")
+    for k_wall, K_p, K_d, gap in cases:
+        call = f"steady_force(k_wall={k_wall!r} N/m, K_p={K_p!r} N/m, K_d={K_d!r} N/m, gap={gap!r} m)"
+        got = _checks.call(answer, k_wall, K_p, K_d, gap, name="steady_force")
+        try:
+            value = float(np.asarray(got, dtype=float).reshape(()))
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):
+            exercise.fail(f"{call} returned {describe(got)}; expected one number, the force in N.")
+        expected = float(law(k_wall, K_p, K_d, gap))
+        if math.isclose(value, expected, rel_tol=FORCE_TOLERANCE):
+            continue
+        why = None
+        if variants is not None:
+            why = exercise.diagnose(value, [(v, text) for text, v in variants(k_wall, K_p, K_d, gap).items()],
+                                    rtol=FORCE_TOLERANCE, atol=0)
+        exercise.fail(f"{call} returned {value:.6g} N, expected {expected:.6g} N (within "
+                      f"{100 * FORCE_TOLERANCE:.1f} %). " + (f"Likely cause: {why}." if why else
+                      "Hint: at rest every spring between x_r and the wall carries the same force; how far does "
+                      "each of them give way?"))
 
 
 # -- the self-checks ------------------------------------------------------------------------------------------
@@ -159,13 +194,13 @@ def check_admittance_controller(make, step=None):
 
 
 @exercise.check
-def check_admittance_tf(make_tf, corners):
-    """Exercise 5: Y(s) of the example target at four frequencies, and its corners (recorded)."""
-    judge_admittance_tf(make_tf, corners, FIXED_TF_CASES, _recorded.law("admittance.corner_frequencies"), {})
+def check_admittance_tf(make_tf, design):
+    """Exercise 5: (a) Y(s) of the example target at four frequencies; (b) a target designed for a
+    compliance of 2 mm/N and corners at 5 and 50 rad/s, judged on its asymptotes."""
+    judge_admittance_tf(make_tf, design, FIXED_TF_CASES, FIXED_DESIGN_CASES, {})
 
 
 @exercise.check
-def check_choose_controller(choose):
-    """Exercise 6: the answers' form for the soft and the stiff wall (whether they are right, the
-    hidden test says)."""
-    judge_choose_controller(choose, FIXED_PREDICTION_CASES, None, {})
+def check_steady_force(answer):
+    """Exercise 6: the steady force on one fixed wall, inner loop and target (recorded)."""
+    judge_steady_force(answer, FIXED_FORCE_CASES, _recorded.law("admittance.steady_force"), {})

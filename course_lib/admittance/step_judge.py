@@ -1,7 +1,7 @@
 """Exercise 3's judge: the student's `admittance_step`, called once per period, builds a trajectory
 of the target that is compared with the exact solution; a wrong one is named by the wrong
 integrator its trajectory follows. The self-check (`selfchecks.check_admittance_step`) gives it the
-lesson's fixed case, the hidden test (`course_lib.keys.admittance`) random ones; both the same judge.
+one fixed case, the hidden test (`course_lib.keys.admittance`) random ones; both the same judge.
 
     judge_admittance_step(step, cases, law, refused)   cases: dicts as `fixed_step_case` makes
     integrate(step, M_d, B_d, K_d, x_r, x0, dx0, t, f)  x_c at the times t from the student's steps

@@ -73,25 +73,28 @@ def admittance_explorer():
                             "bode": dict(xlabel="frequency ω (rad/s)", ylabel="|Y(jω)| (mm/N)",
                                          xscale="log", yscale="log")},
                     title="Admittance Y(s) = 1/(M_d s² + B_d s + K_d): a 5 N push, then release",
-                    figsize=(7.5, 5.0))
+                    figsize=(9.0, 5.0))
     response = live.axes["response"].get_lines()
     response[1].set_linestyle("--")
     response[1].set_color("k")
     response[2].set_linestyle(":")
     response[2].set_color("0.4")
     style_bode_lines(live.axes["bode"])
-    for ax in live.axes.values():
-        ax.legend(loc="upper right", fontsize="small")
+    for ax in live.axes.values():                 # the legends beside the axes: the curves fill them
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small", borderaxespad=0.0)
         ax.minorticks_off()
     live.figure.set_layout_engine("none")
-    live.axes["response"].set_position([0.12, 0.60, 0.84, 0.31])
-    live.axes["bode"].set_position([0.12, 0.11, 0.84, 0.36])
+    live.axes["response"].set_position([0.09, 0.60, 0.62, 0.31])
+    live.axes["bode"].set_position([0.09, 0.11, 0.62, 0.36])
     live.update()
     return live
 
 
 def for_animation(traj):
-    """A copy of a push run whose drawn force is the tip's force on the hand (animate draws traj.F)."""
+    """A copy of a push run whose drawn force is the tip's force on the hand (animate draws traj.F, the
+    course's F: what the tip applies on the outside world, here the hand), with that caption."""
     fields = dict(vars(traj))
     fields["F"] = -traj.hand
-    return Trajectory(**fields)
+    out = Trajectory(**fields)
+    out.force_label = "the tip's force on the hand"
+    return out

@@ -40,7 +40,7 @@ CHECKS = {
                                                        ("check_pi_reset", ["PIForceController"])]),
     "04_admittance_control": ("admittance", "adm", [("check_admittance_controller", ["AdmittanceController",
                                                                                   "admittance_step"]),
-                                                    ("check_admittance_tf", ["admittance_tf", "corner_frequencies"])]),
+                                                    ("check_steady_force", ["steady_force"])]),
     "05_direct_force_control": ("direct_force", "df", [("check_force_to_position", ["force_to_position"]),
                                                        ("check_direct_force_law", ["DirectForceLaw"])]),
     "06_hybrid_control": ("hybrid", "hyb", [("check_hybrid_errors", ["selection_vector", "hybrid_errors"]),

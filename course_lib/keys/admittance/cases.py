@@ -6,7 +6,8 @@
     controller_args(rng)                   Exercise 4: (x_r, M_d, B_d, K_d, K_p, K_v, dt) of the direct calls
     call_states(rng, model)                Exercise 4: the direct calls' joint angles, velocities, forces
     push_case(rng)                         Exercise 4: (x_r, M_d, B_d, K_d, hand) of a simulated push
-    prediction_cases(rng)                  Exercise 6: (k_wall, K_p) pairs that a wrong rule gets wrong
+    design_cases(rng)                      Exercise 5 (b): a compliance and two corners to design for
+    force_cases(rng)                       Exercise 6: (k_wall, K_p, K_d, gap) of a press
 """
 
 from __future__ import annotations
@@ -107,22 +108,23 @@ def push_case(rng):
     return np.asarray(adm.X_R) + rng.uniform(-0.03, 0.03, 2), M, B, K, adm.Hand(push, 0.05, 0.75)
 
 
-def prediction_cases(rng):
-    """(k_wall, K_p) pairs whose contact stiffness is at least 1.6 times away from K_STAR, among them
-    pairs where the wall alone, or the inner gain alone, or both summed, would mislead."""
-    K_STAR = adm.K_STAR
+def design_cases(rng, n=3):
+    """Exercise 5 (b): (compliance, w_spring_damper, w_damper_mass): 0.1 to 10 mm/N, the first corner 2 to
+    30 rad/s, the second 3 to 20 times higher (a target with a damper band)."""
     cases = []
-    traps = [
-        lambda: (K_STAR * rng.uniform(1.7, 6.0), K_STAR * rng.uniform(0.35, 0.45)),   # stiff wall, soft loop
-        lambda: (K_STAR * rng.uniform(0.35, 0.55), K_STAR * rng.uniform(1.7, 6.0)),   # soft wall, stiff loop
-        lambda: (K_STAR * rng.uniform(0.7, 0.9), K_STAR * rng.uniform(0.7, 0.9)),      # each below, their sum above
-        lambda: (K_STAR * rng.uniform(2.6, 6.6), K_STAR * rng.uniform(2.6, 6.6)),      # both stiff: rings
-    ]
-    for make in traps + traps:
-        while True:
-            k_wall, K_p = make()
-            ratio = adm.contact_stiffness(k_wall, K_p) / K_STAR
-            if ratio <= 1 / 1.3 or ratio >= 1.6:
-                break
-        cases.append((float(round(k_wall, -1)), float(round(K_p, -1))))
-    return [cases[i] for i in rng.permutation(len(cases))]
+    for _ in range(n):
+        w_1 = float(rng.uniform(2.0, 30.0))
+        cases.append((float(10 ** rng.uniform(-4.0, -2.0)), w_1, float(w_1 * rng.uniform(3.0, 20.0))))
+    return cases
+
+
+def force_cases(rng, n=6):
+    """Exercise 6: (k_wall, K_p, K_d, gap): K_d 200 to 2000 N/m, the inner loop 5 to 50 times and the wall
+    2 to 50 times stiffer, a gap of 5 to 30 mm: each spring's give is at least 1 % of the gap, so every
+    missing term shows (FORCE_TOLERANCE is 0.1 %)."""
+    cases = []
+    for _ in range(n):
+        K_d = float(round(rng.uniform(200.0, 2000.0), -1))
+        cases.append((float(round(K_d * rng.uniform(2.0, 50.0), -1)), float(round(K_d * rng.uniform(5.0, 50.0), -1)),
+                      K_d, float(round(rng.uniform(0.005, 0.03), 4))))
+    return cases

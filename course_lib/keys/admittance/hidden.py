@@ -16,8 +16,8 @@ import numpy as np
 from ... import admittance as adm
 from ... import exercise
 from ..laws import admittance_step
-from .answers import LARGER_DAMPING, OUTER_LOOP_ROLE, choose_controller, corner_frequencies
-from .cases import call_states, controller_args, prediction_cases, push_case, step_case
+from .answers import LARGER_DAMPING, OUTER_LOOP_ROLE, steady_force, steady_force_variants, target_for
+from .cases import call_states, controller_args, design_cases, force_cases, push_case, step_case
 from .reference import Reference, controller_law_table
 
 #: Exercise 3: the course's own steps, the grading package's law first
@@ -27,8 +27,8 @@ REFUSED_OUTER_LOOPS = {"the course's own outer loop course_lib.keys.laws.admitta
                        "the course's own outer loop (the grading package's reference controller)": Reference,
                        **adm.COURSE_OUTER_LOOPS}
 #: Exercises 5 and 6: the answer keys themselves
-REFUSED_CORNERS = {"the answer key's corner_frequencies": corner_frequencies}
-REFUSED_CHOICE = {"the answer key's choose_controller": choose_controller}
+REFUSED_DESIGN = {"the answer key's target_for": target_for}
+REFUSED_FORCE = {"the answer key's steady_force": steady_force}
 
 OUTER_LOOP_HINT = "what goes into the outer loop, and what comes out of it?"
 LARGER_DAMPING_HINT = ("a damper resists velocity; at rest it pushes with nothing. Where does the tip settle, and "
@@ -67,7 +67,7 @@ def check_admittance_step(step, rng=None, cases=None):
 @exercise.check
 def check_admittance_controller(make, rng=None, step=None, runs=None):
     """Exercise 4: called directly with random coupled targets, gains and period, at random states, an
-    internal model 30 % heavier than the arm, every torque the promised law (the lesson's step, or
+    internal model 30 % heavier than the arm, every torque the promised law (the course's step, or
     `step`, the student's own, when it passes Exercise 3's hidden test on three cases); then `runs`
     (2 unless given) simulated pushes of random targets and hands (`adm.judge_admittance_controller`)."""
     rng = exercise.hidden_rng(rng)
@@ -86,18 +86,18 @@ def check_admittance_controller(make, rng=None, step=None, runs=None):
 
 
 @exercise.check
-def check_admittance_tf(make_tf, corners, rng=None):
-    """Exercise 5: Y(s) of three random targets at five random frequencies each, and their corners."""
+def check_admittance_tf(make_tf, design, rng=None):
+    """Exercise 5: (a) Y(s) of three random targets at five random frequencies each; (b) three random
+    targets to design (a compliance and two corners), judged on the asymptotes of what comes back."""
     rng = exercise.hidden_rng(rng)
     targets = [(float(rng.uniform(0.1, 5.0)), float(rng.uniform(5.0, 100.0)), float(rng.uniform(50.0, 3000.0)))
                for _ in range(3)]
     cases = [(M_d, B_d, K_d, np.sort(rng.uniform(0.05, 500.0, 5))) for M_d, B_d, K_d in targets]
-    adm.judge_admittance_tf(make_tf, corners, cases, corner_frequencies, REFUSED_CORNERS)
+    adm.judge_admittance_tf(make_tf, design, cases, design_cases(rng), REFUSED_DESIGN)
 
 
 @exercise.check
-def check_choose_controller(choose, rng=None):
-    """Exercise 6: eight (k_wall, K_p) pairs, each clearly on one side of K_STAR, among them pairs where
-    the wall alone, the inner gain alone, or the two in parallel would mislead: all must be right."""
+def check_steady_force(answer, rng=None):
+    """Exercise 6: six random presses (wall, inner loop, target, gap), each within 0.1 % of the key."""
     rng = exercise.hidden_rng(rng)
-    adm.judge_choose_controller(choose, prediction_cases(rng), choose_controller, REFUSED_CHOICE)
+    adm.judge_steady_force(answer, force_cases(rng), steady_force, REFUSED_FORCE, variants=steady_force_variants)
