@@ -136,12 +136,10 @@ def judge_steady_force(answer, cases, law, refused, variants=None):
         if not math.isfinite(value):
             exercise.fail(f"{call} returned {describe(got)}; expected one number, the force in N.")
         expected = float(law(k_wall, K_p, K_d, gap))
+        mistakes = {} if variants is None else variants(k_wall, K_p, K_d, gap)   # (asked always: recorded so)
         if math.isclose(value, expected, rel_tol=FORCE_TOLERANCE):
             continue
-        why = None
-        if variants is not None:
-            why = exercise.diagnose(value, [(v, text) for text, v in variants(k_wall, K_p, K_d, gap).items()],
-                                    rtol=FORCE_TOLERANCE, atol=0)
+        why = exercise.diagnose(value, [(v, text) for text, v in mistakes.items()], rtol=FORCE_TOLERANCE, atol=0)
         exercise.fail(f"{call} returned {value:.6g} N, expected {expected:.6g} N (within "
                       f"{100 * FORCE_TOLERANCE:.1f} %). " + (f"Likely cause: {why}." if why else
                       "Hint: at rest every spring between x_r and the wall carries the same force; how far does "
@@ -202,5 +200,7 @@ def check_admittance_tf(make_tf, design):
 
 @exercise.check
 def check_steady_force(answer):
-    """Exercise 6: the steady force on one fixed wall, inner loop and target (recorded)."""
-    judge_steady_force(answer, FIXED_FORCE_CASES, _recorded.law("admittance.steady_force"), {})
+    """Exercise 6: the steady force on one fixed wall, inner loop and target (recorded, with the forces of
+    the typical mistakes there)."""
+    judge_steady_force(answer, FIXED_FORCE_CASES, _recorded.law("admittance.steady_force"), {},
+                       variants=_recorded.law("admittance.steady_force_variants"))
