@@ -670,3 +670,57 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
                f"lines cut at the dialog's right edge: {seen['cut']} ({seen['outside']} elements past it)")
         expect(seen["shortened"] == [], "lines nbgrader cut to its width with '...':\n" + "\n".join(seen["shortened"]))
         page.locator(".jp-Dialog button").last.click()
+
+
+# -- Validate tells the truth: format-only self-checks are no pass ------------------------------------
+
+#: what the Validate dialog shows for a self-check that only checked the format (issue 25: the
+#: format-only self-checks say so on stderr, and nbgrader lists those cells); one constant, to adjust
+#: to the exact wording of the self-checks
+FORMAT_ONLY_PHRASE = "not graded yet"
+SUCCESS_PHRASE = "passes all the tests"
+
+
+def all_wrong_01():
+    """01's student notebook with every label wrong (each task and statement the other label, a
+    letter that is not the key), as a student who answers everything wrongly writes it."""
+    from conftest import read, release_path, with_answers
+    from course_lib.keys import interaction as key
+    from test_01_interaction_control import returning
+
+    other = {"force": "motion", "motion": "force", "passive": "active", "active": "passive"}
+    wrong_letter = next(letter for letter in "abcd" if letter != key.EXERCISE_3_ANSWER)
+    return with_answers(read(release_path("01_interaction_control")), {
+        "classify_tasks": returning("classify_tasks", {t: other[v] for t, v in key.TASK_KEY.items()}),
+        "classify_properties": returning("classify_properties",
+                                         {s: other[v] for s, v in key.PROPERTY_KEY.items()}),
+        "answer_exercise_3": returning("answer_exercise_3", wrong_letter),
+    })
+
+
+def test_validate_does_not_call_format_only_checks_a_pass(page, lab):
+    """01 with every label wrong (written into a copy of the notebook before it is opened): nbgrader's
+    Validate must not say the notebook passes all the tests, since 01's self-checks check only the
+    format, and the dialog says which cells were checked for their format only
+    (see 01-validate-all-wrong.png / .json)."""
+    assignment = "01_interaction_control"
+    path = lab.root / "notebooks" / assignment / "01_all_wrong.ipynb"
+    nbformat.write(all_wrong_01(), str(path))
+    with screenshot_on_failure(page, "01-validate-all-wrong-failure"):
+        open_notebook(page, lab, f"notebooks/{assignment}/{path.name}")
+        page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
+        page.locator(".jp-Dialog").wait_for()
+        page.wait_for_function(
+            "() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+        seen = page.evaluate(DIALOG_JS)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "01-validate-all-wrong.png"))
+        (ARTIFACTS / "01-validate-all-wrong.json").write_text(json.dumps(seen, indent=1, ensure_ascii=False))
+        text = seen["text"]
+        page.locator(".jp-Dialog button").last.click()
+    assert SUCCESS_PHRASE not in text, (
+        f"Validate calls a notebook with every label wrong a pass, although its self-checks check only "
+        f"the format:\n{text[:2000]}")
+    assert FORMAT_ONLY_PHRASE.lower() in text.lower(), (
+        f"the dialog does not say which cells were checked for their format only "
+        f"(expected {FORMAT_ONLY_PHRASE!r}):\n{text[:2000]}")
