@@ -89,6 +89,7 @@ class LivePlot:
         for slider in self.sliders.values():
             slider.observe(self._moved, names="value")
         self.update()
+        self._legends_beside_covered_data()
         view = self.figure.canvas if self._output is None else self._output
         self.widget = ipywidgets.VBox([ipywidgets.VBox(list(self.sliders.values())), self.error, view])
 
@@ -147,6 +148,20 @@ class LivePlot:
                     self._lines[key].set_data(x, y)
             ax.relim()
             ax.autoscale_view()
+
+    def _legends_beside_covered_data(self):
+        """If a legend covers curves at the sliders' first values, every panel's legend moves beside its
+        panel, to the right (constrained layout narrows the panels alike, so that their time axes stay
+        aligned): where curves fill a panel, "best" is not enough. Figures laid out by hand (no layout
+        engine) keep their legends."""
+        from .plotting import legend_overlaps
+
+        if self.figure.get_layout_engine() is None or not any(ax.get_legend() for ax in self.axes.values()):
+            return
+        if any(legend_overlaps(self.figure)):
+            for ax in self.axes.values():
+                if ax.get_legend() is not None:
+                    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", borderaxespad=0.0)
 
     def _show_failure(self, error):
         """Blank the curves of the values that failed (or draw the part that ran, if the error

@@ -724,3 +724,58 @@ def test_validate_does_not_call_format_only_checks_a_pass(page, lab):
     assert FORMAT_ONLY_PHRASE.lower() in text.lower(), (
         f"the dialog does not say which cells were checked for their format only "
         f"(expected {FORMAT_ONLY_PHRASE!r}):\n{text[:2000]}")
+
+
+# -- the figures issue 26 names, as a student sees them at 1366x768 --------------------------------------
+
+#: (assignment, cell id): the figures to look at, each screenshotted to figure-<assignment>-<cell id>.png
+NAMED_FIGURES = [
+    ("01_interaction_control", "demo-animation"),   # the animation (its force arrow)
+    ("03_impedance_control", "widget"),             # the impedance explorer
+    ("04_admittance_control", "two-loops-diagram"),  # §1's block diagram
+    ("04_admittance_control", "widget"),             # the admittance explorer
+    ("04_admittance_control", "boundary"),           # the ringing map
+    ("07_monopod", "hop-widget"),                    # the hopper widget
+]
+
+# each figure in a cell's outputs: its box, the output area's and the notebook's visible box
+CELL_FIGURES_JS = r"""(cell) => {
+  const found = cell.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure canvas,'
+      + ' .jp-OutputArea-output .jp-RenderedImage img, .jp-OutputArea-output .animation img');
+  const panel = cell.closest('.jp-WindowedPanel-outer, .jp-Notebook').getBoundingClientRect();
+  return [...found].filter(e => e.getBoundingClientRect().width > 0).map(e => {
+    const r = e.getBoundingClientRect();
+    let area = e.closest('.jp-OutputArea-output');
+    for (let up = area; up; up = up.parentElement && up.parentElement.closest('.jp-OutputArea-output')) area = up;
+    const a = area.getBoundingClientRect();
+    return {kind: e.matches('canvas') ? 'ipympl' : e.closest('.animation') ? 'animation' : 'image',
+            width: Math.round(r.width), height: Math.round(r.height),
+            drawn: e.matches('img') ? e.complete && e.naturalWidth > 0 : e.width > 0,
+            overflow: Math.max(0, Math.round(r.right - Math.min(a.right, panel.right))),
+            panel_height: Math.round(panel.height)};
+  });
+}"""
+
+
+@pytest.mark.parametrize("solution,cell_id",
+                         [pytest.param(a, c, id=f"{a[:2]}-{c}") for a, c in NAMED_FIGURES], indirect=["solution"])
+def test_named_figures_at_a_laptops_size(solution, cell_id):
+    """Each figure issue 26 names, after Run All of the solution: drawn, within its cell, no taller than
+    the notebook's visible height at 1366x768, and screenshotted as the student sees it
+    (test-artifacts/browser/figure-<assignment>-<cell id>.png: the viewport, the figure in its middle)."""
+    page, assignment = solution.page, solution.assignment
+    index = next(i for i, c in enumerate(solution.notebook.cells) if c.get("id") == cell_id)
+    cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
+    figure = cell.locator(".jp-OutputArea-output .jupyter-matplotlib-figure canvas, .jp-OutputArea-output "
+                          ".jp-RenderedImage img, .jp-OutputArea-output .animation img").first
+    with screenshot_on_failure(page, f"figure-{assignment}-{cell_id}-failure"):
+        figure.wait_for(state="attached", timeout=60_000)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")
+        figures = cell.evaluate(CELL_FIGURES_JS)
+        (ARTIFACTS / f"figure-{assignment}-{cell_id}.json").write_text(json.dumps(figures, indent=1))
+    assert figures and all(f["drawn"] for f in figures), f"{cell_name(solution, index)}: no figure drawn: {figures}"
+    wide = [f for f in figures if f["overflow"] > 0]
+    expect(wide == [], f"{cell_name(solution, index)}: figures cut at the right: {wide}")
+    tall = [f for f in figures if f["height"] > f["panel_height"]]
+    expect(tall == [], f"{cell_name(solution, index)}: figures taller than the notebook's visible height: {tall}")

@@ -159,3 +159,59 @@ def test_no_legend_covers_plotted_data(name):
     fig = FIGURES[name]()
     covered = [str(o) for o in legend_overlaps(fig) if o]
     assert covered == [], f"{name}: legends on top of data:\n" + "\n".join(covered)
+
+
+# -- the notebooks' own figures (integration tier: it runs the solutions' simulations) ------------------
+
+RUN_CELLS = r'''
+import json, sys, warnings
+import matplotlib
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import nbformat
+from IPython.display import display
+from course_lib.plotting import legend_overlaps
+nb = nbformat.read(sys.argv[1], as_version=4)
+namespace = {"display": display, "__name__": "__main__"}
+found, measured = [], []
+for index, cell in enumerate(nb.cells):
+    if cell.cell_type != "code":
+        continue
+    source = "\n".join(l for l in cell.source.splitlines() if not l.lstrip().startswith(("%", "!")))
+    try:
+        exec(compile(source, f"cell {index}", "exec"), namespace)
+    except NotImplementedError:
+        pass
+    for number in plt.get_fignums():
+        measured.append(f"cell {index} ({cell.get('id', '?')})")
+        for overlap in legend_overlaps(plt.figure(number)):
+            if overlap:
+                found.append(f"cell {index} ({cell.get('id', '?')}): {overlap}")
+    plt.close("all")
+print("FOUND " + json.dumps({"found": found, "measured": measured}))
+'''
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("assignment", sorted(p.parent.name for p in
+                                              __import__("pathlib").Path(__file__).parents[1].glob(
+                                                  "solutions/[0-9][0-9]_*/[0-9][0-9]_*.ipynb")))
+def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment, tmp_path):
+    """Every figure a solution notebook draws (its code run top to bottom in a plain Python process,
+    Agg backend, each cell's figures measured after it): no legend on top of data."""
+    import os
+    import subprocess
+    import sys
+
+    root = __import__("pathlib").Path(__file__).parents[1]
+    env = {k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "COURSE_INTERACTIVE")}
+    done = subprocess.run([sys.executable, "-c", RUN_CELLS,
+                           str(root / "solutions" / assignment / f"{assignment}.ipynb")],
+                          cwd=str(root / "solutions" / assignment), env=env, capture_output=True, text=True,
+                          timeout=1800)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    import json
+    seen = json.loads(done.stdout.rsplit("FOUND ", 1)[1])
+    found = seen["found"]
+    assert seen["measured"], f"{assignment}: no figure was drawn"
+    assert found == [], f"{assignment}: legends on top of data:\n" + "\n".join(found)
