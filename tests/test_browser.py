@@ -73,7 +73,9 @@ def course(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def lab(course):
+def lab(course, request):
+    """JupyterLab on loopback; a test module's `LAB_ARGS` (a list) adds options of the server's own
+    (none that a student's JupyterLab would show differently)."""
     port, token = _free_port(), secrets.token_hex(12)
     log = open(course / "jupyterlab.log", "w")
     env = {k: v for k, v in os.environ.items() if k not in ("COURSE_INTERACTIVE", "MPLBACKEND")}
@@ -86,7 +88,7 @@ def lab(course):
         [str(Path(sys.executable).parent / "jupyter-lab"), "--no-browser", "--allow-root",
          "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
          f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={fresh}",
-         f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}"],
+         f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}", *getattr(request.module, "LAB_ARGS", [])],
         cwd=course, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
@@ -757,25 +759,43 @@ CELL_FIGURES_JS = r"""(cell) => {
 }"""
 
 
-@pytest.mark.parametrize("solution,cell_id",
-                         [pytest.param(a, c, id=f"{a[:2]}-{c}") for a, c in NAMED_FIGURES], indirect=["solution"])
-def test_named_figures_at_a_laptops_size(solution, cell_id):
+FIGURES_IN_CELL_DRAWN_JS = r"""(cell) => {
+  const ipympl = [...cell.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure')];
+  const images = [...cell.querySelectorAll('.jp-OutputArea-output img')];
+  return ipympl.length + images.length > 0
+      && ipympl.every(f => [...f.querySelectorAll('canvas')].some(c => c.width > 0 && c.getBoundingClientRect().width > 0))
+      && images.every(i => i.complete && i.naturalWidth > 0);
+}"""
+
+
+@pytest.mark.parametrize("solution", sorted({a for a, _ in NAMED_FIGURES}), indirect=True)
+def test_named_figures_at_a_laptops_size(solution):
     """Each figure issue 26 names, after Run All of the solution: drawn, within its cell, no taller than
     the notebook's visible height at 1366x768, and screenshotted as the student sees it
-    (test-artifacts/browser/figure-<assignment>-<cell id>.png: the viewport, the figure in its middle)."""
+    (test-artifacts/browser/figure-<assignment>-<cell id>.png: the viewport, the figure in its middle).
+    One test per notebook (one Run All), every named figure of it looked at before the verdict."""
     page, assignment = solution.page, solution.assignment
-    index = next(i for i, c in enumerate(solution.notebook.cells) if c.get("id") == cell_id)
-    cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
-    figure = cell.locator(".jp-OutputArea-output .jupyter-matplotlib-figure canvas, .jp-OutputArea-output "
-                          ".jp-RenderedImage img, .jp-OutputArea-output .animation img").first
-    with screenshot_on_failure(page, f"figure-{assignment}-{cell_id}-failure"):
-        figure.wait_for(state="attached", timeout=60_000)
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")
-        figures = cell.evaluate(CELL_FIGURES_JS)
-        (ARTIFACTS / f"figure-{assignment}-{cell_id}.json").write_text(json.dumps(figures, indent=1))
-    assert figures and all(f["drawn"] for f in figures), f"{cell_name(solution, index)}: no figure drawn: {figures}"
-    wide = [f for f in figures if f["overflow"] > 0]
-    expect(wide == [], f"{cell_name(solution, index)}: figures cut at the right: {wide}")
-    tall = [f for f in figures if f["height"] > f["panel_height"]]
-    expect(tall == [], f"{cell_name(solution, index)}: figures taller than the notebook's visible height: {tall}")
+    problems = []
+    for cell_id in [c for a, c in NAMED_FIGURES if a == assignment]:
+        index = next(i for i, c in enumerate(solution.notebook.cells) if c.get("id") == cell_id)
+        where = cell_name(solution, index)
+        cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
+        figure = cell.locator(".jp-OutputArea-output .jupyter-matplotlib-figure canvas, .jp-OutputArea-output "
+                              ".jp-RenderedImage img, .jp-OutputArea-output .animation img").first
+        with screenshot_on_failure(page, f"figure-{assignment}-{cell_id}-failure"):
+            figure.wait_for(state="attached", timeout=60_000)
+            figure.evaluate("e => e.scrollIntoView({block: 'center'})")
+            with contextlib.suppress(Exception):   # ipympl sizes its canvas once the kernel's first image arrives
+                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000)
+            time.sleep(0.5)
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")
+            figures = cell.evaluate(CELL_FIGURES_JS)
+            (ARTIFACTS / f"figure-{assignment}-{cell_id}.json").write_text(json.dumps(figures, indent=1))
+        if not figures or not all(f["drawn"] for f in figures):
+            problems.append(f"{where}: no figure drawn: {figures}")
+            continue
+        problems += [f"{where}: a figure cut at the right: {f}" for f in figures if f["overflow"] > 0]
+        problems += [f"{where}: a figure taller than the notebook's visible height: {f}"
+                     for f in figures if f["height"] > f["panel_height"]]
+    assert problems == [], "\n".join(problems)

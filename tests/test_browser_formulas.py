@@ -34,6 +34,10 @@ import pytest
 
 from test_browser import ARTIFACTS, ROOT, VIEWPORT, TIMEOUT_MS, browser, course, lab  # noqa: F401 (fixtures)
 
+# the page opens one notebook after the other through JupyterLab's own command (window.jupyterapp), instead
+# of loading JupyterLab again for each: the server only exposes the app object to the page
+LAB_ARGS = ["--LabApp.expose_app_in_browser=True"]
+
 NOTEBOOKS = [(folder, p.name) for folder in ("solutions", "notebooks")
              for p in sorted((ROOT / folder).glob("[0-9][0-9]_*")) if p.is_dir()]
 
@@ -212,8 +216,17 @@ def _kernels(lab, method="GET", kernel=""):
 def open_rendered(page, lab, path, expected_formulas, timeout=90.0):
     """Open a notebook (no code run), scroll through it and wait until MathJax has typeset its formulas:
     `expected_formulas` mjx-containers (the pre-check's count), or no change for 5 s after the last one."""
-    page.goto(f"{lab.url}/lab/workspaces/f{int(time.time() * 1000)}/tree/{path}?reset&token={lab.token}")
+    if not page.evaluate("() => !!window.jupyterapp"):
+        page.goto(f"{lab.url}/lab/workspaces/f{int(time.time() * 1000)}/tree/{path}?reset&token={lab.token}")
+        page.wait_for_function("() => !!window.jupyterapp")
+    else:   # the page's JupyterLab opens it, as File > Open from Path would, the last notebook closed
+        page.evaluate("""async path => {
+            const app = window.jupyterapp;
+            for (const w of [...app.shell.widgets('main')]) { if (w.context) w.context.model.dirty = false; w.dispose(); }
+            await app.commands.execute('docmanager:open', {path, factory: 'Notebook'});
+        }""", path)
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell")
+    page.wait_for_function("p => window.jupyterapp.shell.currentWidget?.context?.path === p", arg=path)
     page.wait_for_function("() => document.querySelectorAll('.jp-RenderedMarkdown').length > 0")
     deadline, last, since = time.monotonic() + timeout, None, time.monotonic()
     while time.monotonic() < deadline:
@@ -255,12 +268,14 @@ def look_at_formulas(page, lab, folder, assignment):
     nb = nbformat.read(str(notebook_path(folder, assignment, lab.root)), as_version=4)
     expected = sum(len(math_spans(c.source)[0]) for c in nb.cells if c.cell_type == "markdown")
     before = {k["id"] for k in _kernels(lab)}
+    started = time.monotonic()
     try:
         seen = open_rendered(page, lab, f"{folder}/{assignment}/{assignment}.ipynb", expected)
     finally:
         for kernel in _kernels(lab):
             if kernel["id"] not in before:
                 _kernels(lab, "DELETE", "/" + kernel["id"])
+    seen["seconds"] = round(time.monotonic() - started, 1)
     seen["expected"] = expected
     seen["markdown_cells"] = sum(c.cell_type == "markdown" for c in nb.cells)
     seen["report"] = formula_report(nb, seen)

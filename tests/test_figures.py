@@ -9,6 +9,12 @@ in JupyterLab is screenshotted by tests/test_browser.py (test-artifacts/browser/
 
 from __future__ import annotations
 
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import matplotlib
 
 matplotlib.use("Agg")
@@ -192,25 +198,23 @@ print("FOUND " + json.dumps({"found": found, "measured": measured}))
 '''
 
 
-@pytest.mark.integration
-@pytest.mark.parametrize("assignment", sorted(p.parent.name for p in
-                                              __import__("pathlib").Path(__file__).parents[1].glob(
-                                                  "solutions/[0-9][0-9]_*/[0-9][0-9]_*.ipynb")))
-def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment, tmp_path):
-    """Every figure a solution notebook draws (its code run top to bottom in a plain Python process,
-    Agg backend, each cell's figures measured after it): no legend on top of data."""
-    import os
-    import subprocess
-    import sys
+ROOT = Path(__file__).resolve().parents[1]
+ASSIGNMENTS = sorted(p.parent.name for p in ROOT.glob("solutions/[0-9][0-9]_*/[0-9][0-9]_*.ipynb"))
 
-    root = __import__("pathlib").Path(__file__).parents[1]
+
+@pytest.mark.integration
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment):
+    """Every figure a solution notebook draws (its code run top to bottom in a plain Python process,
+    Agg backend, each cell's figures measured after it; a stub's NotImplementedError skips its cell):
+    no legend on top of data. Minutes: it runs the notebook's simulations."""
+    root = ROOT
     env = {k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "COURSE_INTERACTIVE")}
     done = subprocess.run([sys.executable, "-c", RUN_CELLS,
                            str(root / "solutions" / assignment / f"{assignment}.ipynb")],
                           cwd=str(root / "solutions" / assignment), env=env, capture_output=True, text=True,
                           timeout=1800)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    import json
     seen = json.loads(done.stdout.rsplit("FOUND ", 1)[1])
     found = seen["found"]
     assert seen["measured"], f"{assignment}: no figure was drawn"
