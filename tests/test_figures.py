@@ -219,3 +219,26 @@ def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment):
     found = seen["found"]
     assert seen["measured"], f"{assignment}: no figure was drawn"
     assert found == [], f"{assignment}: legends on top of data:\n" + "\n".join(found)
+
+
+def test_a_liveplot_moves_a_legend_that_covers_its_curves_beside_its_panels():
+    """LivePlot's "best" legend on curves that fill a panel moves beside it, every panel's alike (their
+    time axes stay aligned); a legend that covers nothing stays where "best" put it."""
+    from course_lib.widgets import LivePlot
+
+    t = np.linspace(0.0, 1.0, 200)
+    filling = LivePlot(lambda a: {"top": {"sine": (t, np.sin(2 * np.pi * 3 * t)), "cosine": (t, np.cos(2 * np.pi * 3 * t)),
+                                          "ramp": (t, 2 * t - 1), "down": (t, 1 - 2 * t)},
+                                  "bottom": {"flat": (t, a * np.ones_like(t))}},
+                       sliders={"a": (0.0, 2.0, 0.1, 1.0)}, panels={"top": {}, "bottom": {}})
+    assert not any(legend_overlaps(filling.figure)), [str(o) for o in legend_overlaps(filling.figure) if o]
+    boxes = [ax.get_position() for ax in filling.axes.values()]
+    assert abs(boxes[0].x1 - boxes[1].x1) < 0.01, "the panels' right edges differ: the legends moved unlike"
+    for ax in filling.axes.values():
+        legend = ax.get_legend().get_window_extent()
+        assert legend.x0 >= ax.get_window_extent().x1 - 1, "the legend is not beside its panel"
+    free = LivePlot(lambda a: {"p": {"low": (t, a * t)}}, sliders={"a": (0.0, 1.0, 0.1, 0.5)}, panels={"p": {}})
+    free.axes["p"].set_ylim(0, 2)
+    free.update()
+    legend = free.axes["p"].get_legend().get_window_extent()
+    assert legend.x1 <= free.axes["p"].get_window_extent().x1 + 1, "a legend that covered nothing moved"
