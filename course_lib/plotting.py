@@ -151,7 +151,7 @@ def _overlap(legend, ax, where):
     from matplotlib.patches import Rectangle
     from matplotlib.transforms import Bbox
 
-    renderer = ax.figure.canvas.get_renderer()
+    renderer = ax.figure._get_renderer()
     extent = legend.get_window_extent(renderer)
     axes_box = ax.get_window_extent(renderer)
     found = LegendOverlap(ax, where)
@@ -212,7 +212,8 @@ def _overlap(legend, ax, where):
 def legend_overlaps(fig) -> list[LegendOverlap]:
     """The legends of `fig` and the drawn data each one covers, one entry per legend.
 
-    Draws the figure (`fig.canvas.draw()`, so that `loc="best"` and the layout are settled), then
+    Draws the figure (`fig.draw_without_rendering()`: the layout and `loc="best"` settle as in
+    `fig.canvas.draw()`, and an ipympl canvas that is not shown yet is left alone), then
     for the legend of every axes (and every figure legend, against every axes) counts, in display
     coordinates inside the legend's window extent: the vertices of the lines (and the pixels of line
     between them: a straight line through the legend counts even with both ends outside), scatter
@@ -224,7 +225,9 @@ def legend_overlaps(fig) -> list[LegendOverlap]:
 
     What matplotlib cannot tell is left out: images, filled areas, text and annotations.
     """
-    fig.canvas.draw()
+    # a draw that renders nothing: the layout and "best" settle as in `fig.canvas.draw()`, and an
+    # interactive canvas (ipympl) is not touched before it is shown
+    fig.draw_without_rendering()
     out = []
     for index, ax in enumerate(fig.axes):
         where = ax.get_title() or ax.get_ylabel() or f"axes {index}"
