@@ -73,7 +73,9 @@ def course(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def lab(course):
+def lab(course, request):
+    """JupyterLab on loopback; a test module's `LAB_ARGS` (a list) adds options of the server's own
+    (none that a student's JupyterLab would show differently)."""
     port, token = _free_port(), secrets.token_hex(12)
     log = open(course / "jupyterlab.log", "w")
     env = {k: v for k, v in os.environ.items() if k not in ("COURSE_INTERACTIVE", "MPLBACKEND")}
@@ -86,7 +88,7 @@ def lab(course):
         [str(Path(sys.executable).parent / "jupyter-lab"), "--no-browser", "--allow-root",
          "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
          f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={fresh}",
-         f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}"],
+         f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}", *getattr(request.module, "LAB_ARGS", [])],
         cwd=course, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     try:
         deadline = time.monotonic() + 60
@@ -670,3 +672,130 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
                f"lines cut at the dialog's right edge: {seen['cut']} ({seen['outside']} elements past it)")
         expect(seen["shortened"] == [], "lines nbgrader cut to its width with '...':\n" + "\n".join(seen["shortened"]))
         page.locator(".jp-Dialog button").last.click()
+
+
+# -- Validate tells the truth: format-only self-checks are no pass ------------------------------------
+
+#: what the Validate dialog shows for a self-check that only checked the format (issue 25: the
+#: format-only self-checks say so on stderr, and nbgrader lists those cells); one constant, to adjust
+#: to the exact wording of the self-checks
+FORMAT_ONLY_PHRASE = "not graded yet"
+SUCCESS_PHRASE = "passes all the tests"
+
+
+def all_wrong_01():
+    """01's student notebook with every label wrong (each task and statement the other label, a
+    letter that is not the key), as a student who answers everything wrongly writes it."""
+    from conftest import read, release_path, with_answers
+    from course_lib.keys import interaction as key
+    from test_01_interaction_control import returning
+
+    other = {"force": "motion", "motion": "force", "passive": "active", "active": "passive"}
+    wrong_letter = next(letter for letter in "abcd" if letter != key.EXERCISE_3_ANSWER)
+    return with_answers(read(release_path("01_interaction_control")), {
+        "classify_tasks": returning("classify_tasks", {t: other[v] for t, v in key.TASK_KEY.items()}),
+        "classify_properties": returning("classify_properties",
+                                         {s: other[v] for s, v in key.PROPERTY_KEY.items()}),
+        "answer_exercise_3": returning("answer_exercise_3", wrong_letter),
+    })
+
+
+def test_validate_does_not_call_format_only_checks_a_pass(page, lab):
+    """01 with every label wrong (written into a copy of the notebook before it is opened): nbgrader's
+    Validate must not say the notebook passes all the tests, since 01's self-checks check only the
+    format, and the dialog says which cells were checked for their format only
+    (see 01-validate-all-wrong.png / .json)."""
+    assignment = "01_interaction_control"
+    path = lab.root / "notebooks" / assignment / "01_all_wrong.ipynb"
+    nbformat.write(all_wrong_01(), str(path))
+    with screenshot_on_failure(page, "01-validate-all-wrong-failure"):
+        open_notebook(page, lab, f"notebooks/{assignment}/{path.name}")
+        page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
+        page.locator(".jp-Dialog").wait_for()
+        page.wait_for_function(
+            "() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+        seen = page.evaluate(DIALOG_JS)
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "01-validate-all-wrong.png"))
+        (ARTIFACTS / "01-validate-all-wrong.json").write_text(json.dumps(seen, indent=1, ensure_ascii=False))
+        text = seen["text"]
+        page.locator(".jp-Dialog button").last.click()
+    assert SUCCESS_PHRASE not in text, (
+        f"Validate calls a notebook with every label wrong a pass, although its self-checks check only "
+        f"the format:\n{text[:2000]}")
+    assert FORMAT_ONLY_PHRASE.lower() in text.lower(), (
+        f"the dialog does not say which cells were checked for their format only "
+        f"(expected {FORMAT_ONLY_PHRASE!r}):\n{text[:2000]}")
+
+
+# -- the figures issue 26 names, as a student sees them at 1366x768 --------------------------------------
+
+#: (assignment, cell id): the figures to look at, each screenshotted to figure-<assignment>-<cell id>.png
+NAMED_FIGURES = [
+    ("01_interaction_control", "demo-animation"),   # the animation (its force arrow)
+    ("03_impedance_control", "widget"),             # the impedance explorer
+    ("04_admittance_control", "two-loops-diagram"),  # §1's block diagram
+    ("04_admittance_control", "widget"),             # the admittance explorer
+    ("04_admittance_control", "boundary"),           # the ringing map
+    ("07_monopod", "hop-widget"),                    # the hopper widget
+]
+
+# each figure in a cell's outputs: its box, the output area's and the notebook's visible box
+CELL_FIGURES_JS = r"""(cell) => {
+  const found = cell.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure canvas,'
+      + ' .jp-OutputArea-output .jp-RenderedImage img, .jp-OutputArea-output .animation img');
+  const panel = cell.closest('.jp-WindowedPanel-outer, .jp-Notebook').getBoundingClientRect();
+  return [...found].filter(e => e.getBoundingClientRect().width > 0).map(e => {
+    const r = e.getBoundingClientRect();
+    let area = e.closest('.jp-OutputArea-output');
+    for (let up = area; up; up = up.parentElement && up.parentElement.closest('.jp-OutputArea-output')) area = up;
+    const a = area.getBoundingClientRect();
+    return {kind: e.matches('canvas') ? 'ipympl' : e.closest('.animation') ? 'animation' : 'image',
+            width: Math.round(r.width), height: Math.round(r.height),
+            drawn: e.matches('img') ? e.complete && e.naturalWidth > 0 : e.width > 0,
+            overflow: Math.max(0, Math.round(r.right - Math.min(a.right, panel.right))),
+            panel_height: Math.round(panel.height)};
+  });
+}"""
+
+
+FIGURES_IN_CELL_DRAWN_JS = r"""(cell) => {
+  const ipympl = [...cell.querySelectorAll('.jp-OutputArea-output .jupyter-matplotlib-figure')];
+  const images = [...cell.querySelectorAll('.jp-OutputArea-output img')];
+  return ipympl.length + images.length > 0
+      && ipympl.every(f => [...f.querySelectorAll('canvas')].some(c => c.width > 0 && c.getBoundingClientRect().width > 0))
+      && images.every(i => i.complete && i.naturalWidth > 0);
+}"""
+
+
+@pytest.mark.parametrize("solution", sorted({a for a, _ in NAMED_FIGURES}), indirect=True)
+def test_named_figures_at_a_laptops_size(solution):
+    """Each figure issue 26 names, after Run All of the solution: drawn, within its cell, no taller than
+    the notebook's visible height at 1366x768, and screenshotted as the student sees it
+    (test-artifacts/browser/figure-<assignment>-<cell id>.png: the viewport, the figure in its middle).
+    One test per notebook (one Run All), every named figure of it looked at before the verdict."""
+    page, assignment = solution.page, solution.assignment
+    problems = []
+    for cell_id in [c for a, c in NAMED_FIGURES if a == assignment]:
+        index = next(i for i, c in enumerate(solution.notebook.cells) if c.get("id") == cell_id)
+        where = cell_name(solution, index)
+        cell = page.locator(".jp-Notebook .jp-Cell").nth(index)
+        figure = cell.locator(".jp-OutputArea-output .jupyter-matplotlib-figure canvas, .jp-OutputArea-output "
+                              ".jp-RenderedImage img, .jp-OutputArea-output .animation img").first
+        with screenshot_on_failure(page, f"figure-{assignment}-{cell_id}-failure"):
+            figure.wait_for(state="attached", timeout=60_000)
+            figure.evaluate("e => e.scrollIntoView({block: 'center'})")
+            with contextlib.suppress(Exception):   # ipympl sizes its canvas once the kernel's first image arrives
+                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000)
+            time.sleep(0.5)
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")
+            figures = cell.evaluate(CELL_FIGURES_JS)
+            (ARTIFACTS / f"figure-{assignment}-{cell_id}.json").write_text(json.dumps(figures, indent=1))
+        if not figures or not all(f["drawn"] for f in figures):
+            problems.append(f"{where}: no figure drawn: {figures}")
+            continue
+        problems += [f"{where}: a figure cut at the right: {f}" for f in figures if f["overflow"] > 0]
+        problems += [f"{where}: a figure taller than the notebook's visible height: {f}"
+                     for f in figures if f["height"] > f["panel_height"]]
+    assert problems == [], "\n".join(problems)
