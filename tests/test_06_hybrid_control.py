@@ -214,3 +214,41 @@ def test_no_plot_is_wider_than_the_page():
     for cell in _cells():
         for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", cell.source):
             assert float(size[0]) <= 9.5 and float(size[1]) <= 6.5, (cell.id, size)
+
+
+def _formulas(text):
+    """Every formula of a markdown text: $$...$$ blocks, then $...$ inline (code spans removed first)."""
+    text = re.sub(r"`[^`\n]*`", "", text)
+    blocks = re.findall(r"\$\$(.+?)\$\$", text, flags=re.S)
+    inline = re.findall(r"(?<!\$)\$([^$\n]+?)\$(?!\$)", re.sub(r"\$\$.+?\$\$", "", text, flags=re.S))
+    return blocks + inline
+
+
+def _text_arguments(formula):
+    """The arguments of every \\text{...} in a formula (braces balanced)."""
+    out, start = [], 0
+    while (k := formula.find("\\text{", start)) >= 0:
+        depth, j = 1, k + len("\\text{")
+        while depth and j < len(formula):
+            depth += {"{": 1, "}": -1}.get(formula[j], 0)
+            j += 1
+        out.append(formula[k + len("\\text{"):j - 1])
+        start = j
+    return out
+
+
+def test_every_formula_can_render():
+    """Issue 26.9: no code in a formula (a backticked name inside \\text{} renders as red raw LaTeX: "'_' allowed
+    only in math mode"), no math-only character inside \\text{}, balanced braces, and every $ closed; in the
+    instructor's notebook and the student's."""
+    for path in (solution_path(ASSIGNMENT), release_path(ASSIGNMENT)):
+        for cell in read(path).cells:
+            if cell.cell_type != "markdown":
+                continue
+            source = re.sub(r"`[^`\n]*`", "", cell.source)
+            assert source.count("$") % 2 == 0, (path.name, cell.id, "an unclosed $")
+            for formula in _formulas(cell.source):
+                assert "`" not in formula, (cell.id, formula)
+                assert formula.count("{") == formula.count("}"), (cell.id, formula)
+                for argument in _text_arguments(formula):
+                    assert not re.search(r"[_^`\\&#%]", argument), (cell.id, argument)
