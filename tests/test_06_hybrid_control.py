@@ -217,11 +217,26 @@ def test_no_plot_is_wider_than_the_page():
 
 
 def _formulas(text):
-    """Every formula of a markdown text: $$...$$ blocks, then $...$ inline (code spans removed first)."""
-    text = re.sub(r"`[^`\n]*`", "", text)
-    blocks = re.findall(r"\$\$(.+?)\$\$", text, flags=re.S)
-    inline = re.findall(r"(?<!\$)\$([^$\n]+?)\$(?!\$)", re.sub(r"\$\$.+?\$\$", "", text, flags=re.S))
-    return blocks + inline
+    """Every formula of a markdown text, $$...$$ and $...$, read as a renderer does: outside a formula a
+    backtick opens a code span (whose $ are no maths), inside one it is part of the formula."""
+    out, k = [], 0
+    while k < len(text):
+        if text[k] == "`":
+            end = text.find("`", k + 1)
+            k = len(text) if end < 0 else end + 1
+        elif text.startswith("$$", k):
+            end = text.find("$$", k + 2)
+            assert end >= 0, f"an unclosed $$ in {text[k:k + 60]!r}"
+            out.append(text[k + 2:end])
+            k = end + 2
+        elif text[k] == "$":
+            end = text.find("$", k + 1)
+            assert end >= 0, f"an unclosed $ in {text[k:k + 60]!r}"
+            out.append(text[k + 1:end])
+            k = end + 1
+        else:
+            k += 1
+    return out
 
 
 def _text_arguments(formula):
@@ -245,8 +260,6 @@ def test_every_formula_can_render():
         for cell in read(path).cells:
             if cell.cell_type != "markdown":
                 continue
-            source = re.sub(r"`[^`\n]*`", "", cell.source)
-            assert source.count("$") % 2 == 0, (path.name, cell.id, "an unclosed $")
             for formula in _formulas(cell.source):
                 assert "`" not in formula, (cell.id, formula)
                 assert formula.count("{") == formula.count("}"), (cell.id, formula)
