@@ -40,6 +40,11 @@ class ArmParameters:
     spring of `stiffness` (N/m) and `damping` (N·s/m) behind a stiff contact, so a
     steady contact force is stiffness × deflection; `friction` is the Coulomb
     coefficient between tip and surface. `timestep` is MuJoCo's step (s).
+    `sliding_contact` (06's table) replaces the tip's contact with the surface by one built for sliding
+    (`SLIDING_CONTACT`): MuJoCo's default soft contact pushes a sliding tip off the surface (it hops, no
+    contact in most samples, with spikes in between); this one keeps the contact and gives Coulomb's
+    friction, mu times the normal force, while the tip slides faster than a few cm/s (see SLIDING_CONTACT).
+    The default (False) is the contact of 01-05, unchanged.
     """
 
     l1: float = 0.5
@@ -55,6 +60,7 @@ class ArmParameters:
     damping: float = 40.0
     friction: float = 0.2
     timestep: float = 0.001
+    sliding_contact: bool = False
 
     def __post_init__(self):
         if not isinstance(self.environment, str) or self.environment not in ENVIRONMENTS:
@@ -63,6 +69,8 @@ class ArmParameters:
                    non_negative=dict(joint_damping="N·m·s/rad", damping="N·s/m", friction="a Coulomb coefficient"),
                    finite=dict(wall_x="m", table_z="m", table_tilt="rad"))
         check_timestep(self)
+        if not isinstance(self.sliding_contact, bool):
+            raise ParameterError(f"sliding_contact must be True or False, got {self.sliding_contact!r}")
         if abs(self.table_tilt) > 0.5:
             raise ParameterError(f"table_tilt {self.table_tilt} rad is steeper than the course supports "
                                  f"(|tilt| <= 0.5 rad, about 29 degrees)")
@@ -83,6 +91,18 @@ class ArmParameters:
         elif self.environment == "table":
             text += f", table at z={self.table_z} m ({self.stiffness} N/m)"
         return text
+
+
+# The tip-surface contact of `sliding_contact=True`, for a tip that slides along the surface under a normal force.
+# MuJoCo's contact is a soft constraint that asks each friction direction for an acceleration
+# -b v (v the sliding speed); a sliding contact cannot give it (friction is capped at mu f_n) and the
+# solver makes up for it along the normal, pushing the surfaces apart: with the course's stiff
+# contact (solref 0.002 1: b = 1000 1/s) the stroke of 06 loses contact in 74 % of its samples. An
+# elliptic friction cone with its own, weak friction reference (solreffriction: b = 10 1/s, no
+# stiffness term acts on friction) and MuJoCo's default impedance (solimp 0.9 0.95) keeps the
+# contact in every sample, with friction mu f_n while the tip slides faster than a few cm/s;
+# slower than that the friction is soft (the tip creeps instead of sticking, as joint friction does in 04).
+SLIDING_CONTACT = dict(cone="elliptic", solref="0.002 1", solimp="0.9 0.95 0.001", solreffriction="-250000 -10")
 
 
 def _set(element, **attributes):
@@ -140,11 +160,26 @@ def arm_xml(p: ArmParameters) -> str:
         for geom in (geoms[env], geoms["tip"]):
             _set(geom, friction=[p.friction, 0.005, 0.0001])
             geom.set("condim", "3" if p.friction > 0 else "1")
+        if p.sliding_contact:
+            _sliding_contact(root, env, p.friction)
         add_contact_sensor(root, "tip", env)
     add_state_sensors(root, ["q1", "q2"], "tip")
     _set(bodies["wall"], pos=[p.wall_x, 0, 0])
     _set(bodies["table"], pos=[0, 0, p.table_z], euler=[0, -p.table_tilt, 0])
     return ET.tostring(root, encoding="unicode")
+
+
+def _sliding_contact(root, env, friction):
+    """`SLIDING_CONTACT` for the tip and the `env` geom: an explicit contact pair (which alone can set
+    solreffriction) in place of the geoms' own contact (excluded), and an elliptic friction cone."""
+    root.find("option").set("cone", SLIDING_CONTACT["cone"])
+    contact = root.find("contact")
+    if contact is None:
+        contact = ET.SubElement(root, "contact")
+    ET.SubElement(contact, "exclude", body1="link2", body2=env)
+    ET.SubElement(contact, "pair", geom1="tip", geom2=env, condim="3" if friction > 0 else "1",
+                  friction=" ".join(f"{v:.12g}" for v in (friction, friction, 0.005, 0.0001, 0.0001)),
+                  **{k: SLIDING_CONTACT[k] for k in ("solref", "solimp", "solreffriction")})
 
 
 def _arm_model(p: ArmParameters) -> RobotModel:

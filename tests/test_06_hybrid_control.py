@@ -179,7 +179,9 @@ def test_every_number_the_notebook_states_is_the_modules():
                    f"the open loop pressed {s['open_loop_force_heavy']:.1f} N there; the course's own controller "
                    f"presses {s['hybrid_force_heavy']:.0f} N",
                    f"({s['motion_only_force_tilted']:.0f} N up the slope, lifted off down it)",
-                   f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm"):
+                   f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm",
+                   f"faster than {hyb.SLIDING_SPEED:g} m/s", f"$3\\text{{ N}} / K_p = {s['friction_lag_estimate']:.1f}$ mm",
+                   f"(**{s['friction_lag']:.1f} mm** measured)", "keeps its contact in every sample"):
         assert phrase in prose, phrase
     depth = 1000 * hyb.F_PRESS / hyb.series_stiffness()
     assert round(depth) == 7

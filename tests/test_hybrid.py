@@ -187,21 +187,53 @@ def test_compliance_and_the_worked_example():
     assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
 
 
-def test_friction_along_the_stroke():
-    runs = hyb.friction_comparison(hyb.DEMO_FRICTION)
-    traj, m = runs[hyb.DEMO_FRICTION]
-    window = hyb.stroke_window(traj)
-    assert m["force_x_mean"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
-    assert m["force_x_mean"] == pytest.approx(hyb.DEMO_FRICTION * hyb.F_PRESS, rel=0.03)   # μ f_n
-    assert hyb.normal_force(traj)[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
+@pytest.fixture(scope="module")
+def friction_runs():
+    return hyb.friction_comparison(hyb.DEMO_FRICTION)
+
+
+def test_friction_along_the_stroke(friction_runs):
+    """Section 5.2 (issue 26.4): while the tip slides faster than SLIDING_SPEED, the table feels mu f_n = 3 N
+    along x and the motion loop lags by about 3 N / K_p; the contact holds in every sample of the stroke,
+    the normal force stays in its stated band (no hops, no spikes)."""
+    traj, m = friction_runs[hyb.DEMO_FRICTION]
+    window, sliding = hyb.stroke_window(traj), hyb.sliding_window(traj)
+    assert sliding.sum() > 0.75 * window.sum()          # "most of the stroke"
+    assert m["force_x_sliding"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
+    normal = hyb.normal_force(traj)
+    assert m["force_x_sliding"] == pytest.approx(hyb.DEMO_FRICTION * normal[sliding].mean(), rel=0.02)   # mu f_n
+    assert np.all(np.abs(traj.F[sliding, 0] - hyb.DEMO_FRICTION * normal[sliding]) < 0.15)   # at every sample
+    assert 1000 * m["lag_sliding"] == pytest.approx(STATED["friction_lag"], abs=0.05)
+    assert 1000 * STATED["friction_force_x"] / hyb.K_P == pytest.approx(STATED["friction_lag_estimate"])
+    assert normal[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
+    assert traj.in_contact[window].mean() >= 0.95 and traj.in_contact[window].all()   # "in every sample"
+    low, high = STATED["friction_normal_band"]
+    assert low <= normal[window].min() and normal[window].max() <= high
     assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_friction"], abs=0.1)
-    assert 1000 * m["x_rms"] == pytest.approx(1000 * STATED["friction_force_x"] / hyb.K_P, abs=0.1)   # 3 N / K_p
-    assert runs[0.0][1]["force_x_mean"] == 0.0
-    assert 1000 * runs[0.0][1]["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
-    samples = hyb.normal_force(traj)[window]          # stick-slip: short spikes with gaps in between
-    assert (samples < 0.5).mean() > 0.5 and samples.max() > 3 * hyb.F_PRESS
-    smooth = hyb.normal_force(runs[0.0][0])[window]
+    assert friction_runs[0.0][1]["force_x_mean"] == 0.0
+    assert 1000 * friction_runs[0.0][1]["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    smooth = hyb.normal_force(friction_runs[0.0][0])[window]
     assert np.all(np.abs(smooth - hyb.F_PRESS) < 1.0)
+
+
+def test_the_sliding_contact_is_no_artifact_of_the_step():
+    """The same friction stroke at a 4x finer physics step: the same friction force and lag, the contact kept in
+    more than 99 % of the samples (section 5.2 says so)."""
+    traj = hyb.run_stroke(hyb.open_loop_force_controller(), friction=hyb.DEMO_FRICTION, timestep=0.00025)
+    m, window = hyb.stroke_metrics(traj), hyb.stroke_window(traj)
+    assert m["force_x_sliding"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
+    assert 1000 * m["lag_sliding"] == pytest.approx(STATED["friction_lag"], abs=0.05)
+    assert traj.in_contact[window].mean() > 0.99
+
+
+def test_the_course_contact_of_01_05_hops_where_the_sliding_contact_holds():
+    """Why 06's table has its own contact (arm.SLIDING_CONTACT): with 01-05's contact the same stroke loses
+    contact in most samples, with spikes several times the pressing force."""
+    plant = cl.planar_arm(environment="table", table_z=hyb.TABLE_Z, friction=hyb.DEMO_FRICTION)
+    traj = cl.simulate(plant, hyb.open_loop_force_controller(), hyb.DURATION, q0=hyb.start_pose(plant),
+                       model=plant.internal_model(), progress=False)
+    window = hyb.stroke_window(traj)
+    assert traj.in_contact[window].mean() < 0.5 and hyb.normal_force(traj)[window].max() > 3 * hyb.F_PRESS
 
 
 def test_widget_redraws_in_a_quarter_of_a_second():

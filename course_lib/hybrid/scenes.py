@@ -72,6 +72,7 @@ MASS_SCALE = 1.2           # the worked example's internal model believes the li
 DEMO_TILT = 0.03           # rad (1.7°), the tilt the controller is not told about
 DEMO_FRICTION = 0.3        # Coulomb coefficient of the friction demo
 MAX_TILT = 0.05            # rad, the widget's and the hidden tests' largest tilt
+SLIDING_SPEED = 0.1        # m/s: the friction demo's numbers are read where the tip slides faster than this
 
 # Numbers the notebook states (tests/test_hybrid.py recomputes every one of them; those of the course's
 # closed-loop controller with course_lib.keys.hybrid, which the student build does not have).
@@ -87,8 +88,11 @@ STATED = {
     "surface_rise": 9.0,                # mm, how far the tilted top rises over the 0.3 m stroke
     "series_stiffness": 1429.0,         # N/m, the position loop (2000 N/m) and the table (5000 N/m) in series
     "compliance_sink": 2.0,             # mm, how far the pressed tip sinks below the unloaded surface (f / k)
-    "friction_force_x": 3.0,            # N, mean F_x while sliding with friction 0.3 (μ f_n)
-    "friction_force_mean": 10.0,        # N, mean normal force with friction (the samples are spikes)
+    "friction_force_x": 3.0,            # N, mean F_x while sliding faster than SLIDING_SPEED, friction 0.3 (μ f_n)
+    "friction_force_mean": 10.0,        # N, mean normal force with friction
+    "friction_normal_band": (9.7, 10.4),  # N, every normal-force sample of the friction stroke lies in it
+    "friction_lag": 1.6,                # mm, mean x_d - x while sliding faster than SLIDING_SPEED, friction 0.3
+    "friction_lag_estimate": 1.5,       # mm, 3 N / K_p
     "x_rms_flat": 0.1,                  # mm, x tracking RMS error, exact model (flat, no friction)
     "x_rms_heavy": 0.3,                 # mm, the same with the 20 % heavy model
     "x_rms_friction": 1.5,              # mm, exact model, friction 0.3: 3 N / K_p
@@ -116,7 +120,7 @@ def table_arm(tilt=0.0, friction=0.0, stiffness=TABLE_STIFFNESS, timestep=0.001)
         # arm.py tilts the table about its point above x = 0; lower it so that the tilted top still
         # passes through the stroke's start: the tilt then only changes the surface along the stroke
         _plants[key] = planar_arm(environment="table", table_z=TABLE_Z - X_START * math.tan(tilt), table_tilt=tilt,
-                                  friction=friction, stiffness=stiffness, timestep=timestep)
+                                  friction=friction, stiffness=stiffness, timestep=timestep, sliding_contact=True)
     return _plants[key]
 
 
@@ -287,8 +291,7 @@ def normal_force(traj):
 
 
 def moving_average(values, window=40):
-    """A moving average over `window` samples (the friction demo's jagged force; an even window, since
-    the skipping tip touches every other sample)."""
+    """A moving average over `window` samples (for noisy signals)."""
     values = np.asarray(values, dtype=float)
     kernel = np.ones(window) / window
     padded = np.pad(values, (window // 2, window - 1 - window // 2), mode="edge")
@@ -300,13 +303,22 @@ def stroke_window(traj):
     return (traj.t >= HOLD) & (traj.t <= HOLD + STROKE_TIME)
 
 
+def sliding_window(traj, speed=SLIDING_SPEED):
+    """The samples of the stroke where the tip slides along +x faster than `speed` m/s."""
+    return stroke_window(traj) & (traj.dx[:, 0] > speed)
+
+
 def stroke_metrics(traj, F_d=F_D):
-    """x tracking RMS error (m) over the stroke, and |F_z - F_d,z| over it: mean and largest (N)."""
-    window = stroke_window(traj)
+    """x tracking RMS error (m) over the stroke, and |F_z - F_d,z| over it: mean and largest (N); the mean
+    F_x over the stroke and where the tip slides faster than SLIDING_SPEED (N), and the mean lag
+    x_d - x there (m)."""
+    window, sliding = stroke_window(traj), sliding_window(traj)
     x_error = traj.x[window, 0] - desired_x(traj.t[window])
     force_error = np.abs(traj.F[window, 1] - float(np.asarray(F_d, float)[1]))
     return {"x_rms": float(np.sqrt(np.mean(x_error ** 2))), "force_mean_error": float(force_error.mean()),
-            "force_peak_error": float(force_error.max()), "force_x_mean": float(traj.F[window, 0].mean())}
+            "force_peak_error": float(force_error.max()), "force_x_mean": float(traj.F[window, 0].mean()),
+            "force_x_sliding": float(traj.F[sliding, 0].mean()),
+            "lag_sliding": float(np.mean(desired_x(traj.t[sliding]) - traj.x[sliding, 0]))}
 
 
 def pressing_force(traj):
