@@ -16,15 +16,19 @@ from course_lib.keys import hybrid as keys
 ASSIGNMENT = "06_hybrid_control"
 POINTS = {"test_constraints": 3, "test_hybrid_errors": 2, "test_stroke_controller": 4, "test_summary_table": 2}
 
-ERRORS_LINE = "    return s * (f - f_d) + (1 - s) * (x - x_d)\n"
+ERRORS_LINE = "    return s * (R_c.T @ (f - f_d)) + (1 - s) * (R_c.T @ (x - x_d))\n"
 S_LINE = "        s = np.array([0.0, 1.0])                      # x: motion control, z: force control\n"
 
 # submission -> edits of the instructor's answer cells: (answer cell, text in it, replacement)
 MISTAKES = {
     # the selection inverted inside the errors: force errors on the motion axes and back
-    "s_inverted": [("hybrid_errors", ERRORS_LINE, "    return (1 - s) * (f - f_d) + s * (x - x_d)\n")],
-    # desired minus measured (02's sign) instead of the lesson's measured minus desired
-    "errors_wrong_sign": [("hybrid_errors", ERRORS_LINE, "    return s * (f_d - f) + (1 - s) * (x_d - x)\n")],
+    "s_inverted": [("hybrid_errors", ERRORS_LINE, "    return (1 - s) * (R_c.T @ (f - f_d)) + s * (R_c.T @ (x - x_d))\n")],
+    # desired minus measured (02's sign) instead of the objective's measured minus desired
+    "errors_wrong_sign": [("hybrid_errors", ERRORS_LINE, "    return s * (R_c.T @ (f_d - f)) + (1 - s) * (R_c.T @ (x_d - x))\n")],
+    # the errors along the world axes: the contact frame ignored (section 2's flat-table errors)
+    "frame_ignored": [("hybrid_errors", ERRORS_LINE, "    return s * (f - f_d) + (1 - s) * (x - x_d)\n")],
+    # rotated with R_c instead of its transpose
+    "frame_not_transposed": [("hybrid_errors", ERRORS_LINE, "    return s * (R_c @ (f - f_d)) + (1 - s) * (R_c @ (x - x_d))\n")],
     # the selection vector marks the motion axes
     "selection_inverted": [("hybrid_errors", "    return np.array([1 if axis in force_axes else 0 for axis in axes])",
                             "    return np.array([0 if axis in force_axes else 1 for axis in axes])")],
@@ -46,7 +50,7 @@ MISTAKES = {
                              '"applied situations": "free motion"')],
     # alternative correct forms, full marks: the errors with np.where; the integral used before it is
     # updated; labels in other case and order
-    "alternative_forms": [("hybrid_errors", ERRORS_LINE, "    return np.where(s == 1, f - f_d, x - x_d)\n"),
+    "alternative_forms": [("hybrid_errors", ERRORS_LINE, "    return np.where(s == 1, (f - f_d) @ R_c, np.linalg.solve(R_c, x - x_d))\n"),
                           ("StrokeController",
                            "        self.integral = self.integral + s * F_e * self.dt\n"
                            "        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral\n",
@@ -65,6 +69,8 @@ LOST = {  # submission -> points lost per graded cell
     "untouched": dict(POINTS),
     "s_inverted": {"test_hybrid_errors": 2},
     "errors_wrong_sign": {"test_hybrid_errors": 2},
+    "frame_ignored": {"test_hybrid_errors": 2},
+    "frame_not_transposed": {"test_hybrid_errors": 2},
     "selection_inverted": {"test_hybrid_errors": 2},
     "force_along_stroke": {"test_stroke_controller": 4},
     "ignores_measured_force": {"test_stroke_controller": 4},
@@ -81,6 +87,8 @@ EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) 
 MESSAGES = {
     ("s_inverted", "test_hybrid_errors"): "s is inverted",
     ("errors_wrong_sign", "test_hybrid_errors"): "the errors have the wrong sign",
+    ("frame_ignored", "test_hybrid_errors"): "the errors are taken along the world axes",
+    ("frame_not_transposed", "test_hybrid_errors"): "world to contact frame is R_c^T",
     ("selection_inverted", "test_hybrid_errors"): "s is inverted",
     ("force_along_stroke", "test_stroke_controller"): "force control along the stroke",
     ("ignores_measured_force", "test_stroke_controller"): "ignores the measured force",

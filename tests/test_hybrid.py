@@ -18,6 +18,7 @@ from course_lib import hybrid as hyb
 from course_lib import laws
 from course_lib.keys import laws as keys_laws
 from course_lib.checks import CheckFailed
+from conftest import read, release_path
 from course_lib.keys import hybrid as keys
 from course_lib.keys import hybrid as hidden   # the hidden tests: the grading package's checks
 
@@ -309,17 +310,27 @@ def selection_vector(force_axes, axes=("x", "y", "z")):
     return np.array([1 if axis in force_axes else 0 for axis in axes])
 
 
-def hybrid_errors(x, x_d, f, f_d, s):
+def hybrid_errors(x, x_d, f, f_d, s, R_c):
+    s, R = np.asarray(s, dtype=float), np.asarray(R_c, dtype=float)
+    return s * (R.T @ (np.asarray(f, float) - np.asarray(f_d, float))) + (1 - s) * (R.T @ (np.asarray(x, float) - np.asarray(x_d, float)))
+
+
+def errors_with_where(x, x_d, f, f_d, s, R_c):
+    return np.where(np.asarray(s) == 1, np.subtract(f, f_d) @ np.asarray(R_c), np.subtract(x, x_d) @ np.asarray(R_c))
+
+
+def errors_in_a_loop(x, x_d, f, f_d, s, R_c):
+    n = len(s)
+    column = lambda j, v: sum(R_c[i][j] * v[i] for i in range(n))         # noqa: E731, contact axis j . v
+    return [float(column(j, [f[i] - f_d[i] for i in range(n)])) if s[j] else
+            float(column(j, [x[i] - x_d[i] for i in range(n)])) for j in range(n)]
+
+
+def errors_with_solve(x, x_d, f, f_d, s, R_c):
+    """R_c^T v written as the solution of R_c y = v (R_c is a rotation)."""
+    R = np.asarray(R_c, dtype=float)
     s = np.asarray(s, dtype=float)
-    return s * (np.asarray(f, float) - np.asarray(f_d, float)) + (1 - s) * (np.asarray(x, float) - np.asarray(x_d, float))
-
-
-def errors_with_where(x, x_d, f, f_d, s):
-    return np.where(np.asarray(s) == 1, np.subtract(f, f_d), np.subtract(x, x_d))
-
-
-def errors_in_a_loop(x, x_d, f, f_d, s):
-    return [float(f[j] - f_d[j]) if s[j] else float(x[j] - x_d[j]) for j in range(len(s))]
+    return s * np.linalg.solve(R, np.subtract(f, f_d)) + (1 - s) * np.linalg.solve(R, np.subtract(x, x_d))
 
 
 def selection_as_list(force_axes, axes=("x", "y", "z")):
@@ -327,20 +338,31 @@ def selection_as_list(force_axes, axes=("x", "y", "z")):
 
 
 @pytest.mark.parametrize("selection, errors", [(selection_vector, hybrid_errors), (selection_as_list, errors_with_where),
-                                               (selection_vector, errors_in_a_loop)])
+                                               (selection_vector, errors_in_a_loop), (selection_vector, errors_with_solve)])
 def test_hybrid_errors_check_accepts_right_answers(selection, errors):
     hyb.check_hybrid_errors(selection, errors)
     for seed in range(20):
         hidden.check_hybrid_errors(selection, errors, rng=np.random.default_rng(seed))
 
 
+def _world(x, x_d, f, f_d, s, R_c):
+    s = np.asarray(s, dtype=float)
+    return s * np.subtract(f, f_d) + (1 - s) * np.subtract(x, x_d)
+
+
 WRONG_ERRORS = {
-    "wrong sign": (lambda x, x_d, f, f_d, s: -hybrid_errors(x, x_d, f, f_d, s), "the errors have the wrong sign"),
-    "s inverted": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s)), "s is inverted"),
-    "force sign": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f_d, f, s), "force errors have the wrong sign"),
-    "both terms": (lambda x, x_d, f, f_d, s: np.subtract(f, f_d) + np.subtract(x, x_d), "mixes both errors"),
-    "course law": (keys_laws.hybrid_errors, "course's own course_lib.keys.laws.hybrid_errors"),
-    "calls the course law": (lambda x, x_d, f, f_d, s: keys_laws.hybrid_errors(x, x_d, f, f_d, s), "course's own"),
+    "frame ignored": (_world, "the errors are taken along the world axes"),
+    "not transposed": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f, f_d, s, np.asarray(R_c).T),
+                       "rotated with R_c: world to contact frame is R_c\\^T"),
+    "rotated after selecting": (lambda x, x_d, f, f_d, s, R_c: np.asarray(R_c, float).T @ _world(x, x_d, f, f_d, s, R_c),
+                                "the selection is applied before the rotation"),
+    "wrong sign": (lambda *a: -hybrid_errors(*a), "the errors have the wrong sign"),
+    "s inverted": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s), R_c), "s is inverted"),
+    "force sign": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f_d, f, s, R_c), "force errors have the wrong sign"),
+    "both terms": (lambda x, x_d, f, f_d, s, R_c: np.asarray(R_c, float).T @ (np.subtract(f, f_d) + np.subtract(x, x_d)),
+                   "mixes both errors"),
+    "course law": (keys.contact_errors, "course's own course_lib.keys.hybrid.contact_errors"),
+    "calls the course law": (lambda *a: keys.contact_errors(*a), "course's own"),
 }
 
 
@@ -366,17 +388,31 @@ def test_selection_vector_inverted_is_named_and_inputs_are_shown():
                                 hybrid_errors)
     with pytest.raises(CheckFailed, match=r"hybrid_errors\(x=\[.*s=\["):
         hidden.check_hybrid_errors(selection_vector, lambda *args: np.zeros(len(args[0])), rng=np.random.default_rng(1))
+    with pytest.raises(CheckFailed, match=r"R_c=\[\["):
+        hyb.check_hybrid_errors(selection_vector, _world)
 
 
 def test_hybrid_errors_check_passes_genuine_floats_lists_and_arrays():
     seen = []
 
-    def recording(x, x_d, f, f_d, s):
-        seen.append((type(x), type(x[0]), type(s)))
-        return hybrid_errors(x, x_d, f, f_d, s)
+    def recording(x, x_d, f, f_d, s, R_c):
+        seen.append((type(x), type(x[0]), type(s), type(R_c), len(x)))
+        return hybrid_errors(x, x_d, f, f_d, s, R_c)
 
     hidden.check_hybrid_errors(selection_vector, recording, rng=np.random.default_rng(0))
-    assert (list, float, list) in seen and any(t[0] is np.ndarray for t in seen)
+    assert (list, float, list) in [t[:3] for t in seen] and any(t[0] is np.ndarray for t in seen)
+    assert {t[3] for t in seen} >= {list, np.ndarray} and {t[4] for t in seen} >= {2, 3}
+
+
+def test_the_self_check_cases_are_not_worked_on_the_page():
+    """Issue 25.4: exercise 2's self-check needs the contact frame (each case's errors differ from the world
+    frame's) and the notebook prints none of its expected errors."""
+    text = "\n".join(c.source for c in read(release_path("06_hybrid_control")).cells)
+    for case in hyb.ERRORS_CASES[:2]:
+        assert not np.allclose(keys.contact_errors(*case), _world(*case))
+        for value in keys.contact_errors(*case):
+            if abs(abs(value) - 2.0) > 1e-9:     # the -2 N along the untouched z axis is section 2's too
+                assert f"{abs(value):.4f}" not in text and f"{abs(value):.3g}" not in text, value
 
 
 # --- exercise 3: the stroke controller -------------------------------------------------------------------

@@ -24,7 +24,7 @@ from .scenes import (CONTROL_RATE, DEMO_FRICTION, DEMO_TILT, DT, DURATION, F_D, 
 from .widgets import WIDGET_RATE, WIDGET_TIMESTEP, plot_stroke, sketch_contact_frames, stroke_curves, stroke_widget
 from .labels import (COLUMNS, COMPONENTS, CONSTRAINT_TYPES, POINTS, SCHEMES, TASKS, canonical, check_constraints,
                      check_summary_table, judge_constraints, judge_summary_table, nested_labels)
-from .selfchecks import (AXIS_NAMES, CALL_ORDER, ERRORS_CASES, LAW_PLANS, SELECTION_CASES, SIMULATION_CASES,
+from .selfchecks import (AXIS_NAMES, CALL_ORDER, ERRORS_CASES, LAW_PLANS, SELECTION_CASES, SIMULATION_CASES, frame_about_z, planar_frame,
                          STROKE_MISTAKES, check_hybrid_errors, check_stroke_controller, judge_hybrid_errors,
                          judge_stroke_controller, law_state, lesson_law_states)
 

@@ -2,11 +2,11 @@
 (the stroke controller).
 
     judge_hybrid_errors(selection_vector, hybrid_errors, selection_cases, errors_cases, law, refused)
-    check_hybrid_errors(selection_vector, hybrid_errors)     the lesson's fixed cases, the recorded law
+    check_hybrid_errors(selection_vector, hybrid_errors)     fixed cases in tilted frames, the recorded law
     judge_stroke_controller(StrokeController, plans, mass_scale, states, runs, law_table, refused)
     check_stroke_controller(StrokeController)                the fixed states and strokes, the recorded table
 
-A judge does the judging and writes the messages; the self-check calls it with the lesson's fixed
+A judge does the judging and writes the messages; the self-check calls it with fixed
 inputs and `recorded.law(...)` (the law's values recorded at those inputs), the hidden check
 (course_lib.keys.hybrid) with random inputs, the law itself and the course's code to refuse.
 """
@@ -21,13 +21,30 @@ from .. import checks, exercise, recorded
 from .scenes import (DEMO_TILT, FORCE_MEAN_BOUND, FORCE_PEAK_BOUND, F_PRESS, K_F, K_I, K_P, K_V, MASS_SCALE,
                      X_RMS_BOUND, run_stroke, stroke_metrics, stroke_reference, table_arm)
 
-# -- exercise 2: the selection vector and the per-axis errors ----------------------------------------------
+# -- exercise 2: the selection vector and the per-axis errors in the contact frame ----------------------------
 AXIS_NAMES = ("x", "y", "z", "wx", "wy", "wz")
-#: the self-check's cases: (force_axes, axes, s) and the lesson's drawing exercise plus one planar
-#: case (x, x_d, f, f_d, s)
+#: the self-check's cases: (force_axes, axes, s)
 SELECTION_CASES = [(["z"], ("x", "y", "z"), [0, 0, 1]), (["x", "y"], ("x", "y", "z"), [1, 1, 0])]
-ERRORS_CASES = [([0.3, 0.5, 0.1], [0.35, 0.55, 0.0], [0.0, 1.0, 8.0], [0.0, 0.0, 10.0], [0, 0, 1]),
-                ([0.2, -0.1], [0.25, -0.1], [3.0, -12.0], [0.0, -10.0], [0, 1])]
+
+
+def planar_frame(tilt):
+    """R_c of a planar ([x, z]) surface tilted by `tilt` rad, rising towards +x: its columns are the
+    tangent [cos, sin] and the normal [-sin, cos] in world coordinates."""
+    c, s = np.cos(tilt), np.sin(tilt)
+    return np.array([[c, -s], [s, c]])
+
+
+def frame_about_z(angle):
+    """R_c of a 3-D contact frame turned by `angle` rad about the world z axis."""
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+#: the self-check's cases (x, x_d, f, f_d, s, R_c), none of them worked on the page: a planar tip pressing 10 N
+#: into a surface tilted by 0.2 rad, a 3-D pen on a sheet turned by 0.5 rad about z, an untilted planar case
+ERRORS_CASES = [([0.42, -0.27], [0.45, -0.25], [2.5, -9.0], [1.987, -9.801], [0, 1], planar_frame(0.2)),
+                ([0.3, 0.5, 0.1], [0.32, 0.47, 0.0], [0.5, 1.0, 8.0], [0.0, 0.0, 10.0], [0, 0, 1], frame_about_z(0.5)),
+                ([0.2, -0.1], [0.25, -0.12], [3.0, -12.0], [0.0, -10.0], [1, 0], np.eye(2))]
 #: what of the public course is the answer of exercise 2 or 3 and refused: nothing (the demos'
 #: controllers are other laws, named by the law table); the hidden checks add the keys' own code
 REFUSED = {}
@@ -39,29 +56,41 @@ def shown(value):
     return str(np.round(a.astype(float), 4).tolist()) if a.dtype.kind in "iufb" else repr(value)
 
 
-def errors_variants(x, x_d, f, f_d, s, expected):
+def errors_variants(x, x_d, f, f_d, s, R_c, expected):
     """(value, why) of the typical wrong per-axis errors at these inputs (`exercise.diagnose`)."""
     S = np.asarray(s, dtype=float)
+    R = np.asarray(R_c, dtype=float)
     X, XD, FF, FD = (np.asarray(v, dtype=float) for v in (x, x_d, f, f_d))
+    df, dx = R.T @ (FF - FD), R.T @ (X - XD)
     return [
-        (-expected, "the errors have the wrong sign: the lesson writes them measured minus desired, "
-                    "f - f_d and x - x_d (the opposite of 02's F_e = F_d - F)."),
-        ((1 - S) * (FF - FD) + S * (X - XD), "s is inverted: s_j = 1 selects the force error f_j - f_d,j, "
-                                             "s_j = 0 the position error x_j - x_d,j."),
-        (S * (FD - FF) + (1 - S) * (X - XD), "the force errors have the wrong sign: f - f_d, measured minus desired."),
-        (S * (FF - FD) + (1 - S) * (XD - X), "the position errors have the wrong sign: x - x_d, measured minus desired."),
-        ((FF - FD) + (X - XD), "every axis mixes both errors: multiply the force error by s and the position "
-                               "error by (1 - s), element by element."),
+        (S * (FF - FD) + (1 - S) * (X - XD),
+         "the errors are taken along the world axes: s selects axes of the contact frame, so rotate the "
+         "differences into it first, R_c^T (f - f_d) and R_c^T (x - x_d) (R_c's columns are the contact axes "
+         "in world coordinates)."),
+        (S * (R @ (FF - FD)) + (1 - S) * (R @ (X - XD)),
+         "the differences are rotated with R_c: world to contact frame is R_c^T (R_c's columns are the contact "
+         "axes in world coordinates)."),
+        (R.T @ (S * (FF - FD) + (1 - S) * (X - XD)),
+         "the selection is applied before the rotation: rotate the differences into the contact frame, then "
+         "select with s there."),
+        (-expected, "the errors have the wrong sign: they are measured minus desired, f - f_d and x - x_d "
+                    "(the opposite of 02's F_e = F_d - F)."),
+        ((1 - S) * df + S * dx, "s is inverted: s_j = 1 selects the force error along contact axis j, "
+                                "s_j = 0 the position error."),
+        (-S * df + (1 - S) * dx, "the force errors have the wrong sign: f - f_d, measured minus desired."),
+        (S * df - (1 - S) * dx, "the position errors have the wrong sign: x - x_d, measured minus desired."),
+        (df + dx, "every axis mixes both errors: multiply the force error by s and the position error by (1 - s), "
+                  "element by element."),
     ]
 
 
 @exercise.check
 def judge_hybrid_errors(selection_vector, hybrid_errors, selection_cases, errors_cases, law, refused):
     """Exercise 2: `selection_vector(force_axes, axes)` on `selection_cases` ((force_axes, axes, s)),
-    `hybrid_errors(x, x_d, f, f_d, s)` on `errors_cases` against `law` (laws.hybrid_errors or its
-    recording); `refused` ({label: object}) the course's own code, refused by identity."""
+    `hybrid_errors(x, x_d, f, f_d, s, R_c)` on `errors_cases` against `law` (keys.hybrid.contact_errors or
+    its recording); `refused` ({label: object}) the course's own code, refused by identity."""
     exercise.refuse("hybrid_errors", hybrid_errors, refused,
-                    "Write the per-axis errors yourself, from s, x - x_d and f - f_d.")
+                    "Write the per-axis errors yourself, from s, R_c, x - x_d and f - f_d.")
     for force_axes, axes, expected in selection_cases:
         where = f"selection_vector({force_axes!r}, {axes!r})"
         got = checks.call(selection_vector, force_axes, axes, name="selection_vector")
@@ -70,28 +99,28 @@ def judge_hybrid_errors(selection_vector, hybrid_errors, selection_cases, errors
                           "marks a force-controlled axis, s_j = 0 a motion-controlled one.")
         checks.check_array(where, got, expected, hint="1 on every axis named in force_axes, 0 elsewhere, in the "
                                                       "order of axes.")
-    for x, x_d, f, f_d, s in errors_cases:
-        where = f"hybrid_errors(x={shown(x)}, x_d={shown(x_d)}, f={shown(f)}, f_d={shown(f_d)}, s={shown(s)})"
-        got = checks.call(hybrid_errors, x, x_d, f, f_d, s, name="hybrid_errors")
-        expected = law(x, x_d, f, f_d, s)
+    for x, x_d, f, f_d, s, R_c in errors_cases:
+        where = (f"hybrid_errors(x={shown(x)}, x_d={shown(x_d)}, f={shown(f)}, f_d={shown(f_d)}, s={shown(s)}, "
+                 f"R_c={shown(R_c)})")
+        got = checks.call(hybrid_errors, x, x_d, f, f_d, s, R_c, name="hybrid_errors")
+        expected = law(x, x_d, f, f_d, s, R_c)
         if not checks.agrees(got, expected):
-            why = exercise.diagnose(got, errors_variants(x, x_d, f, f_d, s, expected))
+            why = exercise.diagnose(got, errors_variants(x, x_d, f, f_d, s, R_c, expected))
             if why is not None:
                 exercise.fail(f"{where} returned {shown(np.asarray(got, dtype=float))}, expected {shown(expected)}: "
                               f"{why}")
-        checks.check_array(where, got, expected, hint="s ⊙ (f - f_d) + (1 - s) ⊙ (x - x_d), element by element; "
-                                                      "one number per axis.")
+        checks.check_array(where, got, expected, hint="s ⊙ R_c^T (f - f_d) + (1 - s) ⊙ R_c^T (x - x_d): rotate "
+                                                      "into the contact frame, then select; one number per axis.")
 
 
 @exercise.check
 def check_hybrid_errors(selection_vector, hybrid_errors):
-    """Exercise 2's self-check: the lesson's drawing exercise and one planar case, against the
-    recorded values of laws.hybrid_errors (the hidden test, course_lib.keys.hybrid, draws random
-    sizes 2-6, plain-float lists and arrays, s as ints, an int array or a float array)."""
-    law = recorded.law("hybrid_errors")
+    """Exercise 2's self-check: a tilted planar surface, a turned 3-D sheet and an untilted case, against the
+    recorded values of the law (the hidden test, course_lib.keys.hybrid, draws random 2-D and 3-D frames,
+    plain-float lists and arrays, s as ints, an int array or a float array)."""
+    law = recorded.law("hybrid.contact_errors")
     judge_hybrid_errors(selection_vector, hybrid_errors, SELECTION_CASES, ERRORS_CASES, law, REFUSED)
-    print("Self-check passed: the lesson's drawing exercise gives "
-          f"{np.round(law(*ERRORS_CASES[0]), 4).tolist()} (m, m, N).")
+    print("Self-check passed: the errors in the tilted and the turned contact frames agree with the law.")
 
 
 # -- exercise 3: the stroke controller -------------------------------------------------------------------

@@ -12,7 +12,7 @@ The hidden tests call the judges of `course_lib.hybrid` (the self-checks' too) w
 the real laws. This package imports the public one, never the reverse.
 """
 
-from .reference import (CONSTRAINT_KEY, STROKE_VARIANTS, SUMMARY_KEY, HybridController, hybrid_controller,
+from .reference import (CONSTRAINT_KEY, STROKE_VARIANTS, SUMMARY_KEY, HybridController, contact_errors, hybrid_controller,
                         reference_torques, stroke_controller, stroke_law_table, stroke_torques)
 from .hidden import (REFUSED_ERRORS, REFUSED_STROKE, check_constraints, check_hybrid_errors,
                      check_stroke_controller, check_summary_table, errors_cases, law_plans, law_states, mass_scale,

@@ -1,7 +1,7 @@
 """The hidden tests of assignment 06: random cases, the real laws, the course's code to refuse.
 
     check_constraints(natural_and_artificial, rng=None)       exercise 1: the score, 3 points
-    check_hybrid_errors(selection_vector, hybrid_errors, rng=None)   exercise 2: random axes, sizes, types
+    check_hybrid_errors(selection_vector, hybrid_errors, rng=None)   exercise 2: random axes, frames, types
     check_stroke_controller(StrokeController, rng=None)       exercise 3: random states, gains, strokes
     check_summary_table(summary_table, rng=None)              exercise 4: the score, 2 points
 
@@ -18,11 +18,12 @@ from ... import exercise
 from ...hybrid import (AXIS_NAMES, CALL_ORDER, HOLD, MAX_TILT, STROKE_TIME, judge_constraints,
                        judge_hybrid_errors, judge_stroke_controller, judge_summary_table, law_state)
 from .. import laws
-from .reference import (CONSTRAINT_KEY, SUMMARY_KEY, HybridController, hybrid_controller, reference_torques,
+from .reference import (CONSTRAINT_KEY, SUMMARY_KEY, HybridController, contact_errors, hybrid_controller, reference_torques,
                         stroke_controller, stroke_law_table, stroke_torques)
 
 #: exercise 2's answer as the course's (and the keys') own code, refused by identity
-REFUSED_ERRORS = {"the course's own course_lib.keys.laws.hybrid_errors": laws.hybrid_errors}
+REFUSED_ERRORS = {"the course's own course_lib.keys.hybrid.contact_errors": contact_errors,
+                  "the course's own course_lib.keys.laws.hybrid_errors": laws.hybrid_errors}
 #: exercise 3's answer as the course's own hybrid controller and law, refused by identity
 REFUSED_STROKE = {   # labels read in order: "... runs the course's own hybrid controller and its ... factory"
     "the course's own hybrid controller": HybridController,
@@ -42,12 +43,26 @@ def check_constraints(natural_and_artificial, rng=None):
 
 
 # -- exercise 2 ---------------------------------------------------------------------------------------------
+def random_frame(rng, n):
+    """A random contact frame R_c (n = 2: a planar tilt of any angle; n = 3: a rotation about a random axis
+    by 0.2-2.5 rad), never near the identity."""
+    if n == 2:
+        angle = float(rng.uniform(0.15, 3.0)) * float(rng.choice([-1.0, 1.0]))
+        c, s = np.cos(angle), np.sin(angle)
+        return np.array([[c, -s], [s, c]])
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    angle = float(rng.uniform(0.2, 2.5))
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
 def errors_cases(rng):
-    """Six (x, x_d, f, f_d, s): random sizes and values where both terms of every axis matter
-    (|x - x_d| and |f - f_d| never near 0 nor near each other, s holds a 0 and a 1)."""
+    """Six (x, x_d, f, f_d, s, R_c): planar and 3-D, random frames and values where both terms of every axis
+    matter (|x - x_d| and |f - f_d| never near 0, s holds a 0 and a 1)."""
     cases = []
     for k in range(6):
-        n = int(rng.integers(2, 7))
+        n = (2, 3)[k % 2]
         s = np.zeros(n, dtype=int)
         s[rng.permutation(n)[:int(rng.integers(1, n))]] = 1
         x = rng.uniform(-0.8, 0.8, n)
@@ -55,10 +70,12 @@ def errors_cases(rng):
         f_d = rng.uniform(-20.0, 20.0, n)
         df = rng.uniform(0.5, 5.0, n) * rng.choice([-1.0, 1.0], n)
         x_d, f = x - dx, f_d + df
+        R_c = random_frame(rng, n)
         forms = [lambda v: [float(e) for e in v], np.asarray]      # plain floats and arrays
-        form = forms[k % 2]
+        form = forms[(k // 2) % 2]
+        R_form = [lambda R: [[float(e) for e in row] for row in R], np.asarray][(k // 3) % 2]
         s_form = [lambda v: [int(e) for e in v], np.asarray, lambda v: np.asarray(v, dtype=float)][k % 3]
-        cases.append((form(x), form(x_d), form(f), form(f_d), s_form(s)))
+        cases.append((form(x), form(x_d), form(f), form(f_d), s_form(s), R_form(R_c)))
     return cases
 
 
@@ -77,12 +94,12 @@ def selection_cases(rng):
 
 @exercise.check
 def check_hybrid_errors(selection_vector, hybrid_errors, rng=None):
-    """Exercise 2's hidden test: random sizes 2-6, plain-float lists and arrays, s as ints, an int
-    array or a float array, against keys.laws.hybrid_errors; the course's own refused."""
+    """Exercise 2's hidden test: random planar and 3-D contact frames, plain-float lists and arrays, s as ints,
+    an int array or a float array, against contact_errors; the course's own refused."""
     rng = exercise.hidden_rng(rng)
     selection = selection_cases(rng)
     errors = errors_cases(rng)
-    judge_hybrid_errors(selection_vector, hybrid_errors, selection, errors, laws.hybrid_errors, REFUSED_ERRORS)
+    judge_hybrid_errors(selection_vector, hybrid_errors, selection, errors, contact_errors, REFUSED_ERRORS)
 
 
 # -- exercise 3 ---------------------------------------------------------------------------------------------

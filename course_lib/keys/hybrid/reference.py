@@ -12,7 +12,9 @@ read only by the hidden tests (`course_lib.keys.hybrid.hidden`); the self-checks
     reference_torques  the law itself, one control period: (tau, new integral)
     stroke_law_table   exercise 3's direct calls: the torques of the law and of each wrong law, call by call
 
-The per-axis errors are compared with `course_lib.keys.laws.hybrid_errors`. The stroke law table
+    contact_errors     exercise 2: the per-axis errors in the contact frame
+
+The per-axis errors are compared with `contact_errors`. The stroke law table
 takes plain numbers and arrays only, so `python -m course_lib.keys.record` records it at the
 self-check's fixed states: the visible self-check reads it from `course_lib.recorded_values`.
 """
@@ -47,6 +49,16 @@ SUMMARY_KEY = {
                "applied situations": "all kinds of motion",
                "control objectives": "desired position, desired contact force"},
 }
+
+
+# -- exercise 2: the per-axis errors in the contact frame ----------------------------------------------------
+def contact_errors(x, x_d, F, F_d, s, R_c):
+    """s ⊙ R_c^T (F - F_d) + (1 - s) ⊙ R_c^T (x - x_d): x, x_d, F, F_d in world coordinates, R_c's columns
+    the contact frame's axes in world coordinates, s over the contact axes (1 = force control)."""
+    R = np.asarray(R_c, dtype=float)
+    s = np.asarray(s, dtype=float)
+    x, x_d, F, F_d = (np.asarray(v, dtype=float) for v in (x, x_d, F, F_d))
+    return s * (R.T @ (F - F_d)) + (1 - s) * (R.T @ (x - x_d))
 
 
 # -- exercise 3: the course's hybrid controller ------------------------------------------------------------
