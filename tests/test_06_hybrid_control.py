@@ -43,6 +43,10 @@ MISTAKES = {
                        "        self.integral = self.integral + s * F_e * 0.001\n")],
     # the measured force fed back with the wrong sign: positive feedback
     "force_error_sign": [("StrokeController", "        F_e = self.F_d - state.F\n", "        F_e = state.F - self.F_d\n")],
+    # the other form the course taught, full marks (issue 26.7): 01's joint-space PD, 03's form 1 without a sensor
+    "summary_other_forms": [("summary_table", '"position": {"work space": "task space"', '"position": {"work space": "joint space"'),
+                            ("summary_table", '"impedance": {"work space": "task space", "measured variables": both',
+                             '"impedance": {"work space": "task space", "measured variables": "position"')],
     # one label wrong in each labelling: partial credit
     "partly_wrong_labels": [("natural_and_artificial",
                              '"crank rotation": {"vx": N, "vy": A,', '"crank rotation": {"vx": N, "vy": N,'),
@@ -79,6 +83,7 @@ LOST = {  # submission -> points lost per graded cell
     "partly_wrong_labels": {"test_constraints": round(3 - 3 * 35 / 36, 3), "test_summary_table": round(2 - 2 * 15 / 16, 3)},
     "several_mistakes": {"test_hybrid_errors": 2, "test_stroke_controller": 4, "test_constraints": round(3 - 3 * 35 / 36, 3)},
     "closure_controller": {},
+    "summary_other_forms": {},
     "alternative_forms": {},
 }
 EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
@@ -150,7 +155,9 @@ def test_answer_keys_are_those_of_course_md():
         if nbgrader_meta(cell).get("grade_id") in ("natural_and_artificial", "summary_table"):
             exec(cell.source, namespace)
     assert namespace["natural_and_artificial"]() == keys.CONSTRAINT_KEY
-    assert namespace["summary_table"]() == keys.SUMMARY_KEY
+    assert namespace["summary_table"]() == {scheme: {column: label[0] if isinstance(label, tuple) else label
+                                                     for column, label in row.items()}
+                                            for scheme, row in keys.SUMMARY_KEY.items()}
     course = {  # COURSE.md section 06, as written there
         "sliding on a flat surface": ("ż, ωx, ωy, fx, fy, μz", "ẋ, ẏ, ωz, fz, μx, μy"),
         "peg in a hole": ("ẋ, ẏ, ωx, ωy, fz, μz", "ż, ωz, fx, fy, μx, μy"),
@@ -180,7 +187,7 @@ def test_every_number_the_notebook_states_is_the_modules():
                    f"$k_s = {s['series_stiffness']:.0f}$ N/m", f"\\approx {s['surface_rise']:.0f}$ mm",
                    f"**{s['compliance_sink']:.0f} mm below**", f"= {s['friction_force_x']:.0f}$ N",
                    f"grows from\n{s['x_rms_flat']:.1f} mm to about **{s['x_rms_friction']:.1f} mm**",
-                   f"RMS about\n{s['x_rms_flat']:.1f} mm with the exact model, {s['x_rms_heavy']:.1f} mm with the heavy",
+                   f"RMS\n{s['x_rms_flat']:.2f} mm with the exact model, {s['x_rms_heavy']:.2f} mm with the heavy",
                    f"the tip presses **{s['open_loop_force_exact']:.0f} N**",
                    f"only about **{s['open_loop_force_heavy']:.1f} N**",
                    f"presses **{s['hybrid_force_heavy']:.0f} N** on average with the heavy model too",
@@ -212,6 +219,13 @@ def test_demos_before_the_exercise_run_other_laws_and_yours_runs_after_it():
     first = cells[min(users)].source
     assert "except (NameError, NotImplementedError, cl.SimulationError)" in first
     assert all("if yours is not None" in cells[k].source for k in users[1:]), [ids[k] for k in users]
+
+
+def test_every_mention_of_the_lesson_is_gone():
+    """Issue 26.8: students have only the course; the notebook never leans on "the lesson"."""
+    for path in (solution_path(ASSIGNMENT), release_path(ASSIGNMENT)):
+        text = "\n".join(c.source for c in read(path).cells)
+        assert not re.search(r"\blesson\b", text, flags=re.I), re.findall(r".{40}\blesson\b.{40}", text, flags=re.I)
 
 
 def test_neighbours_are_linked():

@@ -177,8 +177,8 @@ def test_compliance_and_the_worked_example():
     exact = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=1.0)
     heavy = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=hyb.MASS_SCALE)
     assert 1000 * hyb.compliance_sink(exact) == pytest.approx(STATED["compliance_sink"], abs=0.05)
-    assert 1000 * hyb.stroke_metrics(exact)["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
-    assert 1000 * hyb.stroke_metrics(heavy)["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
+    assert 1000 * hyb.stroke_metrics(exact)["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.005)   # "0.10 mm"
+    assert 1000 * hyb.stroke_metrics(heavy)["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.005)  # "0.26 mm"
     assert hyb.pressing_force(exact) == pytest.approx(STATED["open_loop_force_exact"], abs=0.05)
     assert hyb.pressing_force(heavy) == pytest.approx(STATED["open_loop_force_heavy"], abs=0.05)
     closed = hyb.run_stroke(keys.hybrid_controller(), mass_scale=hyb.MASS_SCALE)
@@ -588,17 +588,45 @@ def test_a_broken_controller_fails_with_the_simulations_message():
 
 
 # --- exercise 4: the summary table -------------------------------------------------------------------
+def _first(label):
+    return label[0] if isinstance(label, tuple) else label
+
+
+def right_summary():
+    """The instructor's table: the first right label of every cell."""
+    return {scheme: {column: _first(label) for column, label in row.items()} for scheme, row in keys.SUMMARY_KEY.items()}
+
+
 def test_the_summary_key_is_that_of_course_md():
     assert set(keys.SUMMARY_KEY) == set(hyb.SCHEMES)
     for scheme, row in keys.SUMMARY_KEY.items():
         assert set(row) == set(hyb.COLUMNS)
         for column, label in row.items():
-            assert label in hyb.COLUMNS[column], (scheme, column)
+            for one in (label if isinstance(label, tuple) else (label,)):
+                assert one in hyb.COLUMNS[column], (scheme, column)
     assert keys.SUMMARY_KEY["hybrid"]["work space"] == "position subspace, force subspace"
 
 
+def test_the_two_forms_the_course_taught_both_count():
+    """Issue 26.7: 01's joint-space PD is position control as much as 04/05's task-space loop, and 03's first form
+    of impedance control measures the position only (the sensor comes in with a shaped inertia): either label
+    keeps the cell's points; a label of neither form loses it."""
+    for scheme, column, other in (("position", "work space", "joint space"),
+                                  ("impedance", "measured variables", "position")):
+        answer = right_summary()
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+        answer[scheme][column] = other
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+        answer[scheme][column] = {"work space": "position subspace, force subspace",
+                                  "measured variables": "contact force"}[column]
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == pytest.approx(2 * 15 / 16)
+    answer = right_summary()
+    answer["position"]["work space"], answer["impedance"]["measured variables"] = "joint space", "position"
+    assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+
+
 def test_summary_table_partial_credit_and_either_order(capsys):
-    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer = right_summary()
     answer["hybrid"]["measured variables"] = "contact force, position"      # either order
     assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
     answer["force"]["applied situations"] = "free motion"
@@ -609,7 +637,7 @@ def test_summary_table_partial_credit_and_either_order(capsys):
 
 
 def test_summary_self_check_is_about_the_format_only(capsys):
-    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer = right_summary()
     answer["force"]["applied situations"] = "free motion"
     hyb.check_summary_table(lambda: answer)
     assert "Format OK" in capsys.readouterr().out

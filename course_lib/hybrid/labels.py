@@ -1,5 +1,5 @@
 """Assignment 06's labelling cells: exercise 1 (natural and artificial constraints) and exercise 4
-(the lesson's closing table), their judges and self-checks.
+(the course's closing table), their judges and self-checks.
 
     judge_constraints(answer, key=None)      the format (no key) or the score (the key, hidden test)
     check_constraints(natural_and_artificial)   the self-check: the format, and a note on equal labels
@@ -98,7 +98,7 @@ def check_constraints(natural_and_artificial):
     judge_constraints(natural_and_artificial)
 
 
-# -- exercise 4: the lesson's closing table -------------------------------------------------------------
+# -- exercise 4: the course's closing table -------------------------------------------------------------
 def canonical(label):
     """A label with its comma-separated parts in a fixed order ("contact force, position" is
     "position, contact force")."""
@@ -111,8 +111,8 @@ def canonical(label):
 @exercise.check
 def judge_summary_table(summary_table, key=None):
     """Exercise 4. Without `key` the format (16 cells, each from its column's options); with `key`
-    ({scheme: {column: label}}, the hidden test's) the score, 2 points shared among the 16 cells, a
-    float. Parts of a two-part label may come in either order."""
+    ({scheme: {column: label or tuple of right labels}}, the hidden test's) the score, 2 points shared among
+    the 16 cells, a float. Parts of a two-part label may come in either order."""
     flat = nested_labels(summary_table, "summary_table", "scheme")
     items = [f"{scheme}: {column}" for scheme in SCHEMES for column in COLUMNS]
     if key is None:
@@ -137,8 +137,12 @@ def judge_summary_table(summary_table, key=None):
         print(f"Format OK: all {len(items)} cells carry one of their column's options. "
               + GRADED_LATER.format(what="cell"))
         return None
-    flat_key = {f"{scheme}: {column}": canonical(label) for scheme, row in key.items() for column, label in row.items()}
     answers = {item: canonical(label) for item, label in (flat or {}).items()}
+    flat_key = {}
+    for scheme, row in key.items():
+        for column, label in row.items():   # a tuple of labels: each is right (the course met two forms)
+            item, accepted = f"{scheme}: {column}", [canonical(a) for a in (label if isinstance(label, tuple) else (label,))]
+            flat_key[item] = answers[item] if answers.get(item) in accepted else accepted[0]
     vocabulary = sorted({canonical(o) for options in COLUMNS.values() for o in options})
     return checks.check_labels(answers, flat_key, vocabulary, points=POINTS["summary_table"], what="cell")
 

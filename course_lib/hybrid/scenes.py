@@ -28,7 +28,7 @@ force axis). After the exercise the notebook runs the student's own class (`tilt
 recomputes them with the keys).
 
 F is the force the tip applies on the table (course sign): pressing down with 10 N is F_z = -10 N,
-so the worked example's F_d = [0, -10] N. The lesson's objective s (F - F_d) + (1 - s)(x - x_d) = 0 is
+so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x - x_d) = 0 is
 `laws.hybrid_errors`; note its sign is measured minus desired, the opposite of F_e in 02's PI law.
 
     tilt_comparison(tilt, StrokeController) normal force at the stroke's end: hybrid vs motion only
@@ -94,7 +94,7 @@ STATED = {
     "friction_lag": 1.6,                # mm, mean x_d - x while sliding faster than SLIDING_SPEED, friction 0.3
     "friction_lag_estimate": 1.5,       # mm, 3 N / K_p
     "x_rms_flat": 0.1,                  # mm, x tracking RMS error, exact model (flat, no friction)
-    "x_rms_heavy": 0.3,                 # mm, the same with the 20 % heavy model
+    "x_rms_heavy": 0.26,                # mm, the same with the 20 % heavy model
     "x_rms_friction": 1.5,              # mm, exact model, friction 0.3: 3 N / K_p
 }
 

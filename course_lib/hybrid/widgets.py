@@ -34,7 +34,7 @@ def _frame(ax, origin, axes, labels, color="tab:red", length=0.35):
 
 
 def sketch_contact_frames():
-    """The three tasks of exercise 1, side by side, each with the contact frame of the lesson's key."""
+    """The three tasks of exercise 1, side by side, each with the contact frame of the answer key."""
     import matplotlib.pyplot as plt
     from matplotlib.patches import Circle, FancyArrowPatch, Rectangle
 

@@ -3,7 +3,7 @@ read only by the hidden tests (`course_lib.keys.hybrid.hidden`); the self-checks
 
     CONSTRAINT_KEY   exercise 1: "natural" or "artificial" for the 12 components of each task's
                      contact frame (COURSE.md section 06, the lesson's frames)
-    SUMMARY_KEY      exercise 4: the lesson's closing table, one label per scheme and column
+    SUMMARY_KEY      exercise 4: the closing table, the right label(s) per scheme and column
 
     HybridController   exercise 3: the course's hybrid force/motion controller (any s; fast MuJoCo calls)
     hybrid_controller  it with the worked example's parameters on the table stroke
@@ -38,17 +38,21 @@ CONSTRAINT_KEY = {
     for task, (natural, artificial) in _SPLIT.items()
 }
 
-SUMMARY_KEY = {
-    "position": {"work space": "task space", "measured variables": "position",
+SUMMARY_KEY = {   # a tuple: every label in it is right (the first is the instructor's answer); see the notebook's exercise 4
+    "position": {"work space": ("task space", "joint space"), "measured variables": "position",
                  "applied situations": "free motion", "control objectives": "desired position"},
     "force": {"work space": "task space", "measured variables": "contact force",
               "applied situations": "constrained motion", "control objectives": "desired contact force"},
-    "impedance": {"work space": "task space", "measured variables": "position, contact force",
+    "impedance": {"work space": "task space", "measured variables": ("position, contact force", "position"),
                   "applied situations": "all kinds of motion", "control objectives": "impedance"},
     "hybrid": {"work space": "position subspace, force subspace", "measured variables": "position, contact force",
                "applied situations": "all kinds of motion",
                "control objectives": "desired position, desired contact force"},
 }
+#: why a cell accepts two labels (issue 26.7): position control runs in task space (04/05's inner loop) or in
+#: joint space (01's joint PD); impedance in 03's first form, tau = g + J^T (K (x_d - x) + D (dx_d - dx)), reads
+#: no force sensor (the arm keeps its own inertia), while an impedance that also shapes the inertia (04's
+#: admittance, a target mass M_d) needs the contact force
 
 
 # -- exercise 2: the per-axis errors in the contact frame ----------------------------------------------------
