@@ -196,7 +196,13 @@ def test_every_number_the_notebook_states_is_the_modules():
                    f"({s['motion_only_force_tilted']:.0f} N up the slope, lifted off down it)",
                    f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm",
                    f"faster than {hyb.SLIDING_SPEED:g} m/s", f"$3\\text{{ N}} / K_p = {s['friction_lag_estimate']:.1f}$ mm",
-                   f"(**{s['friction_lag']:.1f} mm** measured)", "keeps its contact in every sample"):
+                   f"(**{s['friction_lag']:.1f} mm** measured)", "keeps its contact in every sample",
+                   f"drops from **{s['free_axis_force_world']:.2f} N** to **{s['free_axis_force_frame']:.2f} N**",
+                   f"from {s['x_rms_tilted_world']:.2f} mm to\n{s['x_rms_tilted_frame']:.2f} mm RMS, close to the flat table's "
+                   f"{s['x_rms_flat']:.2f} mm", f"{s['approach_lift'] / 10:.0f} cm above the table",
+                   f"$K_d = {s['approach_damping']:.0f}$ N·s/m", f"near **{s['approach_peak_undamped']:.0f} N**, "
+                   f"{s['approach_peak_undamped'] / hyb.F_PRESS:.0f} times the 10 N",
+                   f"near **{s['approach_peak_damped']:.0f} N**", "loses contact once"):
         assert phrase in prose, phrase
     depth = 1000 * hyb.F_PRESS / hyb.series_stiffness()
     assert round(depth) == 7

@@ -644,3 +644,43 @@ def test_summary_self_check_is_about_the_format_only(capsys):
     answer["force"]["applied situations"] = "pushing"
     with pytest.raises(CheckFailed, match="is not one of"):
         hyb.check_summary_table(lambda: answer)
+
+
+def test_the_contact_frame_removes_the_force_on_the_free_axis():
+    """Section 5.1 (issue 26.6): on the 0.03 rad table the world-frame hybrid reads f_n sin(tilt) = 0.30 N along its
+    free axis x; the one told the tilt (selection in the contact frame) reads 0.00 N along its free axis, the
+    tangent, and tracks better (0.17 -> 0.11 mm RMS, near the flat table's 0.10 mm); both press 10 N along the
+    normal. On a flat table the contact-frame law is the world-frame one."""
+    tilt = hyb.DEMO_TILT
+    world = hyb.tilt_comparison(tilt)["runs"][0]
+    told = hyb.run_stroke(hyb.contact_frame_controller(tilt), tilt=tilt)
+    window = hyb.stroke_window(world)
+    assert round(world.F[window, 0].mean(), 2) == STATED["free_axis_force_world"]
+    assert world.F[window, 0].mean() == pytest.approx(hyb.normal_force(world)[window].mean() * math.sin(tilt), rel=0.02)
+    tangent = hyb.contact_frame_forces(told, tilt)[window, 0]
+    assert round(tangent.mean(), 2) + 0.0 == STATED["free_axis_force_frame"] and np.abs(tangent).max() < 0.005
+    assert round(1000 * hyb.stroke_metrics(world)["x_rms"], 2) == STATED["x_rms_tilted_world"]
+    assert round(1000 * hyb.stroke_metrics(told)["x_rms"], 2) == STATED["x_rms_tilted_frame"]
+    for run in (world, told):
+        assert hyb.normal_force(run)[window].mean() == pytest.approx(hyb.F_PRESS, abs=0.05)   # "both press with 10 N"
+    flat = (hyb.run_stroke(hyb.open_loop_force_controller()), hyb.run_stroke(hyb.contact_frame_controller(0.0)))
+    assert np.array_equal(flat[0].tau, flat[1].tau)
+
+
+def test_damping_on_the_force_axis_keeps_a_landing_tip_on_the_table():
+    """Section 5.4 (issue 26.6, Modern Robotics 11.5): from 3 cm above, the undamped open-loop force lands at
+    about 270 N and bounces off once; with K_d = 60 N·s/m it lands later, never leaves, peaks near 80 N; both
+    press 10 N over the stroke."""
+    lift, K_d = STATED["approach_lift"] / 1000, STATED["approach_damping"]
+    undamped = hyb.run_stroke(hyb.open_loop_force_controller(), lift=lift)
+    damped = hyb.run_stroke(hyb.open_loop_force_controller(K_d=K_d), lift=lift)
+    bare, braked = hyb.touchdown(undamped), hyb.touchdown(damped)
+    assert bare["bounces"] == 1 and braked["bounces"] == 0
+    assert round(bare["peak_force"], -1) == STATED["approach_peak_undamped"]
+    assert round(braked["peak_force"], -1) == STATED["approach_peak_damped"]
+    assert round(bare["peak_force"] / hyb.F_PRESS) == 27
+    assert braked["first_contact"] > bare["first_contact"]
+    for run in (undamped, damped):
+        assert hyb.pressing_force(run) == pytest.approx(hyb.F_PRESS, abs=0.1)   # "about 10 N"
+    first = int(np.argmax(undamped.in_contact))
+    assert not undamped.in_contact[first:].all() and damped.in_contact[int(np.argmax(damped.in_contact)):].all()

@@ -88,6 +88,14 @@ STATED = {
     "surface_rise": 9.0,                # mm, how far the tilted top rises over the 0.3 m stroke
     "series_stiffness": 1429.0,         # N/m, the position loop (2000 N/m) and the table (5000 N/m) in series
     "compliance_sink": 2.0,             # mm, how far the pressed tip sinks below the unloaded surface (f / k)
+    "free_axis_force_world": 0.3,       # N, tilt 0.03 rad: force along the free axis of the world-frame hybrid (f_n sin)
+    "free_axis_force_frame": 0.0,       # N, the same along the free axis (tangent) of the contact-frame hybrid
+    "x_rms_tilted_world": 0.17,         # mm, x RMS error on the 0.03 rad table, world-frame hybrid
+    "x_rms_tilted_frame": 0.11,         # mm, the same, contact-frame hybrid
+    "approach_lift": 30.0,              # mm, the damping demo starts the tip this far above the table
+    "approach_damping": 60.0,           # N·s/m, K_d of the damped approach
+    "approach_peak_undamped": 270.0,    # N, peak normal force landing without damping (rounded to 10 N)
+    "approach_peak_damped": 80.0,       # N, the same with K_d = 60 N·s/m (rounded to 10 N)
     "friction_force_x": 3.0,            # N, mean F_x while sliding faster than SLIDING_SPEED, friction 0.3 (μ f_n)
     "friction_force_mean": 10.0,        # N, mean normal force with friction
     "friction_normal_band": (9.7, 10.4),  # N, every normal-force sample of the friction stroke lies in it
@@ -138,10 +146,11 @@ def surface_height(x, tilt=0.0):
     return TABLE_Z + (x - X_START) * math.tan(tilt)
 
 
-def start_pose(plant):
-    """Joint angles with the tip's ball resting on the (possibly tilted) table at x = X_START."""
+def start_pose(plant, lift=0.0):
+    """Joint angles with the tip's ball resting on the (possibly tilted) table at x = X_START, or `lift` m
+    above it."""
     tilt = plant.params.table_tilt
-    return plant.inverse_kinematics([X_START, surface_height(X_START, tilt) + TIP_RADIUS / math.cos(tilt)])
+    return plant.inverse_kinematics([X_START, surface_height(X_START, tilt) + TIP_RADIUS / math.cos(tilt) + lift])
 
 
 def stroke_reference(t):
@@ -239,17 +248,56 @@ class MotionOnlyController(_TaskSpaceController):
 
 
 class OpenLoopForceController(_TaskSpaceController):
-    """A hybrid controller with the force along z open loop (not exercise 3's controller): motion control
-    along x, and along z the desired force commanded as it is, tau = g~ + J~^T [F_motion,x, F_d,z].
-    Nothing measured is fed back along z, so its force is only as right as the model (02's open loop)."""
+    """A hybrid controller with the force along the normal open loop (not exercise 3's controller): motion
+    control along the surface, and along its normal the desired force commanded as it is, written in the contact
+    frame c of a surface the controller believes tilted by `tilt` (R_c = selfchecks.planar_frame(tilt); 0, the
+    demos of sections 4 and 5: the world frame):
 
-    def __init__(self, reference, F_d=F_D, K_p=K_P, K_v=K_V):
+        tau = g~ + J~^T R_c [K_p t.(x_d - x) + K_v t.(dx_d - dx),  F_d,n - K_d n.dx]
+
+    with t and n the columns of R_c (tangent, normal) and F_d in the contact frame ([0, -10]: press 10 N into the
+    surface). `K_d` (N·s/m) damps the velocity along the force axis (Modern Robotics, section 11.5); 0: none.
+    Nothing measured is fed back along the normal, so its force is only as right as the model (02's open loop)."""
+
+    def __init__(self, reference, F_d=F_D, K_p=K_P, K_v=K_V, tilt=0.0, K_d=0.0):
         super().__init__(reference, K_p, K_v)
         self.F_d = as_vector("F_d", F_d, 2)
+        self.tilt = as_number("tilt", tilt, "the tilt of the contact frame in rad, e.g. 0.03", minimum=-0.5, maximum=0.5)
+        self.K_d = as_number("K_d", K_d, "a damping gain in N·s/m, e.g. 30", minimum=0)
+        c, s = math.cos(self.tilt), math.sin(self.tilt)
+        self.R_c = np.array([[c, -s], [s, c]])
 
     def __call__(self, state, model):
         g, J = self._g_J(model, state.q)
-        return g + J.T @ np.array([self._motion(state)[0], self.F_d[1]])
+        x_d, dx_d = self.reference(float(state.t))
+        R = self.R_c
+        motion = self.K_p * (R[:, 0] @ (x_d - state.x)) + self.K_v * (R[:, 0] @ (dx_d - state.dx))
+        force = self.F_d[1] - self.K_d * (R[:, 1] @ state.dx)
+        return g + J.T @ (R @ np.array([motion, force]))
+
+
+def surface_reference(tilt):
+    """`stroke_reference` moved onto a table tilted by `tilt` (what a controller that knows the tilt asks for):
+    x as before, z the tip centre's height over the tilted top."""
+    rise, offset = math.tan(tilt), TIP_RADIUS / math.cos(tilt)
+
+    def reference(t):
+        x_d, dx_d = stroke_reference(t)
+        x_d[1] = surface_height(x_d[0], tilt) + offset
+        dx_d[1] = dx_d[0] * rise
+        return x_d, dx_d
+    return reference
+
+
+def contact_frame_controller(tilt, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_d=0.0):
+    """The open-loop-force hybrid told the tilt: its selection in the contact frame of the tilted table."""
+    return OpenLoopForceController(surface_reference(tilt), (0.0, -F_press), K_p, K_v, tilt=tilt, K_d=K_d)
+
+
+def contact_frame_forces(traj, tilt):
+    """The measured force in the contact frame of a table tilted by `tilt`: columns tangent, normal (N)."""
+    c, s = math.cos(tilt), math.sin(tilt)
+    return traj.F @ np.array([[c, -s], [s, c]])
 
 
 def series_stiffness(K_p=K_P, stiffness=TABLE_STIFFNESS):
@@ -263,9 +311,9 @@ def motion_only_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
     return MotionOnlyController(pressing_reference(F_press / series_stiffness(K_p)), K_p, K_v)
 
 
-def open_loop_force_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
-    """The demos' hybrid controller: motion control along x, F_z = -F_press commanded open loop."""
-    return OpenLoopForceController(stroke_reference, (0.0, -F_press), K_p, K_v)
+def open_loop_force_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V, K_d=0.0):
+    """The demos' hybrid controller: motion control along x, F_z = -F_press commanded open loop (damped by K_d)."""
+    return OpenLoopForceController(stroke_reference, (0.0, -F_press), K_p, K_v, K_d=K_d)
 
 
 def stroke_controller(controller_class, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
@@ -275,12 +323,12 @@ def stroke_controller(controller_class, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K
 
 
 def run_stroke(controller, tilt=0.0, friction=0.0, mass_scale=1.0, duration=DURATION,
-               control_rate=CONTROL_RATE, timestep=0.001, stiffness=TABLE_STIFFNESS):
-    """Simulate `controller` on the table stroke from rest with the tip on the table at x = X_START.
-    The controller's internal model has every mass scaled by `mass_scale`; it knows nothing of the
-    table (nor of its tilt)."""
+               control_rate=CONTROL_RATE, timestep=0.001, stiffness=TABLE_STIFFNESS, lift=0.0):
+    """Simulate `controller` on the table stroke from rest with the tip on the table at x = X_START (or
+    `lift` m above it). The controller's internal model has every mass scaled by `mass_scale`; it knows
+    nothing of the table (nor of its tilt)."""
     plant = table_arm(tilt, friction, stiffness, timestep)
-    return _simulate(plant, controller, duration, q0=start_pose(plant), control_rate=control_rate,
+    return _simulate(plant, controller, duration, q0=start_pose(plant, lift), control_rate=control_rate,
                      model=internal_model(plant, mass_scale), progress=False)
 
 
@@ -352,6 +400,15 @@ def friction_comparison(friction=DEMO_FRICTION, controller_class=None, mass_scal
     """A hybrid stroke (as in tilt_comparison) without and with Coulomb `friction`: the runs and their metrics."""
     runs = {mu: run_stroke(_hybrid(controller_class), friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
     return {mu: (traj, stroke_metrics(traj)) for mu, traj in runs.items()}
+
+
+def touchdown(traj):
+    """How a run that starts above the table lands: the first contact's time (s), how often the tip leaves
+    the table again afterwards (bounces), and the largest normal force (N)."""
+    contact = np.asarray(traj.in_contact, dtype=bool)
+    first = int(np.argmax(contact))
+    bounces = int(np.sum(np.diff(contact[first:].astype(int)) == -1))
+    return {"first_contact": float(traj.t[first]), "bounces": bounces, "peak_force": float(normal_force(traj).max())}
 
 
 def compliance_sink(traj):
