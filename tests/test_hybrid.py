@@ -684,3 +684,16 @@ def test_damping_on_the_force_axis_keeps_a_landing_tip_on_the_table():
         assert hyb.pressing_force(run) == pytest.approx(hyb.F_PRESS, abs=0.1)   # "about 10 N"
     first = int(np.argmax(undamped.in_contact))
     assert not undamped.in_contact[first:].all() and damped.in_contact[int(np.argmax(damped.in_contact)):].all()
+
+
+def test_the_stroke_end_where_the_simulated_friction_is_not_coulombs(friction_runs):
+    """Section 5.2's caveat, as stated: in the last 0.2 s the table's F_x changes sign while the tip still moves
+    forward, and the tip ends about 1 mm past its target (not 1.5 mm short, where Coulomb friction would hold it)."""
+    traj, _ = friction_runs[hyb.DEMO_FRICTION]
+    end = traj.t >= hyb.DURATION - 0.2 - 1e-9
+    forward = end & (traj.dx[:, 0] > 0.005)
+    assert np.any(traj.F[forward, 0] < -0.5)
+    past = 1000 * (traj.x[end, 0] - hyb.desired_x(traj.t[end]))
+    assert 0.8 < past.max() < 1.3
+    sliding = hyb.sliding_window(traj)
+    assert np.all(traj.F[sliding, 0] > 0)                    # while it slides, friction opposes the motion
