@@ -697,3 +697,16 @@ def test_the_stroke_end_where_the_simulated_friction_is_not_coulombs(friction_ru
     assert 0.8 < past.max() < 1.3
     sliding = hyb.sliding_window(traj)
     assert np.all(traj.F[sliding, 0] > 0)                    # while it slides, friction opposes the motion
+
+
+def test_the_sliding_contact_is_opt_in_and_checked():
+    """arm.py's sliding_contact: off by default (01-05's contact unchanged: no explicit pair, pyramidal cone), on for
+    06's table, refused unless True or False."""
+    import mujoco
+    default = cl.planar_arm(environment="wall", friction=0.2)
+    assert default.mj_model.npair == 0 and default.mj_model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    table = hyb.table_arm(friction=hyb.DEMO_FRICTION)
+    assert table.mj_model.npair == 1 and table.mj_model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert table.mj_model.pair_friction[0][0] == pytest.approx(hyb.DEMO_FRICTION)
+    with pytest.raises(cl.ParameterError, match="sliding_contact must be True or False"):
+        cl.planar_arm(environment="table", sliding_contact="yes")
