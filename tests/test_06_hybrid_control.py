@@ -16,15 +16,19 @@ from course_lib.keys import hybrid as keys
 ASSIGNMENT = "06_hybrid_control"
 POINTS = {"test_constraints": 3, "test_hybrid_errors": 2, "test_stroke_controller": 4, "test_summary_table": 2}
 
-ERRORS_LINE = "    return s * (f - f_d) + (1 - s) * (x - x_d)\n"
+ERRORS_LINE = "    return s * (R_c.T @ (f - f_d)) + (1 - s) * (R_c.T @ (x - x_d))\n"
 S_LINE = "        s = np.array([0.0, 1.0])                      # x: motion control, z: force control\n"
 
 # submission -> edits of the instructor's answer cells: (answer cell, text in it, replacement)
 MISTAKES = {
     # the selection inverted inside the errors: force errors on the motion axes and back
-    "s_inverted": [("hybrid_errors", ERRORS_LINE, "    return (1 - s) * (f - f_d) + s * (x - x_d)\n")],
-    # desired minus measured (02's sign) instead of the lesson's measured minus desired
-    "errors_wrong_sign": [("hybrid_errors", ERRORS_LINE, "    return s * (f_d - f) + (1 - s) * (x_d - x)\n")],
+    "s_inverted": [("hybrid_errors", ERRORS_LINE, "    return (1 - s) * (R_c.T @ (f - f_d)) + s * (R_c.T @ (x - x_d))\n")],
+    # desired minus measured (02's sign) instead of the objective's measured minus desired
+    "errors_wrong_sign": [("hybrid_errors", ERRORS_LINE, "    return s * (R_c.T @ (f_d - f)) + (1 - s) * (R_c.T @ (x_d - x))\n")],
+    # the errors along the world axes: the contact frame ignored (section 2's flat-table errors)
+    "frame_ignored": [("hybrid_errors", ERRORS_LINE, "    return s * (f - f_d) + (1 - s) * (x - x_d)\n")],
+    # rotated with R_c instead of its transpose
+    "frame_not_transposed": [("hybrid_errors", ERRORS_LINE, "    return s * (R_c @ (f - f_d)) + (1 - s) * (R_c @ (x - x_d))\n")],
     # the selection vector marks the motion axes
     "selection_inverted": [("hybrid_errors", "    return np.array([1 if axis in force_axes else 0 for axis in axes])",
                             "    return np.array([0 if axis in force_axes else 1 for axis in axes])")],
@@ -39,6 +43,10 @@ MISTAKES = {
                        "        self.integral = self.integral + s * F_e * 0.001\n")],
     # the measured force fed back with the wrong sign: positive feedback
     "force_error_sign": [("StrokeController", "        F_e = self.F_d - state.F\n", "        F_e = state.F - self.F_d\n")],
+    # the other form the course taught, full marks (issue 26.7): 01's joint-space PD, 03's form 1 without a sensor
+    "summary_other_forms": [("summary_table", '"position": {"work space": "task space"', '"position": {"work space": "joint space"'),
+                            ("summary_table", '"impedance": {"work space": "task space", "measured variables": both',
+                             '"impedance": {"work space": "task space", "measured variables": "position"')],
     # one label wrong in each labelling: partial credit
     "partly_wrong_labels": [("natural_and_artificial",
                              '"crank rotation": {"vx": N, "vy": A,', '"crank rotation": {"vx": N, "vy": N,'),
@@ -46,7 +54,7 @@ MISTAKES = {
                              '"applied situations": "free motion"')],
     # alternative correct forms, full marks: the errors with np.where; the integral used before it is
     # updated; labels in other case and order
-    "alternative_forms": [("hybrid_errors", ERRORS_LINE, "    return np.where(s == 1, f - f_d, x - x_d)\n"),
+    "alternative_forms": [("hybrid_errors", ERRORS_LINE, "    return np.where(s == 1, (f - f_d) @ R_c, np.linalg.solve(R_c, x - x_d))\n"),
                           ("StrokeController",
                            "        self.integral = self.integral + s * F_e * self.dt\n"
                            "        F_force = self.F_d + self.K_f * F_e + self.K_i * self.integral\n",
@@ -65,6 +73,8 @@ LOST = {  # submission -> points lost per graded cell
     "untouched": dict(POINTS),
     "s_inverted": {"test_hybrid_errors": 2},
     "errors_wrong_sign": {"test_hybrid_errors": 2},
+    "frame_ignored": {"test_hybrid_errors": 2},
+    "frame_not_transposed": {"test_hybrid_errors": 2},
     "selection_inverted": {"test_hybrid_errors": 2},
     "force_along_stroke": {"test_stroke_controller": 4},
     "ignores_measured_force": {"test_stroke_controller": 4},
@@ -73,6 +83,7 @@ LOST = {  # submission -> points lost per graded cell
     "partly_wrong_labels": {"test_constraints": round(3 - 3 * 35 / 36, 3), "test_summary_table": round(2 - 2 * 15 / 16, 3)},
     "several_mistakes": {"test_hybrid_errors": 2, "test_stroke_controller": 4, "test_constraints": round(3 - 3 * 35 / 36, 3)},
     "closure_controller": {},
+    "summary_other_forms": {},
     "alternative_forms": {},
 }
 EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
@@ -81,6 +92,8 @@ EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) 
 MESSAGES = {
     ("s_inverted", "test_hybrid_errors"): "s is inverted",
     ("errors_wrong_sign", "test_hybrid_errors"): "the errors have the wrong sign",
+    ("frame_ignored", "test_hybrid_errors"): "the errors are taken along the world axes",
+    ("frame_not_transposed", "test_hybrid_errors"): "world to contact frame is R_c^T",
     ("selection_inverted", "test_hybrid_errors"): "s is inverted",
     ("force_along_stroke", "test_stroke_controller"): "force control along the stroke",
     ("ignores_measured_force", "test_stroke_controller"): "ignores the measured force",
@@ -142,7 +155,9 @@ def test_answer_keys_are_those_of_course_md():
         if nbgrader_meta(cell).get("grade_id") in ("natural_and_artificial", "summary_table"):
             exec(cell.source, namespace)
     assert namespace["natural_and_artificial"]() == keys.CONSTRAINT_KEY
-    assert namespace["summary_table"]() == keys.SUMMARY_KEY
+    assert namespace["summary_table"]() == {scheme: {column: label[0] if isinstance(label, tuple) else label
+                                                     for column, label in row.items()}
+                                            for scheme, row in keys.SUMMARY_KEY.items()}
     course = {  # COURSE.md section 06, as written there
         "sliding on a flat surface": ("ż, ωx, ωy, fx, fy, μz", "ẋ, ẏ, ωz, fz, μx, μy"),
         "peg in a hole": ("ẋ, ẏ, ωx, ωy, fz, μz", "ż, ωz, fx, fy, μx, μy"),
@@ -172,14 +187,22 @@ def test_every_number_the_notebook_states_is_the_modules():
                    f"$k_s = {s['series_stiffness']:.0f}$ N/m", f"\\approx {s['surface_rise']:.0f}$ mm",
                    f"**{s['compliance_sink']:.0f} mm below**", f"= {s['friction_force_x']:.0f}$ N",
                    f"grows from\n{s['x_rms_flat']:.1f} mm to about **{s['x_rms_friction']:.1f} mm**",
-                   f"RMS about\n{s['x_rms_flat']:.1f} mm with the exact model, {s['x_rms_heavy']:.1f} mm with the heavy",
+                   f"RMS\n{s['x_rms_flat']:.2f} mm with the exact model, {s['x_rms_heavy']:.2f} mm with the heavy",
                    f"the tip presses **{s['open_loop_force_exact']:.0f} N**",
                    f"only about **{s['open_loop_force_heavy']:.1f} N**",
                    f"presses **{s['hybrid_force_heavy']:.0f} N** on average with the heavy model too",
                    f"the open loop pressed {s['open_loop_force_heavy']:.1f} N there; the course's own controller "
                    f"presses {s['hybrid_force_heavy']:.0f} N",
                    f"({s['motion_only_force_tilted']:.0f} N up the slope, lifted off down it)",
-                   f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm"):
+                   f"the **{s['friction_force_mean']:.0f} N**", "(0 N)", "7 mm",
+                   f"faster than {hyb.SLIDING_SPEED:g} m/s", f"$3\\text{{ N}} / K_p = {s['friction_lag_estimate']:.1f}$ mm",
+                   f"(**{s['friction_lag']:.1f} mm** measured)", "keeps its contact in every sample",
+                   f"drops from **{s['free_axis_force_world']:.2f} N** to **{s['free_axis_force_frame']:.2f} N**",
+                   f"from {s['x_rms_tilted_world']:.2f} mm to\n{s['x_rms_tilted_frame']:.2f} mm RMS, close to the flat table's "
+                   f"{s['x_rms_flat']:.2f} mm", f"{s['approach_lift'] / 10:.0f} cm above the table",
+                   f"$K_d = {s['approach_damping']:.0f}$ N·s/m", f"near **{s['approach_peak_undamped']:.0f} N**, "
+                   f"{s['approach_peak_undamped'] / hyb.F_PRESS:.0f} times the 10 N",
+                   f"near **{s['approach_peak_damped']:.0f} N**", "loses contact once"):
         assert phrase in prose, phrase
     depth = 1000 * hyb.F_PRESS / hyb.series_stiffness()
     assert round(depth) == 7
@@ -204,6 +227,13 @@ def test_demos_before_the_exercise_run_other_laws_and_yours_runs_after_it():
     assert all("if yours is not None" in cells[k].source for k in users[1:]), [ids[k] for k in users]
 
 
+def test_every_mention_of_the_lesson_is_gone():
+    """Issue 26.8: students have only the course; the notebook never leans on "the lesson"."""
+    for path in (solution_path(ASSIGNMENT), release_path(ASSIGNMENT)):
+        text = "\n".join(c.source for c in read(path).cells)
+        assert not re.search(r"\blesson\b", text, flags=re.I), re.findall(r".{40}\blesson\b.{40}", text, flags=re.I)
+
+
 def test_neighbours_are_linked():
     title = _cells()[0].source
     assert "../05_direct_force_control/05_direct_force_control.ipynb" in title
@@ -214,3 +244,54 @@ def test_no_plot_is_wider_than_the_page():
     for cell in _cells():
         for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", cell.source):
             assert float(size[0]) <= 9.5 and float(size[1]) <= 6.5, (cell.id, size)
+
+
+def _formulas(text):
+    """Every formula of a markdown text, $$...$$ and $...$, read as a renderer does: outside a formula a
+    backtick opens a code span (whose $ are no maths), inside one it is part of the formula."""
+    out, k = [], 0
+    while k < len(text):
+        if text[k] == "`":
+            end = text.find("`", k + 1)
+            k = len(text) if end < 0 else end + 1
+        elif text.startswith("$$", k):
+            end = text.find("$$", k + 2)
+            assert end >= 0, f"an unclosed $$ in {text[k:k + 60]!r}"
+            out.append(text[k + 2:end])
+            k = end + 2
+        elif text[k] == "$":
+            end = text.find("$", k + 1)
+            assert end >= 0, f"an unclosed $ in {text[k:k + 60]!r}"
+            out.append(text[k + 1:end])
+            k = end + 1
+        else:
+            k += 1
+    return out
+
+
+def _text_arguments(formula):
+    """The arguments of every \\text{...} in a formula (braces balanced)."""
+    out, start = [], 0
+    while (k := formula.find("\\text{", start)) >= 0:
+        depth, j = 1, k + len("\\text{")
+        while depth and j < len(formula):
+            depth += {"{": 1, "}": -1}.get(formula[j], 0)
+            j += 1
+        out.append(formula[k + len("\\text{"):j - 1])
+        start = j
+    return out
+
+
+def test_every_formula_can_render():
+    """Issue 26.9: no code in a formula (a backticked name inside \\text{} renders as red raw LaTeX: "'_' allowed
+    only in math mode"), no math-only character inside \\text{}, balanced braces, and every $ closed; in the
+    instructor's notebook and the student's."""
+    for path in (solution_path(ASSIGNMENT), release_path(ASSIGNMENT)):
+        for cell in read(path).cells:
+            if cell.cell_type != "markdown":
+                continue
+            for formula in _formulas(cell.source):
+                assert "`" not in formula, (cell.id, formula)
+                assert formula.count("{") == formula.count("}"), (cell.id, formula)
+                for argument in _text_arguments(formula):
+                    assert not re.search(r"[_^`\\&#%]", argument), (cell.id, argument)

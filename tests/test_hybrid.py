@@ -18,6 +18,7 @@ from course_lib import hybrid as hyb
 from course_lib import laws
 from course_lib.keys import laws as keys_laws
 from course_lib.checks import CheckFailed
+from conftest import read, release_path
 from course_lib.keys import hybrid as keys
 from course_lib.keys import hybrid as hidden   # the hidden tests: the grading package's checks
 
@@ -176,8 +177,8 @@ def test_compliance_and_the_worked_example():
     exact = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=1.0)
     heavy = hyb.run_stroke(hyb.open_loop_force_controller(), mass_scale=hyb.MASS_SCALE)
     assert 1000 * hyb.compliance_sink(exact) == pytest.approx(STATED["compliance_sink"], abs=0.05)
-    assert 1000 * hyb.stroke_metrics(exact)["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
-    assert 1000 * hyb.stroke_metrics(heavy)["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
+    assert 1000 * hyb.stroke_metrics(exact)["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.005)   # "0.10 mm"
+    assert 1000 * hyb.stroke_metrics(heavy)["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.005)  # "0.26 mm"
     assert hyb.pressing_force(exact) == pytest.approx(STATED["open_loop_force_exact"], abs=0.05)
     assert hyb.pressing_force(heavy) == pytest.approx(STATED["open_loop_force_heavy"], abs=0.05)
     closed = hyb.run_stroke(keys.hybrid_controller(), mass_scale=hyb.MASS_SCALE)
@@ -187,21 +188,53 @@ def test_compliance_and_the_worked_example():
     assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_heavy"], abs=0.05)
 
 
-def test_friction_along_the_stroke():
-    runs = hyb.friction_comparison(hyb.DEMO_FRICTION)
-    traj, m = runs[hyb.DEMO_FRICTION]
-    window = hyb.stroke_window(traj)
-    assert m["force_x_mean"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
-    assert m["force_x_mean"] == pytest.approx(hyb.DEMO_FRICTION * hyb.F_PRESS, rel=0.03)   # μ f_n
-    assert hyb.normal_force(traj)[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
+@pytest.fixture(scope="module")
+def friction_runs():
+    return hyb.friction_comparison(hyb.DEMO_FRICTION)
+
+
+def test_friction_along_the_stroke(friction_runs):
+    """Section 5.2 (issue 26.4): while the tip slides faster than SLIDING_SPEED, the table feels mu f_n = 3 N
+    along x and the motion loop lags by about 3 N / K_p; the contact holds in every sample of the stroke,
+    the normal force stays in its stated band (no hops, no spikes)."""
+    traj, m = friction_runs[hyb.DEMO_FRICTION]
+    window, sliding = hyb.stroke_window(traj), hyb.sliding_window(traj)
+    assert sliding.sum() > 0.75 * window.sum()          # "most of the stroke"
+    assert m["force_x_sliding"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
+    normal = hyb.normal_force(traj)
+    assert m["force_x_sliding"] == pytest.approx(hyb.DEMO_FRICTION * normal[sliding].mean(), rel=0.02)   # mu f_n
+    assert np.all(np.abs(traj.F[sliding, 0] - hyb.DEMO_FRICTION * normal[sliding]) < 0.15)   # at every sample
+    assert 1000 * m["lag_sliding"] == pytest.approx(STATED["friction_lag"], abs=0.05)
+    assert 1000 * STATED["friction_force_x"] / hyb.K_P == pytest.approx(STATED["friction_lag_estimate"])
+    assert normal[window].mean() == pytest.approx(STATED["friction_force_mean"], abs=0.1)
+    assert traj.in_contact[window].mean() >= 0.95 and traj.in_contact[window].all()   # "in every sample"
+    low, high = STATED["friction_normal_band"]
+    assert low <= normal[window].min() and normal[window].max() <= high
     assert 1000 * m["x_rms"] == pytest.approx(STATED["x_rms_friction"], abs=0.1)
-    assert 1000 * m["x_rms"] == pytest.approx(1000 * STATED["friction_force_x"] / hyb.K_P, abs=0.1)   # 3 N / K_p
-    assert runs[0.0][1]["force_x_mean"] == 0.0
-    assert 1000 * runs[0.0][1]["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
-    samples = hyb.normal_force(traj)[window]          # stick-slip: short spikes with gaps in between
-    assert (samples < 0.5).mean() > 0.5 and samples.max() > 3 * hyb.F_PRESS
-    smooth = hyb.normal_force(runs[0.0][0])[window]
+    assert friction_runs[0.0][1]["force_x_mean"] == 0.0
+    assert 1000 * friction_runs[0.0][1]["x_rms"] == pytest.approx(STATED["x_rms_flat"], abs=0.05)
+    smooth = hyb.normal_force(friction_runs[0.0][0])[window]
     assert np.all(np.abs(smooth - hyb.F_PRESS) < 1.0)
+
+
+def test_the_sliding_contact_is_no_artifact_of_the_step():
+    """The same friction stroke at a 4x finer physics step: the same friction force and lag, the contact kept in
+    more than 99 % of the samples (section 5.2 says so)."""
+    traj = hyb.run_stroke(hyb.open_loop_force_controller(), friction=hyb.DEMO_FRICTION, timestep=0.00025)
+    m, window = hyb.stroke_metrics(traj), hyb.stroke_window(traj)
+    assert m["force_x_sliding"] == pytest.approx(STATED["friction_force_x"], abs=0.1)
+    assert 1000 * m["lag_sliding"] == pytest.approx(STATED["friction_lag"], abs=0.05)
+    assert traj.in_contact[window].mean() > 0.99
+
+
+def test_the_course_contact_of_01_05_hops_where_the_sliding_contact_holds():
+    """Why 06's table has its own contact (arm.SLIDING_CONTACT): with 01-05's contact the same stroke loses
+    contact in most samples, with spikes several times the pressing force."""
+    plant = cl.planar_arm(environment="table", table_z=hyb.TABLE_Z, friction=hyb.DEMO_FRICTION)
+    traj = cl.simulate(plant, hyb.open_loop_force_controller(), hyb.DURATION, q0=hyb.start_pose(plant),
+                       model=plant.internal_model(), progress=False)
+    window = hyb.stroke_window(traj)
+    assert traj.in_contact[window].mean() < 0.5 and hyb.normal_force(traj)[window].max() > 3 * hyb.F_PRESS
 
 
 def test_widget_redraws_in_a_quarter_of_a_second():
@@ -277,17 +310,27 @@ def selection_vector(force_axes, axes=("x", "y", "z")):
     return np.array([1 if axis in force_axes else 0 for axis in axes])
 
 
-def hybrid_errors(x, x_d, f, f_d, s):
+def hybrid_errors(x, x_d, f, f_d, s, R_c):
+    s, R = np.asarray(s, dtype=float), np.asarray(R_c, dtype=float)
+    return s * (R.T @ (np.asarray(f, float) - np.asarray(f_d, float))) + (1 - s) * (R.T @ (np.asarray(x, float) - np.asarray(x_d, float)))
+
+
+def errors_with_where(x, x_d, f, f_d, s, R_c):
+    return np.where(np.asarray(s) == 1, np.subtract(f, f_d) @ np.asarray(R_c), np.subtract(x, x_d) @ np.asarray(R_c))
+
+
+def errors_in_a_loop(x, x_d, f, f_d, s, R_c):
+    n = len(s)
+    column = lambda j, v: sum(R_c[i][j] * v[i] for i in range(n))         # noqa: E731, contact axis j . v
+    return [float(column(j, [f[i] - f_d[i] for i in range(n)])) if s[j] else
+            float(column(j, [x[i] - x_d[i] for i in range(n)])) for j in range(n)]
+
+
+def errors_with_solve(x, x_d, f, f_d, s, R_c):
+    """R_c^T v written as the solution of R_c y = v (R_c is a rotation)."""
+    R = np.asarray(R_c, dtype=float)
     s = np.asarray(s, dtype=float)
-    return s * (np.asarray(f, float) - np.asarray(f_d, float)) + (1 - s) * (np.asarray(x, float) - np.asarray(x_d, float))
-
-
-def errors_with_where(x, x_d, f, f_d, s):
-    return np.where(np.asarray(s) == 1, np.subtract(f, f_d), np.subtract(x, x_d))
-
-
-def errors_in_a_loop(x, x_d, f, f_d, s):
-    return [float(f[j] - f_d[j]) if s[j] else float(x[j] - x_d[j]) for j in range(len(s))]
+    return s * np.linalg.solve(R, np.subtract(f, f_d)) + (1 - s) * np.linalg.solve(R, np.subtract(x, x_d))
 
 
 def selection_as_list(force_axes, axes=("x", "y", "z")):
@@ -295,20 +338,31 @@ def selection_as_list(force_axes, axes=("x", "y", "z")):
 
 
 @pytest.mark.parametrize("selection, errors", [(selection_vector, hybrid_errors), (selection_as_list, errors_with_where),
-                                               (selection_vector, errors_in_a_loop)])
+                                               (selection_vector, errors_in_a_loop), (selection_vector, errors_with_solve)])
 def test_hybrid_errors_check_accepts_right_answers(selection, errors):
     hyb.check_hybrid_errors(selection, errors)
     for seed in range(20):
         hidden.check_hybrid_errors(selection, errors, rng=np.random.default_rng(seed))
 
 
+def _world(x, x_d, f, f_d, s, R_c):
+    s = np.asarray(s, dtype=float)
+    return s * np.subtract(f, f_d) + (1 - s) * np.subtract(x, x_d)
+
+
 WRONG_ERRORS = {
-    "wrong sign": (lambda x, x_d, f, f_d, s: -hybrid_errors(x, x_d, f, f_d, s), "the errors have the wrong sign"),
-    "s inverted": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s)), "s is inverted"),
-    "force sign": (lambda x, x_d, f, f_d, s: hybrid_errors(x, x_d, f_d, f, s), "force errors have the wrong sign"),
-    "both terms": (lambda x, x_d, f, f_d, s: np.subtract(f, f_d) + np.subtract(x, x_d), "mixes both errors"),
-    "course law": (keys_laws.hybrid_errors, "course's own course_lib.keys.laws.hybrid_errors"),
-    "calls the course law": (lambda x, x_d, f, f_d, s: keys_laws.hybrid_errors(x, x_d, f, f_d, s), "course's own"),
+    "frame ignored": (_world, "the errors are taken along the world axes"),
+    "not transposed": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f, f_d, s, np.asarray(R_c).T),
+                       "rotated with R_c: world to contact frame is R_c\\^T"),
+    "rotated after selecting": (lambda x, x_d, f, f_d, s, R_c: np.asarray(R_c, float).T @ _world(x, x_d, f, f_d, s, R_c),
+                                "the selection is applied before the rotation"),
+    "wrong sign": (lambda *a: -hybrid_errors(*a), "the errors have the wrong sign"),
+    "s inverted": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f, f_d, 1 - np.asarray(s), R_c), "s is inverted"),
+    "force sign": (lambda x, x_d, f, f_d, s, R_c: hybrid_errors(x, x_d, f_d, f, s, R_c), "force errors have the wrong sign"),
+    "both terms": (lambda x, x_d, f, f_d, s, R_c: np.asarray(R_c, float).T @ (np.subtract(f, f_d) + np.subtract(x, x_d)),
+                   "mixes both errors"),
+    "course law": (keys.contact_errors, "course's own course_lib.keys.hybrid.contact_errors"),
+    "calls the course law": (lambda *a: keys.contact_errors(*a), "course's own"),
 }
 
 
@@ -334,17 +388,31 @@ def test_selection_vector_inverted_is_named_and_inputs_are_shown():
                                 hybrid_errors)
     with pytest.raises(CheckFailed, match=r"hybrid_errors\(x=\[.*s=\["):
         hidden.check_hybrid_errors(selection_vector, lambda *args: np.zeros(len(args[0])), rng=np.random.default_rng(1))
+    with pytest.raises(CheckFailed, match=r"R_c=\[\["):
+        hyb.check_hybrid_errors(selection_vector, _world)
 
 
 def test_hybrid_errors_check_passes_genuine_floats_lists_and_arrays():
     seen = []
 
-    def recording(x, x_d, f, f_d, s):
-        seen.append((type(x), type(x[0]), type(s)))
-        return hybrid_errors(x, x_d, f, f_d, s)
+    def recording(x, x_d, f, f_d, s, R_c):
+        seen.append((type(x), type(x[0]), type(s), type(R_c), len(x)))
+        return hybrid_errors(x, x_d, f, f_d, s, R_c)
 
     hidden.check_hybrid_errors(selection_vector, recording, rng=np.random.default_rng(0))
-    assert (list, float, list) in seen and any(t[0] is np.ndarray for t in seen)
+    assert (list, float, list) in [t[:3] for t in seen] and any(t[0] is np.ndarray for t in seen)
+    assert {t[3] for t in seen} >= {list, np.ndarray} and {t[4] for t in seen} >= {2, 3}
+
+
+def test_the_self_check_cases_are_not_worked_on_the_page():
+    """Issue 25.4: exercise 2's self-check needs the contact frame (each case's errors differ from the world
+    frame's) and the notebook prints none of its expected errors."""
+    text = "\n".join(c.source for c in read(release_path("06_hybrid_control")).cells)
+    for case in hyb.ERRORS_CASES[:2]:
+        assert not np.allclose(keys.contact_errors(*case), _world(*case))
+        for value in keys.contact_errors(*case):
+            if abs(abs(value) - 2.0) > 1e-9:     # the -2 N along the untouched z axis is section 2's too
+                assert f"{abs(value):.4f}" not in text and f"{abs(value):.3g}" not in text, value
 
 
 # --- exercise 3: the stroke controller -------------------------------------------------------------------
@@ -520,17 +588,45 @@ def test_a_broken_controller_fails_with_the_simulations_message():
 
 
 # --- exercise 4: the summary table -------------------------------------------------------------------
+def _first(label):
+    return label[0] if isinstance(label, tuple) else label
+
+
+def right_summary():
+    """The instructor's table: the first right label of every cell."""
+    return {scheme: {column: _first(label) for column, label in row.items()} for scheme, row in keys.SUMMARY_KEY.items()}
+
+
 def test_the_summary_key_is_that_of_course_md():
     assert set(keys.SUMMARY_KEY) == set(hyb.SCHEMES)
     for scheme, row in keys.SUMMARY_KEY.items():
         assert set(row) == set(hyb.COLUMNS)
         for column, label in row.items():
-            assert label in hyb.COLUMNS[column], (scheme, column)
+            for one in (label if isinstance(label, tuple) else (label,)):
+                assert one in hyb.COLUMNS[column], (scheme, column)
     assert keys.SUMMARY_KEY["hybrid"]["work space"] == "position subspace, force subspace"
 
 
+def test_the_two_forms_the_course_taught_both_count():
+    """Issue 26.7: 01's joint-space PD is position control as much as 04/05's task-space loop, and 03's first form
+    of impedance control measures the position only (the sensor comes in with a shaped inertia): either label
+    keeps the cell's points; a label of neither form loses it."""
+    for scheme, column, other in (("position", "work space", "joint space"),
+                                  ("impedance", "measured variables", "position")):
+        answer = right_summary()
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+        answer[scheme][column] = other
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+        answer[scheme][column] = {"work space": "position subspace, force subspace",
+                                  "measured variables": "contact force"}[column]
+        assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == pytest.approx(2 * 15 / 16)
+    answer = right_summary()
+    answer["position"]["work space"], answer["impedance"]["measured variables"] = "joint space", "position"
+    assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
+
+
 def test_summary_table_partial_credit_and_either_order(capsys):
-    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer = right_summary()
     answer["hybrid"]["measured variables"] = "contact force, position"      # either order
     assert hidden.check_summary_table(lambda: answer, rng=np.random.default_rng()) == 2.0
     answer["force"]["applied situations"] = "free motion"
@@ -541,10 +637,76 @@ def test_summary_table_partial_credit_and_either_order(capsys):
 
 
 def test_summary_self_check_is_about_the_format_only(capsys):
-    answer = {scheme: dict(row) for scheme, row in keys.SUMMARY_KEY.items()}
+    answer = right_summary()
     answer["force"]["applied situations"] = "free motion"
     hyb.check_summary_table(lambda: answer)
     assert "Format OK" in capsys.readouterr().out
     answer["force"]["applied situations"] = "pushing"
     with pytest.raises(CheckFailed, match="is not one of"):
         hyb.check_summary_table(lambda: answer)
+
+
+def test_the_contact_frame_removes_the_force_on_the_free_axis():
+    """Section 5.1 (issue 26.6): on the 0.03 rad table the world-frame hybrid reads f_n sin(tilt) = 0.30 N along its
+    free axis x; the one told the tilt (selection in the contact frame) reads 0.00 N along its free axis, the
+    tangent, and tracks better (0.17 -> 0.11 mm RMS, near the flat table's 0.10 mm); both press 10 N along the
+    normal. On a flat table the contact-frame law is the world-frame one."""
+    tilt = hyb.DEMO_TILT
+    world = hyb.tilt_comparison(tilt)["runs"][0]
+    told = hyb.run_stroke(hyb.contact_frame_controller(tilt), tilt=tilt)
+    window = hyb.stroke_window(world)
+    assert round(world.F[window, 0].mean(), 2) == STATED["free_axis_force_world"]
+    assert world.F[window, 0].mean() == pytest.approx(hyb.normal_force(world)[window].mean() * math.sin(tilt), rel=0.02)
+    tangent = hyb.contact_frame_forces(told, tilt)[window, 0]
+    assert round(tangent.mean(), 2) + 0.0 == STATED["free_axis_force_frame"] and np.abs(tangent).max() < 0.005
+    assert round(1000 * hyb.stroke_metrics(world)["x_rms"], 2) == STATED["x_rms_tilted_world"]
+    assert round(1000 * hyb.stroke_metrics(told)["x_rms"], 2) == STATED["x_rms_tilted_frame"]
+    for run in (world, told):
+        assert hyb.normal_force(run)[window].mean() == pytest.approx(hyb.F_PRESS, abs=0.05)   # "both press with 10 N"
+    flat = (hyb.run_stroke(hyb.open_loop_force_controller()), hyb.run_stroke(hyb.contact_frame_controller(0.0)))
+    assert np.array_equal(flat[0].tau, flat[1].tau)
+
+
+def test_damping_on_the_force_axis_keeps_a_landing_tip_on_the_table():
+    """Section 5.4 (issue 26.6, Modern Robotics 11.5): from 3 cm above, the undamped open-loop force lands at
+    about 270 N and bounces off once; with K_d = 60 N·s/m it lands later, never leaves, peaks near 80 N; both
+    press 10 N over the stroke."""
+    lift, K_d = STATED["approach_lift"] / 1000, STATED["approach_damping"]
+    undamped = hyb.run_stroke(hyb.open_loop_force_controller(), lift=lift)
+    damped = hyb.run_stroke(hyb.open_loop_force_controller(K_d=K_d), lift=lift)
+    bare, braked = hyb.touchdown(undamped), hyb.touchdown(damped)
+    assert bare["bounces"] == 1 and braked["bounces"] == 0
+    assert round(bare["peak_force"], -1) == STATED["approach_peak_undamped"]
+    assert round(braked["peak_force"], -1) == STATED["approach_peak_damped"]
+    assert round(bare["peak_force"] / hyb.F_PRESS) == 27
+    assert braked["first_contact"] > bare["first_contact"]
+    for run in (undamped, damped):
+        assert hyb.pressing_force(run) == pytest.approx(hyb.F_PRESS, abs=0.1)   # "about 10 N"
+    first = int(np.argmax(undamped.in_contact))
+    assert not undamped.in_contact[first:].all() and damped.in_contact[int(np.argmax(damped.in_contact)):].all()
+
+
+def test_the_stroke_end_where_the_simulated_friction_is_not_coulombs(friction_runs):
+    """Section 5.2's caveat, as stated: in the last 0.2 s the table's F_x changes sign while the tip still moves
+    forward, and the tip ends about 1 mm past its target (not 1.5 mm short, where Coulomb friction would hold it)."""
+    traj, _ = friction_runs[hyb.DEMO_FRICTION]
+    end = traj.t >= hyb.DURATION - 0.2 - 1e-9
+    forward = end & (traj.dx[:, 0] > 0.005)
+    assert np.any(traj.F[forward, 0] < -0.5)
+    past = 1000 * (traj.x[end, 0] - hyb.desired_x(traj.t[end]))
+    assert 0.8 < past.max() < 1.3
+    sliding = hyb.sliding_window(traj)
+    assert np.all(traj.F[sliding, 0] > 0)                    # while it slides, friction opposes the motion
+
+
+def test_the_sliding_contact_is_opt_in_and_checked():
+    """arm.py's sliding_contact: off by default (01-05's contact unchanged: no explicit pair, pyramidal cone), on for
+    06's table, refused unless True or False."""
+    import mujoco
+    default = cl.planar_arm(environment="wall", friction=0.2)
+    assert default.mj_model.npair == 0 and default.mj_model.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
+    table = hyb.table_arm(friction=hyb.DEMO_FRICTION)
+    assert table.mj_model.npair == 1 and table.mj_model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert table.mj_model.pair_friction[0][0] == pytest.approx(hyb.DEMO_FRICTION)
+    with pytest.raises(cl.ParameterError, match="sliding_contact must be True or False"):
+        cl.planar_arm(environment="table", sliding_contact="yes")

@@ -28,7 +28,7 @@ force axis). After the exercise the notebook runs the student's own class (`tilt
 recomputes them with the keys).
 
 F is the force the tip applies on the table (course sign): pressing down with 10 N is F_z = -10 N,
-so the worked example's F_d = [0, -10] N. The lesson's objective s (F - F_d) + (1 - s)(x - x_d) = 0 is
+so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x - x_d) = 0 is
 `laws.hybrid_errors`; note its sign is measured minus desired, the opposite of F_e in 02's PI law.
 
     tilt_comparison(tilt, StrokeController) normal force at the stroke's end: hybrid vs motion only
@@ -72,6 +72,7 @@ MASS_SCALE = 1.2           # the worked example's internal model believes the li
 DEMO_TILT = 0.03           # rad (1.7°), the tilt the controller is not told about
 DEMO_FRICTION = 0.3        # Coulomb coefficient of the friction demo
 MAX_TILT = 0.05            # rad, the widget's and the hidden tests' largest tilt
+SLIDING_SPEED = 0.1        # m/s: the friction demo's numbers are read where the tip slides faster than this
 
 # Numbers the notebook states (tests/test_hybrid.py recomputes every one of them; those of the course's
 # closed-loop controller with course_lib.keys.hybrid, which the student build does not have).
@@ -87,10 +88,21 @@ STATED = {
     "surface_rise": 9.0,                # mm, how far the tilted top rises over the 0.3 m stroke
     "series_stiffness": 1429.0,         # N/m, the position loop (2000 N/m) and the table (5000 N/m) in series
     "compliance_sink": 2.0,             # mm, how far the pressed tip sinks below the unloaded surface (f / k)
-    "friction_force_x": 3.0,            # N, mean F_x while sliding with friction 0.3 (μ f_n)
-    "friction_force_mean": 10.0,        # N, mean normal force with friction (the samples are spikes)
+    "free_axis_force_world": 0.3,       # N, tilt 0.03 rad: force along the free axis of the world-frame hybrid (f_n sin)
+    "free_axis_force_frame": 0.0,       # N, the same along the free axis (tangent) of the contact-frame hybrid
+    "x_rms_tilted_world": 0.17,         # mm, x RMS error on the 0.03 rad table, world-frame hybrid
+    "x_rms_tilted_frame": 0.11,         # mm, the same, contact-frame hybrid
+    "approach_lift": 30.0,              # mm, the damping demo starts the tip this far above the table
+    "approach_damping": 60.0,           # N·s/m, K_d of the damped approach
+    "approach_peak_undamped": 270.0,    # N, peak normal force landing without damping (rounded to 10 N)
+    "approach_peak_damped": 80.0,       # N, the same with K_d = 60 N·s/m (rounded to 10 N)
+    "friction_force_x": 3.0,            # N, mean F_x while sliding faster than SLIDING_SPEED, friction 0.3 (μ f_n)
+    "friction_force_mean": 10.0,        # N, mean normal force with friction
+    "friction_normal_band": (9.7, 10.4),  # N, every normal-force sample of the friction stroke lies in it
+    "friction_lag": 1.6,                # mm, mean x_d - x while sliding faster than SLIDING_SPEED, friction 0.3
+    "friction_lag_estimate": 1.5,       # mm, 3 N / K_p
     "x_rms_flat": 0.1,                  # mm, x tracking RMS error, exact model (flat, no friction)
-    "x_rms_heavy": 0.3,                 # mm, the same with the 20 % heavy model
+    "x_rms_heavy": 0.26,                # mm, the same with the 20 % heavy model
     "x_rms_friction": 1.5,              # mm, exact model, friction 0.3: 3 N / K_p
 }
 
@@ -116,7 +128,7 @@ def table_arm(tilt=0.0, friction=0.0, stiffness=TABLE_STIFFNESS, timestep=0.001)
         # arm.py tilts the table about its point above x = 0; lower it so that the tilted top still
         # passes through the stroke's start: the tilt then only changes the surface along the stroke
         _plants[key] = planar_arm(environment="table", table_z=TABLE_Z - X_START * math.tan(tilt), table_tilt=tilt,
-                                  friction=friction, stiffness=stiffness, timestep=timestep)
+                                  friction=friction, stiffness=stiffness, timestep=timestep, sliding_contact=True)
     return _plants[key]
 
 
@@ -134,10 +146,11 @@ def surface_height(x, tilt=0.0):
     return TABLE_Z + (x - X_START) * math.tan(tilt)
 
 
-def start_pose(plant):
-    """Joint angles with the tip's ball resting on the (possibly tilted) table at x = X_START."""
+def start_pose(plant, lift=0.0):
+    """Joint angles with the tip's ball resting on the (possibly tilted) table at x = X_START, or `lift` m
+    above it."""
     tilt = plant.params.table_tilt
-    return plant.inverse_kinematics([X_START, surface_height(X_START, tilt) + TIP_RADIUS / math.cos(tilt)])
+    return plant.inverse_kinematics([X_START, surface_height(X_START, tilt) + TIP_RADIUS / math.cos(tilt) + lift])
 
 
 def stroke_reference(t):
@@ -235,17 +248,56 @@ class MotionOnlyController(_TaskSpaceController):
 
 
 class OpenLoopForceController(_TaskSpaceController):
-    """A hybrid controller with the force along z open loop (not exercise 3's controller): motion control
-    along x, and along z the desired force commanded as it is, tau = g~ + J~^T [F_motion,x, F_d,z].
-    Nothing measured is fed back along z, so its force is only as right as the model (02's open loop)."""
+    """A hybrid controller with the force along the normal open loop (not exercise 3's controller): motion
+    control along the surface, and along its normal the desired force commanded as it is, written in the contact
+    frame c of a surface the controller believes tilted by `tilt` (R_c = selfchecks.planar_frame(tilt); 0, the
+    demos of sections 4 and 5: the world frame):
 
-    def __init__(self, reference, F_d=F_D, K_p=K_P, K_v=K_V):
+        tau = g~ + J~^T R_c [K_p t.(x_d - x) + K_v t.(dx_d - dx),  F_d,n - K_d n.dx]
+
+    with t and n the columns of R_c (tangent, normal) and F_d in the contact frame ([0, -10]: press 10 N into the
+    surface). `K_d` (N·s/m) damps the velocity along the force axis (Modern Robotics, section 11.5); 0: none.
+    Nothing measured is fed back along the normal, so its force is only as right as the model (02's open loop)."""
+
+    def __init__(self, reference, F_d=F_D, K_p=K_P, K_v=K_V, tilt=0.0, K_d=0.0):
         super().__init__(reference, K_p, K_v)
         self.F_d = as_vector("F_d", F_d, 2)
+        self.tilt = as_number("tilt", tilt, "the tilt of the contact frame in rad, e.g. 0.03", minimum=-0.5, maximum=0.5)
+        self.K_d = as_number("K_d", K_d, "a damping gain in N·s/m, e.g. 30", minimum=0)
+        c, s = math.cos(self.tilt), math.sin(self.tilt)
+        self.R_c = np.array([[c, -s], [s, c]])
 
     def __call__(self, state, model):
         g, J = self._g_J(model, state.q)
-        return g + J.T @ np.array([self._motion(state)[0], self.F_d[1]])
+        x_d, dx_d = self.reference(float(state.t))
+        R = self.R_c
+        motion = self.K_p * (R[:, 0] @ (x_d - state.x)) + self.K_v * (R[:, 0] @ (dx_d - state.dx))
+        force = self.F_d[1] - self.K_d * (R[:, 1] @ state.dx)
+        return g + J.T @ (R @ np.array([motion, force]))
+
+
+def surface_reference(tilt):
+    """`stroke_reference` moved onto a table tilted by `tilt` (what a controller that knows the tilt asks for):
+    x as before, z the tip centre's height over the tilted top."""
+    rise, offset = math.tan(tilt), TIP_RADIUS / math.cos(tilt)
+
+    def reference(t):
+        x_d, dx_d = stroke_reference(t)
+        x_d[1] = surface_height(x_d[0], tilt) + offset
+        dx_d[1] = dx_d[0] * rise
+        return x_d, dx_d
+    return reference
+
+
+def contact_frame_controller(tilt, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_d=0.0):
+    """The open-loop-force hybrid told the tilt: its selection in the contact frame of the tilted table."""
+    return OpenLoopForceController(surface_reference(tilt), (0.0, -F_press), K_p, K_v, tilt=tilt, K_d=K_d)
+
+
+def contact_frame_forces(traj, tilt):
+    """The measured force in the contact frame of a table tilted by `tilt`: columns tangent, normal (N)."""
+    c, s = math.cos(tilt), math.sin(tilt)
+    return traj.F @ np.array([[c, -s], [s, c]])
 
 
 def series_stiffness(K_p=K_P, stiffness=TABLE_STIFFNESS):
@@ -259,9 +311,9 @@ def motion_only_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
     return MotionOnlyController(pressing_reference(F_press / series_stiffness(K_p)), K_p, K_v)
 
 
-def open_loop_force_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V):
-    """The demos' hybrid controller: motion control along x, F_z = -F_press commanded open loop."""
-    return OpenLoopForceController(stroke_reference, (0.0, -F_press), K_p, K_v)
+def open_loop_force_controller(F_press=F_PRESS, K_p=K_P, K_v=K_V, K_d=0.0):
+    """The demos' hybrid controller: motion control along x, F_z = -F_press commanded open loop (damped by K_d)."""
+    return OpenLoopForceController(stroke_reference, (0.0, -F_press), K_p, K_v, K_d=K_d)
 
 
 def stroke_controller(controller_class, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K_F, K_i=K_I, dt=DT):
@@ -271,12 +323,12 @@ def stroke_controller(controller_class, F_press=F_PRESS, K_p=K_P, K_v=K_V, K_f=K
 
 
 def run_stroke(controller, tilt=0.0, friction=0.0, mass_scale=1.0, duration=DURATION,
-               control_rate=CONTROL_RATE, timestep=0.001, stiffness=TABLE_STIFFNESS):
-    """Simulate `controller` on the table stroke from rest with the tip on the table at x = X_START.
-    The controller's internal model has every mass scaled by `mass_scale`; it knows nothing of the
-    table (nor of its tilt)."""
+               control_rate=CONTROL_RATE, timestep=0.001, stiffness=TABLE_STIFFNESS, lift=0.0):
+    """Simulate `controller` on the table stroke from rest with the tip on the table at x = X_START (or
+    `lift` m above it). The controller's internal model has every mass scaled by `mass_scale`; it knows
+    nothing of the table (nor of its tilt)."""
     plant = table_arm(tilt, friction, stiffness, timestep)
-    return _simulate(plant, controller, duration, q0=start_pose(plant), control_rate=control_rate,
+    return _simulate(plant, controller, duration, q0=start_pose(plant, lift), control_rate=control_rate,
                      model=internal_model(plant, mass_scale), progress=False)
 
 
@@ -287,8 +339,7 @@ def normal_force(traj):
 
 
 def moving_average(values, window=40):
-    """A moving average over `window` samples (the friction demo's jagged force; an even window, since
-    the skipping tip touches every other sample)."""
+    """A moving average over `window` samples (for noisy signals)."""
     values = np.asarray(values, dtype=float)
     kernel = np.ones(window) / window
     padded = np.pad(values, (window // 2, window - 1 - window // 2), mode="edge")
@@ -300,13 +351,22 @@ def stroke_window(traj):
     return (traj.t >= HOLD) & (traj.t <= HOLD + STROKE_TIME)
 
 
+def sliding_window(traj, speed=SLIDING_SPEED):
+    """The samples of the stroke where the tip slides along +x faster than `speed` m/s."""
+    return stroke_window(traj) & (traj.dx[:, 0] > speed)
+
+
 def stroke_metrics(traj, F_d=F_D):
-    """x tracking RMS error (m) over the stroke, and |F_z - F_d,z| over it: mean and largest (N)."""
-    window = stroke_window(traj)
+    """x tracking RMS error (m) over the stroke, and |F_z - F_d,z| over it: mean and largest (N); the mean
+    F_x over the stroke and where the tip slides faster than SLIDING_SPEED (N), and the mean lag
+    x_d - x there (m)."""
+    window, sliding = stroke_window(traj), sliding_window(traj)
     x_error = traj.x[window, 0] - desired_x(traj.t[window])
     force_error = np.abs(traj.F[window, 1] - float(np.asarray(F_d, float)[1]))
     return {"x_rms": float(np.sqrt(np.mean(x_error ** 2))), "force_mean_error": float(force_error.mean()),
-            "force_peak_error": float(force_error.max()), "force_x_mean": float(traj.F[window, 0].mean())}
+            "force_peak_error": float(force_error.max()), "force_x_mean": float(traj.F[window, 0].mean()),
+            "force_x_sliding": float(traj.F[sliding, 0].mean()),
+            "lag_sliding": float(np.mean(desired_x(traj.t[sliding]) - traj.x[sliding, 0]))}
 
 
 def pressing_force(traj):
@@ -340,6 +400,15 @@ def friction_comparison(friction=DEMO_FRICTION, controller_class=None, mass_scal
     """A hybrid stroke (as in tilt_comparison) without and with Coulomb `friction`: the runs and their metrics."""
     runs = {mu: run_stroke(_hybrid(controller_class), friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
     return {mu: (traj, stroke_metrics(traj)) for mu, traj in runs.items()}
+
+
+def touchdown(traj):
+    """How a run that starts above the table lands: the first contact's time (s), how often the tip leaves
+    the table again afterwards (bounces), and the largest normal force (N)."""
+    contact = np.asarray(traj.in_contact, dtype=bool)
+    first = int(np.argmax(contact))
+    bounces = int(np.sum(np.diff(contact[first:].astype(int)) == -1))
+    return {"first_contact": float(traj.t[first]), "bounces": bounces, "peak_force": float(normal_force(traj).max())}
 
 
 def compliance_sink(traj):
