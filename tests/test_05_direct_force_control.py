@@ -23,6 +23,7 @@ MEMORY = ("        f_previous = f if self.f_previous is None else self.f_previou
 LAW_BODY = ("    f_e = f_d - f\n    f_e_previous = f_d - f_previous\n" + LAW_RETURN)
 COMMAND_BODY = MEMORY + f"        x_e = {OFFSET_CALL}\n        return x_com_previous + x_e\n"
 PREDICTION = "    return foot_into_wall + inner_loop_lead\n"
+LEAD = "    inner_loop_lead = (f_d - unbalanced_weight) / K_in            # the position error pushes the rest\n"
 
 WRONG_CHOICE = ("answer_exercise_4", 'return "b"', 'return "e"')
 
@@ -58,20 +59,24 @@ MISTAKES = {
                     "    return direct_force_offset(f_d, f, f_previous, K_p, K_v, dt)\n")],
     "demo_law": [("DirectForceLaw", "        return x_com_previous + x_e\n",
                   "        return x_com_previous + x_e\n\n\nDirectForceLaw = df.CommandPI\n")],
-    # Exercise 3, the prediction: only the wall's give (the inner loop's lead forgotten), and
-    # the wall and the inner loop as springs side by side
+    # Exercise 3, the prediction (issue 25: the inner loop's gravity term believes another foot): the worked
+    # example's answer, the weight taken as cancelled (the typical wrong one); the mismatch with the wrong sign;
+    # only the wall's give (the inner loop's lead forgotten); the wall and the inner loop side by side
+    "exact_model": [("command_beyond_wall", LEAD, "    inner_loop_lead = f_d / K_in\n")],
+    "weight_sign": [("command_beyond_wall", LEAD, "    inner_loop_lead = (f_d + unbalanced_weight) / K_in\n")],
     "wall_only": [("command_beyond_wall", PREDICTION, "    return foot_into_wall\n")],
     "parallel_springs": [("command_beyond_wall", PREDICTION, "    return f_d / (k_w + K_in)\n")],
     # the prediction read off the course's simulation instead of worked out (class 7)
     "simulated_prediction": [("command_beyond_wall", PREDICTION,
-                              "    end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in))\n"
+                              "    end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in,\n"
+                              "                                  model_foot_mass=model_foot_mass))\n"
                               "    return end[\"x_com\"] - df.gap()\n")],
     # the lesson's PID answer on this notebook's PD robot
     "pid_answer": [("answer_exercise_4", 'return "b"', 'return "e"')],
 }
 # several typical mistakes at once, in different cells (the one wrong submission nbgrader grades, see
-# conftest.round_trip_students): the derivative over MuJoCo's 1 ms, the wall's give alone, the PID answer
-MISTAKES["several_mistakes"] = [*MISTAKES["wrong_dt"], *MISTAKES["wall_only"], *MISTAKES["pid_answer"]]
+# conftest.round_trip_students): the derivative over MuJoCo's 1 ms, the page's exact-model answer, the PID answer
+MISTAKES["several_mistakes"] = [*MISTAKES["wrong_dt"], *MISTAKES["exact_model"], *MISTAKES["pid_answer"]]
 
 ALTERNATIVES = {  # right in another way: full marks
     # a helper of the student's own, named like the library's law (class 4: refused by identity only)
@@ -90,12 +95,18 @@ ALTERNATIVES = {  # right in another way: full marks
         "        return self.start + self.K_p * self.total + self.K_v * (e - self.e_start) / self.dt\n")],
     # the letter capitalised and padded (class 6: one normalisation)
     "capital_letter": [("answer_exercise_4", 'return "b"', 'return " B "')],
-    # the prediction as one spring of the two in series, through a helper named like df.run (class 4)
+    # the prediction as one spring of the two in series plus the weight's share, through a helper named like
+    # df.run (class 4)
     "series_spring_in_own_run": [("command_beyond_wall", PREDICTION,
-        "    return run(f_d, k_w, K_in)\n\n\n"
-        "def run(f_d, k_w, K_in):\n"
+        "    return run(f_d, k_w, K_in, model_foot_mass)\n\n\n"
+        "def run(f_d, k_w, K_in, m_model):\n"
         "    k_series = k_w * K_in / (k_w + K_in)\n"
-        "    return np.float64(f_d / k_series)\n")],
+        "    return np.float64(f_d / k_series + (m_model - 0.1) * 9.81 / K_in)\n")],
+    # the force balance on the foot solved for x_com directly, the foot's numbers from the course's constants
+    "force_balance_with_constants": [("command_beyond_wall", PREDICTION,
+        "    x_foot = f_d / k_w\n"
+        "    push = f_d - df.FOOT_MASS * df.G0                 # what the leg pushes with: the ground's f_d minus the weight\n"
+        "    return x_foot + (push + model_foot_mass * df.G0) / K_in\n")],
 }
 
 LOST = {  # submission -> graded cells it loses (whole cells)
@@ -103,6 +114,8 @@ LOST = {  # submission -> graded cells it loses (whole cells)
     "untouched": list(POINTS),
     "error_sign": ["test_force_to_position", "test_DirectForceLaw"],
     "absolute_command": ["test_DirectForceLaw", "test_exercise_4"],
+    "exact_model": ["test_command_beyond_wall"],
+    "weight_sign": ["test_command_beyond_wall"],
     "wall_only": ["test_command_beyond_wall"],
     "parallel_springs": ["test_command_beyond_wall"],
     "simulated_prediction": ["test_command_beyond_wall"],
@@ -126,9 +139,11 @@ MESSAGES = {
     ("error_sign", "test_DirectForceLaw"): "f_e = f_d - f",
     ("absolute_command", "test_DirectForceLaw"): "x_com = x_e alone forgets the command the robot holds",
     ("absolute_command", "test_exercise_4"): "is not the right statement",
-    ("wall_only", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
+    ("exact_model", "test_command_beyond_wall"): "gravity term cancelled the foot's weight exactly",
     # (the visible self-check fails first; it judges by the simulation, without the answer key)
-    ("parallel_springs", "test_command_beyond_wall"): "ends with x_com 0.00321346 m beyond the unloaded surface",
+    ("weight_sign", "test_command_beyond_wall"): "ends with x_com 0.00295186 m beyond the unloaded surface",
+    ("wall_only", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
+    ("parallel_springs", "test_command_beyond_wall"): "ends with x_com 0.00295186 m beyond the unloaded surface",
     ("simulated_prediction", "test_command_beyond_wall"): "runs the course's simulation",
     ("pid_answer", "test_exercise_4"): "is not the right statement",
     ("wrong_dt", "test_force_to_position"): "not by dt",
@@ -141,7 +156,7 @@ MESSAGES = {
     ("course_law", "test_force_to_position"): "course's own course_lib.keys.laws.direct_force_offset",
     ("demo_law", "test_DirectForceLaw"): "the course's demo law",
     ("several_mistakes", "test_force_to_position"): "not by dt",
-    ("several_mistakes", "test_command_beyond_wall"): "only how far the yielding wall lets the foot in",
+    ("several_mistakes", "test_command_beyond_wall"): "gravity term cancelled the foot's weight exactly",
     ("several_mistakes", "test_exercise_4"): "is not the right statement",
     ("untouched", "test_DirectForceLaw"): "NotImplementedError",
 }

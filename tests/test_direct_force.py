@@ -433,20 +433,27 @@ def test_the_demo_law_is_refused_also_from_before_a_reload():
 
 
 # --- exercise 3: the prediction ------------------------------------------------------------------
-def own_prediction(f_d, k_w, K_in):
+# (issue 25: the exact-model answer f_d / k_w + f_d / K_in was on the page; the exercise now gives the inner loop's
+# gravity term a wrong foot mass, and that answer is the typical mistake)
+def own_prediction(f_d, k_w, K_in, model_foot_mass):
+    return f_d / k_w + (f_d - (0.1 - model_foot_mass) * 9.81) / K_in
+
+
+def series_spring(f_d, k_w, K_in, model_foot_mass):   # right too: one spring of the two in series, the weight apart
+    lead_of_weight = (model_foot_mass - 0.1) * 9.81 / K_in
+    return f_d / (k_w * K_in / (k_w + K_in)) + lead_of_weight
+
+
+def run(f_d, k_w, K_in, model_foot_mass):   # a student's own helper named like df.run: not the simulation
+    return own_prediction(f_d, k_w, K_in, model_foot_mass)
+
+
+def with_own_run(f_d, k_w, K_in, model_foot_mass):
+    return run(f_d, k_w, K_in, model_foot_mass)
+
+
+def exact_model(f_d, k_w, K_in, model_foot_mass):   # the page's worked example: the weight cancelled
     return f_d / k_w + f_d / K_in
-
-
-def series_spring(f_d, k_w, K_in):   # right too: one spring of the two in series
-    return f_d / (k_w * K_in / (k_w + K_in))
-
-
-def run(f_d, k_w, K_in):   # a student's own helper named like df.run: not the simulation
-    return own_prediction(f_d, k_w, K_in)
-
-
-def with_own_run(f_d, k_w, K_in):
-    return run(f_d, k_w, K_in)
 
 
 @pytest.mark.parametrize("answer", [own_prediction, series_spring, with_own_run,
@@ -457,40 +464,54 @@ def test_command_beyond_wall_check_accepts_right_predictions(answer):
         hidden.check_command_beyond_wall(answer, rng=np.random.default_rng(seed))
 
 
-@pytest.mark.parametrize("f_d, k_w, K_in", [(6.0, 5000.0, 3000.0), (8.0, 12000.0, 1500.0), (3.0, 20000.0, 6000.0),
-                                            (12.0, 2000.0, 1000.0)])
-def test_the_answer_key_of_the_prediction_is_the_simulation(f_d, k_w, K_in):
+@pytest.mark.parametrize("f_d, k_w, K_in, model_foot_mass", [
+    (6.0, 5000.0, 3000.0, 0.1), (6.0, 5000.0, 3000.0, 0.02), (8.0, 12000.0, 1500.0, 0.25),
+    (3.0, 20000.0, 2500.0, 0.3), (10.0, 2000.0, 1000.0, 0.02), (2.0, 3000.0, 1000.0, 0.35)])
+def test_the_answer_key_of_the_prediction_is_the_simulation(f_d, k_w, K_in, model_foot_mass):
     from course_lib.keys import direct_force as keys
-    simulated = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.8, inner_K_p=K_in))["x_com"] - df.gap()
-    assert simulated == pytest.approx(
-        keys.command_beyond_wall(f_d, k_w, K_in), rel=1e-2)
+    traj = df.run(df.demo_law(f_d), k_w, 1.5, inner_K_p=K_in, model_foot_mass=model_foot_mass)
+    end, last = df.press_summary(traj), traj.t >= traj.t[-1] - 0.1
+    # settled, and "the force still ends on f_d whatever the model believes"
+    assert np.ptp(df.force(traj)[last]) <= 0.01 * f_d and end["force"] == pytest.approx(f_d, rel=2e-3)
+    assert end["x_com"] - df.gap() == pytest.approx(keys.command_beyond_wall(f_d, k_w, K_in, model_foot_mass), rel=1e-2)
+
+
+def test_the_robots_foot_and_gravity_are_those_the_exercise_states():
+    """Exercise 3 states the real foot as 0.1 kg and g0 = 9.81 m/s² (its key and the solution use them)."""
+    leg = df.plant()
+    assert df.FOOT_MASS == leg.params.foot_mass == 0.1 and df.G0 == 9.81
+    assert leg.true_model.gravity_torques([0.0])[0] == pytest.approx(-0.1 * 9.81, rel=1e-9)
 
 
 WRONG_PREDICTIONS = [
-    (lambda f_d, k_w, K_in: f_d / k_w, "only how far the yielding wall lets the foot in"),
-    (lambda f_d, k_w, K_in: f_d / K_in, "only the inner loop's lead"),
-    (lambda f_d, k_w, K_in: f_d / (k_w + K_in), "not springs side by side"),
-    (lambda f_d, k_w, K_in: f_d / k_w - f_d / K_in, "beyond the foot, not short of it"),
-    (lambda f_d, k_w, K_in: 0.005 + own_prediction(f_d, k_w, K_in), "measured from the leg's zero"),
-    (lambda f_d, k_w, K_in: 1000 * own_prediction(f_d, k_w, K_in), "in mm"),
-    (lambda f_d, k_w, K_in: 0.0032, "expected"),   # the worked example's number, whatever the inputs
+    (exact_model, "cancelled the foot's weight exactly"),
+    (lambda f_d, k_w, K_in, m: f_d / k_w + (f_d + (0.1 - m) * 9.81) / K_in, "wrong sign"),
+    (lambda f_d, k_w, K_in, m: f_d / k_w, "only how far the yielding wall lets the foot in"),
+    (lambda f_d, k_w, K_in, m: (f_d - (0.1 - m) * 9.81) / K_in, "only the inner loop's lead"),
+    (lambda f_d, k_w, K_in, m: f_d / (k_w + K_in), "not springs side by side"),
+    (lambda f_d, k_w, K_in, m: 0.005 + own_prediction(f_d, k_w, K_in, m), "measured from the leg's zero"),
+    (lambda f_d, k_w, K_in, m: 1000 * own_prediction(f_d, k_w, K_in, m), "in mm"),
+    (lambda f_d, k_w, K_in, m: 0.0032, "expected"),   # the worked example's number, whatever the inputs
 ]
 
 
 @pytest.mark.parametrize("wrong, message", WRONG_PREDICTIONS)
 def test_command_beyond_wall_check_names_the_mistake_on_every_single_draw(wrong, message):
+    cases = 8 if message == "expected" else 1   # a constant can be right at one draw, never at the hidden test's 8
     for seed in range(200):
         with pytest.raises(AssertionError, match=message) as failure:
-            hidden.check_command_beyond_wall(wrong, rng=np.random.default_rng(seed), cases=1)
-        assert "command_beyond_wall(f_d=" in str(failure.value) and "K_in=" in str(failure.value)
+            hidden.check_command_beyond_wall(wrong, rng=np.random.default_rng(seed), cases=cases)
+        assert "command_beyond_wall(f_d=" in str(failure.value) and "model_foot_mass=" in str(failure.value)
 
 
 @pytest.mark.parametrize("wrong, message", WRONG_PREDICTIONS)
 def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wrong, message):
     """Without the answer key: the visible check names the same mistakes from the simulated x and x_com
-    (the sideways springs excepted, which need the formula)."""
-    if "side by side" in message or message == "expected":   # (a constant passes the first case, not the second)
+    (the sideways springs and the sign of the weight excepted, which need the formula)."""
+    if "side by side" in message or "wrong sign" in message:
         message = "split it as"
+    if message == "expected":   # the worked example's 3.2 mm is the exact model's answer at the first case
+        message = "gravity term cancelled the foot's weight exactly"
     with pytest.raises(AssertionError, match=f"the simulation.*{message}"):
         df.check_command_beyond_wall(wrong)
 
@@ -498,17 +519,29 @@ def test_the_self_check_of_the_prediction_fails_them_against_the_simulation(wron
 def test_command_beyond_wall_check_passes_genuine_python_floats():
     seen = []
     hidden.check_command_beyond_wall(lambda *a: seen.append(a) or own_prediction(*a), rng=np.random.default_rng(3))
-    assert seen and all(type(v) is float for args in seen for v in args)
+    assert seen and all(type(v) is float and len(args) == 4 for args in seen for v in args)
+
+
+def test_the_hidden_draws_make_the_weight_matter_and_cover_both_sides():
+    from course_lib.keys import direct_force as keys
+    rng = np.random.default_rng(0)
+    draws = [keys.prediction_inputs(rng) for _ in range(300)]
+    assert any(m < 0.1 for *_, m in draws) and any(m > 0.1 for *_, m in draws)
+    for f_d, k_w, K_in, m in draws:
+        right = keys.command_beyond_wall(f_d, k_w, K_in, m)
+        assert abs(exact_model(f_d, k_w, K_in, m) - right) >= 0.02 * right > 0
 
 
 def test_command_beyond_wall_check_refuses_the_simulation_by_identity():
-    def simulated(f_d, k_w, K_in):
-        end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in))
+    def simulated(f_d, k_w, K_in, model_foot_mass):
+        end = df.press_summary(df.run(df.demo_law(f_d), k_w, 0.6, inner_K_p=K_in, model_foot_mass=model_foot_mass))
         return end["x_com"] - df.gap()
 
-    def through_cl(f_d, k_w, K_in):
+    def through_cl(f_d, k_w, K_in, model_foot_mass):
         leg = df.PositionControlledLeg(df.demo_law(f_d), K_p=K_in)
-        traj = cl.simulate(df.plant(k_w), leg, 0.6, q0=[0.0], progress=False)
+        robot = df.plant(k_w)
+        traj = cl.simulate(robot, leg, 0.6, q0=[0.0], model=robot.internal_model(foot_mass=model_foot_mass),
+                           progress=False)
         return float(traj.log["x_com"][-1]) - df.gap()
 
     for refused in (simulated, through_cl, lambda *a: simulated(*a)):

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from .prediction import (EXERCISE_4_OPTIONS, PREDICTION_CASES, SIMULATION, check_command_beyond_wall,
                          check_inner_loop_question, judge_command_beyond_wall, simulated_prediction)
-from .scenes import (CONTROL_PERIOD, F_D, GROUND_STIFFNESS, HIP_HEIGHT, INNER_K_P, INNER_K_V, K_P, K_V, X_SOURCES,
+from .scenes import (CONTROL_PERIOD, F_D, FOOT_MASS, G0, GROUND_STIFFNESS, HIP_HEIGHT, INNER_K_P, INNER_K_V, K_P, K_V, X_SOURCES,
                      CommandPI, PositionControlledLeg, demo_law, force, gap, measured_reading_force, plant,
                      press_summary, proportional_step, run, settling_by_rate, settling_time, steady_force_by_reading)
 from .selfchecks import (CALL_SEQUENCES, DEMO_LAW, OFFSET_CASES, check_direct_force_law, check_force_to_position,
@@ -24,7 +24,7 @@ from .widgets import force_widget
 
 __all__ = ["EXERCISE_4_OPTIONS", "PREDICTION_CASES", "SIMULATION", "check_command_beyond_wall",
            "check_inner_loop_question", "judge_command_beyond_wall", "simulated_prediction",
-           "CONTROL_PERIOD", "F_D", "GROUND_STIFFNESS", "HIP_HEIGHT", "INNER_K_P", "INNER_K_V", "K_P", "K_V",
+           "CONTROL_PERIOD", "F_D", "FOOT_MASS", "G0", "GROUND_STIFFNESS", "HIP_HEIGHT", "INNER_K_P", "INNER_K_V", "K_P", "K_V",
            "X_SOURCES", "CommandPI", "PositionControlledLeg", "demo_law", "force", "gap", "measured_reading_force",
            "plant", "press_summary", "proportional_step", "run", "settling_by_rate", "settling_time",
            "steady_force_by_reading", "CALL_SEQUENCES", "DEMO_LAW", "OFFSET_CASES", "check_direct_force_law",

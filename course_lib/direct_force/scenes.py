@@ -33,7 +33,8 @@ desired stiffness, so the derivative gain is K_v).
 
     plant(ground_stiffness)                      the clamped leg over that ground (cached)
     PositionControlledLeg(law, K_p, K_v, ...)    the inner loop around an outer law, logs x_com
-    run(law, ground_stiffness, duration, ...)    simulate it from rest with the foot 5 mm up
+    run(law, ground_stiffness, duration, ...)    simulate it from rest with the foot 5 mm up (model_foot_mass:
+                                                 the inner loop's gravity term believes another foot)
     press_summary(traj)                          steady force, position, command
     settling_time(traj, f_d)                     when the force enters f_d ± 2 % for good
     proportional_step(f_d, K_p)                  the outer law without its derivative term
@@ -64,6 +65,8 @@ F_D = 6.0                  # N, the lesson's desired force
 K_P = 2e-5                 # m/N, a good outer proportional gain at 1 kHz
 K_V = 2e-7                 # m·s/N, a good outer derivative gain (the lesson's K_d)
 CONTROL_PERIOD = 0.001     # s
+FOOT_MASS = 0.1            # kg, the leg's foot (course_lib.leg.LegParameters.foot_mass)
+G0 = 9.81                  # m/s², gravity in the course's MuJoCo models
 X_SOURCES = ("command", "measured")
 _plants = {}
 
@@ -117,13 +120,16 @@ class PositionControlledLeg:
 
 
 def run(law, ground_stiffness=GROUND_STIFFNESS, duration=0.6, control_rate=1000.0, x_source="command",
-        inner_K_p=INNER_K_P, inner_K_i=0.0):
+        inner_K_p=INNER_K_P, inner_K_i=0.0, model_foot_mass=None):
     """Simulate the outer `law` inside the inner position loop, from rest with the foot 5 mm up.
 
     `inner_K_p` is the inner loop's proportional gain (N/m), `inner_K_i` its integral gain
-    (N/(m·s); 0, the default, is the notebook's PD inner loop)."""
+    (N/(m·s); 0, the default, is the notebook's PD inner loop). `model_foot_mass` (kg, default: the
+    robot's FOOT_MASS) is the foot mass the inner loop's gravity term g(x) = -model_foot_mass g0 believes."""
     leg = PositionControlledLeg(law, K_p=inner_K_p, x_source=x_source, K_i=inner_K_i, dt=1.0 / control_rate)
-    return simulate(plant(ground_stiffness), leg, duration, q0=[0.0], control_rate=control_rate, progress=False)
+    robot = plant(ground_stiffness)
+    model = None if model_foot_mass is None else robot.internal_model(foot_mass=float(model_foot_mass))
+    return simulate(robot, leg, duration, q0=[0.0], model=model, control_rate=control_rate, progress=False)
 
 
 def force(traj):

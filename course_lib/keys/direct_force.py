@@ -8,7 +8,7 @@ and 2, the closed form below for Exercise 3; Exercise 4's points come from its k
     check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0.6)
     check_command_beyond_wall(command_beyond_wall, rng=None, cases=8)
     check_inner_loop_question(answer, rng=None)
-    command_beyond_wall(f_d, k_w, K_in), command_beyond_wall_mistakes(...)   Exercise 3's key
+    command_beyond_wall(f_d, k_w, K_in, model_foot_mass), command_beyond_wall_mistakes(...)   Exercise 3's key
     INNER_LOOP_QUESTION                                                       Exercise 4's key
 """
 
@@ -27,32 +27,43 @@ INNER_LOOP_HINT = ("at the steady state nothing moves: which term of the inner l
 OFFSET_REFUSED = {"the course's own course_lib.keys.laws.direct_force_offset": laws.direct_force_offset}
 
 
-def command_beyond_wall(f_d, k_w, K_in):
-    """Exercise 3: at the steady state the wall is pushed in by f_d / k_w (the foot, x, is there)
-    and the PD inner loop pushes with K_in (x_com - x) = f_d: x_com - x_wall = f_d / k_w + f_d / K_in (m)."""
-    return f_d / k_w + f_d / K_in
+def command_beyond_wall(f_d, k_w, K_in, model_foot_mass):
+    """Exercise 3: at the steady state the wall is pushed in by f_d / k_w (the foot, x, is there). The
+    foot is at rest: the leg's push u = K_in (x_com - x) - m_model g0 and the foot's weight m g0 are
+    carried by the ground, u + m g0 = f_d, so x_com - x = (f_d - (m - m_model) g0) / K_in and
+    x_com - x_wall = f_d / k_w + (f_d - (m - m_model) g0) / K_in (m), m = df.FOOT_MASS."""
+    return f_d / k_w + (f_d - (df.FOOT_MASS - model_foot_mass) * df.G0) / K_in
 
 
-def command_beyond_wall_mistakes(f_d, k_w, K_in):
+def command_beyond_wall_mistakes(f_d, k_w, K_in, model_foot_mass):
     """(value, what went wrong) of the usual wrong predictions, for the hidden test's messages."""
+    right = command_beyond_wall(f_d, k_w, K_in, model_foot_mass)
+    unbalanced = (df.FOOT_MASS - model_foot_mass) * df.G0
     return [
+        (f_d / k_w + f_d / K_in, "that is where the command would end if the inner loop's gravity term cancelled "
+                                 "the foot's weight exactly; here it believes another foot mass, so what is left "
+                                 "of the foot's weight pushes too (or pulls), and the position error supplies "
+                                 "only the rest."),
+        (f_d / k_w + (f_d + unbalanced) / K_in, "the gravity mismatch has the wrong sign: a model that believes "
+                                                "the foot lighter than it is leaves part of the real weight "
+                                                "pushing down, so the inner loop needs less position error, "
+                                                "not more."),
         (f_d / k_w, "that is only how far the yielding wall lets the foot in, f_d / k_w; the command is further "
-                    "still, by the lead the inner loop needs to push with f_d."),
-        (f_d / K_in, "that is only the inner loop's lead x_com - x = f_d / K_in; the foot itself is already "
-                     "f_d / k_w beyond the unloaded surface."),
+                    "still, by the lead the inner loop needs to push."),
+        ((f_d - unbalanced) / K_in, "that is only the inner loop's lead x_com - x; the foot itself is already "
+                                    "beyond the unloaded surface, by how far the wall yields."),
         (f_d / (k_w + K_in), "the wall and the inner loop are not springs side by side (f_d / (k_w + K_in)): the "
                              "force goes through both, one after the other, and their displacements add."),
-        (f_d / k_w - f_d / K_in, "the command is beyond the foot, not short of it: the inner loop pushes down "
-                                 "only while x_com > x."),
-        (0.005 + f_d / k_w + f_d / K_in, "that is measured from the leg's zero, x = 0; measure from the "
-                                         "unloaded wall surface (5 mm further down)."),
-        (1000 * (f_d / k_w + f_d / K_in), "that is in mm: return metres."),
+        (0.005 + right, "that is measured from the leg's zero, x = 0; measure from the unloaded wall surface "
+                        "(5 mm further down)."),
+        (1000 * right, "that is in mm: return metres."),
     ]
 
 
-def prediction(f_d, k_w, K_in):
+def prediction(f_d, k_w, K_in, model_foot_mass):
     """(expected, variants) of Exercise 3 from the closed form: the hidden test's law for the judge."""
-    return command_beyond_wall(f_d, k_w, K_in), command_beyond_wall_mistakes(f_d, k_w, K_in)
+    return (command_beyond_wall(f_d, k_w, K_in, model_foot_mass),
+            command_beyond_wall_mistakes(f_d, k_w, K_in, model_foot_mass))
 
 
 # -- random cases -------------------------------------------------------------------------------
@@ -96,12 +107,19 @@ def run_inputs(rng):
 
 
 def prediction_inputs(rng):
-    """One random case of Exercise 3: the wall and the inner loop at least 1.3 times apart in stiffness, so
-    that "only the wall" and "only the inner loop" never give the same number."""
+    """One random case of Exercise 3: the wall and the inner loop at least 1.3 times apart in stiffness, a model
+    foot mass 50 to 250 g away from the robot's 100 g (lighter or heavier), and the right answer and every usual
+    mistake of `command_beyond_wall_mistakes` at least 2 % apart (four times the 0.5 % allowed), so that each
+    mistake fails and is named on every draw (ignoring the weight's mismatch included)."""
     while True:
-        f_d, k_w, K_in = rng.uniform(2.0, 15.0), rng.uniform(1500.0, 25000.0), rng.uniform(1000.0, 8000.0)
-        if max(k_w, K_in) >= 1.3 * min(k_w, K_in):
-            return float(f_d), float(k_w), float(K_in)
+        f_d, k_w, K_in = rng.uniform(2.0, 10.0), rng.uniform(1500.0, 25000.0), rng.uniform(1000.0, 8000.0)
+        model_foot_mass = rng.uniform(0.02, 0.35)
+        if max(k_w, K_in) < 1.3 * min(k_w, K_in) or abs(model_foot_mass - df.FOOT_MASS) < 0.05:
+            continue
+        values = [command_beyond_wall(f_d, k_w, K_in, model_foot_mass)]
+        values += [value for value, _ in command_beyond_wall_mistakes(f_d, k_w, K_in, model_foot_mass)]
+        if all(abs(a - b) >= 0.02 * max(abs(a), abs(b)) for i, a in enumerate(values) for b in values[i + 1:]):
+            return float(f_d), float(k_w), float(K_in), float(model_foot_mass)
 
 
 # -- the hidden tests ---------------------------------------------------------------------------
@@ -130,8 +148,8 @@ def check_direct_force_law(law_class, rng=None, offset=None, cases=2, duration=0
 
 @exercise.check
 def check_command_beyond_wall(answer, rng=None, cases=8):
-    """Exercise 3: `answer`, the student's command_beyond_wall, at `cases` random draws
-    (`prediction_inputs`) compared with the closed form within 0.5 %, each usual mistake named;
+    """Exercise 3: `answer`, the student's command_beyond_wall(f_d, k_w, K_in, model_foot_mass), at `cases`
+    random draws (`prediction_inputs`) compared with the closed form within 0.5 %, each usual mistake named;
     running the course's simulation (or this key) is refused."""
     rng = exercise.hidden_rng(rng)
     inputs = [prediction_inputs(rng) for _ in range(cases)]
@@ -140,7 +158,8 @@ def check_command_beyond_wall(answer, rng=None, cases=8):
     return df.judge_command_beyond_wall(answer, inputs, prediction, refused, 5e-3,
                                         ", expected {expected:.6g} m",
                                         "split it as (x - x_wall) + (x_com - x): what holds each part at the "
-                                        "steady state?")
+                                        "steady state? Balance the forces on the foot, its weight and the inner "
+                                        "loop's gravity term included.")
 
 
 @exercise.check
