@@ -46,7 +46,9 @@ THRUST_IS_HOP_HEIGHT = ("thrust_for_apex", "    low, high = 0.0, 0.1\n",
                         "    return apex - 0.375   # the hop height above touchdown, not a thrust\n")
 HARD_LANDING = ("soft_hop", "    k = 100.0 ", "    return 240.0, 0.08\n    k = 100.0 ")
 FORCE_ERROR_SIGN = ("GroundForcePI", "error = self.f_d - estimate", "error = estimate - self.f_d")
-SLOW_GAINS = ("tuned_pi_gains", '{"K_p": 0.5, "K_i": 120.0}', '{"K_p": 0.0, "K_i": 20.0}')
+SLOW_GAINS = ("tuned_pi_gains", '{"K_p": 0.5, "K_i": 80.0}', '{"K_p": 0.0, "K_i": 20.0}')
+# issue 25: 2 (c) is now the 0.2 kg foot; the gains the plot above it labels "good" for the 0.1 kg foot overshoot there
+GOOD_GAINS_OF_THE_PLOT = ("tuned_pi_gains", '{"K_p": 0.5, "K_i": 80.0}', '{"K_p": 0.5, "K_i": 120.0}')
 VELOCITY_WRONG_DT = velocity_as("(leg_length - self.previous_leg_length) / 0.001   # MuJoCo's time step")
 VELOCITY_WRONG_DIFFERENCE = velocity_as("(self.previous_leg_length - leg_length) / self.period")
 VELOCITY_STALE = ("LegImpedance", "        leg_length = state.leg_length\n",
@@ -84,8 +86,9 @@ MISTAKES = {
     "robot_foot_mass": [FOOT_MASS_OF_THE_ROBOT, *SHARED_PREVIOUS, MEASURED_PLUS_FOOT],
     # the integral's period hard-coded to 1 ms (in both loops); the velocity read from the sensor
     "period_hard_coded": [PERIOD_HARD_CODED, VELOCITY_FROM_SENSOR, MEASURED_PERIOD_HARD_CODED],
-    # the measured-force loop written as the estimate loop of (a): it never senses the ground
-    "estimate_only": [ESTIMATE_ONLY],
+    # the measured-force loop written as the estimate loop of (a): it never senses the ground; and the gains
+    # read off the plot of (a), for the robot's own 0.1 kg foot
+    "estimate_only": [ESTIMATE_ONLY, GOOD_GAINS_OF_THE_PLOT],
     # a controller that returns 0 N whatever happens
     "zero_force": [ZERO_FORCE, *MEASURED_SHARED],
 }
@@ -150,6 +153,8 @@ ALTERNATIVES = {
                      '        v = 0.0 if len(self.lengths) < 2 else (self.lengths[-1] - self.lengths[-2]) / self.period\n'
                      '        return [float(-self.k * self.lengths[-1] - self.b * v)]\n'),
     "soft_hop": "def soft_hop(max_landing_force):\n    return [np.float64(100.0), np.float64(0.045)]\n",
+    # other gains in the window for the 0.2 kg foot, as integers and a NumPy number, keys in another order
+    "tuned_pi_gains": "def tuned_pi_gains():\n    return dict(K_i=np.int64(75), K_p=0.3)\n",
 }
 
 LOST = {  # submission -> points lost per graded cell
@@ -164,7 +169,7 @@ LOST = {  # submission -> points lost per graded cell
                        "test_LegImpedance_damping": 1},
     "robot_foot_mass": ["test_GroundForcePI", "test_MeasuredForcePI", "test_LegImpedance_formula"],
     "period_hard_coded": ["test_GroundForcePI", "test_MeasuredForcePI", "test_LegImpedance_formula"],
-    "estimate_only": ["test_MeasuredForcePI"],
+    "estimate_only": ["test_MeasuredForcePI", "test_tuned_pi_gains"],
     "zero_force": ["test_GroundForcePI", "test_MeasuredForcePI"],
     # (passive_leg_force calls the borrowed hop_phase, so it is refused too)
     "borrowed": ["test_hop_phase", "test_passive_leg_force", "test_GroundForcePI", "test_MeasuredForcePI",
@@ -191,6 +196,7 @@ MESSAGES = {
     ("zero_force", "test_GroundForcePI"): "returned u = 0 N",
     ("zero_force", "test_MeasuredForcePI"): "not in the class or the module",
     ("estimate_only", "test_MeasuredForcePI"): "this is the estimate loop of (a)",
+    ("estimate_only", "test_tuned_pi_gains"): "it overshoots: less K_i",
     ("robot_foot_mass", "test_MeasuredForcePI"): "the foot's weight included",
     ("period_hard_coded", "test_MeasuredForcePI"): "not by e * 1 ms",
     ("borrowed", "test_MeasuredForcePI"): f"course_lib.keys.monopod.MeasuredForcePI, {REFUSED}",

@@ -323,10 +323,37 @@ def test_check_leg_impedance_interleaves_two_controllers_and_refuses_the_course_
 
 
 def test_check_tuned_pi_gains_uses_the_reference_loop_when_hidden():
-    monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, loop=PIZero)   # the student's loop: printed only
-    hidden.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 120.0}, rng=RNG(0))
+    monopod.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 80.0}, loop=PIZero)   # the student's loop: printed only
+    hidden.check_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": 80.0}, rng=RNG(0))
     _fails(hidden.check_tuned_pi_gains, lambda: {"K_p": 0.0, "K_i": 20.0}, RNG(0), match="too slow")
-    _fails(monopod.check_tuned_pi_gains, lambda: (0.5, 120.0), match="should return a dict")
+    _fails(monopod.check_tuned_pi_gains, lambda: (0.5, 80.0), match="should return a dict")
+
+
+# Exercise 2 (c) asks for gains on a 0.2 kg foot (issue 25: the plot above it labels the 0.1 kg foot's
+# (0.5, 120) "good"). Gains that pass for every f_d of the hidden range, and the gains the page shows, which fail.
+TUNED_RIGHT = [(0.5, 80.0), (0.0, 65.0), (0.3, 75.0), (0.4, 80.0), (0.6, 85.0)]
+PAGE_GAINS = [(0.5, 120.0), (0.0, 20.0), (0.3, 400.0), (0.9, 100.0), (0.5, 50.0)]   # 2 (a)'s plot and defaults
+
+
+@pytest.mark.parametrize("K_p, K_i", TUNED_RIGHT)
+def test_tuned_gains_for_the_heavy_foot_pass_for_every_f_d_of_the_hidden_range(K_p, K_i):
+    for f_d in np.linspace(4.0, 8.0, 21):
+        monopod.judge_tuned_pi_gains(lambda: {"K_p": K_p, "K_i": K_i}, float(f_d), reference=keys.GroundForcePI)
+
+
+@pytest.mark.parametrize("K_p, K_i", PAGE_GAINS)
+def test_the_gains_the_page_shows_fail_the_heavy_foot_for_every_f_d(K_p, K_i):
+    for f_d in np.linspace(4.0, 8.0, 21):
+        with pytest.raises(AssertionError, match="0.2 kg foot"):
+            monopod.judge_tuned_pi_gains(lambda: {"K_p": K_p, "K_i": K_i}, float(f_d), reference=keys.GroundForcePI)
+
+
+def test_the_page_s_good_gains_still_pass_the_robot_s_own_foot():
+    """The plot's "good" label stays true for the 0.1 kg foot it shows (0.05 s, the old exercise's bound)."""
+    for f_d in np.linspace(3.0, 9.0, 7):
+        run = monopod.run_force_control(keys.GroundForcePI(float(f_d), 0.5, 120.0), 0.5)
+        low, high, peak = monopod.judges.settling(run, settle_by=0.05)
+        assert 0.98 * f_d <= low and high <= 1.02 * f_d and peak <= 1.03 * f_d
 
 
 def test_the_visible_mistake_numbers_are_those_mistakes():
@@ -463,10 +490,17 @@ def test_the_damping_a_held_spring_damper_loses_and_where_it_goes():
     assert 0.5 < series / total < 0.65                               # ... but most of it is there at 1 kHz
     assert abs(5.0 - stiff_1000) < 0.01                              # and it is the ground's: stiffer, none
     assert (5.0 - stiff_500) == pytest.approx(hold, abs=0.01)        # the hold's own share
+    stiff_hold = stiff_1000 - stiff_500
+    assert round(stiff_hold, 3) == 0.047                             # issue 26.13: "0.047 on the stiff ground"
+    yardstick = 120.0 * (0.002 - 0.001) / 2                          # k (T - h) / 2, h the 1 ms physics step
+    assert yardstick == pytest.approx(0.06) and hold == pytest.approx(yardstick, rel=0.25)   # "roughly"
+    assert stiff_hold == pytest.approx(yardstick, rel=0.25)
     text = _notebook_text()
     for stated in (f"{at_500:.3f}", f"{total:.3f}", f"{series:.3f}", f"{hold:.3f}", f"{stiff_1000:.3f}",
-                   f"{5.0 - stiff_500:.3f}"):
+                   f"{hold:.3f} N·s/m ({stiff_hold:.3f} on the stiff ground)",
+                   "k\\,(T - h)/2 = 120 \\times 0.001 / 2 = 0.06"):
         assert stated in text, stated
+    assert "0.043" not in text and "less than half of" not in text
 
 
 def test_an_unanswered_stub_fails_with_the_course_s_message():
@@ -489,3 +523,63 @@ def _notebook_text():
     from pathlib import Path
     path = Path(__file__).resolve().parents[1] / "solutions/07_monopod/07_monopod.ipynb"
     return "\n".join(c.source for c in nbformat.read(path, 4).cells if c.cell_type == "markdown")
+
+
+def _settles(K_p, K_i, f_d, foot_mass=monopod.HEAVY_FOOT_MASS):
+    """(time from which the ground force stays within ±2 % of f_d, peak after 10 ms / f_d - 1) of the
+    reference loop on the clamped leg with this foot."""
+    run = monopod.run_force_control(keys.GroundForcePI(f_d, K_p, K_i), 0.5, foot_mass=foot_mass)
+    force = -run.F[:, 0]
+    outside = np.flatnonzero(np.abs(force - f_d) > 0.02 * f_d)
+    return float(run.t[outside[-1] + 1]), float(force[run.t >= 0.01].max() / f_d - 1)
+
+
+def test_the_numbers_the_explanation_of_exercise_2c_states():
+    """The after-grading explanation of 2 (c): 3.4 % overshoot of (0.5, 120) at 6 N; K_i = 50 not settled by
+    0.085 s; K_p = 0.5 with K_i from 70 to 100 passes for every f_d from 4 to 8 N; K_i = 80 settles by 0.080 s
+    with less than 1 % overshoot; no gain of the grid settles before 0.075 s."""
+    text = _notebook_text()
+    assert round(100 * _settles(0.5, 120.0, 6.0)[1], 1) == 3.4 and "3.4 % at 6 N" in text
+    forces = np.linspace(4.0, 8.0, 11)
+    assert all(_settles(0.5, 50.0, f_d)[0] > monopod.TUNE_SETTLE_BY for f_d in forces)
+    for K_i in (70.0, 80.0, 90.0, 100.0):
+        for f_d in forces:
+            monopod.judge_tuned_pi_gains(lambda: {"K_p": 0.5, "K_i": K_i}, float(f_d), reference=keys.GroundForcePI)
+    worst = [_settles(0.5, 80.0, f_d) for f_d in forces]
+    assert round(max(t for t, _ in worst), 3) <= 0.080 and max(p for _, p in worst) < 0.01
+    assert min(_settles(K_p, K_i, f_d)[0] for K_p in (0.0, 0.3, 0.6) for K_i in (60.0, 90.0, 120.0)
+               for f_d in (4.0, 6.0, 8.0)) >= 0.075
+    assert monopod.TUNE_SETTLE_BY == 0.085 and monopod.HEAVY_FOOT_MASS == 0.2 and "0.085 s" in text
+
+
+def test_the_widgets_legends_sit_beside_their_panels():
+    """Issue 26.11: the hopper widget's legend covered its curves; each LivePlot of 07 puts it outside."""
+    import matplotlib
+    matplotlib.use("Agg")
+    hopper = monopod.hopping_leg()
+
+    def hop_plot_data(k, thrust):
+        traj = cl.simulate(hopper, monopod.passive_controller(k, thrust), 2.0,
+                           q0=[monopod.DROP_HEIGHT, 0.0], progress=False)
+        return {"height": {"hip height": (traj.t, traj.q[:, 0]),
+                           "hlines": {"foot touches down": hopper.params.touchdown_height}},
+                "force": {"ground force": (traj.t, -traj.F[:, 0])}}
+
+    live = monopod.legends_beside(cl.LivePlot(hop_plot_data, sliders={"k": (60.0, 240.0, 10.0, 120.0),
+                                                                       "thrust": (0.0, 0.1, 0.005, 0.04)},
+                                              panels={"height": {}, "force": {}}, figsize=(9, 5.6)))
+    live.figure.canvas.draw()
+    renderer = live.figure.canvas.get_renderer()
+    for ax in live.axes.values():
+        legend, box = ax.get_legend(), ax.get_window_extent(renderer)
+        assert legend is not None and legend.get_window_extent(renderer).x0 >= box.x1   # right of the axes
+    live.set(k=200.0)   # a redraw keeps them there
+    assert all(ax.get_legend().get_bbox_to_anchor() is not None for ax in live.axes.values())
+    # and the notebook uses it for its three widgets
+    import nbformat
+    from pathlib import Path
+    nb = nbformat.read(Path(__file__).resolve().parents[1] / "solutions/07_monopod/07_monopod.ipynb", 4)
+    code = {c.get("id"): c.source for c in nb.cells if c.cell_type == "code"}
+    for cell, name in (("hop-widget", "hop_widget"), ("force-widget", "force_widget"),
+                       ("impedance-widget", "impedance_widget")):
+        assert f"monopod.legends_beside({name}).widget" in code[cell]

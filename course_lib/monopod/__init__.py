@@ -10,10 +10,10 @@ The reference answers and the hidden tests live in `course_lib.keys.monopod`, wh
 release leaves out; it calls the same judges.
 """
 
-from .scenes import (B, DROP_HEIGHT, F_D, G, HOPPING_LEG, K, LEG_FOOT_MASS, LIFT, PHASES, THRUST, PassiveHopper,
-                     apparent_impedance, clamped_leg, damping_shown, hop_metrics, hop_sweep, hopping_leg,
-                     passive_controller, run_force_control, run_hop, run_impedance, run_lifted, sensor_spring_damper,
-                     settling_report, standing_leg, standing_start)
+from .scenes import (B, DROP_HEIGHT, F_D, G, HEAVY_FOOT_MASS, HOPPING_LEG, K, LEG_FOOT_MASS, LIFT, PHASES, THRUST,
+                     TUNE_SETTLE_BY, PassiveHopper, apparent_impedance, clamped_leg, damping_shown, hop_metrics,
+                     hop_sweep, hopping_leg, legends_beside, passive_controller, run_force_control, run_hop,
+                     run_impedance, run_lifted, sensor_spring_damper, settling_report, standing_leg, standing_start)
 from .calls import LOOPS, leg_state, pi_law, scalar
 from .judges import (between, judge_force_pi, judge_hop_phase, judge_leg_damping, judge_leg_impedance,
                      judge_leg_stiffness, judge_passive_leg_force, judge_soft_hop, judge_thrust_for_apex,

@@ -8,7 +8,7 @@ there; the hidden tests (`course_lib.keys.monopod`) with random cases and the re
     judge_passive_leg_force(passive_leg_force, cases, law, refused, hop=None)
     judge_thrust_for_apex(thrust_for_apex, cases), judge_soft_hop(soft_hop, bound)
     judge_force_pi(answer, loop, cases, law, refused)           both force loops of exercise 2 (LOOPS)
-    judge_tuned_pi_gains(tuned_pi_gains, f_d=6.0, reference=None, loop=None)
+    judge_tuned_pi_gains(tuned_pi_gains, f_d=6.0, reference=None, loop=None, foot_mass=HEAVY_FOOT_MASS)
     judge_leg_impedance(LegImpedance, parameters, script, law, refused)
     judge_leg_stiffness(LegImpedance, k, refused), judge_leg_damping(LegImpedance, k, b, refused)
 """
@@ -21,7 +21,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from .. import checks, exercise
-from .scenes import (LIFT, PHASES, apparent_impedance, clamped_leg, run_force_control, run_hop, run_impedance,
+from .scenes import (HEAVY_FOOT_MASS, LIFT, PHASES, TUNE_SETTLE_BY, apparent_impedance, clamped_leg, run_force_control, run_hop, run_impedance,
                      run_lifted, settling_report, standing_leg, LEG_FOOT_MASS)
 from .calls import LOOPS, leg_state, pi_direct_calls, scalar
 
@@ -173,38 +173,41 @@ def judge_force_pi(answer, loop, cases, law, refused):
     print(f"{label}: back on the ground with {-run.steady('F')[0]:.3f} N")
 
 
-def settling(run):
-    """(lowest and highest ground force after 0.05 s, peak after 10 ms) of a force run, N."""
-    force, late, settled = -run.F[:, 0], run.t >= 0.05, run.t >= 0.01
+def settling(run, settle_by=TUNE_SETTLE_BY):
+    """(lowest and highest ground force after `settle_by` s, peak after 10 ms) of a force run, N."""
+    force, late, settled = -run.F[:, 0], run.t >= settle_by, run.t >= 0.01
     return float(force[late].min()), float(force[late].max()), float(force[settled].max())
 
 
 @exercise.check
-def judge_tuned_pi_gains(tuned_pi_gains, f_d=6.0, reference=None, loop=None):
-    """Gains {"K_p", "K_i"} in range. With `reference` (a PI class, the hidden test) its loop settles for
-    `f_d` within ±2 % by 0.05 s and overshoots at most 3 % after 10 ms; without, only (printed) how
-    `loop`, the student's own GroundForcePI, does for f_d = 6 N."""
+def judge_tuned_pi_gains(tuned_pi_gains, f_d=6.0, reference=None, loop=None, foot_mass=HEAVY_FOOT_MASS):
+    """Exercise 2 (c): gains {"K_p", "K_i"} in range for the clamped leg with a foot of `foot_mass` kg (the
+    controller's model knows it). With `reference` (a PI class, the hidden test) its loop settles for `f_d`
+    within ±2 % by TUNE_SETTLE_BY s and overshoots at most 3 % after 10 ms; without, only (printed) how
+    `loop`, the student's own GroundForcePI, does for f_d = 6 N on that leg."""
     gains = checks.call(tuned_pi_gains, name="tuned_pi_gains")
     if not isinstance(gains, dict) or not {"K_p", "K_i"} <= set(gains):
         exercise.fail(f"tuned_pi_gains() should return a dict {{'K_p': ..., 'K_i': ...}}, got {gains!r:.80}.")
     K_p = between("K_p", gains["K_p"], 0.0, 5.0)
     K_i = between("K_i", gains["K_i"], 0.0, 5000.0, "1/s")
+    leg = f"the clamped leg with a {foot_mass:g} kg foot"
     if reference is None:
         if loop is not None:
             try:
-                run = exercise.simulated("your GroundForcePI", run_force_control, checks.call(
-                    loop, 6.0, K_p, K_i, name="GroundForcePI"), 0.5)
-                print(f"your GroundForcePI with these gains: {settling_report(run, 6.0)}")
+                run = exercise.simulated(f"your GroundForcePI on {leg}", run_force_control, checks.call(
+                    loop, 6.0, K_p, K_i, name="GroundForcePI"), 0.5, foot_mass=foot_mass)
+                print(f"your GroundForcePI with these gains on {leg}: {settling_report(run, 6.0)}")
             except AssertionError as error:
                 print(f"(your GroundForcePI could not be run with these gains: {error})")
-        print("The hidden test runs the course's reference loop with your gains for a random f_d.")
+        print(f"The hidden test runs the course's reference loop with your gains on {leg}, for a random f_d.")
         return
-    run = exercise.simulated(f"the reference loop with K_p = {K_p:g}, K_i = {K_i:g}", run_force_control,
-                             reference(f_d, K_p, K_i), 0.5)
+    run = exercise.simulated(f"the reference loop with K_p = {K_p:g}, K_i = {K_i:g} on {leg}", run_force_control,
+                             reference(f_d, K_p, K_i), 0.5, foot_mass=foot_mass)
     low, high, peak = settling(run)
-    where = f"for f_d = {f_d:.3f} N with K_p = {K_p:g}, K_i = {K_i:g} 1/s"
-    between(f"lowest ground force after 0.05 s {where}", low, 0.98 * f_d, 1.02 * f_d, "N", hint="too slow: more K_i.")
-    between(f"highest ground force after 0.05 s {where}", high, 0.98 * f_d, 1.02 * f_d, "N",
+    where = f"for f_d = {f_d:.3f} N with K_p = {K_p:g}, K_i = {K_i:g} 1/s on {leg}"
+    after = f"after {TUNE_SETTLE_BY:g} s"
+    between(f"lowest ground force {after} {where}", low, 0.98 * f_d, 1.02 * f_d, "N", hint="too slow: more K_i.")
+    between(f"highest ground force {after} {where}", high, 0.98 * f_d, 1.02 * f_d, "N",
             hint="still ringing: less K_i, or K_p further below 1.")
     between(f"peak ground force after 10 ms {where}", peak, 0.0, 1.03 * f_d, "N", hint="it overshoots: less K_i.")
     print(settling_report(run, f_d))

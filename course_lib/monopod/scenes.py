@@ -28,7 +28,7 @@ off the ground it reads 6.000 N while the ground carries 0.000 N); (b) the same 
     hop_metrics(traj)                      apex height, landing force, flight share
     run_hop(k, thrust, controller=None)    simulate and measure, in one call
     hop_sweep(ks, thrusts)                 those metrics for a grid of k and thrust
-    clamped_leg()                          the held-hip leg of exercise 2
+    clamped_leg(foot_mass=None)            the held-hip leg of exercise 2 (another foot for 2 (c))
     run_force_control(controller)          run a force controller on the clamped leg
     run_lifted(controller, lift=LIFT)      the same with the foot pulled up by a hand (8 N): no ground under it
     standing_leg(), standing_start(k)      the free leg without friction (exercise 3)
@@ -37,6 +37,7 @@ off the ground it reads 6.000 N while the ground carries 0.000 N); (b) the same 
     damping_shown(k, b, rate, ground)      the damping that spring-damper shows (where the k T / 2 goes)
     apparent_impedance(traj)               stiffness and damping a run shows
     settling_report(traj, f_d)             one line on a force run
+    legends_beside(live)                   a LivePlot's legends beside its panels, not on the data
 """
 
 from __future__ import annotations
@@ -61,9 +62,18 @@ def hopping_leg():
     return boom_leg(**HOPPING_LEG)
 
 
-def clamped_leg():
-    """The leg with its hip held at the height where the rest-length leg touches the ground."""
-    return boom_leg(hip="clamped")
+HEAVY_FOOT_MASS = 0.2   # kg, the foot of exercise 2 (c): twice the robot's
+TUNE_SETTLE_BY = 0.085  # s, exercise 2 (c): within ±2 % of f_d from then on
+_clamped = {}
+
+
+def clamped_leg(foot_mass=None):
+    """The leg with its hip held at the height where the rest-length leg touches the ground; `foot_mass`
+    (kg, default the robot's 0.1) gives it another foot (built once per mass)."""
+    key = None if foot_mass is None else float(foot_mass)
+    if key not in _clamped:
+        _clamped[key] = boom_leg(hip="clamped") if key is None else boom_leg(hip="clamped", foot_mass=key)
+    return _clamped[key]
 
 
 def standing_leg():
@@ -143,9 +153,10 @@ def hop_sweep(ks, thrusts, duration=3.0):
     return {name: np.array([[m[name] for m in row] for row in runs]) for name in runs[0][0]}
 
 
-def run_force_control(controller, duration=1.0, control_rate=1000.0, plant=None, model=None):
-    """Run a ground-force controller on the clamped leg (foot resting on the ground)."""
-    plant = clamped_leg() if plant is None else plant
+def run_force_control(controller, duration=1.0, control_rate=1000.0, plant=None, model=None, foot_mass=None):
+    """Run a ground-force controller on the clamped leg (foot resting on the ground); `foot_mass` (kg) gives
+    the leg another foot (the controller's model then knows it, unless `model` says otherwise)."""
+    plant = clamped_leg(foot_mass) if plant is None else plant
     return simulate(plant, controller, duration, model=model, control_rate=control_rate, progress=False)
 
 
@@ -195,6 +206,16 @@ def damping_shown(k=K, b=B, control_rate=500.0, ground_stiffness=None):
     """The damping (N·s/m) the standing leg shows under `sensor_spring_damper(k, b)`."""
     run = run_impedance(sensor_spring_damper(k, b), k, control_rate, ground_stiffness=ground_stiffness)
     return apparent_impedance(run)["damping"]
+
+
+def legends_beside(live):
+    """Move the legends of a `cl.LivePlot` (`live`) beside its panels, out of the data (where curves fill
+    the axes, loc="best" still covers some), and redraw; returns `live`."""
+    for ax in live.axes.values():
+        if ax.get_legend() is not None:
+            ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
+    live.update()
+    return live
 
 
 def settling_report(traj, f_d, band=0.02):

@@ -133,7 +133,8 @@ def check_measured_force_pi(MeasuredForcePI):
 @exercise.check
 def check_tuned_pi_gains(tuned_pi_gains, loop=None):
     """Gains {"K_p", "K_i"} in range, and (printed only) how `loop`, the student's own GroundForcePI,
-    does with them for f_d = 6 N; the hidden test runs the course's reference loop."""
+    does with them for f_d = 6 N on the clamped leg with the heavier foot (HEAVY_FOOT_MASS); the hidden
+    test runs the course's reference loop there."""
     judges.judge_tuned_pi_gains(tuned_pi_gains, loop=loop)
 
 

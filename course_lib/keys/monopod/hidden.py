@@ -171,10 +171,11 @@ def check_measured_force_pi(MeasuredForcePI, rng=None):
 
 @exercise.check
 def check_tuned_pi_gains(tuned_pi_gains, rng=None):
-    """The course's reference loop with these gains, a random f_d in 3-9 N: settles within ±2 % by
-    0.05 s, overshoots at most 3 % after 10 ms."""
+    """The course's reference loop with these gains on the clamped leg with a 0.2 kg foot
+    (monopod.HEAVY_FOOT_MASS), a random f_d in 4-8 N: settles within ±2 % by 0.085 s, overshoots at most 3 %
+    after 10 ms. (Issue 25: the 0.1 kg foot's gains were labelled "good" in a plot above the exercise.)"""
     rng = exercise.hidden_rng(rng)
-    monopod.judge_tuned_pi_gains(tuned_pi_gains, float(rng.uniform(3.0, 9.0)), reference=ref.GroundForcePI)
+    monopod.judge_tuned_pi_gains(tuned_pi_gains, float(rng.uniform(4.0, 8.0)), reference=ref.GroundForcePI)
 
 
 @exercise.check
