@@ -501,6 +501,9 @@ def test_the_damping_a_held_spring_damper_loses_and_where_it_goes():
                    "k\\,(T - h)/2 = 120 \\times 0.001 / 2 = 0.06"):
         assert stated in text, stated
     assert "0.043" not in text and "less than half of" not in text
+    # "the rule also counts k h/2 = 0.06 for the first millisecond, which costs nothing here (the 1 kHz run on the
+    # stiff ground loses none), and the ground's share ... happens to be about as large"
+    assert "$k\\,h/2$ = 0.06 N·s/m" in text and series == pytest.approx(120.0 * 0.001 / 2, abs=0.005)
 
 
 def test_an_unanswered_stub_fails_with_the_course_s_message():
