@@ -586,3 +586,43 @@ def test_the_widgets_legends_sit_beside_their_panels():
     for cell, name in (("hop-widget", "hop_widget"), ("force-widget", "force_widget"),
                        ("impedance-widget", "impedance_widget")):
         assert f"monopod.legends_beside({name}).widget" in code[cell]
+
+
+def _points_under_legends(fig):
+    """How many plotted points of each axes of `fig` fall inside its legend's box (display coordinates)."""
+    fig.canvas.draw()
+    renderer, hits = fig.canvas.get_renderer(), {}
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        box = legend.get_window_extent(renderer)
+        count = 0
+        for line in ax.get_lines():
+            x, y = np.asarray(line.get_xdata(), float), np.asarray(line.get_ydata(), float)
+            if x.size < 2:
+                continue
+            xy = ax.transData.transform(np.column_stack([x, y]))
+            count += int(((xy[:, 0] >= box.x0) & (xy[:, 0] <= box.x1) & (xy[:, 1] >= box.y0) & (xy[:, 1] <= box.y1)).sum())
+        hits[ax.get_title()] = count
+    return hits
+
+
+def test_no_legend_of_the_static_figures_covers_data():
+    """Issue 26.11 / the style guide: where curves fill the axes the legends sit beside them. Runs the figure
+    cells of the notebook (no widget, no animation) and counts plotted points under each legend."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+    import nbformat
+    from pathlib import Path
+    matplotlib.use("Agg")
+    nb = nbformat.read(Path(__file__).resolve().parents[1] / "solutions/07_monopod/07_monopod.ipynb", 4)
+    code = {c.get("id"): c.source for c in nb.cells if c.cell_type == "code"}
+    namespace = {"np": np, "plt": plt, "cl": cl, "monopod": monopod}
+    exec(code["robot-numbers"], namespace)
+    for cell in ("hopping-runs", "sensor-demo"):
+        plt.close("all")
+        exec(code[cell], namespace)
+        hits = _points_under_legends(plt.gcf())
+        assert hits and not any(hits.values()), (cell, hits)
+    plt.close("all")
