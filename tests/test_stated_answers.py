@@ -54,9 +54,34 @@ STATED = {
         ("Exercise 2", r"-\s*A\s*\*\s*np\.sin\(\s*phi\s*\)\s*/\s*omega"),
         ("Exercise 2", r"A\s*\\?,?\s*e\^\{\s*-\s*j\s*\\varphi\s*\}"),
     ],
+    "04_admittance_control": [
+        ("Exercise 1", r'return\s*"b"'),
+        ("Exercise 2", r'return\s*"d"'),
+        ("Exercise 5", r"K_d\s*=\s*1(\.0)?\s*/\s*compliance"),
+        ("Exercise 5", r"B_d\s*=\s*K_d\s*/\s*w_spring_damper"),
+        ("Exercise 5", r"M_d\s*=\s*B_d\s*/\s*w_damper_mass"),
+        ("Exercise 5", r"M_d\s*=\s*2(\.0)?\s*kg|B_d\s*=\s*100(\.0)?\s*N·s/m|K_d\s*=\s*500(\.0)?\s*N/m"),
+        ("Exercise 6", r"1(\.0)?\s*/\s*K_d\s*\+\s*1(\.0)?\s*/\s*K_p\s*\+\s*1(\.0)?\s*/\s*k_w"),
+        ("Exercise 6", r"\\frac\{1\}\{K_d\}\s*\+\s*\\frac\{1\}\{K_p\}"),
+        ("Exercise 6", r"5\.71\d*\s*N"),
+    ],
     "05_direct_force_control": [
+        ("Exercise 3", r"\(m_\\text\{foot\}\s*-\s*\\hat m\)"),
+        ("Exercise 3", r"foot_mass\s*-\s*model_foot_mass"),
+        ("Exercise 3", r"f_d\s*/\s*k_w\s*\+\s*\(f_d\s*-"),
         ("Exercise 4", r"Exercise\s*4\s*:?\**\s*:?\s*\(b\)"),
         ("Exercise 4", r"\(b\)\.\s*At the steady state the force error"),
+        ("Exercise 4", r"PD inner loop needs a position error to push"),
+    ],
+    "06_hybrid_control": [
+        ("Exercise 2", r"0\.0334|0\.683|0\.00317|0\.0359"),         # the self-check's expected errors
+        ("Exercise 2", r"R_c\.T\s*@\s*\(\s*f\s*-\s*f_d\s*\)"),
+        ("Exercise 3", r"self\.integral\s*=\s*self\.integral\s*\+\s*s\s*\*\s*F_e"),
+    ],
+    "07_monopod": [
+        ("Exercise 2", r"K_i\$?\s*=\s*80\b"),
+        ("Exercise 2", r'"K_i":\s*80'),
+        ("Exercise 2", r"K_i\$? from 70 to 100"),
     ],
 }
 #: Known statements of a key that the texts still hold, each with who fixes it (issue 25): an xfail that
@@ -65,10 +90,6 @@ KNOWN = {
     "03_impedance_control": [
         # section 5 and the summary state the crossovers Exercise 5 (b) asks for
         ("Exercise 5", r"\\omega\s*=\s*k_d\s*/\s*b_d"),
-    ],
-    "05_direct_force_control": [
-        # the summary states Exercise 4's key (b): the PD inner loop pushes only through a position error
-        ("Exercise 4", r"PD inner loop needs a position error to push"),
     ],
 }
 
@@ -322,7 +343,8 @@ def test_the_explanations_stay_in_solutions():
     """The explanations this convention moved are in solutions/, each after the graded cell it names."""
     for assignment, wanted in {"01_interaction_control": ["test_classify_tasks", "test_classify_properties"],
                                "03_impedance_control": ["test_exercise_1", "test_cosine_phase"],
-                               "05_direct_force_control": ["test_exercise_4"]}.items():
+                               "05_direct_force_control": ["test_command_beyond_wall", "test_exercise_4"],
+                               "07_monopod": ["test_tuned_pi_gains"]}.items():
         cells = read(solution_path(assignment)).cells
         found = []
         for k, cell in enumerate(cells):
