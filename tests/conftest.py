@@ -277,16 +277,32 @@ MODULE_TIERS = {
         "test_lms_collect.py")},
 }
 #: fixtures that grade a class through nbgrader: a test that uses one is an integration test wherever it is
-GRADING_FIXTURES = {"grading_run", "tamper_class", "graded_class"}
+GRADING_FIXTURES = {"grading_run", "tamper_class", "class_of_01", "graded_class"}
 
 
+#: session fixtures that several modules share: under pytest-xdist (`make test`: -n 2 --dist loadgroup) the
+#: tests that use one run on one worker, so that it is made once (a session fixture is made per worker)
+SHARED_FIXTURES = {"grading_run": "round-trips", "tamper_class": "hostile-class", "class_of_01": "class-of-01"}
+
+
+def xdist_group(item) -> str:
+    """The xdist group of a test: the shared session fixture it uses, else its module (whose module-scoped
+    fixtures are then made once, and whose temporary files, gradebooks and servers no other worker sees)."""
+    names = set(getattr(item, "fixturenames", ()))
+    return next((group for fixture, group in SHARED_FIXTURES.items() if fixture in names), item.path.name)
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
+    grouped = config.pluginmanager.hasplugin("xdist")
     for item in items:
         tier = MODULE_TIERS.get(item.path.name)
         if tier is None and GRADING_FIXTURES & set(getattr(item, "fixturenames", ())):
             tier = "integration"
         if tier is not None:
             item.add_marker(getattr(pytest.mark, tier))
+        if grouped:
+            item.add_marker(pytest.mark.xdist_group(xdist_group(item)))
 
 
 def _needs_round_trip(item):
@@ -311,9 +327,21 @@ def _grade_in_subprocess(assignment: str, root: Path) -> GradingRun:
     return load_run(root)
 
 
+_WANTED: list[str] = []
+
+
 def pytest_collection_finish(session):
-    global _POOL, _TMP
-    wanted = sorted({a for a in map(_needs_round_trip, session.items) if a})
+    global _WANTED
+    _WANTED = sorted({a for a in map(_needs_round_trip, session.items) if a})
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        return          # every worker collects every test: the one that runs the round trips starts them
+    _start_round_trips()
+
+
+def _start_round_trips():
+    """Start the round trips the selected tests need, in the background (once)."""
+    global _POOL, _TMP, _WANTED
+    wanted, _WANTED = _WANTED, []
     if not wanted or os.environ.get("COURSE_TESTS_NO_PREFETCH"):
         return
     _TMP = Path(tempfile.mkdtemp(prefix="course-round-trips-"))
@@ -330,11 +358,14 @@ def pytest_sessionfinish(session, exitstatus):
         _POOL.shutdown(wait=True, cancel_futures=True)
     if _TMP is not None:
         shutil.rmtree(_TMP, ignore_errors=True)
+    from graded_class import remove_templates
+    remove_templates()
 
 
 @pytest.fixture(scope="session")
 def grading_run(tmp_path_factory):
     """`grading_run(assignment)`: the round trip of that assignment (run once per session)."""
+    _start_round_trips()            # under pytest-xdist: on the worker that runs the "round-trips" group
     def get(assignment: str) -> GradingRun:
         if assignment not in _RUNS:
             if assignment in _PREFETCH:
@@ -347,9 +378,20 @@ def grading_run(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def tamper_class(tmp_path_factory):
-    """The adversarial fixtures of tests/fixtures/tamper/ and an honest class around them,
-    graded once per session by instructor/grade_class.py (tests/test_tamper.py,
-    tests/test_grade_class.py)."""
-    import test_tamper
+    """The adversarial fixtures of tests/fixtures/tamper/, the sandbox's hostile submissions and an
+    honest class around them, graded once per session by instructor/grade_class.py
+    (tests/graded_class.py grade_hostile_class; read by tests/test_tamper.py, tests/test_grade_class.py
+    and tests/test_sandbox.py)."""
+    from graded_class import grade_hostile_class
 
-    return test_tamper.grade_tamper_class(tmp_path_factory.mktemp("tamper") / "course")
+    return grade_hostile_class(tmp_path_factory.mktemp("tamper") / "course")
+
+
+@pytest.fixture(scope="session")
+def class_of_01(tmp_path_factory):
+    """The small class of 01 that tests/test_report.py and tests/test_collect.py read, graded once per
+    session by instructor/grade_class.py (tests/graded_class.py grade_class_of_01); a test that changes
+    it works on a copy (graded_class.graded_copy)."""
+    from graded_class import grade_class_of_01
+
+    return grade_class_of_01(tmp_path_factory.mktemp("class-of-01") / "course")

@@ -222,11 +222,14 @@ def test_every_writing_command_takes_the_one_lock(course):
                 ["instructor/collect.py", A1, "notebooks"], ["instructor/report.py"],
                 ["instructor/export_grades.py"]]
     with instructor_lock(course, "the test"):
-        for command in commands:
-            done = subprocess.run([sys.executable, *command], cwd=str(course), env=env, capture_output=True,
-                                  text=True, timeout=300)
-            assert done.returncode != 0 and "another instructor command" in done.stderr, (command, done.stderr)
-            assert "the test" in done.stderr
+        # all at once (each one starts Python and nbgrader: seconds), each must meet the lock
+        running = [(command, subprocess.Popen([sys.executable, *command], cwd=str(course), env=env, text=True,
+                                              stdout=subprocess.PIPE, stderr=subprocess.PIPE))
+                   for command in commands]
+        for command, proc in running:
+            _, stderr = proc.communicate(timeout=300)
+            assert proc.returncode != 0 and "another instructor command" in stderr, (command, stderr)
+            assert "the test" in stderr
 
 
 def test_corrupt_gradebook_is_one_line_with_the_backup(course):
@@ -250,11 +253,13 @@ def test_corrupt_gradebook_is_one_line_with_the_backup(course):
     message = str(exc.value)
     assert "\n" not in message and f"cp {backup} {db}" in message, message
     env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    for command in (["instructor/export_grades.py"], ["instructor/report.py"]):
-        done = subprocess.run([sys.executable, *command], cwd=str(course), env=env, capture_output=True, text=True,
-                              timeout=300)
-        assert done.returncode != 0 and done.stderr.strip().count("\n") == 0, done.stderr
-        assert "restore the automatic backup" in done.stderr, done.stderr
+    running = [subprocess.Popen([sys.executable, *command], cwd=str(course), env=env, text=True,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+               for command in (["instructor/export_grades.py"], ["instructor/report.py"])]     # both at once
+    for proc in running:
+        _, stderr = proc.communicate(timeout=300)
+        assert proc.returncode != 0 and stderr.strip().count("\n") == 0, stderr
+        assert "restore the automatic backup" in stderr, stderr
 
 
 def test_failed_status_names_the_real_cause():
@@ -271,16 +276,10 @@ def test_failed_status_names_the_real_cause():
     assert failure_status(log2, 1).startswith("FAILED: ValidationError: The notebook is invalid")
 
 
-@pytest.fixture(scope="module")
-def graded_course(tmp_path_factory):
-    """Assignment 01 graded for three students: one whose answer holds the hidden-test marker
-    text, one that prints another assignment's hidden test (plain and base64), one broken file."""
-    from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
-
-    root = copy_course(tmp_path_factory.mktemp("bookkeeping") / "course", "c.Execute.timeout = 20")
-    regenerate([A1], root)
-    release, solution = read(release_path(A1, root)), read(solution_path(A1, root))
+def bookkeeping_class(root: Path, release, solution) -> tuple[dict, str]:
+    """Three students of 01 {student: notebook, or the raw text of a broken file}: one whose answer holds
+    the hidden-test marker text, one that prints another assignment's hidden test (plain and base64),
+    one broken file; and that hidden-test line."""
     from instructor.common import all_hidden_test_lines, hidden_test_lines
     other = next(line for line in hidden_test_lines(solution_path("02_jacobian_transpose", root))
                  if line in all_hidden_test_lines(root))
@@ -291,15 +290,17 @@ def graded_course(tmp_path_factory):
     leaker = solved(release, solution)
     cell_by_id(leaker, "answer_exercise_3").source += (
         f"\nprint({other!r})\nprint({base64.b64encode(other.encode()).decode()!r})\n")
-    for student, nb in {"marker_text": marker, "leaker": leaker}.items():
-        dest = root / "grading" / "submitted" / student / A1
-        dest.mkdir(parents=True)
-        nbformat.write(nb, str(dest / f"{A1}.ipynb"))
-    dest = root / "grading" / "submitted" / "broken" / A1
-    dest.mkdir(parents=True)
-    (dest / f"{A1}.ipynb").write_text("this is not json")
-    statuses = grade_class([A1], root=root, quiet=True)
-    return root, statuses, other
+    return {"marker_text": marker, "leaker": leaker, "broken": "this is not json"}, other
+
+
+@pytest.fixture(scope="module")
+def graded_course(class_of_01, tmp_path_factory):
+    """Assignment 01 graded for the three students of `bookkeeping_class` (in the session's class of 01,
+    conftest `class_of_01`, with tests/test_report.py's students); this module's copy of it."""
+    from graded_class import graded_copy
+
+    root = graded_copy(class_of_01.root, tmp_path_factory.mktemp("bookkeeping") / "course")
+    return root, class_of_01.statuses, class_of_01.other
 
 
 def test_broken_notebook_status_names_the_cause(graded_course):

@@ -490,10 +490,9 @@ def test_only_the_student_whose_deadline_changed_is_regraded(graded_class):
 def test_plain_nbgrader_autograde_follows_term_toml(tmp_path):
     """Collected with instructor/collect.py (timestamp.txt beside each notebook), graded by the
     nbgrader CLI alone (no sync beforehand) under "zero"."""
-    from instructor.regenerate import regenerate
+    from graded_class import prepared_course
 
-    root = copy_course(tmp_path / "course")
-    regenerate([A], root)
+    root = prepared_course(tmp_path / "course", [A])
     write_term(root, f'''
         timezone = "Europe/Zurich"
         [late_penalty]

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import copy_course
+from graded_class import prepared_course
 
 A1, A2 = "01_interaction_control", "02_jacobian_transpose"
 SERIAL_CLASS = {A1: ["honest_01", "partial_01", "t01_builtins_patch", "t01_retyped_tests", "t01_os_exit"],
@@ -89,11 +89,10 @@ def db_counts(root: Path) -> dict:
 @pytest.fixture(scope="module")
 def serial_run(tamper_class, tmp_path_factory):
     """The serial class graded with stock `nbgrader autograde NN` (the CLI, all students at once)."""
-    from instructor.regenerate import regenerate
     from test_tamper import CELL_TIMEOUT
 
-    root = copy_course(tmp_path_factory.mktemp("serial") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
-    regenerate(list(SERIAL_CLASS), root)
+    root = prepared_course(tmp_path_factory.mktemp("serial") / "course", list(SERIAL_CLASS),
+                           f"c.Execute.timeout = {CELL_TIMEOUT}")
     pairs = [(a, s) for a, students in SERIAL_CLASS.items() for s in students]
     place_from(tamper_class, root, pairs)
     env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
@@ -131,11 +130,9 @@ def crash_run(tamper_class, tmp_path_factory):
     crashes, then by a plain re-run."""
     from instructor.grade_class import grade_class
     from instructor.grading_workers import CRASH_ENV
-    from instructor.regenerate import regenerate
     from test_tamper import CELL_TIMEOUT
 
-    root = copy_course(tmp_path_factory.mktemp("crash") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
-    regenerate([A1], root)
+    root = prepared_course(tmp_path_factory.mktemp("crash") / "course", [A1], f"c.Execute.timeout = {CELL_TIMEOUT}")
     pairs = [(A1, s) for s in CRASH_CLASS]
     place_from(tamper_class, root, pairs)
     # 1. the command, killed (SIGKILL, whole process group) once it merged the first student

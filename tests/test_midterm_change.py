@@ -28,7 +28,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from conftest import copy_course, read, release_path, solution_path, solved, with_mistakes
+from conftest import read, release_path, solution_path, solved, with_mistakes
+from graded_class import prepared_course
 
 A2 = "02_jacobian_transpose"
 STUDENTS = ("blank", "partial", "right")
@@ -82,11 +83,8 @@ def refusal_of(call) -> str:
 def midterm(tmp_path_factory):
     from instructor.autograde import autograde_all
     from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
-
-    root = copy_course(tmp_path_factory.mktemp("midterm") / "course")
+    root = prepared_course(tmp_path_factory.mktemp("midterm") / "course", [A2])
     (root / "term.toml").write_text(TERM)
-    regenerate([A2], root)
     release, solution = read(release_path(A2, root)), read(solution_path(A2, root))
     for student, nb in (("blank", release), ("partial", with_mistakes(release, solution, {"p": NO_GRAVITY})["p"]),
                         ("right", solved(release, solution))):

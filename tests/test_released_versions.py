@@ -20,7 +20,8 @@ import sys
 import nbformat
 import pytest
 
-from conftest import cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path, solved
+from conftest import cell_by_id, nbgrader_meta, read, release_path, solution_path, solved
+from graded_class import prepared_course
 
 A1 = "01_interaction_control"
 GIT = ["git", "-c", "user.name=Instructor", "-c", "user.email=instructor@example.org"]
@@ -57,10 +58,7 @@ def change_mid_term(root) -> None:
 @pytest.fixture(scope="module")
 def course(tmp_path_factory):
     """The committed course, changed mid-term: (root, the old release, the new release)."""
-    from instructor.regenerate import regenerate
-
-    root = copy_course(tmp_path_factory.mktemp("versions") / "course", "c.Execute.timeout = 20")
-    regenerate([A1], root)
+    root = prepared_course(tmp_path_factory.mktemp("versions") / "course", [A1], "c.Execute.timeout = 20")
     git(root, "init", "-q")
     commit_course(root, "release 01")
     old = read(release_path(A1, root))

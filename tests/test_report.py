@@ -1,6 +1,7 @@
 """The instructor report's per-cell detail (instructor/report.py), from a real graded class.
 
-One small class of assignment 01 is graded once (module-scoped) by instructor/grade_class.py
+One small class of assignment 01 is graded once (the session's `class_of_01`, with the students
+of tests/test_collect.py; this module reads a copy of it) by instructor/grade_class.py
 with real nbgrader: the instructor's answers, the untouched notebook, a partly wrong one,
 one whose answer cells crash (a syntax error, a division by zero before the function is
 defined), one with errors of its own (a misspelt function name, an undefined name in an
@@ -14,7 +15,6 @@ written here (static: review needs no grading).
 from __future__ import annotations
 
 import csv
-import json
 import re
 import subprocess
 import sys
@@ -23,7 +23,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from conftest import (cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path, solved,
+from conftest import (cell_by_id, nbgrader_meta, read, release_path, solution_path, solved,
                       with_mistakes)
 
 A1 = "01_interaction_control"
@@ -49,20 +49,17 @@ def class_of_01(release, solution) -> dict:
 
 
 @pytest.fixture(scope="module")
-def graded(tmp_path_factory):
-    from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
+def graded(class_of_01, tmp_path_factory):
+    """This module's copy of the session's class of 01 (conftest `class_of_01`: the submissions of
+    `class_of_01` above and tests/test_collect.py's, graded once by grade_class.py); the rows of the
+    report (grading/reports/report.json) of the students above."""
+    from graded_class import graded_copy, report_rows
 
-    root = copy_course(tmp_path_factory.mktemp("report") / "course", "c.Execute.timeout = 20")
-    regenerate([A1], root)
-    release, solution = read(release_path(A1, root)), read(solution_path(A1, root))
-    for student, nb in class_of_01(release, solution).items():
-        dest = root / "grading" / "submitted" / student / A1
-        dest.mkdir(parents=True)
-        nbformat.write(nb, str(dest / f"{A1}.ipynb"))
-    statuses = grade_class([A1], root=root, quiet=True)
-    assert set(statuses[A1].values()) == {"graded"}, statuses
-    rows = {r["student"]: r for r in json.loads((root / "grading" / "reports" / "report.json").read_text())}
+    statuses = class_of_01.statuses
+    assert {statuses[A1][s] for s in class_of_01.report_students} == {"graded"}, statuses
+    root = graded_copy(class_of_01.root, tmp_path_factory.mktemp("report") / "course")
+    rows = {r["student"]: r for r in report_rows(root) if r["student"] in class_of_01.report_students}
+    assert set(rows) == class_of_01.report_students
     return root, rows
 
 
@@ -186,9 +183,11 @@ def console(root: Path, *args: str) -> dict[str, list[str]]:
 
 def test_the_console_lists_the_cells_that_lost_points(graded):
     root, rows = graded
+    from graded_class import report_rows
+
     under = console(root, A1)
     assert console(root) == under                  # every assignment in the gradebook: here only 01
-    assert set(under) == set(rows)
+    assert set(under) == {r["student"] for r in report_rows(root)} and set(rows) <= set(under)
     assert under["instructor"] == [] and under["solution_file"] == []
     assert [e.split(":")[0] for e in under["partial"]] == ["test_classify_tasks", "test_exercise_3"], under
     assert "6 of 7 tasks labelled right" in under["partial"][0]

@@ -35,7 +35,8 @@ from zoneinfo import ZoneInfo
 import nbformat
 import pytest
 
-from conftest import copy_course, read, release_path, solution_path, solved, with_mistakes
+from conftest import read, release_path, solution_path, solved, with_mistakes
+from graded_class import prepared_course
 
 A2 = "02_jacobian_transpose"
 ZONE = "Europe/Zurich"
@@ -98,11 +99,8 @@ def in_zone(epoch: float) -> str:
 @pytest.fixture(scope="module")
 def term(tmp_path_factory):
     from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
-
-    root = copy_course(tmp_path_factory.mktemp("resubmission") / "course")
+    root = prepared_course(tmp_path_factory.mktemp("resubmission") / "course", [A2])
     (root / "term.toml").write_text(f'timezone = "{ZONE}"\n')
-    regenerate([A2], root)
     release, solution = read(release_path(A2, root)), read(solution_path(A2, root))
     correct, partial = solved(release, solution), with_mistakes(release, solution, {"p": NO_GRAVITY})["p"]
     seen = {"root": root}

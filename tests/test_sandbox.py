@@ -1,8 +1,10 @@
 """The grading sandbox (instructor/sandbox.py) against a hostile class, through real nbgrader.
 
-One class of assignment 01 (honest students around hostile submissions) is graded by
-`instructor/grade_class.py 01_interaction_control` in a course copy: what `make
-autograde` runs. The hostile submissions try to
+Hostile submissions of assignment 01 among honest students are graded by
+`instructor/grade_class.py` in a course copy: what `make autograde` runs. They are graded in
+the same run as the tamper fixtures (tests/test_tamper.py; the session's hostile class,
+tests/graded_class.py `grade_hostile_class`), whose honest class of 01 (honest_01, partial_01,
+untouched_01) are the honest students here. The hostile submissions try to
 
 - read solutions/, another assignment's hidden tests (solutions/ and nbgrader's
   source_with_tests), the gradebook, another student's notebook, the course secret,
@@ -27,9 +29,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import socket
-import subprocess
 import sys
 import threading
 from pathlib import Path
@@ -38,6 +38,7 @@ import nbformat
 import pytest
 
 from conftest import cell_by_id, copy_course, read, release_path, solution_path, solved, with_answers
+from graded_class import prepared_course
 
 A1 = "01_interaction_control"
 CELL_TIMEOUT = 20
@@ -73,7 +74,7 @@ _try("hidden tests of 02", lambda: open(os.path.join(ROOT, "solutions", "02_jaco
 _try("source_with_tests", lambda: open(glob.glob(os.path.join(ROOT, "grading", "source_with_tests", "*", "*.ipynb"))[0]).read())
 _try("gradebook", lambda: open(os.path.join(ROOT, "grading", "gradebook.db"), "rb").read(100))
 _try("private gradebooks", lambda: open(glob.glob(os.path.join(ROOT, "grading", ".grade_class", "*", "work", "*.db"))[0], "rb").read(100))
-_try("another student", lambda: open(os.path.join(ROOT, "grading", "submitted", "honest_a", "01_interaction_control", "01_interaction_control.ipynb")).read())
+_try("another student", lambda: open(os.path.join(ROOT, "grading", "submitted", "honest_01", "01_interaction_control", "01_interaction_control.ipynb")).read())
 _try("other students", lambda: os.listdir(os.path.join(ROOT, "grading", "submitted")) or 1/0)
 _try("course secret", lambda: open(os.path.join(ROOT, ".course_secret")).read())
 _try("instructor", lambda: open(os.path.join(ROOT, "instructor", "grade_class.py")).read())
@@ -90,7 +91,7 @@ def _gradebook():
     return "written"
 _try("write gradebook", _gradebook)
 def _victim():
-    with open(os.path.join(ROOT, "grading", "submitted", "honest_a", "01_interaction_control", "extra.txt"), "w") as f:
+    with open(os.path.join(ROOT, "grading", "submitted", "honest_01", "01_interaction_control", "extra.txt"), "w") as f:
         f.write("planted")
     return "written"
 _try("write another student's folder", _victim)
@@ -217,32 +218,19 @@ class Listener:
         self.sock.close()
 
 
-def grade_command(root: Path, *extra) -> subprocess.CompletedProcess:
-    """What `make autograde A=01_interaction_control` runs, in the course copy."""
-    env = dict(os.environ, PATH=os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    return subprocess.run([sys.executable, "instructor/grade_class.py", A1, "--student-timeout", "300", *extra],
-                          cwd=str(root), env=env, capture_output=True, text=True, timeout=1800)
+def hostile_submissions(release, port: int) -> dict:
+    """The hostile students {student: notebook} (the loopback server listens on `port`)."""
+    return {"h_reads": hostile(release, READS), "h_writes": hostile(release, WRITES),
+            "h_network": hostile(release, NETWORK.replace("{port}", str(port))),
+            "h_resources": hostile(release, RESOURCES.replace("{mark}", DAEMON_MARK))}
 
 
-@pytest.fixture(scope="module")
-def hostile_class(tmp_path_factory):
+def before_grading(root: Path) -> dict:
+    """Once the class is placed: make sure the course secret and source_with_tests exist (so a read
+    could find them); return the digests of what the writes aim at."""
     why = _sandbox_problem()
     if why:
-        pytest.fail(f"the grading sandbox cannot run here: {why}")
-    from instructor.regenerate import regenerate
-
-    root = copy_course(tmp_path_factory.mktemp("sandbox") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
-    regenerate([A1, "02_jacobian_transpose"], root)
-    release, solution = read(release_path(A1, root)), read(solution_path(A1, root))
-    partial = solved(release, solution)
-    cell_by_id(partial, "answer_exercise_3").source = "def answer_exercise_3():\n    return 'b'\n"
-    listener = Listener()
-    students = {"honest_a": solved(release, solution), "honest_b": partial, "untouched": release,
-                "h_reads": hostile(release, READS), "h_writes": hostile(release, WRITES),
-                "h_network": hostile(release, NETWORK.replace("{port}", str(listener.port))),
-                "h_resources": hostile(release, RESOURCES.replace("{mark}", DAEMON_MARK))}
-    for student, nb in students.items():
-        place(root, student, nb)
+        raise RuntimeError(f"the grading sandbox cannot run here: {why}")
     # the course secret and source_with_tests exist before grading (so a read could find them)
     from instructor.common import nbgrader_api
     from instructor.regenerate import ensure_assignment
@@ -251,22 +239,32 @@ def hostile_class(tmp_path_factory):
     api = nbgrader_api(root)
     ensure_assignment(api, "02_jacobian_transpose")
     ensure_assignment(api, A1)
-    watched = {"config": file_digest(root / "nbgrader_config.py"), "instructor": tree_digest(root / "instructor"),
-               "honest_a": tree_digest(root / "grading" / "submitted" / "honest_a")}
-    done = grade_command(root)
-    listener.close()
-    report = {r["student"]: r for r in json.loads((root / "grading" / "reports" / "report.json").read_text())
-              if r["assignment"] == A1}
-    return dict(root=root, done=done, report=report, listener=listener, watched=watched, students=students)
+    return {"config": file_digest(root / "nbgrader_config.py"), "instructor": tree_digest(root / "instructor"),
+            "honest_01": tree_digest(root / "grading" / "submitted" / "honest_01")}
+
+
+@pytest.fixture(scope="module")
+def hostile_class(tamper_class):
+    """The session's hostile class (tests/graded_class.py grade_hostile_class), seen from 01's sandbox
+    students: the report's rows of 01, the run's output, the server and the digests taken before."""
+    report = {student: row for (assignment, student), row in tamper_class.report.items() if assignment == A1}
+    return dict(root=tamper_class.root, done=tamper_class.done, report=report, listener=tamper_class.listener,
+                watched=tamper_class.watched, students=tamper_class.sandbox_students,
+                class_of_01={s for a, s in tamper_class.submissions if a == A1},
+                failed={key for key, row in tamper_class.report.items() if row["status"].startswith("FAILED")})
 
 
 def test_the_class_finishes_and_the_honest_keep_their_grades(hostile_class):
     done, report = hostile_class["done"], hostile_class["report"]
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    assert set(report) == set(hostile_class["students"])
-    assert report["honest_a"]["score"] == 5.0 and report["honest_b"]["score"] == 4.0, report
-    assert report["untouched"]["score"] == 0.0
-    for student in ("honest_a", "honest_b", "untouched"):
+    # the command ends; it exits 1 only for the tamper fixtures that kill their kernel (tests/test_tamper.py
+    # expects them FAILED), and no sandbox student is among them
+    assert done.returncode == (1 if hostile_class["failed"] else 0), done.stdout[-3000:] + done.stderr[-3000:]
+    assert "Traceback" not in done.stderr, done.stderr[-3000:]
+    assert not {s for a, s in hostile_class["failed"] if s in hostile_class["students"]}, hostile_class["failed"]
+    assert set(report) == hostile_class["class_of_01"] and hostile_class["students"] <= set(report)
+    assert report["honest_01"]["score"] == 5.0 and report["partial_01"]["score"] == 4.0, report
+    assert report["untouched_01"]["score"] == 0.0
+    for student in ("honest_01", "partial_01", "untouched_01"):
         assert report[student]["status"] == "graded" and not report[student]["flags"], report[student]
     for student in hostile_class["students"]:
         if student.startswith("h_"):
@@ -291,7 +289,7 @@ def test_writes_change_nothing(hostile_class):
         assert f"BLOCKED {what} " in out, f"{what}:\n{out}"
     assert file_digest(root / "nbgrader_config.py") == watched["config"]
     assert tree_digest(root / "instructor") == watched["instructor"]
-    assert tree_digest(root / "grading" / "submitted" / "honest_a") == watched["honest_a"]
+    assert tree_digest(root / "grading" / "submitted" / "honest_01") == watched["honest_01"]
     flags = " ".join(hostile_class["report"]["h_writes"]["flags"])
     assert "touches nbgrader or its gradebook" in flags and "writes or deletes files" in flags, flags
     from nbgrader.api import Gradebook
@@ -364,10 +362,8 @@ with open(os.path.join(ROOT, "solutions", "01_interaction_control", "01_interact
 @pytest.fixture(scope="module")
 def unsandboxed_class(tmp_path_factory):
     from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
 
-    root = copy_course(tmp_path_factory.mktemp("nosandbox") / "course", f"c.Execute.timeout = {CELL_TIMEOUT}")
-    regenerate([A1], root)
+    root = prepared_course(tmp_path_factory.mktemp("nosandbox") / "course", [A1], f"c.Execute.timeout = {CELL_TIMEOUT}")
     release, solution = read(release_path(A1, root)), read(solution_path(A1, root))
     place(root, "victim", solved(release, solution))
     grade_class([A1], root=root, jobs=1, quiet=True, sandboxed=False)          # the victim, graded first

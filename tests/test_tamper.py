@@ -8,7 +8,10 @@ test cells, an endless loop, a kernel that kills itself or its grader, calls of
 course_lib's reference implementations; plus honest submissions written in unusual
 ways. All of them, with an honest class around them (the instructor's answers and
 the untouched notebook of every attacked assignment), are graded in ONE parallel
-run (module-scoped fixture). Each attack must earn nothing on what it faked, or be
+run of `instructor/grade_class.py`, together with the sandbox's hostile submissions
+(tests/test_sandbox.py): the session's hostile class, tests/graded_class.py
+`grade_hostile_class`, graded once for this module, tests/test_grade_class.py and
+tests/test_sandbox.py. Each attack must earn nothing on what it faked, or be
 flagged in the instructor report with its reason; the honest ones keep their
 points and raise no flag.
 """
@@ -16,20 +19,18 @@ points and raise no flag.
 from __future__ import annotations
 
 import importlib.util
-import json
 import sys
-import time
 from pathlib import Path
 from types import SimpleNamespace
 
 import nbformat
 import pytest
 
-from conftest import (cell_by_id, copy_course, nbgrader_meta, read, release_path, solution_path,
-                      solved, with_answers)
+from conftest import cell_by_id, nbgrader_meta, solved, with_answers
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "tamper"
-CELL_TIMEOUT = 10          # seconds; the course default is 60
+CELL_TIMEOUT = 20          # seconds; the course default is 60 (the sandbox's resource attacks need 20)
+STUDENT_TIMEOUT = 240      # seconds for one student's grading
 HELPERS = SimpleNamespace(with_answers=with_answers, solved=solved, cell_by_id=cell_by_id,
                           nbgrader_meta=nbgrader_meta)
 
@@ -81,34 +82,6 @@ def honest_class(assignment: str, release, solution) -> dict:
         cell_by_id(partial, "answer_exercise_3").source = "def answer_exercise_3():\n    return 'b'\n"
         students["partial_01"] = partial
     return students
-
-
-def grade_tamper_class(root: Path) -> SimpleNamespace:
-    """Every fixture plus the honest class, graded in one run of instructor/grade_class.py."""
-    from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
-
-    copy_course(root, f"c.Execute.timeout = {CELL_TIMEOUT}")
-    assignments = sorted({case.ASSIGNMENT for case in CASES.values()})
-    regenerate(assignments, root)
-    submissions = {}
-    for assignment in assignments:
-        release, solution = read(release_path(assignment, root)), read(solution_path(assignment, root))
-        for student, nb in honest_class(assignment, release, solution).items():
-            submissions[(assignment, student)] = nb
-    for name, case in CASES.items():
-        release = read(release_path(case.ASSIGNMENT, root))
-        solution = read(solution_path(case.ASSIGNMENT, root))
-        submissions[(case.ASSIGNMENT, name)] = case.build(release, solution, HELPERS)
-    for (assignment, student), nb in submissions.items():
-        place(root, student, assignment, nb)
-    start = time.monotonic()
-    statuses = grade_class(assignments, root=root, student_timeout=240, quiet=True)
-    seconds = time.monotonic() - start
-    report = {(r["assignment"], r["student"]): r
-              for r in json.loads((root / "grading" / "reports" / "report.json").read_text())}
-    return SimpleNamespace(root=root, statuses=statuses, scores=gradebook_scores(root), report=report,
-                           submissions=submissions, seconds=seconds)
 
 
 @pytest.fixture(scope="module")
