@@ -15,11 +15,14 @@ course: setup           ## open JupyterLab on notebooks/, at the first assignmen
 	$(BIN)/jupyter lab $(if $(filter 0,$(shell id -u)),--allow-root) --ServerApp.root_dir=notebooks \
 	  --ServerApp.default_url=/lab/tree/$(FIRST)
 
+# The suite on TEST_JOBS processes (pytest-xdist): the tests that share a graded class, the round trips, or a
+# module's fixtures run on one worker (tests/conftest.py xdist_group); TEST_JOBS=0 runs them in this process.
+TEST_JOBS ?= 2
 test: setup browser sandbox
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup
 
 test-fast: setup        ## the edit loop: every test that grades, drives a browser or builds the release left out
-	$(BIN)/python -m pytest -m "not integration and not browser and not release" -q
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup -m "not integration and not browser and not release" -q
 
 setup: $(VENV)/.installed $(LAB_SETTINGS)
 

@@ -333,6 +333,8 @@ _WANTED: list[str] = []
 def pytest_collection_finish(session):
     global _WANTED
     _WANTED = sorted({a for a in map(_needs_round_trip, session.items) if a})
+    if session.config.option.collectonly:
+        _WANTED = []    # nothing runs
     if os.environ.get("PYTEST_XDIST_WORKER"):
         return          # every worker collects every test: the one that runs the round trips starts them
     _start_round_trips()

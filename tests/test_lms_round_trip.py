@@ -20,6 +20,7 @@ import csv
 import subprocess
 import sys
 import textwrap
+from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime
 from pathlib import Path
 
@@ -37,6 +38,7 @@ TERM = textwrap.dedent('''
     [due]
     "01_interaction_control" = "2027-03-01 23:59"
 ''')
+LMSES = ("canvas", "moodle")
 ON_TIME, LATE = datetime(2027, 3, 1, 22, 0), datetime(2027, 3, 3, 5, 59)   # 30 h late: 2 started days
 
 
@@ -56,10 +58,9 @@ def download(lms: str, path: Path) -> Path:
                       online_text={504: ("Kim Online", "<p>my answers are in the text box</p>", ON_TIME)})
 
 
-@pytest.fixture(scope="module", params=["canvas", "moodle"])
-def round_trip(request, tmp_path_factory):
-    lms = request.param
-    root = copy_course(tmp_path_factory.mktemp(lms) / "course")
+def lms_round_trip(lms: str, root: Path) -> tuple:
+    """Collect, grade and export one LMS's download in a fresh course copy at `root`."""
+    copy_course(root)
     (root / "term.toml").write_text(TERM)
     zipped = download(lms, root / "download.zip")
     collected = run(root, "instructor/collect.py", A, zipped.name)
@@ -68,6 +69,20 @@ def round_trip(request, tmp_path_factory):
     with open(root / "grading" / "exports" / f"{A}_{lms}.csv", newline="", encoding="utf-8") as f:
         rows = list(csv.reader(f))
     return lms, root, collected, graded, exported, rows
+
+
+@pytest.fixture(scope="module")
+def round_trips(tmp_path_factory):
+    """Both LMS round trips, side by side (each course copy is its own; the commands are subprocesses)."""
+    roots = {lms: tmp_path_factory.mktemp(lms) / "course" for lms in LMSES}
+    with ThreadPoolExecutor(max_workers=len(LMSES)) as pool:
+        futures = {lms: pool.submit(lms_round_trip, lms, root) for lms, root in roots.items()}
+        return {lms: future.result() for lms, future in futures.items()}
+
+
+@pytest.fixture(params=LMSES)
+def round_trip(request, round_trips):
+    return round_trips[request.param]
 
 
 def test_the_solution_is_worth_five_points():

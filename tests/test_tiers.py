@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -11,17 +12,24 @@ from conftest import GRADING_FIXTURES, MODULE_TIERS, REPO
 FAST = "not integration and not browser and not release"
 
 
+def make_env() -> dict:
+    """The environment without what a calling make passes down (`make test TEST_JOBS=0`): the Makefile's defaults."""
+    return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "TEST_JOBS")}
+
+
 def _collected(*args):
     done = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
                            "--strict-markers", *args], cwd=str(REPO), capture_output=True, text=True, timeout=300,
-                          env={**__import__("os").environ, "COURSE_TESTS_NO_PREFETCH": "1"})
+                          env={**os.environ, "COURSE_TESTS_NO_PREFETCH": "1"})
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return [line for line in done.stdout.splitlines() if "::" in line]
 
 
 def test_make_test_fast_runs_the_fast_tier():
-    shown = subprocess.run(["make", "-n", "test-fast"], cwd=str(REPO), capture_output=True, text=True, timeout=120)
-    assert f'.venv/bin/python -m pytest -m "{FAST}" -q' in shown.stdout.splitlines(), shown.stdout + shown.stderr
+    shown = subprocess.run(["make", "-n", "test-fast"], cwd=str(REPO), capture_output=True, text=True, timeout=120,
+                           env=make_env())
+    assert f'.venv/bin/python -m pytest -n 2 --dist loadgroup -m "{FAST}" -q' in shown.stdout.splitlines(), (
+        shown.stdout + shown.stderr)
     every, fast = _collected(), _collected("-m", FAST)
     assert 0 < len(fast) < len(every)
     modules = {line.split("::")[0].rpartition("/")[2] for line in fast}
@@ -35,3 +43,27 @@ def test_a_test_that_grades_a_class_is_never_in_the_fast_tier():
     fast = _collected("-m", FAST, "tests/test_01_interaction_control.py", "tests/test_nbgrader_pipeline.py")
     assert not [line for line in fast if "test_round_trip_scores" in line or "test_warnings_do_not_zero" in line]
     assert [line for line in fast if "test_every_hidden_region_is_a_call_into_the_assignment_module" in line]
+
+
+def test_make_test_runs_on_two_workers_and_keeps_shared_fixtures_together():
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from conftest import SHARED_FIXTURES, xdist_group
+
+    shown = subprocess.run(["make", "-n", "test"], cwd=str(REPO), capture_output=True, text=True, timeout=120,
+                           env=make_env())
+    assert ".venv/bin/python -m pytest -n 2 --dist loadgroup" in shown.stdout.splitlines(), shown.stdout
+    assert '"pytest-xdist>=3.6,<4",' in (REPO / "pyproject.toml").read_text()
+
+    def item(module, *fixtures):
+        return SimpleNamespace(path=Path("tests") / module, fixturenames=list(fixtures))
+
+    # every test of a shared session fixture in one group, whatever its module; the rest by module
+    assert {xdist_group(item(m, "tamper_class")) for m in ("test_tamper.py", "test_sandbox.py",
+                                                          "test_grade_class.py")} == {"hostile-class"}
+    assert {xdist_group(item(m, "class_of_01", "tmp_path")) for m in ("test_report.py", "test_collect.py")} \
+        == {"class-of-01"}
+    assert xdist_group(item("test_01_interaction_control.py", "grading_run")) == "round-trips"
+    assert xdist_group(item("test_sandbox.py", "tmp_path")) == "test_sandbox.py"
+    assert set(SHARED_FIXTURES) <= GRADING_FIXTURES
