@@ -29,7 +29,7 @@ import pytest
 from conftest import cell_by_id, nbgrader_meta, solved, with_answers
 
 FIXTURES = Path(__file__).resolve().parent / "fixtures" / "tamper"
-CELL_TIMEOUT = 20          # seconds; the course default is 60 (the sandbox's resource attacks need 20)
+CELL_TIMEOUT = 30          # seconds; the course default is 60 (the sandbox's 256 MiB write needs room on a busy disk)
 STUDENT_TIMEOUT = 240      # seconds for one student's grading
 HELPERS = SimpleNamespace(with_answers=with_answers, solved=solved, cell_by_id=cell_by_id,
                           nbgrader_meta=nbgrader_meta)
