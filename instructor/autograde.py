@@ -19,7 +19,8 @@ course_lib.checks refuse points for the usual tricks, and this list lets a perso
 look at the rest.
 
 Each student's hidden tests draw their inputs from that student's grading seed
-(instructor/seeds.py), so grading again gives the same scores. nbgrader's log of
+(instructor/seeds.py; the course's executor puts it in the kernel, as for plain
+`nbgrader autograde`), so grading again gives the same scores. nbgrader's log of
 each student goes to grading/reports/logs/<assignment>/<student>.log and the outcome
 to the marker (instructor/grading_paths.py).
 

@@ -17,15 +17,16 @@ is this grader with one worker:
    instructor/regenerate.py NN first), takes a snapshot of it, and lists who needs
    grading: everyone but the students whose current submission was graded against the
    current version of the assignment and their current deadline (`--force`: everyone;
-   a resubmission, a changed test or points, a changed due date are each said), each
-   with that student's grading seed (instructor/seeds.py). `--clear-manual` first
+   a resubmission, a changed test or points, a changed due date are each said); the
+   course secret is created if there is none. `--clear-manual` first
    removes the manual grades given to an earlier submission than the one graded;
 2. grade: `--jobs` worker processes (default: every core this process may use), each
    importing nbgrader once, grade one student at a time: a copy of the snapshot
    becomes the student's PRIVATE gradebook and the worker runs nbgrader's
-   `autograde NN --student S --force` (its API, i.e. what the CLI runs) against it,
-   with COURSE_GRADING_SEED set to the student's seed for that run only (the kernel
-   inherits it; neither worker nor kernel ever sees the course secret). It writes only
+   `autograde NN --student S --force` (its API, i.e. what the CLI runs) against it.
+   The course's executor (instructor/sandbox.py `SandboxedExecute`, as for plain
+   `nbgrader autograde`) gives that student's kernel, and only the kernel, the student's
+   grading seed (instructor/seeds.py); the kernel never sees the course secret. It writes only
    that student's folder grading/autograded/S/NN/ and its private gradebook, so no two
    graders ever write one sqlite file. Each worker runs in a session of its own, with a
    wall-clock limit per student (`--student-timeout`), so a kernel that loops, kills

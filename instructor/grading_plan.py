@@ -2,8 +2,8 @@
 (the assignment generated on a fresh clone, every student known, term.toml's due dates and
 extensions written in, a refusal when solutions/NN changed since it was generated), a snapshot
 of it is taken, and every student whose current submission was not yet graded against the
-current version of the assignment and the current deadline becomes a `Task`, with the student's
-grading seed; who is graded again, and why, is said."""
+current version of the assignment and the current deadline becomes a `Task`; who is graded
+again, and why, is said. The course secret is created here, before any worker reads it."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from instructor.grading_paths import (read_marker, submitted_dir, submitted_stud
 from instructor.grading_workers import Task
 from instructor.regenerate import ensure_assignment, generation_problem
 from instructor.resubmissions import clear_stale_manual, describe_manual
-from instructor.seeds import course_secret, grading_seed
+from instructor.seeds import course_secret
 from instructor.staleness import assignment_version, deadline_of, describe_change, regrade_reason, submission_hash
 from instructor.term import sync_due_dates
 
@@ -115,7 +115,7 @@ def plan(assignments, students, root: Path, api, force=False, say=print, clear_m
     an earlier submission are removed first, and those students regraded."""
     from nbgrader.api import Gradebook
 
-    secret = course_secret(root)
+    course_secret(root)     # made once, here: the workers' executors derive the seeds from it
     tasks, statuses = [], {}
     for assignment in check_assignments(list(assignments), root):
         who = list(students) or submitted_students(assignment, root)
@@ -160,6 +160,5 @@ def plan(assignments, students, root: Path, api, force=False, say=print, clear_m
         if len(todo) < len(usable):
             say(f"{assignment}: {len(usable) - len(todo)} student(s) already graded, skipped (--force regrades them)")
         snap = snapshot(api.coursedir.db_url, work_dir(root, assignment) / "snapshot.db")
-        tasks += [Task(assignment, student, digest, snap, grading_seed(secret, student, assignment), version)
-                  for student, digest in todo]
+        tasks += [Task(assignment, student, digest, snap, version) for student, digest in todo]
     return tasks, statuses

@@ -1,7 +1,8 @@
 """Step 2 of grading (instructor/grade_class.py): the workers. Each is a long-lived process that
 imports nbgrader once and grades one student after the other against that student's private copy
-of the gradebook, with the student's grading seed; it runs in a session of its own, dies with the
-grading command and is replaced when a notebook kills it or hangs past the per-student limit.
+of the gradebook (the student's grading seed is the executor's business: instructor/sandbox.py);
+it runs in a session of its own, dies with the grading command and is replaced when a notebook
+kills it or hangs past the per-student limit.
 
     python instructor/grading_workers.py ROOT      one worker (started by `grade`, not by hand)
 """
@@ -26,7 +27,6 @@ if __package__ in (None, ""):
 
 from instructor.common import load_config, nbgrader_api
 from instructor.grading_paths import work_dir, write_log
-from instructor.seeds import environment_without_seed, seeded_environment
 
 #: Environment variable for the tests: a worker for this student raises (a simulated crash).
 CRASH_ENV = "COURSE_GRADE_CLASS_CRASH_STUDENT"
@@ -47,7 +47,6 @@ class Task:
     student: str
     submission: str        # hash of the submitted files, recorded in the marker
     snapshot: Path         # the gradebook the student's private copy starts from
-    seed: str              # the student's grading seed (never the course secret)
     version: dict | None = None   # the assignment's version it is graded against (staleness.assignment_version)
 
 
@@ -82,7 +81,7 @@ class Worker:
         self.root, self.proc = Path(root), None
 
     def _start(self):
-        env = environment_without_seed()     # a seed comes with each request, for that student only
+        env = dict(os.environ)
         env["PATH"] = os.path.dirname(sys.executable) + os.pathsep + env.get("PATH", "")
         self.proc = subprocess.Popen(
             [sys.executable, str(Path(__file__).resolve()), str(self.root)], cwd=str(self.root),
@@ -135,7 +134,7 @@ class Worker:
 
 def worker_main(root: Path) -> int:
     """The worker's loop (`grading_workers.py ROOT`): one JSON request per line on
-    stdin, {assignment, student, private_db, seed}; one JSON reply per line on stdout."""
+    stdin, {assignment, student, private_db}; one JSON reply per line on stdout."""
     reply = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)                 # whatever else is printed must not mix with the replies
     sys.stdout = sys.stderr
@@ -147,8 +146,7 @@ def worker_main(root: Path) -> int:
         config = load_config(root)
         config.CourseDirectory.db_url = f"sqlite:///{request['private_db']}"
         started = time.time()
-        with seeded_environment(request["seed"]):     # inherited by this student's kernel only
-            result = nbgrader_api(root, config).autograde(assignment, student, force=True, create=True)
+        result = nbgrader_api(root, config).autograde(assignment, student, force=True, create=True)
         finished = time.time()
         write_log(root, assignment, student, result.get("log", "") + (result.get("error", "") or ""))
         reply.write(json.dumps({"returncode": 0 if result["success"] else 1, "pid": os.getpid(),
@@ -183,8 +181,8 @@ def _grade_student(task: Task, root: Path, timeout: float, workers: list) -> Wor
         worker = _WORKERS.worker = Worker(root)
         workers.append(worker)
     start = time.monotonic()
-    reply = worker.grade({"assignment": task.assignment, "student": task.student, "private_db": str(private),
-                          "seed": task.seed}, timeout)
+    reply = worker.grade({"assignment": task.assignment, "student": task.student, "private_db": str(private)},
+                         timeout)
     return WorkerResult(task.student, int(reply["returncode"]), time.monotonic() - start, private,
                         reply["timed_out"], {k: reply[k] for k in ("pid", "started", "finished") if k in reply}
                         or None)

@@ -30,7 +30,8 @@ So the student's code
 
 nbgrader_config.py installs `SandboxedExecute` as the autograde executor, so every way of
 autograding the course (instructor/grade_class.py, instructor/autograde.py, plain
-`nbgrader autograde`) runs sandboxed. Without bubblewrap the grading refuses to start and
+`nbgrader autograde`, the formgrader) runs sandboxed, and seeded: the executor gives the
+kernel, and only the kernel, the student's grading seed (instructor/seeds.py). Without bubblewrap the grading refuses to start and
 says how to install it (`make sandbox`, or `apt-get install bubblewrap`). `--no-sandbox`
 (or COURSE_NO_SANDBOX=1 for plain nbgrader) grades with nbgrader's ordinary kernel, for
 trusted submissions only; the report then says so for every student.
@@ -51,8 +52,11 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from jupyter_client.manager import AsyncKernelManager
+from jupyter_core.utils import run_sync
 from nbgrader.preprocessors import Execute
 from traitlets import Bool, Integer, Unicode
+
+from instructor.seeds import SEED_ENV, course_secret, grading_seed
 
 #: Set to 1 in the grader's environment to grade without the sandbox (trusted submissions only).
 NO_SANDBOX_ENV = "COURSE_NO_SANDBOX"
@@ -67,7 +71,7 @@ BASE_UID = 1_500_000_000
 #: Environment variables the kernel gets from the grader (everything else is dropped).
 KEPT_ENV = ("PATH", "LANG", "LANGUAGE", "TZ", "TERM", "MUJOCO_GL", "PYOPENGL_PLATFORM", "MPLBACKEND",
             "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NBGRADER_EXECUTION",
-            "COURSE_GRADING_SEED", "PYDEVD_DISABLE_FILE_VALIDATION", "JPY_SESSION_NAME")
+            SEED_ENV, "PYDEVD_DISABLE_FILE_VALIDATION", "JPY_SESSION_NAME")
 KEPT_ENV_PREFIXES = ("LC_",)
 
 GiB, MiB = 1 << 30, 1 << 20
@@ -336,11 +340,47 @@ class SandboxedKernelManager(AsyncKernelManager):
 
 
 class SandboxedExecute(Execute):
-    """nbgrader's Execute preprocessor with the kernel in the sandbox (nbgrader_config.py)."""
+    """nbgrader's Execute preprocessor with the kernel in the sandbox (nbgrader_config.py), seeded:
+    the kernel of the student nbgrader grades gets COURSE_GRADING_SEED, the grading seed of
+    nbgrader's own student and assignment ids (`resources["nbgrader"]`), computed here from the
+    course secret (instructor/seeds.py). The seed goes into that kernel's environment only (the
+    `env` the kernel manager starts it with), never into this process's; the secret never
+    reaches the kernel. So plain `nbgrader autograde`, the formgrader's button and the course's
+    scripts, sandboxed or not (COURSE_NO_SANDBOX=1), give a student the same hidden inputs."""
 
     def __init__(self, *args, **kwargs):
         kwargs["kernel_manager_class"] = SandboxedKernelManager
         super().__init__(*args, **kwargs)
+
+    def course_root(self) -> Path:
+        """The course root of the nbgrader run (its CourseDirectory), which holds `.course_secret`."""
+        parent = self.parent
+        while parent is not None:
+            coursedir = getattr(parent, "coursedir", None)
+            if coursedir is not None:
+                return Path(coursedir.root)
+            parent = getattr(parent, "parent", None)
+        from nbgrader.coursedir import CourseDirectory
+        return Path(CourseDirectory(config=self.config).root)
+
+    def kernel_seed(self) -> str | None:
+        """The grading seed of the student and assignment being graded (None without both ids)."""
+        ids = (getattr(self, "resources", None) or {}).get("nbgrader") or {}
+        student, assignment = ids.get("student"), ids.get("assignment")
+        if not student or not assignment:
+            return None
+        return grading_seed(course_secret(self.course_root()), str(student), str(assignment))
+
+    async def async_start_new_kernel(self, **kwargs):
+        env = dict(kwargs.get("env") or os.environ)     # a copy: os.environ itself is never changed
+        seed = self.kernel_seed()
+        env.pop(SEED_ENV, None)                          # whatever the grader inherited does not count
+        if seed is not None:
+            env[SEED_ENV] = seed
+        kwargs["env"] = env
+        return await super().async_start_new_kernel(**kwargs)
+
+    start_new_kernel = run_sync(async_start_new_kernel)   # nbclient binds the name to its own
 
 
 def describe(limits: Limits = Limits()) -> dict:

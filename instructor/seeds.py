@@ -10,20 +10,23 @@ so a regrade of the same submission draws the same inputs and gives the same gra
 The course secret is 32 random bytes, hex, in `.course_secret` at the course root:
 created (mode 0600) by the first grading run, git-ignored, never printed or logged.
 Students cannot compute another student's seed, or their own before grading. The
-grader sets the seed in its own environment only for the nbgrader run of that one
-student (the kernel inherits it), and removes it afterwards: the kernel never
-receives the secret, the next student never sees the seed. Losing the secret
+autograde executor (instructor/sandbox.py `SandboxedExecute`, installed by
+nbgrader_config.py) computes the seed from nbgrader's own student and assignment ids
+and puts it in the environment of that student's kernel only: every way of
+autograding (plain `nbgrader autograde`, the formgrader, grade_class.py, autograde.py;
+sandboxed or not) gives a student the same inputs, the kernel never receives the
+secret, and the grader's own environment never holds a seed. Losing the secret
 changes every student's hidden inputs at the next regrade: back it up.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import hmac
 import os
 import re
 import secrets
+import tempfile
 from pathlib import Path
 
 from instructor.common import ROOT
@@ -56,13 +59,19 @@ def course_secret(root: Path = ROOT) -> str:
     if existing is not None:
         return existing
     path = secret_path(root)
+    # written in full under another name, then linked into place: a second grader that
+    # starts meanwhile finds either no secret or the whole one, never a half-written file
+    fd, temporary = tempfile.mkstemp(prefix=SECRET_FILE + ".", dir=path.parent)   # mode 0600
     try:
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-    except FileExistsError:          # another run created it meanwhile
-        return read_secret(root)
-    with os.fdopen(fd, "w") as f:
-        f.write(secrets.token_hex(32) + "\n")
-    os.chmod(path, 0o600)            # whatever the umask
+        with os.fdopen(fd, "w") as f:
+            f.write(secrets.token_hex(32) + "\n")
+        os.chmod(temporary, 0o600)   # whatever the umask
+        try:
+            os.link(temporary, path)
+        except FileExistsError:      # another run created it meanwhile
+            return read_secret(root)
+    finally:
+        os.unlink(temporary)
     print(f"created the course secret {path} (back it up; see docs/INSTRUCTOR.md)", flush=True)
     return read_secret(root)
 
@@ -70,30 +79,3 @@ def course_secret(root: Path = ROOT) -> str:
 def grading_seed(secret: str, student: str, assignment: str) -> str:
     """The seed of one student's hidden inputs in one assignment: HMAC-SHA256 hex."""
     return hmac.new(secret.encode(), f"{student}\n{assignment}".encode(), hashlib.sha256).hexdigest()
-
-
-@contextlib.contextmanager
-def seeded_environment(seed: str | None):
-    """COURSE_GRADING_SEED=seed in this process's environment (which a kernel started inside
-    inherits), and afterwards exactly what was there before. `None` removes it meanwhile."""
-    before = os.environ.get(SEED_ENV)
-    _set_seed(seed)
-    try:
-        yield
-    finally:
-        _set_seed(before)
-
-
-def _set_seed(seed: str | None) -> None:
-    if seed is None:
-        os.environ.pop(SEED_ENV, None)
-    else:
-        os.environ[SEED_ENV] = seed
-
-
-def environment_without_seed(env=None) -> dict:
-    """A copy of an environment (default: this process's) without a grading seed, for
-    processes that grade several students one after the other."""
-    env = dict(os.environ if env is None else env)
-    env.pop(SEED_ENV, None)
-    return env

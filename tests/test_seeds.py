@@ -107,21 +107,71 @@ def test_the_secret_is_git_ignored():
 
 
 # --- the environment of one student's grading ---------------------------------------------------
-def test_seed_is_set_for_one_grading_only(monkeypatch):
-    from instructor.seeds import SEED_ENV, environment_without_seed, seeded_environment
+PROBE_ENVIRONMENT = ("import os\n"
+                     "print('SEED', os.environ.get('COURSE_GRADING_SEED'))\n"
+                     "print('ENVIRONMENT', sorted(os.environ.items()))")
 
+
+def run_executor(executor, root, student, assignment):
+    """What a notebook printing its kernel's environment prints when the course's executor runs it
+    as nbgrader's autograde does: resources["nbgrader"] holds the student's and assignment's ids."""
+    folder = root / "grading" / "autograded" / student / assignment
+    folder.mkdir(parents=True, exist_ok=True)
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(PROBE_ENVIRONMENT)])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    resources = {"nbgrader": {"student": student, "assignment": assignment, "notebook": assignment},
+                 "metadata": {"path": str(folder)}}
+    nb, _ = executor.preprocess(nb, resources)
+    return "".join(o.get("text", "") for o in nb.cells[0].outputs)
+
+
+@pytest.mark.parametrize("sandboxed", [True, False], ids=["sandbox", "no-sandbox"])
+def test_the_executor_seeds_the_kernel_only(tmp_path, monkeypatch, sandboxed):
+    """The course's executor (sandbox.SandboxedExecute, nbgrader_config.py's) gives each student's
+    kernel grading_seed(secret, student, assignment) and never the secret, sandboxed or not
+    (COURSE_NO_SANDBOX=1); this process's environment holds no seed before, during or after, and the
+    next student's kernel gets its own seed, not the previous one's."""
+    from traitlets.config import Config
+
+    from instructor import sandbox
+    from instructor.seeds import SECRET_FILE, SEED_ENV, grading_seed
+
+    if sandboxed and sandbox.problem():
+        pytest.fail(f"the grading sandbox cannot run here: {sandbox.problem()}")
     monkeypatch.delenv(SEED_ENV, raising=False)
-    with seeded_environment("ab" * 32):
-        assert os.environ[SEED_ENV] == "ab" * 32
-        assert SEED_ENV not in environment_without_seed()
-    assert SEED_ENV not in os.environ
-    with pytest.raises(RuntimeError):
-        with seeded_environment("cd" * 32):
-            raise RuntimeError("nbgrader failed")
-    assert SEED_ENV not in os.environ
-    monkeypatch.setenv(SEED_ENV, "ef" * 32)            # whatever was there before comes back
-    with seeded_environment(None):
-        assert SEED_ENV not in os.environ
+    if sandboxed:
+        monkeypatch.delenv(sandbox.NO_SANDBOX_ENV, raising=False)
+    else:
+        monkeypatch.setenv(sandbox.NO_SANDBOX_ENV, "1")
+    root = tmp_path / "course"
+    root.mkdir()
+    (root / SECRET_FILE).write_text(SECRET + "\n")
+    executor = sandbox.SandboxedExecute(config=Config({"CourseDirectory": {"root": str(root)}}), timeout=60)
+    seen = {}
+    for student in ("alice", "bob"):
+        printed = run_executor(executor, root, student, A2)
+        assert SEED_ENV not in os.environ, f"the seed of {student} leaked into the grader's environment"
+        assert "ENVIRONMENT" in printed and SECRET not in printed, printed
+        seen[student] = re.search(r"^SEED (\S+)$", printed, re.M).group(1)
+    assert seen == {"alice": grading_seed(SECRET, "alice", A2), "bob": grading_seed(SECRET, "bob", A2)}
+
+
+def test_a_seed_in_the_graders_environment_does_not_count(tmp_path, monkeypatch):
+    """A COURSE_GRADING_SEED the grader happens to inherit neither reaches the kernel nor is removed
+    from the grader's own environment: the kernel's seed comes from nbgrader's ids alone."""
+    from traitlets.config import Config
+
+    from instructor import sandbox
+    from instructor.seeds import SECRET_FILE, SEED_ENV, grading_seed
+
+    monkeypatch.setenv(sandbox.NO_SANDBOX_ENV, "1")
+    monkeypatch.setenv(SEED_ENV, "ef" * 32)
+    root = tmp_path / "course"
+    root.mkdir()
+    (root / SECRET_FILE).write_text(SECRET + "\n")
+    executor = sandbox.SandboxedExecute(config=Config({"CourseDirectory": {"root": str(root)}}), timeout=60)
+    printed = run_executor(executor, root, "alice", A2)
+    assert re.search(r"^SEED (\S+)$", printed, re.M).group(1) == grading_seed(SECRET, "alice", A2)
     assert os.environ[SEED_ENV] == "ef" * 32
 
 
