@@ -177,7 +177,7 @@ def test_a_seed_in_the_graders_environment_does_not_count(tmp_path, monkeypatch)
 
 # --- a real class, graded twice ------------------------------------------------------------------
 # The instructor's pi_force_step, wrong (integral grows twice as fast) above a time-step threshold.
-# The hidden test draws two cases with dt uniform in [1e-4, 1e-2]; the visible check uses dt = 0.001.
+# The hidden test draws four cases with dt uniform in [1e-4, 1e-2]; the visible check uses dt = 0.001.
 INTEGRAL = "integral = np.asarray(integral, dtype=float) + F_e * dt"
 def wrong_above(threshold: float):
     return [("pi_force_step", INTEGRAL,
@@ -185,7 +185,7 @@ def wrong_above(threshold: float):
 
 
 CLASS = {"borderline_1": wrong_above(0.005), "borderline_2": wrong_above(0.005), "borderline_3": wrong_above(0.005),
-         # fail unless both hidden dt are below 0.0011 (about 1 in 10,000): their messages show their inputs
+         # fail unless all four hidden dt are below 0.0011 (about 1 in 10,000): their messages show their inputs
          "mostly_wrong_1": wrong_above(0.0011), "mostly_wrong_2": wrong_above(0.0011)}
 PROBE = "borderline_1"      # also prints its kernel's environment
 HIDDEN_INPUTS = re.compile(r"pi_force_step\(F_d=.*?dt=[0-9.e-]+.*?\)")
@@ -297,3 +297,78 @@ def test_failed_checks_are_not_crashes(seeded_class):
     root = seeded_class[0]
     rows = {r["student"]: r for r in json.loads((root / "grading" / "reports" / "report.json").read_text())}
     assert rows["mostly_wrong_1"]["crashed_cells"] == [], rows["mostly_wrong_1"]
+
+
+# --- every grading path: plain nbgrader twice, grade_class.py twice -------------------------------
+# Right only when all four hidden time steps are below 8.5 ms: about half the seeds pass, so whether a
+# student keeps test_pi_force_step depends on the student's draw. The course secret is fixed, so the
+# draws (and so the vector below) are the same on every machine; with it the vector is not constant.
+BORDERLINE = {f"draw_{i}": wrong_above(0.0085) for i in range(1, 5)}
+BORDERLINE_SECRET = "5eed" * 16
+SEED_PROBE = "draw_1"       # its first cell prints the kernel's seed before the course's checks take it
+
+
+def total_scores(root) -> tuple:
+    from test_tamper import gradebook_scores
+
+    scores = gradebook_scores(root)
+    return tuple(scores[(A2, student)]["total"] for student in BORDERLINE)
+
+
+@pytest.fixture(scope="module")
+def every_path(tmp_path_factory):
+    """A borderline class graded by plain `nbgrader autograde` twice (a subprocess in the course, as
+    an instructor types it) and by grade_class.py twice: the score vector and the probe's seed of each."""
+    import sys
+
+    from instructor.grade_class import grade_class
+    from instructor.regenerate import regenerate
+    from instructor.seeds import SECRET_FILE, SEED_ENV
+
+    root = copy_course(tmp_path_factory.mktemp("every_path") / "course")
+    regenerate([A2], root)
+    (root / SECRET_FILE).write_text(BORDERLINE_SECRET + "\n")
+    os.chmod(root / SECRET_FILE, 0o600)
+    release, solution = read(release_path(A2, root)), read(solution_path(A2, root))
+    for student, nb in with_mistakes(release, solution, BORDERLINE).items():
+        if student == SEED_PROBE:
+            nb.cells.insert(0, nbformat.v4.new_code_cell("import os\nprint('SEED', os.environ.get('COURSE_GRADING_SEED'))"))
+        dest = root / "grading" / "submitted" / student / A2
+        dest.mkdir(parents=True)
+        nbformat.write(nb, str(dest / f"{A2}.ipynb"))
+    env = {k: v for k, v in os.environ.items() if k not in (SEED_ENV, "COURSE_NO_SANDBOX")}
+    env["PATH"] = os.path.dirname(sys.executable) + os.pathsep + env.get("PATH", "")
+
+    def probe_seed():
+        nb = read(root / "grading" / "autograded" / SEED_PROBE / A2 / f"{A2}.ipynb")
+        printed = "".join(o.get("text", "") for o in nb.cells[0].get("outputs", []))
+        return re.search(r"^SEED (\S+)$", printed, re.M).group(1)
+
+    runs = []
+    for _ in range(2):
+        done = subprocess.run([sys.executable, "-m", "nbgrader", "autograde", A2, "--force"], cwd=str(root),
+                              env=env, capture_output=True, text=True, timeout=1800)
+        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+        runs.append(("nbgrader autograde", total_scores(root), probe_seed()))
+    for _ in range(2):
+        statuses = grade_class([A2], root=root, force=True, quiet=True)
+        assert all(status == "graded" for status in statuses[A2].values()), statuses
+        assert SEED_ENV not in os.environ
+        runs.append(("grade_class.py", total_scores(root), probe_seed()))
+    return root, runs
+
+
+def test_every_grading_path_gives_the_same_scores(every_path):
+    _, runs = every_path
+    (_, first, _), *others = runs
+    for path, scores, _ in others:
+        assert scores == first, f"{path} gave {scores}, the first plain nbgrader run {first}"
+    # the vector can tell seeded from unseeded grading only if the draw decides some students' scores
+    assert len(set(first)) > 1, f"every student scored alike {first}: choose another BORDERLINE_SECRET"
+
+
+def test_every_grading_path_gives_the_kernel_the_students_seed(every_path):
+    from instructor.seeds import grading_seed
+
+    _, runs = every_path
+    assert [seed for _, _, seed in runs] == [grading_seed(BORDERLINE_SECRET, SEED_PROBE, A2)] * len(runs)
