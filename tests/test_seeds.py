@@ -3,14 +3,18 @@
 
 - unit tests: the seed is HMAC-SHA256(secret, "student\\nassignment"), stable, different
   for every student and assignment, never the secret nor containing it; the secret
-  file is created once, mode 0600, never printed; the seed is in the environment only
-  while that one student is graded;
+  file is created once, mode 0600, never printed; the course's executor
+  (sandbox.SandboxedExecute) gives each student's kernel, sandboxed or not, that student's
+  seed and never the secret, and the grader's own environment never holds a seed;
 - real nbgrader: assignment 02 for borderline students (the instructor's pi_force_step,
   wrong only for large time steps, while the hidden test draws dt in [1e-4, 1e-2])
   graded twice with `grade_class.py --force` and once serially by
   `instructor/autograde.py`: identical scores and identical failure messages each
   time; two students' messages show different inputs; the secret is in no file of
-  grading/ (autograded notebooks, feedback pages, logs, reports, gradebook).
+  grading/ (autograded notebooks, feedback pages, logs, reports, gradebook);
+- every grading path: a borderline class (right only for some draws) graded twice with plain
+  `nbgrader autograde` and twice with `grade_class.py`: four identical score vectors that are
+  not constant across the students, and the kernel's seed each time the student's.
 """
 
 from __future__ import annotations
@@ -88,6 +92,19 @@ def test_secret_is_created_once_private_and_never_printed(tmp_path, capsys):
     out = capsys.readouterr()
     assert secret not in out.out + out.err
     assert SECRET_FILE in out.out                                        # it says it made one
+
+
+def test_graders_that_start_together_share_one_secret(tmp_path):
+    """Plain nbgrader runs (or workers) that start at once each find either no secret or the whole
+    one: all get the same, and nothing but the secret is left in the course root."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from instructor.seeds import SECRET_FILE, course_secret
+
+    with ProcessPoolExecutor(8) as pool:
+        found = list(pool.map(course_secret, [tmp_path] * 32))
+    assert len(set(found)) == 1 and re.fullmatch(r"[0-9a-f]{64}", found[0])
+    assert [p.name for p in tmp_path.iterdir()] == [SECRET_FILE]
 
 
 def test_a_damaged_secret_stops_grading_without_showing_it(tmp_path):
@@ -304,7 +321,7 @@ def test_failed_checks_are_not_crashes(seeded_class):
 # student keeps test_pi_force_step depends on the student's draw. The course secret is fixed, so the
 # draws (and so the vector below) are the same on every machine; with it the vector is not constant.
 BORDERLINE = {f"draw_{i}": wrong_above(0.0085) for i in range(1, 5)}
-BORDERLINE_SECRET = "5eed" * 16
+BORDERLINE_SECRET = "1234" * 16
 SEED_PROBE = "draw_1"       # its first cell prints the kernel's seed before the course's checks take it
 
 
