@@ -71,6 +71,10 @@ c.Autograde.sanitize_preprocessors = [ClearOutput, DropDuplicateIds, OverwriteKe
 # unprivileged uid under memory, process, file-size and CPU-time limits, and leaves no
 # process behind. nbgrader itself (which writes the gradebook) is not sandboxed. Set
 # COURSE_NO_SANDBOX=1 (grade_class.py / autograde.py: --no-sandbox) for trusted submissions only.
+# The same executor, sandboxed or not, gives each student's kernel (only the kernel) the
+# student's grading seed, derived from nbgrader's student and assignment ids and the course
+# secret (instructor/seeds.py): plain `nbgrader autograde`, the formgrader and the scripts
+# draw the same hidden inputs for a student.
 from nbconvert.preprocessors import ClearMetadataPreprocessor  # noqa: E402
 from nbgrader.preprocessors import (AssignLatePenalties, IgnorePattern, LimitOutput,  # noqa: E402
                                     SaveAutoGrades)

@@ -31,8 +31,9 @@ So the student's code
 nbgrader_config.py installs `SandboxedExecute` as the autograde executor, so every way of
 autograding the course (instructor/grade_class.py, instructor/autograde.py, plain
 `nbgrader autograde`, the formgrader) runs sandboxed, and seeded: the executor gives the
-kernel, and only the kernel, the student's grading seed (instructor/seeds.py). Without bubblewrap the grading refuses to start and
-says how to install it (`make sandbox`, or `apt-get install bubblewrap`). `--no-sandbox`
+kernel, and only the kernel, the student's grading seed (instructor/seeds.py). Without
+bubblewrap the grading refuses to start and says how to install it (`make sandbox`, or
+`apt-get install bubblewrap`). `--no-sandbox`
 (or COURSE_NO_SANDBOX=1 for plain nbgrader) grades with nbgrader's ordinary kernel, for
 trusted submissions only; the report then says so for every student.
 """
@@ -53,6 +54,7 @@ from pathlib import Path
 
 from jupyter_client.manager import AsyncKernelManager
 from jupyter_core.utils import run_sync
+from nbgrader.coursedir import CourseDirectory
 from nbgrader.preprocessors import Execute
 from traitlets import Bool, Integer, Unicode
 
@@ -360,7 +362,6 @@ class SandboxedExecute(Execute):
             if coursedir is not None:
                 return Path(coursedir.root)
             parent = getattr(parent, "parent", None)
-        from nbgrader.coursedir import CourseDirectory
         return Path(CourseDirectory(config=self.config).root)
 
     def kernel_seed(self) -> str | None:
