@@ -69,6 +69,9 @@ MISTAKES = {
     # -- class 5: gain matrices multiplied elementwise (random matrices are never diagonal) --------
     "elementwise_gains": [("pi_force_step", STEP_RETURN,
                            "    return F_d + np.diag(K_p) * F_e + np.diag(K_i) * integral, integral")],
+    # -- issue 25.5: the integral grown by F_e, without dt: parts (a) and (b) grade it, part (c) (the state) does not
+    "step_without_dt": [("pi_force_step", "integral = np.asarray(integral, dtype=float) + F_e * dt",
+                         "integral = np.asarray(integral, dtype=float) + F_e")],
 }
 # several typical mistakes at once, in different cells (the one wrong submission nbgrader grades, see
 # conftest.round_trip_students): the Jacobian's rows and columns swapped, the gains multiplied
@@ -131,6 +134,7 @@ LOST = {  # submission -> graded cells it must lose
     "library_jacobian": ["test_tip_jacobian"],
     "library_laws": ["test_pi_closed_loop"],
     "elementwise_gains": ["test_pi_force_step"],  # scalar gains in the controller: the rest is right
+    "step_without_dt": ["test_pi_force_step", "test_pi_closed_loop"],  # test_pi_reset keeps its point
     "several_mistakes": ["test_tip_jacobian", "test_pi_force_step", "test_pi_reset"],
     **{student: [] for student in ALTERNATIVES},
 }
@@ -160,6 +164,8 @@ MESSAGES = {
     ("library_jacobian", "test_tip_jacobian"): "runs course_lib.planar_jacobian",
     ("library_laws", "test_pi_closed_loop"): "runs course_lib.keys.laws.pi_force_step",
     ("elementwise_gains", "test_pi_force_step"): "multiply with @",
+    ("step_without_dt", "test_pi_force_step"): "add this step's error times dt to the integral",
+    ("step_without_dt", "test_pi_closed_loop"): "tau: expected",
     ("several_mistakes", "test_tip_jacobian"): "returned the transpose of J",
     ("several_mistakes", "test_pi_force_step"): "multiply with @",
     ("several_mistakes", "test_pi_reset"): "reset() does not clear the integral",
@@ -168,6 +174,10 @@ MESSAGES = {
 # submissions the instructor report must list for review (every other one must not be listed). library_laws is
 # refused by the check, but the review's list of reference implementations does not name the laws (yet).
 FLAGGED = {"disabled_checks", "library_jacobian", "library_laws"}   # the last two import the answer keys
+
+# through nbgrader: what only it can show (conftest.round_trip_students' default), and the submission of the
+# fixed defect of issue 25.5 (a slip of part (a) must not cost part (c) its point in a real grading run)
+ROUND_TRIP = {"instructor", "untouched", "several_mistakes", *ALTERNATIVES, *FLAGGED, "step_without_dt"}
 
 
 def submissions(release, solution):

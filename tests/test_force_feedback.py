@@ -279,6 +279,35 @@ def test_integral_shared_between_instances_is_named():
     fails_with(hidden.check_pi_reset, Shared, rng=np.random.default_rng(), match="shared between controllers")
 
 
+def test_part_c_grades_the_state_alone_so_a_slip_of_parts_a_and_b_costs_nothing_there():
+    """Issue 25.5: a pi_force_step that grows the integral by F_e (no dt), and other slips of the law
+    (a doubled K_i, J instead of J^T, a law that reads the integral twice), lose their points in parts (a)
+    and (b) and keep part (c)'s, over many draws: part (c) grades only the integral's state."""
+    def step_without_dt(F_d, F_tip, integral, dt, K_p, K_i):
+        return pi_force_step(F_d, F_tip, integral, 1.0, K_p, K_i)
+
+    def wrong_law(step=pi_force_step, scale=1.0, transpose=True, twice=False):
+        class Wrong(PIForceController):
+            def __call__(self, state, model):
+                F_command, self.integral = step(self.F_d, state.F, self.integral, self.dt, self.K_p,
+                                                scale * np.asarray(self.K_i))
+                if twice:
+                    F_command = F_command + self.K_i * self.integral
+                J = model.jacobian(state.q)
+                return joint_torques(J if transpose else J.T, F_command, model.gravity_torques(state.q))
+        return Wrong
+
+    fails_with(ff.check_pi_step, step_without_dt, match="add this step's error times dt to the integral")
+    fails_with(hidden.check_pi_step, step_without_dt, rng=np.random.default_rng(0), match="times dt")
+    for wrong in (wrong_law(step_without_dt), wrong_law(scale=2.0), wrong_law(transpose=False),
+                  wrong_law(twice=True)):
+        fails_with(ff.check_pi_controller, wrong, match="PIForceController")
+        ff.check_pi_reset(wrong)
+        for seed in range(20):
+            fails_with(hidden.check_pi_law, wrong, rng=np.random.default_rng(seed), match="PIForceController")
+            hidden.check_pi_reset(wrong, rng=np.random.default_rng(seed))
+
+
 def test_a_controller_without_state_or_output_earns_no_reset_point():
     class Zero(PIForceController):
         def __call__(self, state, model):

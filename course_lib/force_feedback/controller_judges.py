@@ -8,7 +8,8 @@
     judge_pi_reset(PIForceController, case, law)              (c) one integral per controller, reset() clears it
 
 `law` is part (b)'s table of torques (`force_feedback.pi_law_table` of course_lib.keys, or its
-recording) or part (c)'s (`force_feedback.pi_reset_table`); LAW_MISTAKES names the table's wrong
+recording) or part (c)'s (`force_feedback.pi_reset_table`, shown in part (c)'s messages only: part (c)
+judges the controller's state against its own calls, not its law); LAW_MISTAKES names part (b)'s wrong
 variants to the student.
 """
 
@@ -169,57 +170,79 @@ def _steps(torques):
 def judge_pi_reset(PIForceController, case, law):
     """(c) Every controller keeps its own integral, and `reset()` clears it.
 
-    Two controllers A and B of `case` (a `reset_case`) are called in turn, A, B, A, B, ..., with
-    the same joint angles and changing measured forces; from call to call each one's torques must
-    change as the PI law says (the rows of `law`'s table for "A" and "B": either order, J or J^T,
-    either sign of F_e, so that a mistake of the law that Exercise 2 or parts (a) and (b) grade
-    costs nothing here): a shared integral (the table's "shared"), or torques that never change,
-    fail. Then A.reset() and A's measurements again: the same torques as the first time.
+    Judged on the controller's own behaviour, not on its law, so that a mistake of the law that
+    Exercise 2 or parts (a) and (b) grade (the update order, J or J^T, the sign of F_e, a missing
+    dt, the gains, ...) costs nothing here. Two controllers A and B of `case` (a `reset_case`) are
+    called in turn, A, B, A, B, ..., with the same joint angles and changing measured forces:
+
+    1. each one's torques are those a fresh controller gives when called alone with the same
+       measurements (else the integral is shared between controllers);
+    2. they depend on the earlier measurements: at some call they differ from what a fresh
+       controller gives for that measurement alone (else there is no integral: torques that never
+       change, or a law without state);
+    3. after A.reset(), A's measurements again give the same torques as the first time.
+
+    `law`'s table ("A", "B": the PI law's torques over the same calls) only shows in the messages
+    what the law would give.
     """
     q, x, model, K_p, K_i, dt = case.q, case.x, case.model, case.K_p, case.K_i, case.dt
     F_d_a, F_d_b, measured_a, measured_b = case.F_d_a, case.F_d_b, case.measured_a, case.measured_b
-    states_a = lambda: [controller_state(k * dt, q, F, x) for k, F in enumerate(measured_a)]  # noqa: E731 (fresh)
-    states_b = [controller_state(k * dt, q, F, x) for k, F in enumerate(measured_b)]
+    states = {"A": [controller_state(k * dt, q, F, x) for k, F in enumerate(measured_a)],
+              "B": [controller_state(k * dt, q, F, x) for k, F in enumerate(measured_b)]}
+    desired = {"A": F_d_a, "B": F_d_b}
     first = checks.call(PIForceController, F_d_a.copy(), K_p=K_p, K_i=K_i, dt=dt, name="PIForceController")
     if not callable(getattr(first, "reset", None)):
         exercise.fail("PIForceController has no reset() method. simulate() calls it before every run to start the "
                       "integral from zero.")
     second = new_controller(PIForceController, F_d_b, K_p, K_i, dt)
     checks.call(first.reset, name="reset")
-    got_a, got_b = [], []
-    for state_a, state_b in zip(states_a(), states_b):
-        got_a.append(torques(first, state_a, model, "your controller", flatten=True))
-        got_b.append(torques(second, state_b, model, "your controller", flatten=True))
-    got_a, got_b = np.array(got_a), np.array(got_b)
+    got = {"A": [], "B": []}
+    for state_a, state_b in zip(states["A"], states["B"]):
+        got["A"].append(torques(first, state_a, model, "your controller", flatten=True))
+        got["B"].append(torques(second, state_b, model, "your controller", flatten=True))
+    got = {name: np.array(values) for name, values in got.items()}
     setting = f"K_p = {K_p:g}, K_i = {K_i:g}, dt = {dt:g} s, q = {np.round(q, 6).tolist()} rad at every call"
-    table = law(q, np.array(measured_a), np.array(measured_b), F_d_a, F_d_b, K_p, K_i, dt, case.mass_scale)
 
-    def follows(got, forms):
-        return any(checks.agrees(_steps(got), _steps(form), rtol=1e-6, atol=1e-8) for form in forms)
+    def run_alone(name):
+        controller = new_controller(PIForceController, desired[name], K_p, K_i, dt)
+        return np.array([torques(controller, state, model, "your controller", flatten=True)
+                         for state in states[name]])
 
-    for name, got, states in (("A", got_a, states_a()), ("B", got_b, states_b)):
-        F_d = F_d_a if name == "A" else F_d_b
-        if follows(got, table[name]):
-            continue
-        if follows(got_a, table["shared"]):
+    alone = {name: run_alone(name) for name in ("A", "B")}
+    for name in ("A", "B"):
+        if not checks.agrees(got[name], alone[name], rtol=1e-6, atol=1e-8):
             exercise.fail(
                 f"Two controllers, A (F_d = {numbers(F_d_a)} N) and B (F_d = {numbers(F_d_b)} N), called in turn "
-                f"({setting}): A's torques grew with B's force errors too, so the integral is shared between "
-                f"controllers (kept at module or class level?). Keep it on the instance: self.integral = ... in "
-                f"reset(), and self.integral = self.integral + ... in __call__.")
-        expected = _steps(table[name][0])
+                f"({setting}): {name}'s torques {np.round(got[name], 4).tolist()} N·m were not those {name} gives "
+                f"called alone with the same measurements, {np.round(alone[name], 4).tolist()} N·m: {name} was "
+                f"steered by the other one's force errors too, so the integral is shared between controllers "
+                f"(kept at module or class level?). Keep it on the instance: self.integral = ... in reset(), and "
+                f"self.integral = self.integral + ... in __call__.")
+    table = law(q, np.array(measured_a), np.array(measured_b), F_d_a, F_d_b, K_p, K_i, dt, case.mass_scale)
+    for name in ("A", "B"):
+        fresh = [run_once(PIForceController, desired[name], K_p, K_i, dt, state, model) for state in states[name]]
+        if any(not checks.agrees(alone[name][k], fresh[k], rtol=1e-6, atol=1e-8) for k in range(1, len(fresh))):
+            continue
         exercise.fail(
-            f"Controller {name} (F_d = {numbers(F_d)} N, {setting}), fed the measured forces "
-            f"{np.round([s.F for s in states], 4).tolist()} N one per call, after reset(): its torques should change "
-            f"from the first call by J^T (K_p (F_e[k] - F_e[0]) + K_i (integral[k] - integral[0])) = "
-            f"{np.round(expected, 4).tolist()} N·m, got {np.round(_steps(got), 4).tolist()} N·m. Hint: the integral "
-            f"is state: it must grow by F_e * dt at every call and the torques must use it (a controller whose "
-            f"torques never change has no integral).")
+            f"Controller {name} (F_d = {numbers(desired[name])} N, {setting}), fed the measured forces "
+            f"{np.round([s.F for s in states[name]], 4).tolist()} N one per call after reset(), returned at every "
+            f"call the torques a fresh controller returns for that one measurement: they do not depend on the force "
+            f"errors before, so the controller keeps no integral. From call to call its torques should change as "
+            f"the integral grows by F_e * dt: the PI law's change from the first call is J^T (K_p (F_e[k] - F_e[0]) "
+            f"+ K_i (integral[k] - integral[0])) = {np.round(_steps(table[name]), 4).tolist()} N·m, yours "
+            f"{np.round(_steps(alone[name]), 4).tolist()} N·m. Hint: the integral is state: keep it on self, grow it "
+            f"at every call and let the torques use it.")
     checks.call(first.reset, name="reset")
-    again = np.array([torques(first, state, model, "your controller", flatten=True) for state in states_a()])
-    if not checks.agrees(again, got_a, rtol=1e-6, atol=1e-8):
+    again = np.array([torques(first, state, model, "your controller", flatten=True) for state in states["A"]])
+    if not checks.agrees(again, got["A"], rtol=1e-6, atol=1e-8):
         exercise.fail(
             f"After reset(), controller A (F_d = {numbers(F_d_a)} N, {setting}) gave torques "
-            f"{np.round(again, 4).tolist()} N·m for the same measurements, not {np.round(got_a, 4).tolist()} as the "
-            f"first time: reset() does not clear the integral, so a second simulation starts wound up with the "
+            f"{np.round(again, 4).tolist()} N·m for the same measurements, not {np.round(got['A'], 4).tolist()} as "
+            f"the first time: reset() does not clear the integral, so a second simulation starts wound up with the "
             f"error of the first. Set the integral back to zero in reset().")
+
+
+def run_once(PIForceController, F_d, K_p, K_i, dt, state, model):
+    """The torques of a fresh (reset) controller called once, with `state`."""
+    return torques(new_controller(PIForceController, F_d, K_p, K_i, dt), state, model, "your controller",
+                   flatten=True)

@@ -4,9 +4,8 @@
     PIController(F_d, K_p, K_i, dt)          the lesson's PI force controller (exercise 3 (b))
     reference_torques(states, model, ...)    its law over a recorded sequence of states, and the typical
                                              wrong laws (switches), from a zero integral
-    shared_torques(states_a, states_b, ...)  what controller A returns when A and B share one integral
     pi_law_table(...)                        the self-check's and hidden tests' expected torques of part (b)
-    pi_reset_table(...)                      the same for part (c)
+    pi_reset_table(...)                      part (c)'s law over the calls of its two controllers (its messages)
 
 The two tables take plain numbers and arrays only (joint angles, measured forces, gains, model
 errors), so `python -m course_lib.keys.record` can record them at the self-checks' inputs
@@ -52,12 +51,6 @@ LAW_VARIANTS = {
     "sign": dict(sign=-1.0),
     "no_feedforward": dict(feedforward=False),
 }
-#: the forms part (c) accepts: the law in either order, J or J^T, either sign of F_e (mistakes that
-#: Exercise 2 and parts (a) and (b) grade cost nothing there); the first is the law itself
-RESET_FORMS = [dict(before=b, transpose=t, sign=sign) for b in (False, True) for t in (True, False)
-               for sign in (1.0, -1.0)]
-
-
 class PIController:
     """tau = g~(q) + J(q)^T (F_d + K_p F_e + K_i * integral), F_e = F_d - state.F, J and g~ from `model`."""
 
@@ -88,20 +81,6 @@ def reference_torques(states, model, F_d, K_p, K_i, dt, before=False, sign=1.0, 
         integral = updated
         J = J_model.jacobian(state.q)
         out.append((J if transpose else J.T).T @ command + (g_model.gravity_torques(state.q) if gravity else 0.0))
-    return np.array(out)
-
-
-def shared_torques(states_a, states_b, model, F_d_a, F_d_b, K_p, K_i, dt, before=False, transpose=True, sign=1.0):
-    """What controller A returns when A and B, called in turn, add to ONE integral."""
-    integral, out = np.zeros(2), []
-    for state_a, state_b in zip(states_a, states_b):
-        F_e = sign * force_error(F_d_a, state_a.F)
-        used = integral if before else integral + F_e * dt
-        integral = integral + F_e * dt
-        command = F_d_a + gain(K_p, 2) @ F_e + gain(K_i, 2) @ used
-        J = model.jacobian(state_a.q)
-        out.append((J if transpose else J.T).T @ command + model.gravity_torques(state_a.q))
-        integral = integral + sign * force_error(F_d_b, state_b.F) * dt
     return np.array(out)
 
 
@@ -142,18 +121,13 @@ def pi_law_table(qs, Fs, F_d, K_p, K_i, dt, mass_scale, lengths):
 
 
 def pi_reset_table(q, F_a, F_b, F_d_a, F_d_b, K_p, K_i, dt, mass_scale):
-    """Part (c): two controllers A and B called in turn at the joint angles `q`, fed the measured forces
-    `F_a` and `F_b`: {"A", "B": the torques of each alone, "shared": A's with one integral for both},
-    each an array (len(RESET_FORMS), len(F_a), 2), one row per form of RESET_FORMS."""
+    """Part (c): two controllers A and B at the joint angles `q`, fed the measured forces `F_a` and `F_b`
+    from a zero integral: {"A", "B": the PI law's torques of each, an array (len(F_a), 2)}. Part (c)'s
+    judge grades the controller's state against its own calls and shows these in its messages only."""
     model = _model(mass_scale)
     states_a, states_b = _states([q] * len(F_a), F_a), _states([q] * len(F_b), F_b)
-    F_d_a, F_d_b = np.asarray(F_d_a, dtype=float), np.asarray(F_d_b, dtype=float)
-    return {
-        "A": np.array([reference_torques(states_a, model, F_d_a, K_p, K_i, dt, **form) for form in RESET_FORMS]),
-        "B": np.array([reference_torques(states_b, model, F_d_b, K_p, K_i, dt, **form) for form in RESET_FORMS]),
-        "shared": np.array([shared_torques(states_a, states_b, model, F_d_a, F_d_b, K_p, K_i, dt, **form)
-                            for form in RESET_FORMS]),
-    }
+    return {"A": reference_torques(states_a, model, np.asarray(F_d_a, dtype=float), K_p, K_i, dt),
+            "B": reference_torques(states_b, model, np.asarray(F_d_b, dtype=float), K_p, K_i, dt)}
 
 
 # -- the hidden tests -------------------------------------------------------------------------------
@@ -161,8 +135,7 @@ def refused(*names):
     """{label: object} of these keys' own code an answer must not be or run: the laws `names` of
     course_lib.keys.laws, and the reference controller and laws above."""
     found = {"course_lib's reference PI controller": PIController,     # first: what a borrowed controller is
-             "course_lib's reference law": reference_torques,
-             "course_lib's reference of a shared integral": shared_torques}
+             "course_lib's reference law": reference_torques}
     found.update({f"course_lib.keys.laws.{name}": getattr(laws, name) for name in names})
     return found
 
