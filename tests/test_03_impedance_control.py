@@ -64,6 +64,9 @@ MISTAKES = {
          "return arm.gravity_torques(state.q) + arm.jacobian(state.q).T @ spring_and_damper")],
     # ... a damping of its own instead of the B_d it is given (right at rest: the stiffness cell keeps its points)
     "constant_damping": [("impedance_controller", SPRING_AND_DAMPER, "-20.0 * state.dx - K_d @ (state.x - x_r)")],
+    # issue 25.5: the right spring, eight times the damping asked for: still creeping at 1.5 s, it lost the
+    # stiffness cell in some draws when the deflection was a mean over a fixed window; measured at rest it keeps it
+    "over_damped": [("impedance_controller", SPRING_AND_DAMPER, "-8.0 * B_d @ state.dx - K_d @ (state.x - x_r)")],
     # class 5: only the diagonal of the (never diagonal) random stiffness
     "diagonal_stiffness": [("impedance_controller", SPRING_AND_DAMPER,
                             "-B_d @ state.dx - np.diag(np.diag(K_d)) @ (state.x - x_r)")],
@@ -149,6 +152,7 @@ LOST = {  # submission -> graded cells it must lose
     "no_gravity": CONTROLLER_CELLS,
     "true_plant_model": CONTROLLER_CELLS,
     "constant_damping": ["test_impedance_dynamics"],
+    "over_damped": ["test_impedance_dynamics"],             # the stiffness cell keeps its 2 points, every draw
     "diagonal_stiffness": CONTROLLER_CELLS,
     "course_reference": INERTIA_CELLS + CONTROLLER_CELLS,
     "alternative_forms": [],
@@ -177,6 +181,7 @@ MESSAGES = {
     ("true_plant_model", "test_impedance_stiffness"): "not with the internal model",
     ("true_plant_model", "test_impedance_dynamics"): "not with the internal model",
     ("constant_damping", "test_impedance_dynamics"): "it ignores the B_d it is given",
+    ("over_damped", "test_impedance_dynamics"): "torques (N·m)",
     ("diagonal_stiffness", "test_impedance_stiffness"): "it uses only the diagonal of K_d",
     ("course_reference", "test_task_space_inertia_square"): "runs course_lib.keys.laws.task_space_inertia, the course's",
     ("course_reference", "test_impedance_stiffness"): "runs course_lib.keys.laws.impedance_force, the course's",
@@ -192,6 +197,25 @@ def submissions(release, solution):
     for student, answers in ALTERNATIVES.items():
         out[student] = with_answers(release, {**solution_answers(solution), **answers})
     return out
+
+
+@pytest.mark.integration
+def test_the_over_damped_submission_scores_the_same_for_every_student(monkeypatch):
+    """Issue 25.5: graded in-process (tests/in_process.py) under twelve students' grading seeds, the
+    right spring with eight times the damping keeps test_impedance_stiffness (2 points) and loses
+    test_impedance_dynamics in every draw; a wrong spring (the stiffness's sign flipped) loses both."""
+    import course_lib.checks
+    from in_process import grade_in_process
+
+    nb = {name: nb for name, nb in submissions(read(release_path(ASSIGNMENT)), read(solution_path(ASSIGNMENT))).items()
+          if name in ("over_damped", "stiffness_sign_flipped")}
+    for k in range(12):
+        monkeypatch.setattr(course_lib.checks, "_GRADING_SEED", f"course-secret/student-{k}/{ASSIGNMENT}")
+        scores = grade_in_process(ASSIGNMENT, nb["over_damped"]).scores
+        assert (scores["test_impedance_stiffness"], scores["test_impedance_dynamics"]) == (2.0, 0.0), (k, scores)
+        if k < 2:
+            wrong = grade_in_process(ASSIGNMENT, nb["stiffness_sign_flipped"]).scores
+            assert (wrong["test_impedance_stiffness"], wrong["test_impedance_dynamics"]) == (0.0, 0.0), (k, wrong)
 
 
 # --- the notebook itself -------------------------------------------------------------------

@@ -205,6 +205,38 @@ def test_wrong_damping_fails_only_the_dynamics(name, seed):
         chk.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
 
 
+OVER_DAMPED = law_with(force=lambda s, K, B, x_r: -8.0 * B @ s.dx - K @ (s.x - x_r))   # the right spring
+
+
+def test_an_over_damped_arm_keeps_the_stiffness_points_whatever_the_draw():
+    """Issue 25.5: eight times the asked damping still creeps at 1.5 s (a mean over 1.1-1.5 s was 5.5 % off in
+    5 of 12 draws); the stiffness is measured where the arm comes to rest, so its right spring keeps the cell
+    in every draw, and the dynamics cell alone charges the damping."""
+    chk.check_stiffness(OVER_DAMPED)
+    for seed in range(24):
+        chk.check_stiffness(OVER_DAMPED, rng=rng(100 + seed))
+    for seed in (None, 0):
+        with pytest.raises(AssertionError, match="torques"):
+            chk.check_force_step(OVER_DAMPED, rng=None if seed is None else rng(seed))
+
+
+def test_the_measurement_at_rest_still_catches_a_wrong_spring():
+    """A controller 10 % too stiff, judged against a law just as wrong (so the direct calls pass): the
+    deflections at rest give its stiffness, 1.1 K_d, not K_d, and the cell is lost, over several draws."""
+    stiffer = law_with(force=lambda s, K, B, x_r: -B @ s.dx - 1.1 * K @ (s.x - x_r))
+
+    def stiffer_law(x, dx, x_r, B_d, K_d):
+        return keys_laws.impedance_force(x, dx, x_r, B_d, 1.1 * np.asarray(K_d))
+
+    for seed in range(4):
+        r = rng(200 + seed)
+        cases = [(*keys.draw_target(r), float(r.uniform(3.0, 8.0)))]
+        imp.judge_stiffness(own_controller, cases, keys_laws.impedance_force, {}, keys.draw_model(r),
+                            keys.draw_states(r))
+        with pytest.raises(AssertionError, match="expected K_d within 5 % \\(off by 10"):
+            imp.judge_stiffness(stiffer, cases, stiffer_law, {}, keys.draw_model(r), keys.draw_states(r))
+
+
 def test_no_damping_fails_both_and_is_named_in_the_dynamics():
     """Right at rest, but without damping the arm never settles, so no stiffness can be measured either."""
     with pytest.raises(AssertionError, match="steady deflections"):

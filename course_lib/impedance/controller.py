@@ -140,33 +140,95 @@ def _run(impedance_controller, K_d, B_d, x_r, force, duration, what):
                               hint=f"if the tip ran away from x_r, {PULL_BACK}")
 
 
+def _rest_pose(controller, plant, force, q_start):
+    """The joint angles where the real arm, pushed by `force`, rests under the controller's torques at
+    rest: tau(q) + J(q)^T force = g(q) (the statics; Newton's method from `q_start`, where a simulation
+    of the push ended), or None if there is none near. The controller is called at rest (dq = 0) with
+    the model `simulate` gives it, the arm's own."""
+    model = plant.true_model
+
+    def residual(q):
+        tau, _, _ = _torques(controller, q, np.zeros(2), model)
+        return tau + model.jacobian(q).T @ force - model.gravity_torques(q)
+
+    q, step = np.array(q_start, dtype=float), 1e-7
+    for _ in range(30):
+        r = residual(q)
+        slope = np.column_stack([(residual(q + step * e) - r) / step for e in np.eye(2)])
+        try:
+            dq = _solve(slope, -r)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(dq)) or np.max(np.abs(dq)) > 0.5:
+            return None
+        q = q + dq
+        if np.max(np.abs(dq)) < 1e-11:
+            return q
+    return q if np.max(np.abs(residual(q))) < 1e-8 else None
+
+
+#: the arm comes to rest if its energy about the rest pose over the last 0.2 s of the push is at most this
+#: share of what it was 0.5 s earlier (an undamped arm keeps ~100 %, 2 % of the asked damping leaves ~85 %)
+DRAINING = 0.95
+
+
+def _comes_to_rest(traj, plant, q_rest, K_d, force, what):
+    """The simulated arm is coming to rest at `q_rest`: its energy about it, 1/2 e^T K_d e + 1/2 v^T Λ v
+    (e the tip's distance from where it rests, v its velocity, Λ the arm's inertia there), drains between
+    0.8-1.0 s and 1.3-1.5 s of the push, or is already negligible (below 1e-6 of the push's 1/2 f^T K_d⁻¹ f)."""
+    e, v = traj.x - plant.true_model.tip_position(q_rest), traj.dx
+    Lambda = plant.true_model.task_space_inertia(q_rest)
+    energy = 0.5 * np.einsum("ti,ij,tj->t", e, K_d, e) + 0.5 * np.einsum("ti,ij,tj->t", v, Lambda, v)
+    end = traj.t[-1]
+    before = float(np.mean(energy[(traj.t >= end - 0.7) & (traj.t < end - 0.5)]))
+    last = float(np.mean(energy[traj.t >= end - 0.2]))
+    scale = 0.5 * float(force @ _solve(K_d, force))
+    if last <= 1e-6 * scale or last <= DRAINING * before:
+        return
+    exercise.fail(f"{what}: the arm never comes to rest: its energy about the pose where the push and the spring "
+                  f"balance stayed at {1000 * before:.3g} mJ, then {1000 * last:.3g} mJ half a second later, so there "
+                  f"are no steady deflections to measure the stiffness from. Hint: a spring alone oscillates for "
+                  f"ever; the damping term -B_d ẋ (ẋ = state.dx) makes it settle.")
+
+
 def _measure_stiffness(impedance_controller, K_d, B_d, x_r, push):
-    """Push the tip with `push` newtons along x, then along z; the steady deflections
-    must give back the stiffness matrix `K_d` within 5 %."""
+    """Push the tip with `push` newtons along x, then along z, in simulation; the deflections where the
+    pushed arm comes to rest must give back the stiffness matrix `K_d` within 5 %.
+
+    Where it rests is the statics of the arm under the controller's torques (`_rest_pose`), found from
+    where the simulated push ended, not the deflection at a fixed time: so a correct spring keeps its
+    points whatever the damping (an arm damped more than B_d is still creeping at 1.5 s; the other cell
+    grades the damping) and whatever the draw, as long as the arm does come to rest (`_comes_to_rest`:
+    an undamped spring never does)."""
     label = f"K_d = {rounded(K_d, 1)} N/m, B_d = {rounded(B_d, 1)} N·s/m, x_r = {rounded(x_r)} m"
+    plant, x_ref = free_arm(), np.asarray(x_r, dtype=float)
     columns = []
     for axis, name in ((0, "x"), (1, "z")):
         force = np.zeros(2)
         force[axis] = push
-        traj, deflection = _run(impedance_controller, K_d, B_d, x_r, force, 1.5,
-                                f"pushing the tip with {push:g} N along {name} ({label})")
-        steady = np.mean(deflection[traj.t >= traj.t[-1] - 0.4], axis=0)
+        what = f"pushing the tip with {push:g} N along {name} ({label})"
+        traj, deflection = _run(impedance_controller, K_d, B_d, x_r, force, 1.5, what)
         if np.max(np.abs(deflection)) > 0.2:
-            exercise.fail(f"pushing the tip with {push:g} N along {name} ({label}): "
-                          f"the tip ran {np.max(np.abs(deflection)):.2f} m away from x_r instead of "
+            exercise.fail(f"{what}: the tip ran {np.max(np.abs(deflection)):.2f} m away from x_r instead of "
                           f"settling near K_d⁻¹ f = {rounded(1000 * _solve(K_d, force), 2)} mm. Hint: {PULL_BACK}")
-        columns.append(steady)
-    deflections = np.array(columns).T                  # columns: the steady deflection under each push
+        q_rest = _rest_pose(_make(impedance_controller, K_d, B_d, x_r), plant, force, traj.q[-1])
+        if q_rest is None:
+            exercise.fail(f"{what}: the arm has no rest pose near where the simulation ended (tip "
+                          f"{rounded(1000 * deflection[-1], 3)} mm from x_r after 1.5 s): at rest your torques do not "
+                          f"balance the push and gravity anywhere near. Hint: {LAW}.")
+        _comes_to_rest(traj, plant, q_rest, K_d, force, what)
+        columns.append(plant.true_model.tip_position(q_rest) - x_ref)
+    deflections = np.array(columns).T                  # columns: the deflection at rest under each push
     if not abs(np.linalg.det(deflections)) > 1e-14:
-        exercise.fail(f"under {push:g} N pushes along x and along z ({label}) the tip moved by "
-                      f"{rounded(1000 * deflections, 3)} mm (columns: per push); the stiffness cannot be measured. "
-                      "Hint: K_d (x - x_r) with finite K_d must let the tip yield by K_d⁻¹ f.")
+        exercise.fail(f"under {push:g} N pushes along x and along z ({label}) the tip came to rest "
+                      f"{rounded(1000 * deflections, 3)} mm from x_r (columns: per push); the stiffness cannot be "
+                      "measured. Hint: K_d (x - x_r) with finite K_d must let the tip yield by K_d⁻¹ f.")
     measured = push * _inv(deflections)                # K such that K @ deflections = push * I
     scale = np.max(np.abs(K_d))
     worst = float(np.max(np.abs(measured - K_d)) / scale)
     if not worst <= STIFFNESS_TOLERANCE:
         sign = " Its sign is flipped: the spring pushes away from x_r." if np.all(np.diag(measured) < 0) else ""
-        exercise.fail(f"the steady deflections under {push:g} N pushes ({label}) give the stiffness "
+        exercise.fail(f"the deflections at rest under {push:g} N pushes ({label}) give the stiffness "
                       f"{rounded(measured, 1)} N/m; expected K_d within {100 * STIFFNESS_TOLERANCE:.0f} % "
                       f"(off by {100 * worst:.1f} %).{sign} Hint: {LAW}; use matrix products (K_d @ e).")
     checks.check_array(f"measured stiffness (N/m) ({label})", measured, K_d, rtol=0, atol=STIFFNESS_TOLERANCE * scale)
@@ -176,7 +238,7 @@ def _measure_stiffness(impedance_controller, K_d, B_d, x_r, push):
 def judge_stiffness(impedance_controller, cases, law, refused, model, states):
     """Exercise 4, stiffness: the controller's static law at `states` (at rest) with the internal model
     `model`, for the first case's (K_d, B_d, x_r); then for every case (K_d, B_d, x_r, push) pushes along
-    x and z whose steady deflections must give back K_d within 5 %."""
+    x and z in simulation whose deflections at rest (`_measure_stiffness`) must give back K_d within 5 %."""
     _check_law(impedance_controller, *cases[0][:3], law, refused, model, states, moving=False)
     for K_d, B_d, x_r, push in cases:
         _measure_stiffness(impedance_controller, K_d, B_d, x_r, push)
