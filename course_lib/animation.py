@@ -66,7 +66,13 @@ def _joint(traj, name):
     return traj.qpos[:, m.joint(name).qposadr[0]]
 
 
-def _draw_arm(traj):
+def _per_newton(force_scale):
+    """How the caption states an arrow scale of `force_scale` metres per newton: "1 cm", "5 mm"."""
+    cm = 100 * force_scale
+    return f"{cm:g} cm" if cm >= 1 and abs(cm - round(cm)) < 1e-9 else f"{1000 * force_scale:g} mm"
+
+
+def _draw_arm(traj, force_scale=0.01):
     p = traj.plant.params
     q1, q2 = _joint(traj, "q1"), _joint(traj, "q2")
     elbow = np.stack([p.l1 * np.cos(q1), p.l1 * np.sin(q1)], axis=1)
@@ -86,18 +92,18 @@ def _draw_arm(traj):
         ax.add_patch(surface)
         rest = surface.get_xy()
     arm_line, = ax.plot([], [], "o-", lw=4, color="tab:blue", markersize=7)
-    force_line, = ax.plot([], [], color="tab:red", lw=2.5)  # 1 cm per newton
+    force_line, = ax.plot([], [], color="tab:red", lw=2.5)  # force_scale metres per newton
     title = ax.set_title("")
 
     def update(k):
         arm_line.set_data([0, elbow[k, 0], tip[k, 0]], [0, elbow[k, 1], tip[k, 1]])
-        end = tip[k] + 0.01 * traj.F[k]
+        end = tip[k] + force_scale * traj.F[k]
         force_line.set_data([tip[k, 0], end[0]], [tip[k, 1], end[1]])
         if surface is not None:
             x0, z0 = rest
             surface.set_xy((x0 + deflection[k], z0) if p.environment == "wall" else (x0, z0 + deflection[k]))
         title.set_text(f"t = {traj.t[k]:.2f} s   |F| = {np.linalg.norm(traj.F[k]):.1f} N\n"
-                       f"red: force on the surface, 1 cm per N")
+                       f"red: force on the surface, {_per_newton(force_scale)} per N")
         return arm_line, force_line, title
     return fig, update
 
@@ -127,12 +133,19 @@ def _draw_leg(traj):
     return fig, update
 
 
-def animate(traj, fps=25, speed=1.0):
-    """An inline HTML player of the run (`speed` < 1 plays in slow motion). No GPU needed."""
-    if not (fps > 0 and speed > 0):
-        raise ValueError(f"fps and speed must be positive, got fps={fps!r}, speed={speed!r}")
-    draw = _draw_arm if traj.plant.name == "planar arm" else _draw_leg
-    fig, update = draw(traj)
+def animate(traj, fps=25, speed=1.0, force_scale=0.01):
+    """An inline HTML player of the run (`speed` < 1 plays in slow motion). No GPU needed.
+
+    For the arm, a red arrow from the tip shows the force on the surface, `force_scale` metres per
+    newton (1 cm per N unless told; the title says which): choose it so the largest force stays in the
+    frame."""
+    if not (fps > 0 and speed > 0 and force_scale > 0):
+        raise ValueError(f"fps, speed and force_scale must be positive, got fps={fps!r}, speed={speed!r}, "
+                         f"force_scale={force_scale!r}")
+    if traj.plant.name == "planar arm":
+        fig, update = _draw_arm(traj, force_scale)
+    else:
+        fig, update = _draw_leg(traj)
     return _html(fig, update, _frames(traj, fps, speed), fps)
 
 

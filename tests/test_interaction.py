@@ -252,3 +252,51 @@ def test_every_figure_fits_the_output_area():
     sizes = [tuple(map(float, size)) for s in sources for size in re.findall(r"figsize=\(([\d.]+), ([\d.]+)\)", s)]
     assert len(sizes) >= 2
     assert all(w <= 9.3 and h <= 6.5 for w, h in sizes), sizes
+
+
+# --- the animation of section 4 (issue 26.12) ----------------------------------------------------------
+def _arrow_ends(run, force_scale, fps):
+    """Every frame's red arrow of course_lib.animate(run, fps, force_scale): (its two ends, the axes'
+    limits, the title)."""
+    import matplotlib.pyplot as plt
+
+    from course_lib import animation
+
+    fig, update = animation._draw_arm(run, force_scale)
+    ax = fig.axes[0]
+    ends, title = [], ""
+    for k in animation._frames(run, fps, 1.0):
+        _, force_line, text = update(k)
+        xs, zs = force_line.get_data()
+        ends.append(np.column_stack([xs, zs]))
+        title = text.get_text()
+    limits = ax.get_xlim(), ax.get_ylim()
+    plt.close(fig)
+    return np.array(ends), limits, title
+
+
+def test_every_force_arrow_of_the_animation_stays_in_its_frame(demo_runs):
+    """The animation cell's scale (5 mm per N, said in its caption and its title) keeps the arrow's tip
+    at least 2 cm inside the axes in every frame of the stiff run it plays, and of the compliant run and
+    the stiffer wall of "Try it" too; at the old 1 cm per N the stiff run's 61 N reached the frame's edge
+    and the stiffer wall's ran off it."""
+    import re
+
+    cells = _notebook_cells()
+    call = re.fullmatch(r"cl\.animate\(stiff, fps=(\d+), force_scale=([\d.]+)\)\s+# the red arrow: (\d+) mm per newton",
+                        cells["demo-animation"].strip())
+    assert call, cells["demo-animation"]
+    fps, scale, stated = int(call.group(1)), float(call.group(2)), int(call.group(3))
+    assert stated == round(1000 * scale) == 5
+    assert f"drawn {stated} mm per newton" in " ".join(cells["demo-try"].split())
+    wall = ic.push_into_wall(K_p=1000.0, K_v=40.0, stiffness=20000.0)
+    for run in (*demo_runs, wall):
+        ends, ((x_lo, x_hi), (z_lo, z_hi)), title = _arrow_ends(run, scale, fps)
+        assert f"red: force on the surface, {stated} mm per N" in title
+        margin = 0.02
+        assert (x_lo + margin < ends[:, :, 0]).all() and (ends[:, :, 0] < x_hi - margin).all(), (ends[:, 1, 0].max(), x_hi)
+        assert (z_lo + margin < ends[:, :, 1]).all() and (ends[:, :, 1] < z_hi - margin).all()
+    ends, ((_, x_hi), _), title = _arrow_ends(demo_runs[0], 0.01, fps)   # the default scale, 1 cm per N
+    assert ends[:, 1, 0].max() > x_hi - 0.01 and "1 cm per N" in title   # at the edge
+    ends, ((_, x_hi), _), _ = _arrow_ends(wall, 0.01, fps)
+    assert ends[:, 1, 0].max() > x_hi                                    # and off the frame
