@@ -636,3 +636,43 @@ def test_the_self_checks_run_without_the_grading_package():
     ''')
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and "all self-checks passed" in run.stdout, run.stdout + run.stderr
+
+
+def test_the_explorer_names_coinciding_crossovers_once_and_keeps_its_legends_off_the_data(tmp_path):
+    """Issue 26.11: at the starting values both crossovers are 20 rad/s (as section 5 says): one dotted line,
+    one legend entry; apart, two of each. Both legends sit beside their panels, clear of the axes (the
+    curves fill them), in a figure that fits an output area at 1366x768 (880 x 560 px at 100 dpi)."""
+    import matplotlib.pyplot as plt
+
+    from conftest import read, solution_path
+
+    live = imp.impedance_explorer()
+    defaults = live.values
+    assert defaults == {"m_d": 1.0, "b_d": 20.0, "k_d": 400.0}
+    w1, w2 = defaults["k_d"] / defaults["b_d"], defaults["b_d"] / defaults["m_d"]
+    assert w1 == w2 == 20.0
+    laplace = next(c.source for c in read(solution_path("03_impedance_control")).cells if c.get("id") == "laplace")
+    assert ("one line when they coincide, as at the\nstarting values $m_d = 1$ kg, $b_d = 20$ N·s/m, $k_d = 400$ N/m, "
+            "where both are 20 rad/s" in laplace)
+
+    def crossover_entries():
+        names = [t.get_text() for t in live.axes["bode"].get_legend().get_texts()]
+        return [name for name in names if name.startswith("ω =")]
+
+    assert crossover_entries() == ["ω = k_d/b_d = b_d/m_d"]
+    assert live.line_data("bode", "ω = b_d/m_d")[0].size == 0          # one line drawn, not two on top
+    live.set(b_d=5.0)                                                  # 80 and 5 rad/s: two lines, two names
+    assert crossover_entries() == ["ω = k_d/b_d", "ω = b_d/m_d"]
+    assert live.line_data("bode", "ω = b_d/m_d")[0].tolist() == [5.0, 5.0]
+    live.set(b_d=20.0)
+    assert crossover_entries() == ["ω = k_d/b_d = b_d/m_d"]
+
+    figure = live.figure
+    width, height = figure.get_size_inches() * 100
+    assert width <= 934 and height <= 650
+    figure.savefig(tmp_path / "explorer.png", dpi=100)                # draws it: the extents below are real
+    renderer = figure.canvas.get_renderer()
+    for ax in live.axes.values():
+        box, legend = ax.get_window_extent(renderer), ax.get_legend().get_window_extent(renderer)
+        assert legend.x0 > box.x1 and legend.x1 <= width, (legend, box)  # beside the axes, inside the figure
+    plt.close(figure)

@@ -46,29 +46,56 @@ def impedance_curves(m_d, b_d, k_d):
     return bode, time
 
 
+#: crossovers closer than this ratio are drawn and named as one (5 % is a hair's breadth on the log axis)
+COINCIDE = 1.05
+CROSSOVERS = ("ω = k_d/b_d", "ω = b_d/m_d")
+BOTH = "ω = k_d/b_d = b_d/m_d"
+
+
+def crossover_legend(m_d, b_d, k_d):
+    """The legend's names of the two crossover lines at these values: their own, or, where they
+    coincide (within COINCIDE), one name for the first line and none for the second (not drawn)."""
+    w1, w2 = k_d / b_d, b_d / m_d
+    return (BOTH, None) if max(w1, w2) <= COINCIDE * min(w1, w2) else CROSSOVERS
+
+
 def impedance_explorer():
     """Sliders for `m_d`, `b_d`, `k_d` (one axis) redrawing the Bode magnitude of `Z(s)`
-    with its three regimes, and the time responses of `impedance_curves`. Returns the `LivePlot`."""
+    with its three regimes, and the time responses of `impedance_curves`. Returns the `LivePlot`.
+
+    The legends sit beside the panels (the curves fill the axes), and two crossovers that coincide
+    (at the defaults both are 20 rad/s) are one line with one name."""
     from ..widgets import LivePlot
+
+    class ImpedancePlot(LivePlot):
+        def _draw_lines(self, result):
+            super()._draw_lines(result)
+            names = crossover_legend(**self.values)
+            for key, name in zip(CROSSOVERS, names):
+                line = self._lines[("bode", key)]
+                line.set_label(name if name is not None else f"_{key}")   # "_...": not in the legend
+                if name is None:
+                    line.set_data([], [])
+            for ax in self.axes.values():
+                ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
 
     def compute(m_d, b_d, k_d):
         bode, time = impedance_curves(m_d, b_d, k_d)
         return {"bode": bode, "time": time}
 
-    live = LivePlot(
+    live = ImpedancePlot(
         compute,
         sliders={"m_d": (0.05, 20.0, 0.02, 1.0, "log"), "b_d": (0.5, 500.0, 0.02, 20.0, "log"),
                  "k_d": (5.0, 10000.0, 0.02, 400.0, "log")},
         panels={"bode": dict(xlabel="frequency ω (rad/s)", ylabel="|Z(jω)| (N/m)",
                              xscale="log", yscale="log"),
                 "time": dict(xlabel="time (s)", ylabel="deflection x − x_r (mm)")},
-        title="Impedance Z(s) = m_d s² + b_d s + k_d (one axis)", figsize=(7.0, 5.6))
+        title="Impedance Z(s) = m_d s² + b_d s + k_d (one axis)", figsize=(8.8, 5.6))
     style_bode_lines(live.axes["bode"])
-    live.axes["bode"].legend(loc="upper left", fontsize="small")
     for ax in live.axes.values():   # minor ticks of log axes and re-layouts cost most of a redraw
         ax.minorticks_off()
     live.figure.set_layout_engine("none")   # fixed positions: no re-layout at every redraw
-    live.axes["bode"].set_position([0.13, 0.57, 0.84, 0.36])
-    live.axes["time"].set_position([0.13, 0.08, 0.84, 0.38])
+    live.axes["bode"].set_position([0.09, 0.57, 0.6, 0.36])    # the legends in the right third
+    live.axes["time"].set_position([0.09, 0.08, 0.6, 0.38])
     live.update()
     return live
