@@ -9,6 +9,7 @@ allows and keep full marks.
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -396,3 +397,31 @@ def test_the_ex5_demo_title_is_not_cut():
     """python-control's own plot title pushed ours out of the figure: switched off, ours sits on the axes."""
     source = _cells()["ex5-demo"].source
     assert "title=False" in source and "magnitude_axis.set_title(" in source and "\\n" not in source.split("set_title(")[1]
+
+
+# --- issue 26.8: students do not have the lesson ------------------------------------------------------
+def test_the_student_notebook_never_leans_on_the_lesson():
+    """Students have the course, not the lesson it grows from: no cell of the student notebook mentions
+    "the lesson" (its numbers, its law, its notation) but says what it means itself. The collapsed "Why"
+    blocks, which are leaving the student notebooks (issue 25.1), are left to that change."""
+    import re
+
+    from conftest import read, release_path
+
+    cells = [c for c in read(release_path(ASSIGNMENT)).cells
+             if not c.source.startswith("<details><summary><b>Why</b>")]
+    assert len(cells) > 10
+    leaning = {c.get("id"): m.group(0) for c in cells for m in [re.search(r".{0,40}\blesson.{0,40}", c.source,
+                                                                       re.I | re.S)] if m}
+    assert not leaning, leaning
+
+
+def test_exercise_2_states_the_numbers_its_self_checks_use():
+    from course_lib import impedance as imp
+
+    ex2 = _cells()["ex2"].source
+    assert "The self-checks use $A = 2$ N and $\\omega = 10$ rad/s." in ex2
+    assert {(A, omega) for A, omega, _ in imp.SELF_CHECK_COSINE} == {(2.0, 10.0)}
+    assert {(A, omega, m_d) for A, omega, m_d, _ in imp.SELF_CHECK_PHASES} == {(2.0, 10.0, 0.01)}
+    assert "With $A = 2$ N, $\\omega = 10$ rad/s, $m_d = 0.01$ kg and $\\varphi = -\\pi/6$ it is about" in ex2
+    assert imp.SELF_CHECK_PHASE_ANSWERS[-math.pi / 6] == pytest.approx((2.732, 0.1), abs=5e-4)

@@ -15,7 +15,7 @@ Which file holds what:
     controller_judges.py  the judges of the controller, 3 (b) and (c): judge_pi_controller (judge_pi_law,
                           judge_pi_runs), judge_pi_reset, their cases (direct_case, reset_case), LAW_MISTAKES
     selfchecks.py         the self-checks check_tip_jacobian, check_joint_torques, check_pi_step,
-                          check_pi_controller, check_pi_reset: the judges at the lesson's numbers with the
+                          check_pi_controller, check_pi_reset: the judges at the notebook's numbers with the
                           laws recorded there (course_lib.recorded); course_jacobians, what Exercise 1 refuses
 
 The hidden tests are the checks of the same names in `course_lib.keys.force_feedback` (the
@@ -32,12 +32,12 @@ from .judges import judge_joint_torques, judge_pi_step, judge_tip_jacobian, mujo
 from .scenes import (CONTROL_PERIOD, FRICTION, START, WALL_X, controller_state, open_loop_controller, press,
                      wall_plant)
 from .selfchecks import (MUJOCO_JACOBIANS, check_joint_torques, check_pi_controller, check_pi_reset,
-                         check_pi_step, check_tip_jacobian, course_jacobians, lesson_direct_case)
+                         check_pi_step, check_tip_jacobian, course_jacobians, self_check_direct_case)
 from .widgets import force_widget
 
 __all__ = ["WALL_X", "FRICTION", "START", "CONTROL_PERIOD", "wall_plant", "press", "open_loop_controller",
            "controller_state", "force_widget", "numbers", "mujoco_tip_jacobian", "judge_tip_jacobian",
            "judge_joint_torques", "judge_pi_step", "torques", "new_controller", "direct_case", "reset_case",
            "LAW_MISTAKES", "judge_pi_law", "judge_pi_runs", "judge_pi_controller", "judge_pi_reset",
-           "MUJOCO_JACOBIANS", "course_jacobians", "lesson_direct_case", "check_tip_jacobian",
+           "MUJOCO_JACOBIANS", "course_jacobians", "self_check_direct_case", "check_tip_jacobian",
            "check_joint_torques", "check_pi_step", "check_pi_controller", "check_pi_reset"]

@@ -1,7 +1,7 @@
 """The judges of assignment 02's exercises 1, 2 and 3 (a): they decide and word every message.
 
 A judge takes the answer, the cases to try and the law to compare with; the self-checks
-(`selfchecks.py`) hand it the lesson's inputs and the recorded law, the hidden checks
+(`selfchecks.py`) hand it the notebook's inputs and the recorded law, the hidden checks
 (`course_lib.keys.force_feedback`) random inputs and the law itself. `refused` ({label:
 object}) is the course's code that the answer must not be or run (`exercise.refuse`).
 

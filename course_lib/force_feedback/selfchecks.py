@@ -1,4 +1,4 @@
-"""The self-checks of assignment 02: the judges at the lesson's numbers, with the recorded laws.
+"""The self-checks of assignment 02: the judges at the notebook's numbers, with the recorded laws.
 
 Each `check_<exercise>(answer)` is what the notebook's visible self-check calls (`ff.check_...`):
 the judge of `judges.py` / `controller_judges.py` at the fixed inputs below, with the law's
@@ -44,7 +44,7 @@ def check_tip_jacobian(tip_jacobian):
 # -- Exercise 2: joint torques ---------------------------------------------------------------
 @exercise.check
 def check_joint_torques(joint_torques):
-    """`joint_torques(J, F, g=None)` is `g + J^T F` at the lesson's Exercise 2: scenario A (F_d) and
+    """`joint_torques(J, F, g=None)` is `g + J^T F` at the example of Exercise 2: scenario A (F_d) and
     scenario B (F_tip), g~ = 0."""
     J = np.array([[1.0, 2.0], [0.0, 1.0]])
     cases = [(J, np.array([3.0, 1.0]), None), (J, np.array([2.0, 0.5]), None)]
@@ -64,7 +64,7 @@ def check_pi_step(pi_force_step):
 
 
 # -- Exercise 3 (b): the controller, called directly and in simulation --------------------------
-def lesson_direct_case():
+def self_check_direct_case():
     """The self-check's case of part (b) called directly: dt = 2 ms, a model 20 % heavy with link
     lengths 0.53 and 0.47 m, four states."""
     q0 = wall_plant().inverse_kinematics(START)
@@ -85,7 +85,7 @@ def check_pi_controller(PIForceController):
        force on the wall is within 2 % of F_d despite the wrong model, without oscillating.
     """
     runs = [(np.array([10.0, 0.0]), np.array([1.2, 1.2]), 0.5, 20.0)]
-    judge_pi_controller(PIForceController, lesson_direct_case(), runs, recorded.law("force_feedback.pi_law_table"),
+    judge_pi_controller(PIForceController, self_check_direct_case(), runs, recorded.law("force_feedback.pi_law_table"),
                         {})
 
 

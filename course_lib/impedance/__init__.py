@@ -5,7 +5,7 @@
     widgets.py      the notebook's widget `impedance_explorer` and what it draws (`impedance_curves`)
     judges.py       the judges of Exercises 1, 2, 3 and 5 (answer, cases, law, refused) and their data
     controller.py   the judges of Exercise 4 (the impedance controller: direct calls, then MuJoCo runs)
-    selfchecks.py   the self-checks `check_<exercise>(answer)`: the judges at the lesson's inputs
+    selfchecks.py   the self-checks `check_<exercise>(answer)`: the judges at the notebook's inputs
 
 The hidden tests (random inputs, the laws themselves) are in the grading package,
 `course_lib.keys.impedance`, which the student release leaves out; they call the same judges.

@@ -32,7 +32,7 @@ LAW = ("τ = model.gravity_torques(q) + model.jacobian(q).T @ (-B_d @ state.dx -
 
 
 def virtual_force(x, dx, x_r, B_d, K_d):
-    """The force of form 1 at rest in the target's terms: -(B_d dx + K_d (x - x_r)), the lesson's
+    """The force of form 1 at rest in the target's terms: -(B_d dx + K_d (x - x_r)), section 2's
     target behaviour with no inertia term (laws.target_force): the self-checks' law."""
     return -laws.target_force(x, dx, np.zeros_like(np.asarray(x, dtype=float)), x_r, 0.0, B_d, K_d)
 

@@ -3,7 +3,7 @@
 A judge takes the student's answer, the cases to try, the law to compare with (where there is
 one) and `refused` ({label: object}, the course's own code that the answer must not run), and
 fails with the message a student reads. The self-checks (`selfchecks.py`) call them with the
-lesson's numbers; the hidden tests (`course_lib.keys.impedance`) with random cases and the laws.
+notebook's numbers; the hidden tests (`course_lib.keys.impedance`) with random cases and the laws.
 
     judge_cosine_impedance(cosine_impedance, cases, refused)                  Exercise 2 (b)
     judge_cosine_phase(cosine_impedance_for_phase, cases, refused, law=None)  Exercise 2 (c)

@@ -1,4 +1,4 @@
-"""Assignment 03 (impedance control): the self-checks, one per graded cell, with the lesson's inputs.
+"""Assignment 03 (impedance control): the self-checks, one per graded cell, with the notebook's inputs.
 
     check_exercise_1(answer_exercise_1)                       the letter of Exercise 1: its form only
     check_cosine_impedance(cosine_impedance)                  Exercise 2 (b): any passive (k_d, b_d, phi)
@@ -10,7 +10,7 @@
     check_impedance_tf(impedance_tf)                          Exercise 5 (a)
     check_crossover_frequencies(crossover_frequencies)        Exercise 5 (b)
 
-Each calls its judge (`judges.py`, `controller.py`) with fixed inputs (the lesson's where it has
+Each calls its judge (`judges.py`, `controller.py`) with fixed inputs (the statements' where they give
 some) and expected values that are data here: the student release has no answers to compute them
 with. The hidden tests, with random inputs and the laws themselves, are in
 `course_lib.keys.impedance`; they call the same judges.
@@ -39,7 +39,7 @@ SELF_CHECK_MODEL = {"mass_scale": (1.25, 0.8), "l1": 0.53, "l2": 0.47}
 SELF_CHECK_STATES = ([np.array([0.05, -0.08]), np.array([-0.06, 0.04])],
                      [np.array([0.4, -0.6]), np.array([-0.5, 0.3])])
 
-#: The lesson's A = 2 N, omega = 10 rad/s with its three masses (Exercise 2 (b)), and the phases of (c).
+#: The statement's A = 2 N, omega = 10 rad/s with three masses (Exercise 2 (b)), and the phases of (c).
 SELF_CHECK_COSINE = [(2.0, 10.0, 0.01), (2.0, 10.0, 0.0), (2.0, 10.0, 0.02)]
 SELF_CHECK_PHASES = [(2.0, 10.0, 0.01, -math.pi / 6), (2.0, 10.0, 0.01, 0.0)]
 #: The self-check's answers of Exercise 2 (c) for A = 2 N, omega = 10 rad/s, m_d = 0.01 kg.
@@ -61,7 +61,7 @@ SELF_CHECK_CROSSOVERS = [10.0, 40.0]
 
 def course_code():
     """{label: object}: the course's public code that a controller answer must not run (form 2's
-    controller and the lesson's laws it would be built from)."""
+    controller and the laws it would be built from)."""
     return {"course_lib.laws.impedance_torques": laws.impedance_torques,
             "course_lib.laws.force_feedback_impedance_force": laws.force_feedback_impedance_force,
             "course_lib.impedance.force_feedback_impedance": force_feedback_impedance}
@@ -96,13 +96,13 @@ def check_exercise_1(answer):
 
 @exercise.check
 def check_cosine_impedance(cosine_impedance):
-    """Exercise 2 (b): the lesson's A = 2 N, omega = 10 rad/s with m_d = 0.01, 0 and 0.02 kg, by substitution."""
+    """Exercise 2 (b): the statement's A = 2 N, omega = 10 rad/s with m_d = 0.01, 0 and 0.02 kg, by substitution."""
     judge_cosine_impedance(cosine_impedance, SELF_CHECK_COSINE, {})
 
 
 @exercise.check
 def check_cosine_phase(cosine_impedance_for_phase):
-    """Exercise 2 (c): the lesson's numbers with φ = -π/6 and φ = 0, by substitution (the expected pair
+    """Exercise 2 (c): the statement's numbers with φ = -π/6 and φ = 0, by substitution (the expected pair
     is shown on a failure)."""
     judge_cosine_phase(cosine_impedance_for_phase, SELF_CHECK_PHASES, {},
                        law=lambda A, omega, m_d, phi: SELF_CHECK_PHASE_ANSWERS[phi])
