@@ -9,6 +9,7 @@ allows and keep full marks.
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
@@ -64,6 +65,9 @@ MISTAKES = {
          "return arm.gravity_torques(state.q) + arm.jacobian(state.q).T @ spring_and_damper")],
     # ... a damping of its own instead of the B_d it is given (right at rest: the stiffness cell keeps its points)
     "constant_damping": [("impedance_controller", SPRING_AND_DAMPER, "-20.0 * state.dx - K_d @ (state.x - x_r)")],
+    # issue 25.5: the right spring, eight times the damping asked for: still creeping at 1.5 s, it lost the
+    # stiffness cell in some draws when the deflection was a mean over a fixed window; measured at rest it keeps it
+    "over_damped": [("impedance_controller", SPRING_AND_DAMPER, "-8.0 * B_d @ state.dx - K_d @ (state.x - x_r)")],
     # class 5: only the diagonal of the (never diagonal) random stiffness
     "diagonal_stiffness": [("impedance_controller", SPRING_AND_DAMPER,
                             "-B_d @ state.dx - np.diag(np.diag(K_d)) @ (state.x - x_r)")],
@@ -149,6 +153,7 @@ LOST = {  # submission -> graded cells it must lose
     "no_gravity": CONTROLLER_CELLS,
     "true_plant_model": CONTROLLER_CELLS,
     "constant_damping": ["test_impedance_dynamics"],
+    "over_damped": ["test_impedance_dynamics"],             # the stiffness cell keeps its 2 points, every draw
     "diagonal_stiffness": CONTROLLER_CELLS,
     "course_reference": INERTIA_CELLS + CONTROLLER_CELLS,
     "alternative_forms": [],
@@ -177,6 +182,7 @@ MESSAGES = {
     ("true_plant_model", "test_impedance_stiffness"): "not with the internal model",
     ("true_plant_model", "test_impedance_dynamics"): "not with the internal model",
     ("constant_damping", "test_impedance_dynamics"): "it ignores the B_d it is given",
+    ("over_damped", "test_impedance_dynamics"): "torques (N·m)",
     ("diagonal_stiffness", "test_impedance_stiffness"): "it uses only the diagonal of K_d",
     ("course_reference", "test_task_space_inertia_square"): "runs course_lib.keys.laws.task_space_inertia, the course's",
     ("course_reference", "test_impedance_stiffness"): "runs course_lib.keys.laws.impedance_force, the course's",
@@ -192,6 +198,25 @@ def submissions(release, solution):
     for student, answers in ALTERNATIVES.items():
         out[student] = with_answers(release, {**solution_answers(solution), **answers})
     return out
+
+
+@pytest.mark.integration
+def test_the_over_damped_submission_scores_the_same_for_every_student(monkeypatch):
+    """Issue 25.5: graded in-process (tests/in_process.py) under twelve students' grading seeds, the
+    right spring with eight times the damping keeps test_impedance_stiffness (2 points) and loses
+    test_impedance_dynamics in every draw; a wrong spring (the stiffness's sign flipped) loses both."""
+    import course_lib.checks
+    from in_process import grade_in_process
+
+    nb = {name: nb for name, nb in submissions(read(release_path(ASSIGNMENT)), read(solution_path(ASSIGNMENT))).items()
+          if name in ("over_damped", "stiffness_sign_flipped")}
+    for k in range(12):
+        monkeypatch.setattr(course_lib.checks, "_GRADING_SEED", f"course-secret/student-{k}/{ASSIGNMENT}")
+        scores = grade_in_process(ASSIGNMENT, nb["over_damped"]).scores
+        assert (scores["test_impedance_stiffness"], scores["test_impedance_dynamics"]) == (2.0, 0.0), (k, scores)
+        if k < 2:
+            wrong = grade_in_process(ASSIGNMENT, nb["stiffness_sign_flipped"]).scores
+            assert (wrong["test_impedance_stiffness"], wrong["test_impedance_dynamics"]) == (0.0, 0.0), (k, wrong)
 
 
 # --- the notebook itself -------------------------------------------------------------------
@@ -372,3 +397,31 @@ def test_the_ex5_demo_title_is_not_cut():
     """python-control's own plot title pushed ours out of the figure: switched off, ours sits on the axes."""
     source = _cells()["ex5-demo"].source
     assert "title=False" in source and "magnitude_axis.set_title(" in source and "\\n" not in source.split("set_title(")[1]
+
+
+# --- issue 26.8: students do not have the lesson ------------------------------------------------------
+def test_the_student_notebook_never_leans_on_the_lesson():
+    """Students have the course, not the lesson it grows from: no cell of the student notebook mentions
+    "the lesson" (its numbers, its law, its notation) but says what it means itself. The collapsed "Why"
+    blocks, which are leaving the student notebooks (issue 25.1), are left to that change."""
+    import re
+
+    from conftest import read, release_path
+
+    cells = [c for c in read(release_path(ASSIGNMENT)).cells
+             if not c.source.startswith("<details><summary><b>Why</b>")]
+    assert len(cells) > 10
+    leaning = {c.get("id"): m.group(0) for c in cells for m in [re.search(r".{0,40}\blesson.{0,40}", c.source,
+                                                                       re.I | re.S)] if m}
+    assert not leaning, leaning
+
+
+def test_exercise_2_states_the_numbers_its_self_checks_use():
+    from course_lib import impedance as imp
+
+    ex2 = _cells()["ex2"].source
+    assert "The self-checks use $A = 2$ N and $\\omega = 10$ rad/s." in ex2
+    assert {(A, omega) for A, omega, _ in imp.SELF_CHECK_COSINE} == {(2.0, 10.0)}
+    assert {(A, omega, m_d) for A, omega, m_d, _ in imp.SELF_CHECK_PHASES} == {(2.0, 10.0, 0.01)}
+    assert "With $A = 2$ N, $\\omega = 10$ rad/s, $m_d = 0.01$ kg and $\\varphi = -\\pi/6$ it is about" in ex2
+    assert imp.SELF_CHECK_PHASE_ANSWERS[-math.pi / 6] == pytest.approx((2.732, 0.1), abs=5e-4)

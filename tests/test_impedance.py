@@ -205,6 +205,38 @@ def test_wrong_damping_fails_only_the_dynamics(name, seed):
         chk.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
 
 
+OVER_DAMPED = law_with(force=lambda s, K, B, x_r: -8.0 * B @ s.dx - K @ (s.x - x_r))   # the right spring
+
+
+def test_an_over_damped_arm_keeps_the_stiffness_points_whatever_the_draw():
+    """Issue 25.5: eight times the asked damping still creeps at 1.5 s (a mean over 1.1-1.5 s was 5.5 % off in
+    5 of 12 draws); the stiffness is measured where the arm comes to rest, so its right spring keeps the cell
+    in every draw, and the dynamics cell alone charges the damping."""
+    chk.check_stiffness(OVER_DAMPED)
+    for seed in range(24):
+        chk.check_stiffness(OVER_DAMPED, rng=rng(100 + seed))
+    for seed in (None, 0):
+        with pytest.raises(AssertionError, match="torques"):
+            chk.check_force_step(OVER_DAMPED, rng=None if seed is None else rng(seed))
+
+
+def test_the_measurement_at_rest_still_catches_a_wrong_spring():
+    """A controller 10 % too stiff, judged against a law just as wrong (so the direct calls pass): the
+    deflections at rest give its stiffness, 1.1 K_d, not K_d, and the cell is lost, over several draws."""
+    stiffer = law_with(force=lambda s, K, B, x_r: -B @ s.dx - 1.1 * K @ (s.x - x_r))
+
+    def stiffer_law(x, dx, x_r, B_d, K_d):
+        return keys_laws.impedance_force(x, dx, x_r, B_d, 1.1 * np.asarray(K_d))
+
+    for seed in range(4):
+        r = rng(200 + seed)
+        cases = [(*keys.draw_target(r), float(r.uniform(3.0, 8.0)))]
+        imp.judge_stiffness(own_controller, cases, keys_laws.impedance_force, {}, keys.draw_model(r),
+                            keys.draw_states(r))
+        with pytest.raises(AssertionError, match="expected K_d within 5 % \\(off by 10"):
+            imp.judge_stiffness(stiffer, cases, stiffer_law, {}, keys.draw_model(r), keys.draw_states(r))
+
+
 def test_no_damping_fails_both_and_is_named_in_the_dynamics():
     """Right at rest, but without damping the arm never settles, so no stiffness can be measured either."""
     with pytest.raises(AssertionError, match="steady deflections"):
@@ -604,3 +636,43 @@ def test_the_self_checks_run_without_the_grading_package():
     ''')
     run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and "all self-checks passed" in run.stdout, run.stdout + run.stderr
+
+
+def test_the_explorer_names_coinciding_crossovers_once_and_keeps_its_legends_off_the_data(tmp_path):
+    """Issue 26.11: at the starting values both crossovers are 20 rad/s (as section 5 says): one dotted line,
+    one legend entry; apart, two of each. Both legends sit beside their panels, clear of the axes (the
+    curves fill them), in a figure that fits an output area at 1366x768 (880 x 560 px at 100 dpi)."""
+    import matplotlib.pyplot as plt
+
+    from conftest import read, solution_path
+
+    live = imp.impedance_explorer()
+    defaults = live.values
+    assert defaults == {"m_d": 1.0, "b_d": 20.0, "k_d": 400.0}
+    w1, w2 = defaults["k_d"] / defaults["b_d"], defaults["b_d"] / defaults["m_d"]
+    assert w1 == w2 == 20.0
+    laplace = next(c.source for c in read(solution_path("03_impedance_control")).cells if c.get("id") == "laplace")
+    assert ("one line when they coincide, as at the\nstarting values $m_d = 1$ kg, $b_d = 20$ N·s/m, $k_d = 400$ N/m, "
+            "where both are 20 rad/s" in laplace)
+
+    def crossover_entries():
+        names = [t.get_text() for t in live.axes["bode"].get_legend().get_texts()]
+        return [name for name in names if name.startswith("ω =")]
+
+    assert crossover_entries() == ["ω = k_d/b_d = b_d/m_d"]
+    assert live.line_data("bode", "ω = b_d/m_d")[0].size == 0          # one line drawn, not two on top
+    live.set(b_d=5.0)                                                  # 80 and 5 rad/s: two lines, two names
+    assert crossover_entries() == ["ω = k_d/b_d", "ω = b_d/m_d"]
+    assert live.line_data("bode", "ω = b_d/m_d")[0].tolist() == [5.0, 5.0]
+    live.set(b_d=20.0)
+    assert crossover_entries() == ["ω = k_d/b_d = b_d/m_d"]
+
+    figure = live.figure
+    width, height = figure.get_size_inches() * 100
+    assert width <= 934 and height <= 650
+    figure.savefig(tmp_path / "explorer.png", dpi=100)                # draws it: the extents below are real
+    renderer = figure.canvas.get_renderer()
+    for ax in live.axes.values():
+        box, legend = ax.get_window_extent(renderer), ax.get_legend().get_window_extent(renderer)
+        assert legend.x0 > box.x1 and legend.x1 <= width, (legend, box)  # beside the axes, inside the figure
+    plt.close(figure)
