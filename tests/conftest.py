@@ -397,3 +397,13 @@ def class_of_01(tmp_path_factory):
     from graded_class import grade_class_of_01
 
     return grade_class_of_01(tmp_path_factory.mktemp("class-of-01") / "course")
+
+
+def lesson_mentions(assignment: str) -> dict[str, str]:
+    """{cell id: the words around it} of every cell of the student notebook that mentions "lesson"."""
+    import re
+
+    cells = read(release_path(assignment)).cells
+    assert len(cells) > 10
+    return {c.get("id"): m.group(0) for c in cells
+            for m in [re.search(r".{0,40}\blesson.{0,40}", c.source, re.I | re.S)] if m}

@@ -236,15 +236,7 @@ def test_section_6_runs_in_a_student_notebook_whose_exercise_cells_never_ran():
 # --- issue 26.8: students do not have the lesson ------------------------------------------------------
 def test_the_student_notebook_never_leans_on_the_lesson():
     """Students have the course, not the lesson it grows from: no cell of the student notebook mentions
-    "the lesson" (its numbers, its law, its notation) but says what it means itself. The collapsed "Why"
-    blocks, which are leaving the student notebooks (issue 25.1), are left to that change."""
-    import re
+    "the lesson" (its numbers, its law, its notation) but says what it means itself."""
+    from conftest import lesson_mentions
 
-    from conftest import read, release_path
-
-    cells = [c for c in read(release_path(ASSIGNMENT)).cells
-             if not c.source.startswith("<details><summary><b>Why</b>")]
-    assert len(cells) > 10
-    leaning = {c.get("id"): m.group(0) for c in cells for m in [re.search(r".{0,40}\blesson.{0,40}", c.source,
-                                                                       re.I | re.S)] if m}
-    assert not leaning, leaning
+    assert not lesson_mentions(ASSIGNMENT)

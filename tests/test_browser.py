@@ -77,38 +77,45 @@ def lab(course, request):
     """JupyterLab on loopback; a test module's `LAB_ARGS` (a list) adds options of the server's own
     (none that a student's JupyterLab would show differently)."""
     port, token = _free_port(), secrets.token_hex(12)
-    log = open(course / "jupyterlab.log", "w")
     env = {k: v for k, v in os.environ.items() if k not in ("COURSE_INTERACTIVE", "MPLBACKEND")}
     # a new student's settings: none of their own, only what the course ships (jupyter/overrides.json,
     # which `make` installs into the environment)
     fresh = course / ".lab" / "settings"
     env["JUPYTERLAB_SETTINGS_DIR"] = str(fresh)
     # as `make course` does: the environment's jupyter, the venv not activated
-    server = subprocess.Popen(
-        [str(Path(sys.executable).parent / "jupyter-lab"), "--no-browser", "--allow-root",
-         "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
-         f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={fresh}",
-         f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}", *getattr(request.module, "LAB_ARGS", [])],
-        cwd=course, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    try:
-        deadline = time.monotonic() + 60
-        while True:
-            with contextlib.suppress(OSError):
-                socket.create_connection(("127.0.0.1", port), 0.5).close()
-                break
-            if server.poll() is not None or time.monotonic() > deadline:
-                pytest.fail("JupyterLab did not start:\n" + (course / "jupyterlab.log").read_text()[-3000:])
-            time.sleep(0.2)
+    command = [str(Path(sys.executable).parent / "jupyter-lab"), "--no-browser", "--allow-root",
+               "--ip=127.0.0.1", f"--port={port}", f"--IdentityProvider.token={token}",
+               f"--ServerApp.root_dir={course}", f"--LabApp.user_settings_dir={fresh}",
+               f"--LabApp.workspaces_dir={course / '.lab' / 'workspaces'}", *getattr(request.module, "LAB_ARGS", [])]
+    with serving(command, course, env, port, course / "jupyterlab.log"):
         yield SimpleNamespace(url=f"http://127.0.0.1:{port}", token=token, root=course)
-    finally:  # the server, and the kernels it started, go with their process group
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(server.pid, signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def serving(command, cwd, env, port, log_path):
+    """The server `command` started in `cwd`, once it listens on `port` (its output in `log_path`); at the
+    end it goes, with the kernels it started (its process group)."""
+    with open(log_path, "w") as log:
+        server = subprocess.Popen(command, cwd=cwd, stdout=log, stderr=subprocess.STDOUT, env=env,
+                                  start_new_session=True)
         try:
-            server.wait(15)
-        except subprocess.TimeoutExpired:
-            os.killpg(server.pid, signal.SIGKILL)
-            server.wait(5)
-        log.close()
+            deadline = time.monotonic() + 60
+            while True:
+                with contextlib.suppress(OSError):
+                    socket.create_connection(("127.0.0.1", port), 0.5).close()
+                    break
+                if server.poll() is not None or time.monotonic() > deadline:
+                    pytest.fail("JupyterLab did not start:\n" + Path(log_path).read_text()[-3000:])
+                time.sleep(0.2)
+            yield server
+        finally:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(server.pid, signal.SIGTERM)
+            try:
+                server.wait(15)
+            except subprocess.TimeoutExpired:
+                os.killpg(server.pid, signal.SIGKILL)
+                server.wait(5)
 
 
 @pytest.fixture(scope="module")

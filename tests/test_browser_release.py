@@ -19,9 +19,6 @@ import contextlib
 import importlib.util
 import os
 import secrets
-import signal
-import socket
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -31,7 +28,8 @@ import nbformat
 import pytest
 
 from conftest import solved
-from test_browser import ARTIFACTS, TIMEOUT_MS, VIEWPORT, _free_port, browser, run_all, wait_idle  # noqa: F401
+from test_browser import (ARTIFACTS, TIMEOUT_MS, VIEWPORT, _free_port, browser, run_all,  # noqa: F401
+                          serving, wait_idle)
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
@@ -73,27 +71,8 @@ def shipped(tmp_path_factory):
     if "--allow-root" not in command and hasattr(os, "geteuid") and os.geteuid() == 0:
         command.append("--allow-root")
     log_path = base / "jupyterlab.log"
-    with open(log_path, "w") as log:
-        server = subprocess.Popen(command, cwd=out, stdout=log, stderr=subprocess.STDOUT, env=env,
-                                  start_new_session=True)
-        try:
-            deadline = time.monotonic() + 60
-            while True:
-                with contextlib.suppress(OSError):
-                    socket.create_connection(("127.0.0.1", port), 0.5).close()
-                    break
-                if server.poll() is not None or time.monotonic() > deadline:
-                    pytest.fail("JupyterLab did not start:\n" + log_path.read_text()[-3000:])
-                time.sleep(0.2)
-            yield out, course, f"http://127.0.0.1:{port}", token, log_path
-        finally:
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(server.pid, signal.SIGTERM)
-            try:
-                server.wait(15)
-            except subprocess.TimeoutExpired:
-                os.killpg(server.pid, signal.SIGKILL)
-                server.wait(5)
+    with serving(command, out, env, port, log_path):
+        yield out, course, f"http://127.0.0.1:{port}", token, log_path
 
 
 @pytest.fixture(scope="module")
