@@ -22,8 +22,15 @@ REPO = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def fresh():
-    """What the keys and the self-checks record now."""
-    return record.values(record.current_source())
+    """What the keys and the self-checks record now, recorded in a process of its own as the instructor's
+    `python -m course_lib.keys.record` does (in this one, an earlier test may have armed the grading guard,
+    which would flag the recorder's stand-in for recorded.law)."""
+    code = ("import contextlib, io, sys\nfrom course_lib.keys import record\n"
+            "with contextlib.redirect_stdout(io.StringIO()):   # the self-checks' own messages\n"
+            "    text = record.current_source()\nsys.stdout.write(text)\n")
+    done = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return record.values(done.stdout)
 
 
 def test_recorded_values_are_what_the_keys_give_now(fresh):
