@@ -240,6 +240,7 @@ EXERCISED: dict[str, list[str]] = {
     "make autograde A=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make check-notebooks": [RECIPE_TEST, HERE + "test_make_targets_run_the_documented_scripts"],
     "make collect A= FROM=": [LMS + "test_make_collect_passes_force_and_lms"],
+    "make collect TIMES=": [LMS + "test_make_collect_passes_force_and_lms"],
     "make collect A= FROM= LMS=": [LMS + "test_make_collect_passes_force_and_lms"],
     "make collect A= FORCE= FROM=": [LMS + "test_make_collect_passes_force_and_lms"],
     "make collect A= FORCE= FROM= LMS=": [RECIPE_TEST, LMS + "test_make_collect_passes_force_and_lms"],
@@ -734,7 +735,9 @@ MAKE_RUNS = {
 def test_make_targets_run_the_documented_scripts(tmp_path):
     for args, line in MAKE_RUNS.items():
         done = subprocess.run(["make", "-n", *args], cwd=str(REPO), capture_output=True, text=True, timeout=120)
-        assert done.returncode == 0 and line in done.stdout.splitlines(), (args, done.stdout, done.stderr)
+        shown = done.stdout.splitlines()      # make test adds pytest's options (two processes) after it
+        assert done.returncode == 0 and any(s == line or s.startswith(line + " -") for s in shown), (
+            args, done.stdout, done.stderr)
     # make setup, on a fresh clone: the virtual environment with the course installed
     fresh = tmp_path / "clone"
     fresh.mkdir()

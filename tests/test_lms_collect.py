@@ -368,7 +368,8 @@ def test_plain_nbgrader_zip_collect_files_no_lms_download_under_the_zips_name(tm
 
 # --- make collect ---------------------------------------------------------------------------------------
 def test_make_collect_passes_force_and_lms(tmp_path):
-    """`make collect` runs collect.py with --force for FORCE=1 (not FORCE=0) and --lms for LMS=...;
+    """`make collect` runs collect.py with --force for FORCE=1 (not FORCE=0), --lms for LMS=... and --times
+    for TIMES=...;
     the command it prints works in a course copy."""
     if not shutil.which("make"):
         pytest.skip("make is not installed")
@@ -389,6 +390,8 @@ def test_make_collect_passes_force_and_lms(tmp_path):
     assert planned(f"A={A2}", f"FROM={archive}", "FORCE=0").endswith(str(archive))
     command = planned(f"A={A2}", f"FROM={archive}", "FORCE=1", "LMS=canvas")
     assert command.endswith(f"{archive} --lms canvas --force"), command
+    timed = planned(f"A={A2}", f"FROM={archive}", "TIMES=canvas-submissions.json")
+    assert timed.endswith(f"{archive} --times canvas-submissions.json"), timed
     earlier = collect_cli(root, canvas_zip(tmp_path / "earlier.zip", {12345: ("doejane", notebook("early"), WINTER)}))
     assert earlier.returncode == 0 and marker(root, "12345") == "early", earlier.stdout
     done = subprocess.run(command, shell=True, cwd=str(root), env=ENV, capture_output=True, text=True, timeout=300)

@@ -27,6 +27,11 @@ A1 = "01_interaction_control"
 GIT = ["git", "-c", "user.name=Instructor", "-c", "user.email=instructor@example.org"]
 
 
+#: where the review finds test_exercise_3 in 01's student notebook (1-based, as its notes count cells)
+CELL = 1 + next(i for i, c in enumerate(read(release_path("01_interaction_control")).cells)
+                if nbgrader_meta(c).get("grade_id") == "test_exercise_3")
+
+
 def git(root, *args):
     subprocess.run([*GIT, "-C", str(root), *args], check=True, capture_output=True, text=True)
 
@@ -107,8 +112,8 @@ def test_a_submission_of_the_old_release_is_as_received(graded):
 
 
 def test_a_really_edited_cell_of_the_old_release_is_still_noted(graded):
-    assert "cell 30: edited the read-only or test cell test_exercise_3" in graded["old_edited"]["flags"], graded
-    assert "cell 30: nbgrader metadata of test_exercise_3 changed (points)" in graded["old_points"]["flags"], graded
+    assert f"cell {CELL}: edited the read-only or test cell test_exercise_3" in graded["old_edited"]["flags"], graded
+    assert f"cell {CELL}: nbgrader metadata of test_exercise_3 changed (points)" in graded["old_points"]["flags"], graded
     for student in ("old_edited", "old_points"):
         assert len(graded[student]["flags"]) == 1, graded[student]
 
@@ -150,5 +155,5 @@ def test_without_the_history_the_old_release_would_be_noted(course, tmp_path):
         notes = notes_of(root, solved(old, read(solution_path(A1, root))), tmp_path)
     finally:
         (root / ".git-away").rename(root / ".git")
-    assert "cell 30: edited the read-only or test cell test_exercise_3" in notes, notes
-    assert "cell 30: nbgrader metadata of test_exercise_3 changed (points)" in notes, notes
+    assert f"cell {CELL}: edited the read-only or test cell test_exercise_3" in notes, notes
+    assert f"cell {CELL}: nbgrader metadata of test_exercise_3 changed (points)" in notes, notes
