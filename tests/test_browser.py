@@ -579,7 +579,8 @@ def solution_sources(assignment):
 
 
 def test_student_validates_exercises_in_the_page(page, lab):
-    """A wrong answer shows the course's message; the right answers, typed in, pass Validate."""
+    """A wrong answer shows the course's message; the right answers, typed in, are listed by Validate only as
+    format-only (graded after the deadline), never with an error, and nothing says the notebook passes."""
     assignment = "01_interaction_control"
     with screenshot_on_failure(page, "01-validate"):
         open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
@@ -591,10 +592,17 @@ def test_student_validates_exercises_in_the_page(page, lab):
         report = validate(page)
         assert "(answer_exercise_3)" in report, report   # the failing self-check cell is shown
         assert "Expected one of the letters" in report and "got 'e'" in report, report
-        assert "classify_tasks" not in report.split("failed", 1)[-1], "the filled exercises should pass"
+        # the filled labelling exercises are listed only as format-only (graded later), with no error of theirs
+        for entry in report.split("The following cell failed:")[1:]:
+            if "classify_" in entry:
+                assert FORMAT_ONLY_NOTE in entry and "Traceback" not in entry, entry
         fill_cell(page, "def answer_exercise_3", answers["answer_exercise_3"])
         report = validate(page)
-        assert "passes all the tests" in report or "Success" in report, report
+        # every exercise of 01 is checked for its form only: each is listed with the note, none with an error,
+        # and nothing says that the notebook passes
+        entries = report.split("The following cell failed:")[1:]
+        assert entries and all(FORMAT_ONLY_NOTE in e and "Traceback" not in e for e in entries), report
+        assert SUCCESS_PHRASE not in report, report
 
 
 # The Validate dialog's text: every element that would cut a line (its text wider than its box),
@@ -687,6 +695,7 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
 #: format-only self-checks say so on stderr, and nbgrader lists those cells); one constant, to adjust
 #: to the exact wording of the self-checks
 FORMAT_ONLY_PHRASE = "not graded yet"
+FORMAT_ONLY_NOTE = __import__("course_lib.checks", fromlist=["FORMAT_ONLY_NOTE"]).FORMAT_ONLY_NOTE
 SUCCESS_PHRASE = "passes all the tests"
 
 
