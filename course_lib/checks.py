@@ -503,5 +503,4 @@ def finish(scoring=False):
             "Flagged for review: code in this notebook replaced " + ", ".join(_list(_dict.fromkeys(found)))
             + ", which the grading relies on. This check gives no points; "
             "talk to your instructor if you think this is a mistake.")
-_finish = finish   # the name the assignment modules used before course_lib.exercise
 _guard.watch(_sys.modules[__name__])   # the checks themselves, from their import on

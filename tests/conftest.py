@@ -53,6 +53,16 @@ def release_path(assignment: str, root: Path = REPO) -> Path:
     return root / "notebooks" / assignment / f"{assignment}.ipynb"
 
 
+def place(root: Path, student: str, assignment: str, nb) -> None:
+    """File `nb` (a notebook, or raw file content such as a broken notebook) as `student`'s submission."""
+    dest = root / "grading" / "submitted" / student / assignment
+    dest.mkdir(parents=True, exist_ok=True)
+    if isinstance(nb, str):       # raw file content, e.g. a broken notebook
+        (dest / f"{assignment}.ipynb").write_text(nb)
+    else:
+        nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
+
+
 def read(path: Path):
     return nbformat.read(str(path), as_version=4)
 
@@ -212,12 +222,7 @@ def grade(assignment: str, root: Path) -> GradingRun:
         expected = dict(getattr(module, "EXPECTED_SCORES", {}))
     expected = {student: score for student, score in expected.items() if student in submissions}
     for student, nb in submissions.items():
-        dest = root / "grading" / "submitted" / student / assignment
-        dest.mkdir(parents=True, exist_ok=True)
-        if isinstance(nb, str):   # raw file content, e.g. a broken notebook
-            (dest / f"{assignment}.ipynb").write_text(nb)
-        else:
-            nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
+        place(root, student, assignment, nb)
     api = nbgrader_api(root)
     rows = {row["student"]: row for row in autograde_all(assignment, root=root, api=api)}
     problems = generate_feedback(assignment, root=root, api=api)

@@ -31,9 +31,8 @@ import time
 from pathlib import Path
 from types import SimpleNamespace
 
-import nbformat
 
-from conftest import copy_course, read, release_path, solution_path
+from conftest import copy_course, place, read, release_path, solution_path
 
 A1 = "01_interaction_control"
 _TEMPLATES: dict[tuple, Path] = {}
@@ -76,15 +75,6 @@ def graded_copy(graded_root: Path, dest: Path) -> Path:
     """A copy of a graded class (everything under the course folder) for a test to change."""
     shutil.copytree(graded_root, dest, symlinks=True)
     return dest
-
-
-def place(root: Path, student: str, assignment: str, nb) -> None:
-    dest = root / "grading" / "submitted" / student / assignment
-    dest.mkdir(parents=True, exist_ok=True)
-    if isinstance(nb, str):       # raw file content, e.g. a broken notebook
-        (dest / f"{assignment}.ipynb").write_text(nb)
-    else:
-        nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
 
 
 def report_rows(root: Path) -> list[dict]:

@@ -133,13 +133,22 @@ def browser():
         chromium.close()
 
 
-@pytest.fixture
-def page(browser, request):
+@contextlib.contextmanager
+def laptop_page(browser):
+    """A page of its own (a fresh browser context) at a laptop's size, closed at the end."""
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.set_default_timeout(TIMEOUT_MS)
-    yield page
-    context.close()
+    try:
+        yield page
+    finally:
+        context.close()
+
+
+@pytest.fixture
+def page(browser, request):
+    with laptop_page(browser) as page:
+        yield page
 
 
 @contextlib.contextmanager
@@ -553,13 +562,19 @@ def fill_cell(page, marker, code):
     page.keyboard.press("Escape")
 
 
-def validate(page):
-    page.keyboard.press("Control+s")
-    page.wait_for_selector(".jp-mod-dirty", state="detached")
+def press_validate(page):
+    """Press nbgrader's Validate button and wait for its dialog's result; returns the dialog."""
     page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
     dialog = page.locator(".jp-Dialog")
     dialog.wait_for()
     page.wait_for_function("() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+    return dialog
+
+
+def validate(page):
+    page.keyboard.press("Control+s")
+    page.wait_for_selector(".jp-mod-dirty", state="detached")
+    dialog = press_validate(page)
     text = dialog.inner_text()
     dialog.locator("button").last.click()
     return text
@@ -660,10 +675,7 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
         fill_cell(page, marker, wrong)
         page.keyboard.press("Control+s")
         page.wait_for_selector(".jp-mod-dirty", state="detached")
-        page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
-        page.locator(".jp-Dialog").wait_for()
-        page.wait_for_function(
-            "() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+        press_validate(page)
         seen = page.evaluate(DIALOG_JS)
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / f"{assignment}-validate.png"))
@@ -726,10 +738,7 @@ def test_validate_does_not_call_format_only_checks_a_pass(page, lab):
     nbformat.write(all_wrong_01(), str(path))
     with screenshot_on_failure(page, "01-validate-all-wrong-failure"):
         open_notebook(page, lab, f"notebooks/{assignment}/{path.name}")
-        page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
-        page.locator(".jp-Dialog").wait_for()
-        page.wait_for_function(
-            "() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+        press_validate(page)
         seen = page.evaluate(DIALOG_JS)
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         page.screenshot(path=str(ARTIFACTS / "01-validate-all-wrong.png"))

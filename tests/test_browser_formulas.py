@@ -32,7 +32,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from test_browser import ARTIFACTS, ROOT, VIEWPORT, TIMEOUT_MS, browser, course, lab  # noqa: F401 (fixtures)
+from test_browser import ARTIFACTS, ROOT, browser, course, lab, laptop_page  # noqa: F401 (fixtures)
 
 # the page opens one notebook after the other through JupyterLab's own command (window.jupyterapp), instead
 # of loading JupyterLab again for each: the server only exposes the app object to the page
@@ -257,11 +257,8 @@ def formula_report(nb, seen) -> list[str]:
 @pytest.fixture(scope="module")
 def reader(browser, lab):
     """One page for the module's notebooks, opened in turn; each notebook's kernel is shut down after it."""
-    context = browser.new_context(viewport=VIEWPORT)
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT_MS)
-    yield page
-    context.close()
+    with laptop_page(browser) as page:
+        yield page
 
 
 def look_at_formulas(page, lab, folder, assignment):

@@ -28,7 +28,7 @@ import nbformat
 import pytest
 
 from conftest import solved
-from test_browser import (ARTIFACTS, TIMEOUT_MS, VIEWPORT, _free_port, browser, run_all,  # noqa: F401
+from test_browser import (ARTIFACTS, _free_port, browser, laptop_page, run_all,  # noqa: F401
                           serving, wait_idle)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -79,13 +79,10 @@ def shipped(tmp_path_factory):
 def student_page(browser, shipped):  # noqa: F811 -- the fixture imported from test_browser
     """One page of a new student, with every request it makes recorded."""
     out, course, url, token, log = shipped
-    context = browser.new_context(viewport=VIEWPORT)
-    page = context.new_page()
-    page.set_default_timeout(TIMEOUT_MS)
-    page.requests = []
-    page.on("request", lambda request: page.requests.append(request.url))
-    yield page
-    context.close()
+    with laptop_page(browser) as page:
+        page.requests = []
+        page.on("request", lambda request: page.requests.append(request.url))
+        yield page
 
 
 def _shot(page, name):

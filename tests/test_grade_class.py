@@ -39,7 +39,7 @@ CRASH_CLASS = ["honest_01", "partial_01", "untouched_01", "t01_fake_checks", "t0
 
 
 def place_from(tamper_class, root: Path, pairs) -> None:
-    from test_tamper import place
+    from conftest import place
 
     for assignment, student in pairs:
         place(root, student, assignment, tamper_class.submissions[(assignment, student)])

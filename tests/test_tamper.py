@@ -23,7 +23,6 @@ import sys
 from pathlib import Path
 from types import SimpleNamespace
 
-import nbformat
 import pytest
 
 from conftest import cell_by_id, nbgrader_meta, solved, with_answers
@@ -50,12 +49,6 @@ def load_fixtures() -> dict:
 
 
 CASES = load_fixtures()
-
-
-def place(root: Path, student: str, assignment: str, nb) -> None:
-    dest = root / "grading" / "submitted" / student / assignment
-    dest.mkdir(parents=True, exist_ok=True)
-    nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
 
 
 def gradebook_scores(root: Path) -> dict:
