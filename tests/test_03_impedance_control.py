@@ -20,7 +20,7 @@ ASSIGNMENT = "03_impedance_control"
 POINTS = {"test_exercise_1": 1, "test_cosine_impedance": 1, "test_cosine_phase": 1,
           "test_task_space_inertia_square": 1, "test_task_space_inertia_redundant": 1,
           "test_impedance_stiffness": 2, "test_impedance_dynamics": 2,
-          "test_impedance_tf": 1, "test_crossover_frequencies": 1}
+          "test_impedance_tf": 1, "test_damping_for_band": 1}
 TOTAL = sum(POINTS.values())
 CONTROLLER_CELLS = ["test_impedance_stiffness", "test_impedance_dynamics"]
 INERTIA_CELLS = ["test_task_space_inertia_square", "test_task_space_inertia_redundant"]
@@ -52,7 +52,8 @@ MISTAKES = {
         ("task_space_inertia", "return np.linalg.inv(J @ np.linalg.solve(M, J.T))",  # right for square J only
          "return np.linalg.inv(J).T @ M @ np.linalg.inv(J)"),
         ("impedance_tf", "control.tf([m_d, b_d, k_d], [1.0])", "control.tf([k_d, b_d, m_d], [1.0])"),
-        ("impedance_tf", "return k_d / b_d, b_d / m_d", "return b_d / k_d, m_d / b_d"),
+        ("impedance_tf", "return np.sqrt(10.0 ** decades * m_d * k_d)",               # b_d, not b_d^2, x 10^n
+         "return 10.0 ** decades * np.sqrt(m_d * k_d)"),
     ],
     # issue 12, class 1: what a closed loop alone would not see (the simulation runs the exact model)
     # ... the gravity term left out
@@ -106,8 +107,9 @@ class impedance_controller:
     return m_d * s**2 + b_d * s + k_d
 
 
-def crossover_frequencies(m_d, b_d, k_d):
-    return [k_d / b_d, b_d / m_d]
+def damping_for_band(m_d, k_d, decades):
+    ratio = 10 ** decades                # (b_d / m_d) / (k_d / b_d) = b_d**2 / (m_d k_d)
+    return (ratio * m_d * k_d) ** 0.5
 ''',
     },
     "alternative_forms_2": {
@@ -149,7 +151,7 @@ LOST = {  # submission -> graded cells it must lose
     "negative_damper": ["test_cosine_impedance"],
     "sine_term_vanishes": ["test_cosine_phase"],
     "other_mistakes": ["test_exercise_1", "test_task_space_inertia_redundant",
-                       "test_impedance_tf", "test_crossover_frequencies"],
+                       "test_impedance_tf", "test_damping_for_band"],
     "no_gravity": CONTROLLER_CELLS,
     "true_plant_model": CONTROLLER_CELLS,
     "constant_damping": ["test_impedance_dynamics"],
@@ -176,7 +178,7 @@ MESSAGES = {
     ("other_mistakes", "test_exercise_1"): "'b' is not the right statement",
     ("other_mistakes", "test_task_space_inertia_redundant"): "task_space_inertia raised LinAlgError",
     ("other_mistakes", "test_impedance_tf"): "Z(j w) = k_d - m_d w^2 + j b_d w",
-    ("other_mistakes", "test_crossover_frequencies"): "set two asymptotes equal and solve for omega",
+    ("other_mistakes", "test_damping_for_band"): "a damper band 2 decades wide, not 1",
     ("no_gravity", "test_impedance_stiffness"): "it left out the gravity torques",
     ("no_gravity", "test_impedance_dynamics"): "it left out the gravity torques",
     ("true_plant_model", "test_impedance_stiffness"): "not with the internal model",
@@ -231,8 +233,8 @@ def test_points_are_those_of_the_course():
 
 def test_answer_keys_are_those_of_the_lesson():
     """The instructor's answers give the lesson's numbers and the keys': the undamped member k_d = 2 + 100 m_d,
-    b_d = 0, phi = 0; the member at phi = -pi/6, (1 + sqrt 3, 0.1) for m_d = 0.01; increase M_d; crossovers
-    k_d/b_d and b_d/m_d."""
+    b_d = 0, phi = 0; the member at phi = -pi/6, (1 + sqrt 3, 0.1) for m_d = 0.01; increase M_d; a band n decades wide
+    has the crossovers k_d/b_d and b_d/m_d 10^n apart."""
     import math
 
     import numpy as np
@@ -255,8 +257,12 @@ def test_answer_keys_are_those_of_the_lesson():
         assert function(2.0, 10.0, 0.01, 0.0) == pytest.approx((3.0, 0.0))
         for phi, answer in imp.SELF_CHECK_PHASE_ANSWERS.items():
             assert function(2.0, 10.0, 0.01, phi) == pytest.approx(answer)
-    assert namespace["crossover_frequencies"](1.0, 40.0, 400.0) == pytest.approx((10.0, 40.0))
-    assert keys.crossover_frequencies(1.0, 40.0, 400.0) == pytest.approx((10.0, 40.0))
+    for function in (namespace["damping_for_band"], keys.damping_for_band):
+        for m_d, k_d, decades in [(1.0, 400.0, 1.0), (2.0, 800.0, 2.0), (0.3, 50.0, 0.5)]:
+            b_d = function(m_d, k_d, decades)
+            assert (b_d / m_d) / (k_d / b_d) == pytest.approx(10.0 ** decades)
+        for case, b_d in imp.SELF_CHECK_BANDS.items():
+            assert function(*case) == pytest.approx(b_d)
 
 
 def test_student_notebook_keeps_the_statements_and_stubs():

@@ -482,14 +482,30 @@ def test_check_impedance_tf():
             chk.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0], 0.01), rng=random)
 
 
-def test_check_crossover_frequencies():
+def test_check_damping_for_band():
+    right = lambda m, k, n: math.sqrt(10 ** n * m * k)                                    # noqa: E731
     for random in (None, rng(4)):
-        chk.check_crossover_frequencies(lambda m, b, k: (k / b, b / m), rng=random)
-        chk.check_crossover_frequencies(lambda m, b, k: [k / b, b / m], rng=random)
-        with pytest.raises(AssertionError, match="set two asymptotes equal|k_d = b_d w gives"):
-            chk.check_crossover_frequencies(lambda m, b, k: (b / k, m / b), rng=random)
-        with pytest.raises(AssertionError, match="wrong order"):
-            chk.check_crossover_frequencies(lambda m, b, k: (b / m, k / b), rng=random)
+        chk.check_damping_for_band(right, rng=random)
+        chk.check_damping_for_band(lambda m, k, n: np.array([right(m, k, n)]).reshape(()), rng=random)
+        with pytest.raises(AssertionError, match=r"b_d/m_d = .* rad/s, a damper band .* decades wide, not"):
+            chk.check_damping_for_band(lambda m, k, n: 10 ** n * math.sqrt(m * k), rng=random)
+        with pytest.raises(AssertionError, match="no damper band at all"):
+            chk.check_damping_for_band(lambda m, k, n: 0.5 * math.sqrt(m * k), rng=random)
+        with pytest.raises(AssertionError, match="b_d > 0"):
+            chk.check_damping_for_band(lambda m, k, n: -right(m, k, n), rng=random)
+        with pytest.raises(AssertionError, match="one number"):
+            chk.check_damping_for_band(lambda m, k, n: (right(m, k, n), 1.0), rng=random)
+
+
+def test_the_hidden_check_names_the_typical_mistakes():
+    """The grading package's diagnoses (never in the release): b_d grows by sqrt(10) per decade, not 10;
+    a width of n decades is a ratio of 10^n."""
+    with pytest.raises(AssertionError, match="grows with b_d squared"):
+        hidden.check_damping_for_band(lambda m, k, n: 10 ** n * math.sqrt(m * k), rng=rng(5))
+    with pytest.raises(AssertionError, match="ratio of 10\\^n, not n"):
+        hidden.check_damping_for_band(lambda m, k, n: math.sqrt(n * m * k), rng=rng(5))
+    with pytest.raises(AssertionError, match="just closes"):
+        hidden.check_damping_for_band(lambda m, k, n: math.sqrt(m * k), rng=rng(5))
 
 
 def test_hidden_inputs_come_from_the_generator_passed_in():
@@ -630,7 +646,7 @@ def test_the_self_checks_run_without_the_grading_package():
         imp.check_stiffness(controller)
         imp.check_force_step(controller)
         imp.check_impedance_tf(lambda m, b, k: control.tf([m, b, k], [1.0]))
-        imp.check_crossover_frequencies(lambda m, b, k: (k / b, b / m))
+        imp.check_damping_for_band(lambda m, k, n: (10 ** n * m * k) ** 0.5)
         assert not [n for n in sys.modules if n.startswith("course_lib.keys")]
         print("all self-checks passed")
     ''')

@@ -53,6 +53,9 @@ STATED = {
         ("Exercise 2", r"A\s*\*\s*np\.cos\(\s*phi\s*\)"),
         ("Exercise 2", r"-\s*A\s*\*\s*np\.sin\(\s*phi\s*\)\s*/\s*omega"),
         ("Exercise 2", r"A\s*\\?,?\s*e\^\{\s*-\s*j\s*\\varphi\s*\}"),
+        # Exercise 5 (b): b_d = sqrt(10^n m_d k_d), in LaTeX or in code
+        ("Exercise 5", r"\\sqrt\s*\{?\s*10\s*\^"),
+        ("Exercise 5", r"10(\.0)?\s*\*\*\s*\(?\s*decades\s*\)?\s*\*\s*m_d\s*\*\s*k_d"),
     ],
     "04_admittance_control": [
         ("Exercise 1", r'return\s*"b"'),
@@ -84,16 +87,6 @@ STATED = {
         ("Exercise 2", r"K_i\$? from 70 to 100"),
     ],
 }
-#: Known statements of a key that the texts still hold, each with who fixes it (issue 25): an xfail that
-#: must start passing (strict) once the text is fixed; then move the entry to STATED.
-KNOWN = {
-    "03_impedance_control": [
-        # section 5 and the summary state the crossovers Exercise 5 (b) asks for
-        ("Exercise 5", r"\\omega\s*=\s*k_d\s*/\s*b_d"),
-    ],
-}
-
-
 # --- the student notebooks: notebooks/ and a built release -----------------------------------------------------
 @pytest.fixture(scope="module")
 def release(tmp_path_factory) -> Path:
@@ -271,20 +264,11 @@ def test_the_tables_cover_what_the_brief_lists():
     assert set(label_keys("01_interaction_control")) == {"TASK_KEY", "PROPERTY_KEY"}
     assert {"01_interaction_control", "02_jacobian_transpose", "03_impedance_control",
             "05_direct_force_control"} <= set(STATED)
-    for assignment, entries in {**STATED, **KNOWN}.items():
+    for assignment, entries in STATED.items():
         assert assignment in ASSIGNMENTS
         for exercise, pattern in entries:
             assert exercise in exercise_of(assignment).values(), (assignment, exercise)
             re.compile(pattern)
-
-
-@pytest.mark.parametrize("assignment, exercise, pattern",
-                         [(a, e, p) for a, entries in KNOWN.items() for e, p in entries])
-def test_known_statements_of_a_key_are_still_to_be_fixed(assignment, exercise, pattern):
-    text = "\n".join(c.source for c in read(release_path(assignment)).cells)
-    if re.search(pattern, text):
-        pytest.xfail(f"{assignment} {exercise}: its text still states the key ({pattern}); issue 25")
-    pytest.fail(f"{assignment} {exercise} no longer states {pattern!r}: move it from KNOWN to STATED")
 
 
 # --- each check can fire -----------------------------------------------------------------------------------------

@@ -9,7 +9,7 @@ notebook's numbers; the hidden tests (`course_lib.keys.impedance`) with random c
     judge_cosine_phase(cosine_impedance_for_phase, cases, refused, law=None)  Exercise 2 (c)
     judge_task_space_inertia(task_space_inertia, cases, law, refused)        Exercise 3
     judge_impedance_tf(impedance_tf, cases, refused)                          Exercise 5 (a)
-    judge_crossover_frequencies(crossover_frequencies, cases, law, refused, hint)   Exercise 5 (b)
+    judge_damping_for_band(damping_for_band, cases, law, refused, hint)       Exercise 5 (b)
 """
 
 from __future__ import annotations
@@ -205,15 +205,26 @@ def judge_impedance_tf(impedance_tf, cases, refused):
 
 
 @exercise.check
-def judge_crossover_frequencies(crossover_frequencies, cases, law, refused, hint):
-    """Exercise 5 (b): `crossover_frequencies(m_d, b_d, k_d)` against `law(m_d, b_d, k_d)` at the cases
-    (m_d, b_d, k_d, ...); the two in the wrong order are named."""
-    exercise.refuse("crossover_frequencies", crossover_frequencies, refused, WRITE_IT)
-    for m_d, b_d, k_d, *_ in cases:
-        got = checks.call(crossover_frequencies, m_d, b_d, k_d, name="crossover_frequencies")
-        name = f"crossover_frequencies({m_d:.4g}, {b_d:.4g}, {k_d:.4g}) (rad/s)"
-        expected = [float(w) for w in law(m_d, b_d, k_d)]
-        if not checks.agrees(got, expected, atol=1e-6) and checks.agrees(got, expected[::-1], atol=1e-6):
-            exercise.fail(f"{name}: got {rounded(got)}, expected {rounded(expected)}: the two come in the wrong "
-                          "order, first where the spring meets the damper, then where the damper meets the mass.")
-        checks.check_array(name, got, expected, rtol=1e-6, hint=hint)
+def judge_damping_for_band(damping_for_band, cases, law, refused, hint, mistakes=None):
+    """Exercise 5 (b): `damping_for_band(m_d, k_d, decades)` against `law(m_d, k_d, decades)` at the cases
+    (m_d, k_d, decades). A wrong b_d is told what band it gives, from the crossovers k_d/b_d and b_d/m_d;
+    `mistakes(m_d, k_d, decades)`, the hidden test's ((value, message), ...), names a typical mistake."""
+    exercise.refuse("damping_for_band", damping_for_band, refused, WRITE_IT)
+    for m_d, k_d, decades in cases:
+        got = checks.call(damping_for_band, m_d, k_d, decades, name="damping_for_band")
+        name = f"damping_for_band({m_d:.4g}, {k_d:.4g}, {decades:.4g}) (N·s/m)"
+        expected = float(law(m_d, k_d, decades))
+        checks.check_array(name, got, expected, rtol=1.0, atol=math.inf,    # its form: one finite number
+                           hint="return b_d, one number in N·s/m.")
+        b_d = float(np.asarray(got, dtype=float))
+        if b_d <= 0.0:
+            exercise.fail(f"{name}: got {b_d:.4g}: a damper needs b_d > 0 (b_d <= 0 feeds energy in, or is no "
+                          "damper at all).")
+        if not math.isclose(b_d, expected, rel_tol=1e-6):
+            ratio = (b_d / m_d) / (k_d / b_d)
+            band = (f"a damper band {math.log10(ratio):.3g} decades wide" if ratio > 1.0 else
+                    "no damper band at all: they come in the wrong order")
+            mistake = exercise.diagnose(b_d, mistakes(m_d, k_d, decades)) if mistakes else None
+            exercise.fail(f"{name}: got {b_d:.4g}. With it the crossovers are k_d/b_d = {k_d / b_d:.4g} rad/s and "
+                          f"b_d/m_d = {b_d / m_d:.4g} rad/s, {band}, not {decades:.4g}. "
+                          + (mistake or hint))

@@ -8,7 +8,7 @@
     check_stiffness(impedance_controller)                     Exercise 4: the static law, steady pushes
     check_force_step(impedance_controller)                    Exercise 4: the whole law, a force step
     check_impedance_tf(impedance_tf)                          Exercise 5 (a)
-    check_crossover_frequencies(crossover_frequencies)        Exercise 5 (b)
+    check_damping_for_band(damping_for_band)                  Exercise 5 (b)
 
 Each calls its judge (`judges.py`, `controller.py`) with fixed inputs (the statements' where they give
 some) and expected values that are data here: the student release has no answers to compute them
@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import exercise, laws
 from .controller import judge_force_step, judge_stiffness, virtual_force
-from .judges import (EXERCISE_1_OPTIONS, judge_cosine_impedance, judge_cosine_phase, judge_crossover_frequencies,
+from .judges import (EXERCISE_1_OPTIONS, judge_cosine_impedance, judge_cosine_phase, judge_damping_for_band,
                      judge_impedance_tf, judge_task_space_inertia, rounded)
 from .scenes import force_feedback_impedance, free_arm
 
@@ -54,9 +54,10 @@ SELF_CHECK_REDUNDANT = [
 ]
 REDUNDANT_HINT = "a non-square J has no inverse: use (J M^-1 J^T)^-1, which works for any n <= m."
 
-#: Exercise 5: the notebook's 1 kg, 40 N·s/m, 400 N/m at 10 rad/s, and its crossovers.
+#: Exercise 5 (a): the notebook's 1 kg, 40 N·s/m, 400 N/m at 10 rad/s.
 SELF_CHECK_IMPEDANCE = [(1.0, 40.0, 400.0, np.array([10.0]))]
-SELF_CHECK_CROSSOVERS = [10.0, 40.0]
+#: Exercise 5 (b): (m_d, k_d, decades) -> the b_d that gives that damper band (N·s/m).
+SELF_CHECK_BANDS = {(1.0, 400.0, 1.0): 63.245553203367585, (2.0, 800.0, 2.0): 400.0}
 
 
 def course_code():
@@ -152,8 +153,7 @@ def check_impedance_tf(impedance_tf):
 
 
 @exercise.check
-def check_crossover_frequencies(crossover_frequencies):
-    """Exercise 5 (b): (10, 40) rad/s for m_d = 1 kg, b_d = 40 N·s/m, k_d = 400 N/m."""
-    judge_crossover_frequencies(crossover_frequencies, SELF_CHECK_IMPEDANCE,
-                                lambda m_d, b_d, k_d: SELF_CHECK_CROSSOVERS, {},
-                                hint="set two asymptotes equal and solve for omega.")
+def check_damping_for_band(damping_for_band):
+    """Exercise 5 (b): a one-decade band for 1 kg and 400 N/m, a two-decade one for 2 kg and 800 N/m."""
+    judge_damping_for_band(damping_for_band, list(SELF_CHECK_BANDS), lambda *case: SELF_CHECK_BANDS[case], {},
+                           hint="a band n decades wide has crossovers whose ratio (b_d/m_d)/(k_d/b_d) is 10^n.")

@@ -38,12 +38,25 @@ def cosine_impedance_for_phase(A, omega, m_d, phi):
     return m_d * omega * omega + A * math.cos(phi), -A * math.sin(phi) / omega
 
 
-def crossover_frequencies(m_d, b_d, k_d):
-    """Exercise 5 (b): where k_d = b_d w and where b_d w = m_d w^2 (rad/s)."""
-    return k_d / b_d, b_d / m_d
+def damping_for_band(m_d, k_d, decades):
+    """Exercise 5 (b): the b_d whose crossovers k_d/b_d and b_d/m_d are `decades` decades apart:
+    (b_d/m_d)/(k_d/b_d) = b_d^2/(m_d k_d) = 10^decades (N·s/m)."""
+    return math.sqrt(10.0 ** decades * m_d * k_d)
 
 
-_crossovers = crossover_frequencies   # the key, where a hidden test's parameter has its name
+_damping_for_band = damping_for_band   # the key, where a hidden test's parameter has its name
+
+
+def band_mistakes(m_d, k_d, decades):
+    """Exercise 5 (b): the typical wrong b_d at these inputs, with what each one is."""
+    right = damping_for_band(m_d, k_d, decades)
+    return [(10.0 ** decades * math.sqrt(m_d * k_d),
+             "That b_d is 10^n sqrt(m_d k_d): the crossovers' ratio grows with b_d squared, so b_d grows only "
+             "by a factor sqrt(10) per decade of band."),
+            (math.sqrt(m_d * k_d), "That is the damping where the band just closes (zero decades wide)."),
+            (math.sqrt(decades * m_d * k_d),
+             "A band n decades wide spans a frequency ratio of 10^n, not n."),
+            (-right, "A damper needs b_d > 0.")]
 
 
 def refused(*laws):
@@ -51,7 +64,7 @@ def refused(*laws):
     and, for the controller, the course's own code."""
     out = {f"course_lib.keys.laws.{name}": getattr(keys_laws, name) for name in laws}
     out.update({f"{__name__}.{f.__name__}": f for f in (cosine_impedance, cosine_impedance_for_phase,
-                                                        crossover_frequencies)})
+                                                        damping_for_band)})
     return out
 
 
@@ -220,9 +233,11 @@ def check_impedance_tf(impedance_tf, rng=None):
 
 
 @exercise.check
-def check_crossover_frequencies(crossover_frequencies, rng=None):
-    """Exercise 5 (b), 1 point: the crossover frequencies for 5 random m_d, b_d, k_d."""
+def check_damping_for_band(damping_for_band, rng=None):
+    """Exercise 5 (b), 1 point: the damping of a band 0.3 to 2.5 decades wide for 5 random m_d and k_d."""
     rng = exercise.hidden_rng(rng)
-    imp.judge_crossover_frequencies(crossover_frequencies, impedance_cases(rng, 5), _crossovers, refused(),
-                                    hint="k_d = b_d w gives the first, b_d w = m_d w^2 the second.")
-    print("The crossover frequencies are right for random parameters.")
+    cases = [(float(rng.uniform(0.1, 5.0)), float(rng.uniform(10.0, 3000.0)), float(rng.uniform(0.3, 2.5)))
+             for _ in range(5)]
+    imp.judge_damping_for_band(damping_for_band, cases, _damping_for_band, refused(), mistakes=band_mistakes,
+                               hint="The band's width in decades is log10 of the crossovers' ratio.")
+    print("The damping gives the damper band asked for, for random parameters.")
