@@ -16,8 +16,8 @@ the reverse.
             exercise.expect(where, got, law(J, F, g), variants=[(J @ F, "returned J @ F: ...")])
 
     check(function)                       decorator: the guard before and after, stubs and stopped runs explained
-    fail(message)                         put back what student code changed, then fail with `message`
-    complain(message)                     a format problem: fails, or only prints while nbgrader autogrades
+    fail(message, code=None)              put back what student code changed, then fail with `message` (and its code)
+    complain(message, code="format")      a format problem: fails, or only prints while nbgrader autogrades
     simulated(where, run, *args, hint=)   run a simulation of the student's code; its failures become a check's
     refuse(where, answer, refused, task)  0 points if the answer is, or runs, the course's own code (by identity)
     watched_call(function, refused, *args)   call the student; which of `refused` ran inside (for refuse's ran=)
@@ -25,15 +25,28 @@ the reverse.
     transfer_function_values(...)        the student's Y(s) or Z(s), checked to be one, at the frequencies given
     expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
     diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
+    diagnosis(got, variants)              the same as (code, message), or None
+    diagnosis_code(text)                  a stable slug of a likely cause ("the force has the wrong sign" -> force-has-wrong-sign)
+    diagnosis_of(text)                    the code in a failure's text (its "[diagnosis: ...]" line), or None
     choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
     graded_later()                        a self-check that saw only the form says so (Validate lists its cell)
     hidden_rng(rng)                       a hidden test's random inputs: `rng`, or the student's seeded generator
     standing({label: self_check, ...})    per exercise: checked and right, format only — graded later, or not done
+
+Diagnosis codes. Every failure of a check ends with one line `[diagnosis: <code>]`, a short stable slug
+that `instructor/stats.py` counts (it never reads the prose): the code of the `diagnose`/`expect` table
+entry that matched (a third element of the entry, else the slug of the table's key when the entry's
+message is a value of a dict of the judge's module, e.g. VARIANT_MESSAGES["force_sign"] -> force-sign,
+else `diagnosis_code` of the message), `fail(..., code=...)`'s own, or one of NOT_ATTEMPTED (a stub),
+ERROR (the student's code raised), SIMULATION_STOPPED, FORMAT (a `complain`) and WRONG (any other
+failure). A multiple-choice cell scored 0 prints `[diagnosis: chose-<letter>]` (or invalid-choice) on
+stdout. Nothing of it goes to stderr (nbgrader scores a test cell with stderr 0).
 """
 
 from __future__ import annotations
 
 import functools
+import re
 import sys
 
 from . import checks
@@ -42,9 +55,16 @@ from .identity import reaches
 from .sim import SimulationError
 
 __all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "construct", "transfer_function_values",
-           "expect", "diagnose", "choice", "hidden_rng", "graded_later", "standing", "STANDING_WORDS"]
+           "expect", "diagnose", "diagnosis", "diagnosis_code", "diagnosis_of", "choice", "hidden_rng", "graded_later", "standing", "STANDING_WORDS"]
 
 STUB = "`raise NotImplementedError()`"
+#: the diagnosis codes of failures that no table names
+NOT_ATTEMPTED, WRONG, ERROR, SIMULATION_STOPPED, FORMAT = "not-attempted", "wrong", "error", "simulation-stopped", "format"
+#: how a failure's text carries its code: one last line, harmless for the student to read
+DIAGNOSIS_LINE = "[diagnosis: {}]"
+DIAGNOSIS_PATTERN = re.compile(r"^\[diagnosis: ([a-z0-9][a-z0-9-]*)\]\s*$", re.MULTILINE)
+_SLUG_SKIP = {"the", "a", "an", "is", "are", "it", "its", "of", "to", "in", "on", "and", "with", "your", "you", "s",
+              "that", "this", "be", "as", "by", "for", "was"}
 graded_later = checks.graded_later
 
 #: What the standing says of a self-check, by what it found when it last ran in this kernel.
@@ -54,20 +74,63 @@ STANDING_WORDS = {"right": "checked and right (on the self-check's own cases)",
                   None: "not done (its self-check has not run)"}
 _standing = {}        # "module.name" of a self-check (the outermost check of a call) -> "right", "format", "failed"
 _depth = [0]          # how many checks are running, one inside the other
+_diagnosed = [None]   # (code, message) of the table entry the last `diagnose` of this check matched
 
 
-def fail(message):
-    """Put back what student code may have changed (and flag tampering), then fail with `message`."""
+def diagnosis_code(text, words=5):
+    """A stable slug of a likely cause: its first clause (up to ": ", "; " or ". "), lower case, numbers,
+    symbols and small words left out, at most `words` words joined by "-" ("the force has the wrong
+    sign: ..." -> "force-has-wrong-sign"; the same for every student whatever numbers the text holds)."""
+    clause = re.split(r"[:;]\s|\.\s|\.$|\s\(", str(text).strip(), maxsplit=1)[0]
+    found = [w for w in re.findall(r"[a-z]+", clause.lower()) if w not in _SLUG_SKIP]
+    return "-".join(found[:words]) or WRONG
+
+
+def diagnosis_of(text):
+    """The diagnosis code a failure's text carries (its last "[diagnosis: ...]" line), or None."""
+    found = DIAGNOSIS_PATTERN.findall(str(text))
+    return found[-1] if found else None
+
+
+def _coded(error, code):
+    """`error` (a CheckFailed) with its diagnosis code: attribute `diagnosis` and the text's last line."""
+    if getattr(error, "diagnosis", None) is None:
+        error.diagnosis = code
+        text = BaseException.__str__(error)
+        if diagnosis_of(text) is None:
+            error.args = (f"{text}\n{DIAGNOSIS_LINE.format(code)}",) + tuple(error.args[1:])
+    return error
+
+
+def _uncoded_code(error):
+    """The code of a failure raised without one: what the student's code raised, if it did."""
+    cause = error.__cause__ or error.__context__
+    if isinstance(cause, NotImplementedError):
+        return NOT_ATTEMPTED
+    if isinstance(cause, Exception) and not isinstance(cause, AssertionError):
+        return ERROR
+    return WRONG
+
+
+def fail(message, code=None):
+    """Put back what student code may have changed (and flag tampering), then fail with `message`
+    and the diagnosis code `code` (a slug; none given: the code of the table entry `diagnose` matched
+    in this check, if `message` tells its message, else WRONG)."""
     checks.finish()
-    raise CheckFailed(message)
+    if code is None and _diagnosed[0] is not None and _diagnosed[0][1] in str(message):
+        code = _diagnosed[0][0]
+    raise _coded(CheckFailed(message), code or WRONG)
 
 
-def complain(message):
+def complain(message, code=FORMAT):
     """A problem of form (a missing label, a letter that is not offered): a failed check for the
     student, but only a printed note while nbgrader autogrades, so that the hidden test, not the
     self-check, decides the points of a partly scored cell."""
     checks.finish()
-    checks._complain(message)
+    try:
+        checks._complain(message)
+    except CheckFailed as error:
+        raise _coded(error, code) from None
 
 
 def check(function):
@@ -81,21 +144,25 @@ def check(function):
         outermost, done = _depth[0] == 0, False
         if outermost:
             checks._format_only[0] = False
+            _diagnosed[0] = None
         _depth[0] += 1
         try:
             checks.finish()
             try:
                 result = function(*args, **kwargs)
             except NotImplementedError:
-                fail(f"Your code still raises NotImplementedError. Hint: replace the line {STUB} with your answer.")
+                fail(f"Your code still raises NotImplementedError. Hint: replace the line {STUB} with your answer.",
+                     code=NOT_ATTEMPTED)
             except SimulationError as error:
                 if isinstance(error.__cause__, NotImplementedError):
                     fail(f"Your controller still raises NotImplementedError. Hint: replace the line {STUB} with "
-                         f"your code.")
-                fail(f"The simulation of your code stopped: {error}")
+                         f"your code.", code=NOT_ATTEMPTED)
+                fail(f"The simulation of your code stopped: {error}", code=_stopped_code(error))
             checks.finish(scoring=True)
             done = True
             return result
+        except CheckFailed as error:
+            raise _coded(error, _uncoded_code(error))
         finally:
             _depth[0] -= 1
             if outermost:
@@ -127,6 +194,12 @@ def standing(exercises):
     return found
 
 
+def _stopped_code(error):
+    """A stopped simulation's code: ERROR when the student's code raised, else SIMULATION_STOPPED."""
+    cause = error.__cause__
+    return ERROR if isinstance(cause, Exception) and not isinstance(cause, SimulationError) else SIMULATION_STOPPED
+
+
 def simulated(where, run, *args, hint="", **kwargs):
     """`run(*args, **kwargs)`, a simulation of the student's code. A stopped run fails the check
     with `where`, what stopped it and `hint`; a stub with the course's message for it."""
@@ -135,8 +208,9 @@ def simulated(where, run, *args, hint="", **kwargs):
     except SimulationError as error:
         if isinstance(error.__cause__, NotImplementedError):
             fail(f"{where}: your controller still raises NotImplementedError. Hint: replace the line {STUB} "
-                 f"with your code.")
-        fail(f"{where}: the simulation stopped. {error}" + (f" Hint: {hint}" if hint else ""))
+                 f"with your code.", code=NOT_ATTEMPTED)
+        fail(f"{where}: the simulation stopped. {error}" + (f" Hint: {hint}" if hint else ""),
+             code=_stopped_code(error))
     finally:
         checks.finish()
 
@@ -212,11 +286,47 @@ def _objects(refused):
 
 def diagnose(got, variants, rtol=1e-6, atol=1e-9):
     """The message of the first (value, message) in `variants` that `got` agrees with: the value a
-    typical mistake gives at these inputs, and what that mistake is. None if it is none of them."""
-    for value, message in variants:
+    typical mistake gives at these inputs, and what that mistake is. None if it is none of them.
+    An entry may be (value, message, code); see `diagnosis` for the code a failure then carries."""
+    found = diagnosis(got, variants, rtol=rtol, atol=atol)
+    return None if found is None else found[1]
+
+
+def diagnosis(got, variants, rtol=1e-6, atol=1e-9):
+    """(code, message) of the first entry of `variants` ((value, message) or (value, message, code))
+    that `got` agrees with, or None. The code: the entry's own; else the slug of the key under which a
+    dict of the calling judge's module holds the message (or the template it was formatted from:
+    STROKE_MISTAKES["dt_1ms"].format(dt=...) -> dt-1ms); else `diagnosis_code(message)`. The next
+    `fail` of this check whose message tells this one carries the code."""
+    _diagnosed[0] = None
+    for value, message, *code in variants:
         if checks.agrees(got, value, rtol=rtol, atol=atol):
-            return message
+            found = (code[0] if code and code[0] else _table_key(message, sys._getframe(1))
+                     or diagnosis_code(message), message)
+            _diagnosed[0] = found
+            return found
     return None
+
+
+def _table_key(message, frame):
+    """The slug of the key of `message` in a dict of the first module outside this one up the stack."""
+    while frame is not None and frame.f_globals.get("__name__") == __name__:
+        frame = frame.f_back
+    if frame is None or not isinstance(message, str):
+        return None
+    for table in list(frame.f_globals.values()):
+        if not isinstance(table, dict) or not table or not all(isinstance(k, str) for k in table):
+            continue
+        for key, text in table.items():
+            if isinstance(text, str) and (text == message or ("{" in text and _formatted(text, message))):
+                return re.sub(r"[^a-z0-9]+", "-", key.lower()).strip("-") or None
+    return None
+
+
+def _formatted(template, text):
+    """Whether `text` is `template` with its {fields} filled in."""
+    parts = re.split(r"\{[^{}]*\}", template)
+    return len(parts) > 1 and re.fullmatch(".*?".join(map(re.escape, parts)), text, re.DOTALL) is not None
 
 
 def expect(where, got, expected, variants=(), rtol=1e-6, atol=1e-9, hint=""):
@@ -226,10 +336,10 @@ def expect(where, got, expected, variants=(), rtol=1e-6, atol=1e-9, hint=""):
     try:
         checks.check_array(where, got, expected, rtol=rtol, atol=atol, hint=hint)
     except AssertionError:
-        message = diagnose(got, variants, rtol=rtol, atol=atol)
-        if message is None:
+        found = diagnosis(got, variants, rtol=rtol, atol=atol)
+        if found is None:
             raise
-        fail(f"{where} {message}")
+        fail(f"{where} {found[1]}", code=found[0])
 
 
 def choice(answer, options, key=None, points=1, hint=""):
@@ -238,7 +348,14 @@ def choice(answer, options, key=None, points=1, hint=""):
     knows it) `points` or 0."""
     if key is None:
         return checks.check_choice_format(answer, options)
-    return checks.check_choice(answer, key, options, points=points, hint=hint)
+    answer = checks._value(answer)       # the student's function called once, here
+    score = checks.check_choice(answer, key, options, points=points, hint=hint)
+    if score < points:
+        got = checks._plain_choice(answer)
+        letters = [checks.normalize(o) for o in options]
+        code = f"chose-{got}" if isinstance(got, str) and got in letters else "invalid-choice"
+        checks._print(DIAGNOSIS_LINE.format(re.sub(r"[^a-z0-9-]+", "-", code)))
+    return score
 
 
 def hidden_rng(rng=None):

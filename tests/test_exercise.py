@@ -41,7 +41,7 @@ def test_check_explains_a_stopped_simulation_and_a_stub_inside_one():
 
 def test_simulated_names_where_and_the_hint():
     plant = cl.planar_arm()
-    with pytest.raises(CheckFailed, match=r"^run 2: the simulation stopped\. .*Hint: lower the gains\.$"):
+    with pytest.raises(CheckFailed, match=r"^run 2: the simulation stopped\. .*Hint: lower the gains\.\n\[diagnosis: simulation-stopped\]$"):
         exercise.simulated("run 2", cl.simulate, plant, lambda s, m: [np.inf, 0.0], 0.01, q0=[0.3, 0.8],
                            progress=False, hint="lower the gains.")
 
@@ -68,7 +68,7 @@ def test_expect_names_a_typical_mistake_and_otherwise_says_what_was_expected():
     J, F = np.array([[1.0, 2.0], [0.0, 1.0]]), np.array([3.0, 1.0])
     variants = [(J @ F, "returned J @ F: use the transpose.")]
     exercise.expect("tau", J.T @ F, J.T @ F, variants)
-    with pytest.raises(CheckFailed, match=r"^tau returned J @ F: use the transpose\.$"):
+    with pytest.raises(CheckFailed, match=r"^tau returned J @ F: use the transpose\.\n\[diagnosis: returned-j-f\]$"):
         exercise.expect("tau", J @ F, J.T @ F, variants)
     with pytest.raises(AssertionError, match="expected"):
         exercise.expect("tau", [0.0, 0.0], J.T @ F, variants)
@@ -109,7 +109,7 @@ def test_construct_makes_refuses_and_resets_the_students_object():
 
     law = exercise.construct("Law(2)", Law, 2.0, refused={}, task="", usage="law(x)")
     assert law(3.0) == 6.0 and Law.resets == 1
-    with pytest.raises(CheckFailed, match=r"^Law\(2\) should make an object you can call as law\(x\), got a float\.$"):
+    with pytest.raises(CheckFailed, match=r"^Law\(2\) should make an object you can call as law\(x\), got a float\.\n\[diagnosis: wrong\]$"):
         exercise.construct("Law(2)", lambda gain: gain, 2.0, refused={}, task="", usage="law(x)")
     with pytest.raises(CheckFailed, match=r"^Law\(2\) runs the course's law, .*Write it yourself\."):
         exercise.construct("Law(2)", Law, 2.0, refused={"the course's law": Law}, task="Write it yourself.",
@@ -322,3 +322,107 @@ def test_every_standing_names_course_self_checks(monkeypatch):
         for alias, name in re.findall(r"(\w+)\.(check_\w+),", read(solution_path(assignment)).cells[-1].source):
             check = getattr(importlib.import_module(f"course_lib.{aliases[alias]}"), name)
             assert getattr(check, "course_check", None), (assignment, name)
+
+
+# --- diagnosis codes: every failure ends with "[diagnosis: <code>]" (instructor/stats.py counts them) -----------
+#: a judge module's table of typical mistakes, keyed: the keys become the codes
+CODED_MISTAKES = {"force_sign": "the force has the wrong sign: f_e = -state.F",
+                  "dt_1ms": "the step uses dt = 0.001 s instead of dt = {dt!r} s"}
+
+
+@exercise.check
+def _coded_judge(answer):
+    got = checks.call(answer, name="answer")
+    why = exercise.diagnose(got, [(1.0, CODED_MISTAKES["force_sign"]), (2.0, CODED_MISTAKES["dt_1ms"].format(dt=0.002)),
+                                  (3.0, "the spring has the wrong sign (k < 0): it pushes away"),
+                                  (4.0, "an entry with its own code", "own-code")])
+    if why is not None:
+        exercise.fail(f"answer() returned {got}: {why}")
+    exercise.expect("answer()", got, 0.0, variants=[(5.0, "left out the gravity torques.", "no-gravity")])
+
+
+def _stub():
+    raise NotImplementedError()
+
+
+def _crash():
+    return 1 / 0
+
+
+@pytest.mark.parametrize("answer, code", [
+    (lambda: 0.0, None), (lambda: 1.0, "force-sign"), (lambda: 2.0, "dt-1ms"), (lambda: 3.0, "spring-has-wrong-sign"),
+    (lambda: 4.0, "own-code"), (lambda: 5.0, "no-gravity"), (lambda: 6.0, "wrong"), (_stub, "not-attempted"),
+    (_crash, "error")])
+def test_every_failure_of_a_check_carries_one_stable_code(answer, code):
+    """A keyed table's key (its message used as is or formatted from a template), an entry's own code, the
+    slug of an unkeyed message, a generic wrong answer, a stub and a crash: each its code, on the message's
+    last line and as the exception's `diagnosis`; the message before it unchanged."""
+    if code is None:
+        assert _coded_judge(answer) is None
+        return
+    with pytest.raises(CheckFailed) as raised:
+        _coded_judge(answer)
+    text = str(raised.value)
+    assert raised.value.diagnosis == code and text.endswith(f"\n[diagnosis: {code}]")
+    assert text.count("[diagnosis:") == 1 and exercise.diagnosis_of(text) == code
+    body = text.rsplit("\n", 1)[0]
+    assert "[diagnosis" not in body and body.strip()
+    if code in ("force-sign", "dt-1ms"):
+        assert body.startswith("answer() returned") and ("wrong sign" in body or "0.002" in body)
+
+
+def test_the_code_is_the_same_for_every_student_whatever_the_numbers():
+    assert exercise.diagnosis_code("the force has the wrong sign: state.F is ...") == "force-has-wrong-sign"
+    assert (exercise.diagnosis_code("the integral used dt = 0.001 s instead of 0.002 s")
+            == exercise.diagnosis_code("the integral used dt = 0.004 s instead of 0.01 s"))
+    assert exercise.diagnosis_code("42") == "wrong"
+    assert exercise.diagnosis_of("no code here") is None
+    assert exercise.diagnosis_of("Check failed: x\n[diagnosis: s-inverted]\n") == "s-inverted"
+
+
+def test_a_failure_from_the_checks_module_gets_a_code_from_the_check_around_it():
+    """check_array's own "expected ..., got ..." (raised without exercise.fail) leaves the check with WRONG;
+    a nested check's code is kept by the outer one (one line, not two)."""
+    @exercise.check
+    def inner(x):
+        exercise.fail("x is upside down.", code="upside-down")
+
+    @exercise.check
+    def outer(x):
+        inner(x)
+
+    @exercise.check
+    def plain(x):
+        checks.check_array("x", x, [1.0])
+
+    with pytest.raises(CheckFailed) as raised:
+        plain([2.0])
+    assert raised.value.diagnosis == "wrong" and str(raised.value).startswith("x: expected")
+    with pytest.raises(CheckFailed) as raised:
+        outer(1)
+    assert str(raised.value) == "x is upside down.\n[diagnosis: upside-down]"
+
+
+def test_a_wrong_choice_prints_which_letter_on_stdout_only(capsys):
+    options = {"a": "one", "b": "two", "c": "three"}
+    assert exercise.choice(lambda: "(c)", options, key="b") == 0.0
+    out, err = capsys.readouterr()
+    assert out.strip().endswith("[diagnosis: chose-c]") and err == ""
+    assert exercise.choice("z", options, key="b") == 0.0
+    assert capsys.readouterr().out.strip().endswith("[diagnosis: invalid-choice]")
+    assert exercise.choice("b", options, key="b") == 1.0
+    assert "[diagnosis" not in capsys.readouterr().out
+
+
+def test_a_complaint_carries_the_format_code(monkeypatch):
+    monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+    with pytest.raises(CheckFailed) as raised:
+        exercise.complain("the entry for 'x' should be a dict.")
+    assert raised.value.diagnosis == "format"
+
+
+def test_the_rendered_failure_shows_the_code_as_its_own_last_line():
+    with pytest.raises(CheckFailed) as raised:
+        exercise.fail("the spring has the wrong sign.", code="spring-sign")
+    lines = raised.value._render_traceback_()
+    assert lines[-1] == "[diagnosis: spring-sign]" and "wrong sign" in lines[0]
