@@ -39,6 +39,9 @@ feedback: setup         ## feedback pages for A, checked for hidden tests: make 
 	$(BIN)/python instructor/feedback.py $(A)
 grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...]
 	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))
+.PHONY: stats
+stats: setup            ## what the class got wrong, per graded cell: grading/reports/stats.html and .csv: make stats [A="NN ..."] [NAMES=1]
+	$(BIN)/python instructor/stats.py $(A)$(if $(filter-out 0,$(NAMES)), --names)
 release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
 	$(BIN)/python instructor/release.py $(A)
 

@@ -233,6 +233,7 @@ EXERCISED: dict[str, list[str]] = {
     ],
     "instructor/report.py": [RECIPE_TEST, "tests/test_report.py::test_the_console_lists_the_cells_that_lost_points"],
     "instructor/report.py --student": [HERE + "test_more_reference_commands_on_the_recipes_class"],
+    "instructor/stats.py --names": ["tests/test_stats.py::test_names_only_when_asked"],
     "instructor/term.py": [
         RECIPE_TEST,
         "tests/test_deadlines.py::test_term_command_prints_the_deadlines_or_the_error",
@@ -246,6 +247,7 @@ EXERCISED: dict[str, list[str]] = {
     "make collect A= FORCE= FROM= LMS=": [RECIPE_TEST, LMS + "test_make_collect_passes_force_and_lms"],
     "make feedback A=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make grades": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
+    "make stats A= NAMES=": ["tests/test_stats.py::test_make_stats_runs_the_script"],
     "make grades A= FORMAT=": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
     "make notebooks": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make release": [HERE + "test_make_targets_run_the_documented_scripts"],
