@@ -37,7 +37,8 @@ Diagnosis codes. Every failure of a check ends with one line `[diagnosis: <code>
 that `instructor/stats.py` counts (it never reads the prose): the code of the `diagnose`/`expect` table
 entry that matched (a third element of the entry, else the slug of the table's key when the entry's
 message is a value of a dict of the judge's module, e.g. VARIANT_MESSAGES["force_sign"] -> force-sign,
-else `diagnosis_code` of the message), `fail(..., code=...)`'s own, or one of NOT_ATTEMPTED (a stub),
+else `diagnosis_code` of the message), `fail(..., code=...)`'s own, the slug of the cause a judge names
+after "Likely cause: " in its message, or one of NOT_ATTEMPTED (a stub),
 ERROR (the student's code raised), SIMULATION_STOPPED, FORMAT (a `complain`) and WRONG (any other
 failure). A multiple-choice cell scored 0 prints `[diagnosis: chose-<letter>]` (or invalid-choice) on
 stdout. Nothing of it goes to stderr (nbgrader scores a test cell with stderr 0).
@@ -62,8 +63,10 @@ STUB = "`raise NotImplementedError()`"
 NOT_ATTEMPTED, WRONG, ERROR, SIMULATION_STOPPED, FORMAT = "not-attempted", "wrong", "error", "simulation-stopped", "format"
 #: how a failure's text carries its code: one last line, harmless for the student to read
 DIAGNOSIS_LINE = "[diagnosis: {}]"
+#: how a judge that diagnoses by itself (not with `diagnose`) introduces the cause it found
+LIKELY_CAUSE = "Likely cause: "
 DIAGNOSIS_PATTERN = re.compile(r"^\[diagnosis: ([a-z0-9][a-z0-9-]*)\]\s*$", re.MULTILINE)
-_SLUG_SKIP = {"the", "a", "an", "is", "are", "it", "its", "of", "to", "in", "on", "and", "with", "your", "you", "s",
+_SLUG_SKIP = {"the", "a", "an", "is", "are", "it", "its", "of", "to", "in", "on", "and", "with", "your", "you",
               "that", "this", "be", "as", "by", "for", "was"}
 graded_later = checks.graded_later
 
@@ -82,7 +85,7 @@ def diagnosis_code(text, words=5):
     symbols and small words left out, at most `words` words joined by "-" ("the force has the wrong
     sign: ..." -> "force-has-wrong-sign"; the same for every student whatever numbers the text holds)."""
     clause = re.split(r"[:;]\s|\.\s|\.$|\s\(", str(text).strip(), maxsplit=1)[0]
-    found = [w for w in re.findall(r"[a-z]+", clause.lower()) if w not in _SLUG_SKIP]
+    found = [w for w in re.findall(r"[a-z]+", re.sub(r"['\u2019]s\b", "", clause.lower())) if w not in _SLUG_SKIP]
     return "-".join(found[:words]) or WRONG
 
 
@@ -115,10 +118,13 @@ def _uncoded_code(error):
 def fail(message, code=None):
     """Put back what student code may have changed (and flag tampering), then fail with `message`
     and the diagnosis code `code` (a slug; none given: the code of the table entry `diagnose` matched
-    in this check, if `message` tells its message, else WRONG)."""
+    in this check, if `message` tells its message; else the slug of what follows "Likely cause: " in
+    `message`; else WRONG)."""
     checks.finish()
     if code is None and _diagnosed[0] is not None and _diagnosed[0][1] in str(message):
         code = _diagnosed[0][0]
+    if code is None and LIKELY_CAUSE in str(message):       # a judge that names the cause in its own words
+        code = diagnosis_code(str(message).split(LIKELY_CAUSE, 1)[1])
     raise _coded(CheckFailed(message), code or WRONG)
 
 

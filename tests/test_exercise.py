@@ -376,6 +376,9 @@ def test_the_code_is_the_same_for_every_student_whatever_the_numbers():
     assert (exercise.diagnosis_code("the integral used dt = 0.001 s instead of 0.002 s")
             == exercise.diagnosis_code("the integral used dt = 0.004 s instead of 0.01 s"))
     assert exercise.diagnosis_code("42") == "wrong"
+    with pytest.raises(CheckFailed) as raised:
+        exercise.fail("12 calls at dt = 0.002 s: off by 3 mm. Likely cause: the step forgets the period dt (x += v).")
+    assert raised.value.diagnosis == "step-forgets-period-dt"
     assert exercise.diagnosis_of("no code here") is None
     assert exercise.diagnosis_of("Check failed: x\n[diagnosis: s-inverted]\n") == "s-inverted"
 

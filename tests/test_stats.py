@@ -3,7 +3,8 @@
 One small class of 04 and 06, graded by instructor/grade_class.py (what `make autograde` runs): the
 instructor's answers, a blank notebook and two or three typical mistakes each from the MISTAKES tables
 of tests/test_04_admittance_control.py and tests/test_06_hybrid_control.py (two students share a
-mistake, so that a diagnosis counts 2), one of them 30 h late under a 10 %-per-started-day penalty.
+mistake, so that a diagnosis counts 2; one labelling of 06 with one wrong label, partial credit), one
+30 h late under a 10 %-per-started-day penalty.
 Then the numbers of the page and of the CSV are checked against the class as built: full, partial and
 zero credit and the stubs per cell, the diagnoses and their counts (the checks' codes), the lateness and
 its penalty; the page is anonymous unless NAMES=1, and opens in headless Chromium with every plot drawn.
@@ -22,6 +23,7 @@ import pytest
 
 from conftest import place, read, release_path, solution_path, solved
 from graded_class import grade_command, prepared_course
+from test_browser import browser, laptop_page  # noqa: F401  (the browser tests' Chromium)
 
 import test_04_admittance_control as t04
 import test_06_hybrid_control as t06
@@ -32,14 +34,14 @@ ARTIFACTS = ROOT / "test-artifacts" / "stats"
 DUE = "2027-03-01 23:59"
 #: student -> (04's submission, 06's submission): "instructor", "untouched" or a key of MISTAKES
 CLASS = {
-    "ana": ("instructor", "instructor"),
-    "ben": ("untouched", "untouched"),
-    "cleo": ("force_sign_flipped", "s_inverted"),
-    "dan": ("step_missing_dt", "errors_wrong_sign"),
-    "eve": ("force_sign_flipped", "s_inverted"),
-    "finn": ("other_mistakes", "force_error_sign"),
+    "ana_q7": ("instructor", "instructor"),
+    "ben_q7": ("untouched", "untouched"),
+    "cleo_q7": ("force_sign_flipped", "s_inverted"),
+    "dan_q7": ("step_missing_dt", "partly_wrong_labels"),
+    "eve_q7": ("force_sign_flipped", "s_inverted"),
+    "finn_q7": ("other_mistakes", "force_error_sign"),
 }
-LATE = {("finn", A4): "2027-03-03T05:59:00+01:00"}       # 30 h late: 2 started days, 20 % of 10 points
+LATE = {("finn_q7", A4): "2027-03-03T05:59:00+01:00"}       # 30 h late: 2 started days, 20 % of 10 points
 ON_TIME = "2027-03-01T20:00:00+01:00"
 TERM = f'''timezone = "Europe/Zurich"
 [late_penalty]
@@ -70,6 +72,190 @@ def build_class(root: Path) -> dict:
     done = grade_command(root, [A4, A6], 900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return built
+
+
+
+def expected_scores() -> dict:
+    """{(assignment, cell): {student: points}} of the class as built, from the assignments' own tables:
+    04's LOST names the cells a submission loses (all their points), 06's the points it loses per cell."""
+    out = {}
+    for assignment, module, column in ((A4, t04, 0), (A6, t06, 1)):
+        for cell, points in module.POINTS.items():
+            for student, kinds in CLASS.items():
+                lost = module.LOST[kinds[column]]
+                taken = (points if cell in lost else 0.0) if isinstance(lost, list) else lost.get(cell, 0.0)
+                out.setdefault((assignment, cell), {})[student] = round(points - taken, 3)
+    return out
+
+
+def run_stats(root: Path, *args: str) -> subprocess.CompletedProcess:
+    done = subprocess.run([sys.executable, "instructor/stats.py", *args], cwd=root, capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return done
+
+
+def read_csv(path: Path) -> list[dict]:
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def stats_class(tmp_path_factory):
+    root = tmp_path_factory.mktemp("stats") / "course"
+    built = build_class(root)
+    run_stats(root, A4, A6)
+    reports = root / "grading" / "reports"
+    return {"root": root, "built": built, "page": (reports / "stats.html").read_text(encoding="utf-8"),
+            "cells": {(r["assignment"], r["cell"]): r for r in read_csv(reports / "stats.csv")},
+            "diagnoses": read_csv(reports / "stats_diagnoses.csv")}
+
+
+@pytest.mark.integration
+def test_counts_per_cell_are_the_class_built(stats_class):
+    """Full, partial and zero credit, the stubs, the mean: per graded cell as the class was built (the
+    untouched notebook is the one stub of every cell)."""
+    expected = expected_scores()
+    assert set(stats_class["cells"]) == set(expected)
+    for (assignment, cell), scores in expected.items():
+        row = stats_class["cells"][(assignment, cell)]
+        top = (t04 if assignment == A4 else t06).POINTS[cell]
+        full = sum(v == top for v in scores.values())
+        zero = sum(v == 0 for v in scores.values())
+        assert (int(row["students"]), int(row["full"]), int(row["partial"]), int(row["zero"])) == \
+            (len(CLASS), full, len(CLASS) - full - zero, zero), (assignment, cell, row)
+        assert int(row["not_attempted"]) == 1 and float(row["not_attempted_share"]) == round(1 / len(CLASS), 3)
+        assert float(row["mean_points"]) == pytest.approx(sum(scores.values()) / len(CLASS), abs=1e-3)
+        assert float(row["max_points"]) == top and int(row["manual"]) == 0
+    assert int(stats_class["cells"][(A6, "test_constraints")]["partial"]) == 1        # dan's one wrong label
+
+
+#: (assignment, cell) -> {diagnosis code: count} of the failing submissions, as the class was built
+DIAGNOSES = {
+    (A4, "test_exercise_1"): {"not-attempted": 1, "chose-c": 1},
+    (A4, "test_exercise_2"): {"not-attempted": 1, "chose-a": 1},
+    (A4, "test_admittance_step"): {"not-attempted": 1, "step-forgets-period-dt": 1},
+    (A4, "test_AdmittanceController"): {"not-attempted": 1, "force-sign": 2, "wrong": 1},
+    (A4, "test_admittance_tf"): {"not-attempted": 1, "that-z-s-impedance": 1},
+    (A4, "test_steady_force"): {"not-attempted": 1, "target-spring-alone": 1},
+    (A6, "test_constraints"): {"not-attempted": 1, "wrong": 1},
+    (A6, "test_hybrid_errors"): {"not-attempted": 1, "s-inverted": 2},
+    (A6, "test_stroke_controller"): {"not-attempted": 1, "force-sign": 1},
+    (A6, "test_summary_table"): {"not-attempted": 1, "wrong": 1},
+}
+
+
+@pytest.mark.integration
+def test_diagnoses_are_the_checks_codes_counted(stats_class):
+    """Per cell, each diagnosis of the failing submissions with its count (of the failing ones) and one
+    example message without the code line or a student id; the page draws the same as bars."""
+    found = {}
+    for row in stats_class["diagnoses"]:
+        found.setdefault((row["assignment"], row["cell"]), {})[row["diagnosis"]] = int(row["count"])
+        failing = len(CLASS) - int(stats_class["cells"][(row["assignment"], row["cell"])]["full"])
+        assert int(row["failing"]) == failing
+        assert "[diagnosis" not in row["example"] and not any(s in row["example"] for s in CLASS)
+    assert found == DIAGNOSES
+    example = next(r["example"] for r in stats_class["diagnoses"]
+                   if (r["cell"], r["diagnosis"]) == ("test_AdmittanceController", "force-sign"))
+    assert "the force has the wrong sign" in example
+    assert "force-sign=2" in stats_class["cells"][(A4, "test_AdmittanceController")]["diagnoses"]
+    page = stats_class["page"]
+    assert page.count('alt="test_AdmittanceController: diagnoses"') == 1
+    assert "force-sign</td><td class=n>2 of 4</td>" in page
+
+
+@pytest.mark.integration
+def test_lateness_and_penalty_per_assignment(stats_class):
+    """One late submission of 04, 30 h late, 2 started days at 10 % of 10 points: 2 points taken."""
+    page = stats_class["page"]
+    sections = dict(re.findall(r"<section id='([^']+)'>(.*?)</section>", page, re.S))
+    assert "6 submissions; 1 late, 1 with a late penalty (2 points in all); 0 resubmitted; 0 manual grades; " \
+           "0 flagged." in sections[A4]
+    assert re.search(r"<td class=n>30\.0</td><td class=n>2</td>", sections[A4])
+    assert "6 submissions; 0 late, 0 with a late penalty (0 points in all)" in sections[A6]
+
+
+@pytest.mark.integration
+def test_names_only_when_asked(stats_class):
+    """Anonymous by default (salted hashes, the same on every run); `--names` shows the ids."""
+    root, page = stats_class["root"], stats_class["page"]
+    assert not any(student in page for student in CLASS)
+    hashed = sorted(set(re.findall(r"s-[0-9a-f]{8}", page)))
+    assert hashed and "s-" in page
+    run_stats(root, A4, "--names")
+    named = (root / "grading" / "reports" / "stats.html").read_text(encoding="utf-8")
+    assert "finn_q7" in named and not re.search(r"s-[0-9a-f]{8}", named)
+    run_stats(root, A4, A6)
+    again = (root / "grading" / "reports" / "stats.html").read_text(encoding="utf-8")
+    assert sorted(set(re.findall(r"s-[0-9a-f]{8}", again))) == hashed
+    assert not (root / "grading" / "feedback").exists() or not any(
+        "What the class got wrong" in p.read_text(errors="replace") for p in (root / "grading" / "feedback").rglob("*"))
+
+
+@pytest.mark.integration
+def test_the_hardest_cells_come_first(stats_class):
+    table = re.search(r"<table id='hardest'>(.*?)</table>", stats_class["page"], re.S).group(1)
+    order = re.findall(r"<tr><td>([^<]+)</td><td>([^<]+)</td>", table)
+    shares = [float(stats_class["cells"][key]["mean_share"]) for key in order]
+    assert shares == sorted(shares) and len(order) == 10
+    assert order[0] in {(A4, "test_AdmittanceController"), (A6, "test_hybrid_errors")}
+
+
+@pytest.mark.browser
+def test_the_page_opens_from_disk_with_every_plot_drawn(stats_class, browser):
+    """Headless Chromium at a laptop's size: no console error, no request beyond the file, every image
+    loaded (naturalWidth > 0); a screenshot in test-artifacts/stats/."""
+    path = stats_class["root"] / "grading" / "reports" / "stats.html"
+    with laptop_page(browser) as page:
+        errors, requests = [], []
+        page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.on("request", lambda r: requests.append(r.url))
+        page.goto(path.as_uri())
+        page.wait_for_load_state("load")
+        images = page.eval_on_selector_all("img", "imgs => imgs.map(i => [i.alt, i.complete, i.naturalWidth])")
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        page.screenshot(path=str(ARTIFACTS / "stats.png"))
+        page.screenshot(path=str(ARTIFACTS / "stats_full.png"), full_page=True)
+        width = page.evaluate("document.documentElement.scrollWidth")
+    assert not errors, errors
+    assert all(url.startswith("file:") or url.startswith("data:") for url in requests), requests
+    assert len(images) == 2 + 10 + sum(1 for key in DIAGNOSES) and all(done and w > 0 for _, done, w in images), images
+    assert width <= 1366
+
+
+def test_make_stats_runs_the_script():
+    """`make stats A="..." NAMES=1` runs instructor/stats.py with those assignments and --names."""
+    done = subprocess.run(["make", "-n", "stats", f"A={A4} {A6}", "NAMES=1"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip().splitlines()[-1].endswith(f"instructor/stats.py {A4} {A6} --names")
+    plain = subprocess.run(["make", "-n", "stats"], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert plain.stdout.strip().splitlines()[-1].endswith("instructor/stats.py")
+
+
+def test_a_cell_without_a_code_is_counted_by_what_it_raised():
+    """The statistics read codes only: a failed check without one is `wrong`, another exception `error`,
+    a stub `not-attempted`; a cell that kept its points has none."""
+    from nbformat.v4 import new_code_cell, new_output
+
+    from instructor.stats import cell_diagnosis
+
+    def cell(*outputs):
+        return new_code_cell("x", outputs=list(outputs))
+
+    coded = new_output("error", ename="CheckFailed", evalue="the force has the wrong sign\n[diagnosis: force-sign]",
+                       traceback=[])
+    assert cell_diagnosis(cell(coded), 0, 3)[0] == "force-sign"
+    assert cell_diagnosis(cell(coded), 3, 3)[0] is None
+    assert cell_diagnosis(cell(new_output("error", ename="AssertionError", evalue="no", traceback=[])), 0, 1)[0] == "wrong"
+    assert cell_diagnosis(cell(new_output("error", ename="NameError", evalue="x", traceback=[])), 0, 1)[0] == "error"
+    assert cell_diagnosis(cell(new_output("error", ename="NotImplementedError", evalue="", traceback=[])), 0, 1)[0] \
+        == "not-attempted"
+    printed = new_output("stream", name="stdout", text="'c' is not the right statement.\n[diagnosis: chose-c]\n")
+    assert cell_diagnosis(cell(printed), 0, 1)[0] == "chose-c"
+    assert cell_diagnosis(cell(), 0.5, 1)[0] == "wrong"
 
 
 if __name__ == "__main__":          # build the class once by hand: python tests/test_stats.py DEST
