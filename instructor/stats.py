@@ -16,6 +16,8 @@ Reads the gradebook (grading/gradebook.db, nbgrader's Gradebook API) and the aut
                            of the course in one table
     stats.csv              one row per graded cell (COLUMNS)
     stats_diagnoses.csv    one row per graded cell and diagnosis (DIAGNOSIS_COLUMNS)
+    stats_assignments.csv  one row per assignment: lateness, penalties, resubmissions, manual grades, flagged
+                           submissions (ASSIGNMENT_COLUMNS; hours_late lists the late ones, " | " between)
 
 The diagnoses are the checks' own codes: every failure of a check ends with a line
 "[diagnosis: <code>]" (course_lib/exercise.py), a wrong multiple-choice answer prints
@@ -57,6 +59,8 @@ FAILED_CHECK = {"AssertionError", "CheckFailed"}
 COLUMNS = ["assignment", "cell", "max_points", "students", "full", "partial", "zero", "not_attempted",
            "not_attempted_share", "mean_points", "mean_share", "manual", "diagnoses"]
 DIAGNOSIS_COLUMNS = ["assignment", "cell", "diagnosis", "count", "failing", "example"]
+ASSIGNMENT_COLUMNS = ["assignment", "submissions", "late", "penalised", "penalty_points", "hours_late",
+                      "resubmitted", "manual_grades", "flagged"]
 #: how many diagnoses per cell the page draws and lists
 TOP = 8
 EXAMPLE_LENGTH = 400
@@ -100,12 +104,15 @@ def anonymous(student: str, secret: str | None) -> str:
 
 def example_message(text: str, students, names: dict) -> str:
     """A failure's message for the page: without its diagnosis line, student ids replaced by their names
-    on the page, shortened."""
+    on the page, shortened in the middle (a check names the cause at the end)."""
     text = DIAGNOSIS.sub("", text).strip()
     for student in sorted(students, key=len, reverse=True):
         text = re.sub(rf"(?<![A-Za-z0-9_]){re.escape(student)}(?![A-Za-z0-9_])", names[student], text)
     text = re.sub(r"\s+", " ", text)
-    return text if len(text) <= EXAMPLE_LENGTH else text[:EXAMPLE_LENGTH - 3] + "..."
+    if len(text) <= EXAMPLE_LENGTH:
+        return text
+    head = EXAMPLE_LENGTH // 3            # the call's start, and its end, where the checks name the cause
+    return text[:head].rstrip() + " \u2026 " + text[-(EXAMPLE_LENGTH - head - 3):].lstrip()
 
 
 # --- the statistics ------------------------------------------------------------------------------------
@@ -171,6 +178,19 @@ def _cell_row(entry: dict) -> dict:
             "mean_points": round(mean, 3), "mean_share": round(mean / top, 3) if top else 1.0,
             "manual": entry["manual"], "scores": scores, "diagnoses_list": diagnoses,
             "diagnoses": "; ".join(f"{d['diagnosis']}={d['count']}" for d in diagnoses)}
+
+
+def assignment_summary(assignment: dict) -> dict:
+    """The per-assignment numbers of the page (and of stats_assignments.csv)."""
+    entries = assignment["lateness"]
+    late = [e for e in entries if e["hours_late"] > 0]
+    penalised = [e for e in late if e["penalty"] > 0]
+    return {"assignment": assignment["assignment"], "submissions": assignment["students"], "late": len(late),
+            "penalised": len(penalised), "penalty_points": round(sum(e["penalty"] for e in penalised), 3),
+            "hours_late": " | ".join(f"{e['hours_late']:.1f}" for e in sorted(late, key=lambda e: e["hours_late"])),
+            "resubmitted": sum(1 for e in entries if e["resubmissions"]),
+            "manual_grades": sum(row["manual"] for row in assignment["cells"]),
+            "flagged": sum(1 for e in entries if e["flags"])}
 
 
 def flagged_submissions(assignments, root: Path) -> dict:
@@ -287,14 +307,13 @@ def page(stats: list[dict], names_shown: bool) -> str:
     for assignment in stats:
         name = assignment["assignment"]
         late = [e for e in assignment["lateness"] if e["hours_late"] > 0]
-        penalised = [e for e in late if e["penalty"] > 0]
-        resubmitted = [e for e in assignment["lateness"] if e["resubmissions"]]
         flagged = [e for e in assignment["lateness"] if e["flags"]]
-        manual = sum(row["manual"] for row in assignment["cells"])
+        summary = assignment_summary(assignment)
         parts += [f"<section id='{_e(name)}'><h2>{_e(name)}</h2>",
-                  f"<p class=summary>{assignment['students']} submissions; {len(late)} late, "
-                  f"{len(penalised)} with a late penalty ({sum(e['penalty'] for e in penalised):g} points in all); "
-                  f"{len(resubmitted)} resubmitted; {manual} manual grades; {len(flagged)} flagged.</p>",
+                  f"<p class=summary>{summary['submissions']} submissions; {summary['late']} late, "
+                  f"{summary['penalised']} with a late penalty ({summary['penalty_points']:g} points in all); "
+                  f"{summary['resubmitted']} resubmitted; {summary['manual_grades']} manual grades; "
+                  f"{summary['flagged']} flagged.</p>",
                   "<div class=plots>" + _img(lateness_plot(assignment), f"{name}: hours late") + "<div>"]
         if late:
             parts.append("<table class=late><tr><th>student</th><th>hours late</th><th>penalty</th></tr>"
@@ -334,7 +353,8 @@ def page(stats: list[dict], names_shown: bool) -> str:
 def write(stats: list[dict], names_shown: bool, root: Path = ROOT) -> list[Path]:
     folder = reports_dir(root)
     folder.mkdir(parents=True, exist_ok=True)
-    paths = [folder / "stats.html", folder / "stats.csv", folder / "stats_diagnoses.csv"]
+    paths = [folder / "stats.html", folder / "stats.csv", folder / "stats_diagnoses.csv",
+             folder / "stats_assignments.csv"]
     paths[0].write_text(page(stats, names_shown), encoding="utf-8")
     with open(paths[1], "w", newline="", encoding="utf-8") as f:
         writer = csv.DictWriter(f, COLUMNS, extrasaction="ignore")
@@ -347,6 +367,10 @@ def write(stats: list[dict], names_shown: bool, root: Path = ROOT) -> list[Path]
             for row in a["cells"]:
                 for d in row["diagnoses_list"]:
                     writer.writerow({"assignment": row["assignment"], "cell": row["cell"], **d})
+    with open(paths[3], "w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, ASSIGNMENT_COLUMNS)
+        writer.writeheader()
+        writer.writerows(assignment_summary(a) for a in stats)
     return paths
 
 

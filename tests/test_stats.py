@@ -108,7 +108,8 @@ def stats_class(tmp_path_factory):
     reports = root / "grading" / "reports"
     return {"root": root, "built": built, "page": (reports / "stats.html").read_text(encoding="utf-8"),
             "cells": {(r["assignment"], r["cell"]): r for r in read_csv(reports / "stats.csv")},
-            "diagnoses": read_csv(reports / "stats_diagnoses.csv")}
+            "diagnoses": read_csv(reports / "stats_diagnoses.csv"),
+            "assignments": {r["assignment"]: r for r in read_csv(reports / "stats_assignments.csv")}}
 
 
 @pytest.mark.integration
@@ -174,6 +175,11 @@ def test_lateness_and_penalty_per_assignment(stats_class):
            "0 flagged." in sections[A4]
     assert re.search(r"<td class=n>30\.0</td><td class=n>2</td>", sections[A4])
     assert "6 submissions; 0 late, 0 with a late penalty (0 points in all)" in sections[A6]
+    rows = stats_class["assignments"]
+    assert {k: rows[A4][k] for k in ("submissions", "late", "penalised", "penalty_points", "hours_late")} == \
+        {"submissions": "6", "late": "1", "penalised": "1", "penalty_points": "2.0", "hours_late": "30.0"}
+    assert (rows[A6]["late"], rows[A6]["hours_late"], rows[A6]["penalty_points"]) == ("0", "", "0")
+    assert all(rows[a][k] == "0" for a in (A4, A6) for k in ("resubmitted", "manual_grades", "flagged"))
 
 
 @pytest.mark.integration
