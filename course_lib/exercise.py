@@ -81,10 +81,10 @@ _diagnosed = [None]   # (code, message) of the table entry the last `diagnose` o
 
 
 def diagnosis_code(text, words=5):
-    """A stable slug of a likely cause: its first clause (up to ": ", "; " or ". "), lower case, numbers,
+    """A stable slug of a likely cause: its first clause (up to ": ", "; ", ", " or ". "), lower case, numbers,
     symbols and small words left out, at most `words` words joined by "-" ("the force has the wrong
     sign: ..." -> "force-has-wrong-sign"; the same for every student whatever numbers the text holds)."""
-    clause = re.split(r"[:;]\s|\.\s|\.$|\s\(", str(text).strip(), maxsplit=1)[0]
+    clause = re.split(r"[:;,]\s|\.\s|\.$|\s\(", str(text).strip(), maxsplit=1)[0]
     found = [w for w in re.findall(r"[a-z]+", re.sub(r"['\u2019]s\b", "", clause.lower())) if w not in _SLUG_SKIP]
     return "-".join(found[:words]) or WRONG
 

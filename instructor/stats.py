@@ -22,8 +22,8 @@ Reads the gradebook (grading/gradebook.db, nbgrader's Gradebook API) and the aut
 The diagnoses are the checks' own codes: every failure of a check ends with a line
 "[diagnosis: <code>]" (course_lib/exercise.py), a wrong multiple-choice answer prints
 "[diagnosis: chose-<letter>]". This script reads those codes and never the prose around them; a cell
-that lost points without one counts as `wrong` (a failed check), `error` (it raised something else)
-or `not-attempted` (a stub). Students are named by a hash of their id salted with the course secret
+that lost points without one counts as `wrong` (a failed check), `error` (it raised something else),
+`not-attempted` (a stub) or `partial-credit` (a labelling that scored a share and printed its verdict). Students are named by a hash of their id salted with the course secret
 (grading/.course_secret) unless --names is given; ids are also taken out of the example messages.
 """
 
@@ -53,6 +53,8 @@ from instructor.seeds import read_secret
 
 #: the codes a failure without its own code gets (course_lib/exercise.py's names for them)
 NOT_ATTEMPTED, WRONG, ERROR = "not-attempted", "wrong", "error"
+#: points lost by a cell that scores a share (a labelling) and printed its verdict without a code
+PARTIAL = "partial-credit"
 DIAGNOSIS = re.compile(r"^\[diagnosis: ([a-z0-9][a-z0-9-]*)\]\s*$", re.MULTILINE)   # exercise.DIAGNOSIS_PATTERN
 ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
 FAILED_CHECK = {"AssertionError", "CheckFailed"}
@@ -83,7 +85,8 @@ def outputs_text(cell) -> tuple[str, str | None]:
 def cell_diagnosis(cell, score: float, max_score: float) -> tuple[str | None, str]:
     """(code, the message it came with) of a graded cell of an autograded notebook: None when it kept
     its points; the checks' own code when the cell's output carries one; else NOT_ATTEMPTED for a stub,
-    WRONG for a failed check, ERROR for any other exception, WRONG for points lost without a word."""
+    WRONG for a failed check, ERROR for any other exception, PARTIAL for some of the points without a
+    failure (a labelling's share), WRONG for none of them without a word."""
     if score >= max_score - 1e-9:
         return None, ""
     text, ename = ("", None) if cell is None else outputs_text(cell)
@@ -94,6 +97,8 @@ def cell_diagnosis(cell, score: float, max_score: float) -> tuple[str | None, st
         return NOT_ATTEMPTED, text
     if ename is not None and ename not in FAILED_CHECK:
         return ERROR, text
+    if ename is None and score > 0:
+        return PARTIAL, text          # a scored cell (a labelling) that printed its verdict, no failure
     return WRONG, text
 
 

@@ -133,16 +133,17 @@ def test_counts_per_cell_are_the_class_built(stats_class):
 
 #: (assignment, cell) -> {diagnosis code: count} of the failing submissions, as the class was built
 DIAGNOSES = {
-    (A4, "test_exercise_1"): {"not-attempted": 1, "chose-c": 1},
-    (A4, "test_exercise_2"): {"not-attempted": 1, "chose-a": 1},
-    (A4, "test_admittance_step"): {"not-attempted": 1, "step-forgets-period-dt": 1},
+    (A4, "test_exercise_1"): {"not-attempted": 1, "chose-c": 1},                  # finn: 'return "c"'
+    (A4, "test_exercise_2"): {"not-attempted": 1, "chose-a": 1},                  # finn: 'return "a"'
+    (A4, "test_admittance_step"): {"not-attempted": 1, "step-forgets-period-dt": 1},      # dan
+    # cleo and eve: VARIANT_MESSAGES["force_sign"]; dan: his step fails, so his controller (no named cause)
     (A4, "test_AdmittanceController"): {"not-attempted": 1, "force-sign": 2, "wrong": 1},
-    (A4, "test_admittance_tf"): {"not-attempted": 1, "that-z-s-impedance": 1},
-    (A4, "test_steady_force"): {"not-attempted": 1, "target-spring-alone": 1},
-    (A6, "test_constraints"): {"not-attempted": 1, "wrong": 1},
-    (A6, "test_hybrid_errors"): {"not-attempted": 1, "s-inverted": 2},
-    (A6, "test_stroke_controller"): {"not-attempted": 1, "force-sign": 1},
-    (A6, "test_summary_table"): {"not-attempted": 1, "wrong": 1},
+    (A4, "test_admittance_tf"): {"not-attempted": 1, "wrong": 1},                 # finn's Z(s): no code of its own
+    (A4, "test_steady_force"): {"not-attempted": 1, "target-spring-alone": 1},    # finn: the target's spring alone
+    (A6, "test_constraints"): {"not-attempted": 1, "partial-credit": 1},          # dan: one label wrong
+    (A6, "test_hybrid_errors"): {"not-attempted": 1, "s-inverted": 2},            # cleo and eve
+    (A6, "test_stroke_controller"): {"not-attempted": 1, "force-sign": 1},        # finn: STROKE_MISTAKES["force_sign"]
+    (A6, "test_summary_table"): {"not-attempted": 1, "partial-credit": 1},        # dan: one label wrong
 }
 
 
@@ -261,7 +262,9 @@ def test_a_cell_without_a_code_is_counted_by_what_it_raised():
         == "not-attempted"
     printed = new_output("stream", name="stdout", text="'c' is not the right statement.\n[diagnosis: chose-c]\n")
     assert cell_diagnosis(cell(printed), 0, 1)[0] == "chose-c"
-    assert cell_diagnosis(cell(), 0.5, 1)[0] == "wrong"
+    assert cell_diagnosis(cell(), 0, 1)[0] == "wrong"
+    verdict = new_output("stream", name="stdout", text="15 of 16 cells labelled right: 1.875 of 2 points.\n")
+    assert cell_diagnosis(cell(verdict), 1.875, 2)[0] == "partial-credit"
 
 
 if __name__ == "__main__":          # build the class once by hand: python tests/test_stats.py DEST
