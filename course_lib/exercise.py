@@ -26,7 +26,7 @@ the reverse.
     expect(where, got, expected, variants=...)   numbers; a typical mistake is named instead of "expected ..."
     diagnose(got, variants)               the message of the first wrong variant `got` agrees with, or None
     diagnosis(got, variants)              the same as (code, message), or None
-    diagnosis_code(text)                  a stable slug of a likely cause ("the force has the wrong sign" -> force-has-wrong-sign)
+    diagnosis_code(text)                  a stable slug of a likely cause ("the force has the wrong sign ...")
     diagnosis_of(text)                    the code in a failure's text (its "[diagnosis: ...]" line), or None
     choice(answer, options, key=None)     a multiple-choice cell: its form (self-check) or its score (key given)
     graded_later()                        a self-check that saw only the form says so (Validate lists its cell)
@@ -56,11 +56,13 @@ from .identity import reaches
 from .sim import SimulationError
 
 __all__ = ["check", "fail", "complain", "simulated", "refuse", "watched_call", "construct", "transfer_function_values",
-           "expect", "diagnose", "diagnosis", "diagnosis_code", "diagnosis_of", "choice", "hidden_rng", "graded_later", "standing", "STANDING_WORDS"]
+           "expect", "diagnose", "diagnosis", "diagnosis_code", "diagnosis_of", "choice", "hidden_rng", "graded_later",
+           "standing", "STANDING_WORDS"]
 
 STUB = "`raise NotImplementedError()`"
 #: the diagnosis codes of failures that no table names
-NOT_ATTEMPTED, WRONG, ERROR, SIMULATION_STOPPED, FORMAT = "not-attempted", "wrong", "error", "simulation-stopped", "format"
+NOT_ATTEMPTED, WRONG, ERROR, FORMAT = "not-attempted", "wrong", "error", "format"
+SIMULATION_STOPPED = "simulation-stopped"
 #: how a failure's text carries its code: one last line, harmless for the student to read
 DIAGNOSIS_LINE = "[diagnosis: {}]"
 #: how a judge that diagnoses by itself (not with `diagnose`) introduces the cause it found

@@ -23,8 +23,9 @@ The diagnoses are the checks' own codes: every failure of a check ends with a li
 "[diagnosis: <code>]" (course_lib/exercise.py), a wrong multiple-choice answer prints
 "[diagnosis: chose-<letter>]". This script reads those codes and never the prose around them; a cell
 that lost points without one counts as `wrong` (a failed check), `error` (it raised something else),
-`not-attempted` (a stub) or `partial-credit` (a labelling that scored a share and printed its verdict). Students are named by a hash of their id salted with the course secret
-(grading/.course_secret) unless --names is given; ids are also taken out of the example messages.
+`not-attempted` (a stub) or `partial-credit` (a labelling that scored a share and printed its verdict).
+Students are named by a hash of their id salted with the course secret (.course_secret) unless --names
+is given; ids are also taken out of the example messages.
 """
 
 from __future__ import annotations

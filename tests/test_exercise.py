@@ -41,7 +41,8 @@ def test_check_explains_a_stopped_simulation_and_a_stub_inside_one():
 
 def test_simulated_names_where_and_the_hint():
     plant = cl.planar_arm()
-    with pytest.raises(CheckFailed, match=r"^run 2: the simulation stopped\. .*Hint: lower the gains\.\n\[diagnosis: simulation-stopped\]$"):
+    stopped = r"^run 2: the simulation stopped\. .*Hint: lower the gains\.\n\[diagnosis: simulation-stopped\]$"
+    with pytest.raises(CheckFailed, match=stopped):
         exercise.simulated("run 2", cl.simulate, plant, lambda s, m: [np.inf, 0.0], 0.01, q0=[0.3, 0.8],
                            progress=False, hint="lower the gains.")
 
@@ -109,7 +110,8 @@ def test_construct_makes_refuses_and_resets_the_students_object():
 
     law = exercise.construct("Law(2)", Law, 2.0, refused={}, task="", usage="law(x)")
     assert law(3.0) == 6.0 and Law.resets == 1
-    with pytest.raises(CheckFailed, match=r"^Law\(2\) should make an object you can call as law\(x\), got a float\.\n\[diagnosis: wrong\]$"):
+    not_callable = r"^Law\(2\) should make an object you can call as law\(x\), got a float\.\n\[diagnosis: wrong\]$"
+    with pytest.raises(CheckFailed, match=not_callable):
         exercise.construct("Law(2)", lambda gain: gain, 2.0, refused={}, task="", usage="law(x)")
     with pytest.raises(CheckFailed, match=r"^Law\(2\) runs the course's law, .*Write it yourself\."):
         exercise.construct("Law(2)", Law, 2.0, refused={"the course's law": Law}, task="Write it yourself.",

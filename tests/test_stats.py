@@ -256,7 +256,8 @@ def test_a_cell_without_a_code_is_counted_by_what_it_raised():
                        traceback=[])
     assert cell_diagnosis(cell(coded), 0, 3)[0] == "force-sign"
     assert cell_diagnosis(cell(coded), 3, 3)[0] is None
-    assert cell_diagnosis(cell(new_output("error", ename="AssertionError", evalue="no", traceback=[])), 0, 1)[0] == "wrong"
+    failed = new_output("error", ename="AssertionError", evalue="no", traceback=[])
+    assert cell_diagnosis(cell(failed), 0, 1)[0] == "wrong"
     assert cell_diagnosis(cell(new_output("error", ename="NameError", evalue="x", traceback=[])), 0, 1)[0] == "error"
     assert cell_diagnosis(cell(new_output("error", ename="NotImplementedError", evalue="", traceback=[])), 0, 1)[0] \
         == "not-attempted"
