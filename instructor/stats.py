@@ -36,6 +36,7 @@ import csv
 import hashlib
 import html
 import io
+import math
 import re
 import sys
 from collections import Counter
@@ -263,7 +264,10 @@ def lateness_plot(assignment: dict) -> str:
     hours = [entry["hours_late"] for entry in assignment["lateness"] if entry["hours_late"] > 0]
     fig, ax = plt.subplots(figsize=(4.6, 2.6))
     if hours:
-        ax.hist(hours, bins=max(1, min(12, len(hours))), color="#9b7bb5", edgecolor="white")
+        width = max(1, math.ceil(max(hours) / 12))          # at most 12 bins of whole hours, from 0
+        ax.hist(hours, bins=[width * k for k in range(math.ceil(max(hours) / width) + 1)], color="#9b7bb5",
+                edgecolor="white")
+        ax.set_xlim(0, None)
     else:
         ax.text(0.5, 0.5, "every submission on time", ha="center", va="center", transform=ax.transAxes)
     ax.set_xlabel("hours late")
