@@ -13,7 +13,7 @@ its penalty; the page is anonymous unless NAMES=1, and opens in headless Chromiu
 from __future__ import annotations
 
 import csv
-import json
+import os
 import re
 import subprocess
 import sys
@@ -233,13 +233,19 @@ def test_the_page_opens_from_disk_with_every_plot_drawn(stats_class, browser):
 
 
 def test_make_stats_runs_the_script():
-    """`make stats A="..." NAMES=1` runs instructor/stats.py with those assignments and --names."""
-    done = subprocess.run(["make", "-n", "stats", f"A={A4} {A6}", "NAMES=1"], cwd=ROOT, capture_output=True,
-                          text=True, timeout=60)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.strip().splitlines()[-1].endswith(f"instructor/stats.py {A4} {A6} --names")
-    plain = subprocess.run(["make", "-n", "stats"], cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert plain.stdout.strip().splitlines()[-1].endswith("instructor/stats.py")
+    """`make stats A="..." NAMES=1` runs instructor/stats.py with those assignments and --names (make -n, the
+    environment of an outer make, as under `make test-fast`, left out)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MAKELEVEL", "MFLAGS")}
+
+    def script_line(*args):
+        done = subprocess.run(["make", "-n", "--no-print-directory", "stats", *args], cwd=ROOT, env=env,
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 0, done.stderr
+        return [line.rstrip() for line in done.stdout.splitlines() if "instructor/stats.py" in line][-1]
+
+    assert script_line(f"A={A4} {A6}", "NAMES=1").endswith(f"instructor/stats.py {A4} {A6} --names")
+    assert script_line().endswith("instructor/stats.py")
+    assert script_line("NAMES=0").endswith("instructor/stats.py")
 
 
 def test_a_cell_without_a_code_is_counted_by_what_it_raised():
