@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release
+.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release site
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -41,6 +41,10 @@ grades: setup           ## grading/grades.csv, or an LMS import file of one assi
 	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))
 release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
 	$(BIN)/python instructor/release.py $(A)
+# SOLUTIONS=1: the instructor's site (worked solutions, explanations; no hidden test) in site-solutions/
+SOLUTIONS ?= 0
+site: setup             ## the course's website in site/, from the student release: make site [SOLUTIONS=1]
+	$(BIN)/python instructor/site.py$(if $(filter-out 0,$(SOLUTIONS)), --solutions)
 
 # Re-install only when the dependencies change.
 $(VENV)/.installed: pyproject.toml

@@ -13,12 +13,16 @@
 once; a slider change only replaces the lines' data and redraws, which keeps the
 response within about a tenth of a second when `compute` is fast. With the ipympl
 backend (`course_lib.notebook.setup()` picks it in JupyterLab) the figure itself is
-the widget; elsewhere it is re-rendered into an output area.
+the widget; elsewhere it is re-rendered into an output area. On a static page (the
+course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
+moves the sliders: `live.widget` shows the figure at the sliders' values and a note
+to open the notebook.
 """
 
 from __future__ import annotations
 
 import html
+import os
 import re
 import time
 
@@ -45,6 +49,30 @@ def _slider(name, spec):
                                          step=step, description=name, continuous_update=False, style=style)
     return ipywidgets.FloatSlider(value=value, min=low, max=high, step=step, description=name,
                                   continuous_update=False, readout_format=".3g", style=style)
+
+
+#: "1" when the notebook runs to become a static web page (instructor/site.py): no kernel behind the sliders
+STATIC_ENV = "COURSE_STATIC_WIDGETS"
+
+
+def _static_page():
+    return os.environ.get(STATIC_ENV, "").strip() == "1"
+
+
+class StaticView:
+    """What a LivePlot shows on a static page: its figure at the sliders' values, and a note that the
+    sliders move in the notebook."""
+
+    def __init__(self, live):
+        self.live = live
+
+    def _ipython_display_(self):
+        from IPython.display import HTML, display
+
+        values = ", ".join(f"{name} = {slider.value:.3g}" for name, slider in self.live.sliders.items())
+        display(self.live.figure)
+        display(HTML(f"<p class='course-static-widget'>{self.live.error.value}<em>Open the notebook to move "
+                     f"the sliders</em> (shown here at {html.escape(values)}).</p>"))
 
 
 def _uses_ipympl():
@@ -92,6 +120,8 @@ class LivePlot:
         self._legends_beside_covered_data()
         view = self.figure.canvas if self._output is None else self._output
         self.widget = ipywidgets.VBox([ipywidgets.VBox(list(self.sliders.values())), self.error, view])
+        if _static_page():
+            self.widget = StaticView(self)
 
     @property
     def values(self):
