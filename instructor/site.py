@@ -11,7 +11,7 @@ notebook once, in its own folder, with this environment's kernel, and keeps its 
 Bode plots, the animations' players); the theme gives the navigation bar in lesson order, the search
 box and a download button. Each page starts with a link to its notebook and the release's two commands
 that run it; the home page is the release's README, and the student site offers the whole release as
-course.zip. The pages ask no other host for anything (MathJax 2.7 is served from the site).
+course.zip. The pages ask no other host for anything (MathJax 3 is served from the site).
 
 The student site is made from what instructor/release.py builds, never from solutions/: the
 notebooks run with the release's course_lib (no keys); up to the first exercise every cell must run

@@ -104,10 +104,11 @@ def page_text(path: Path) -> str:
     return "".join(parser.parts)
 
 
-def _words(text: str) -> str:
-    """Text reduced to its words, for comparing markdown with the page it became."""
-    text = re.sub(r"<[^>]+>", " ", text)                       # raw HTML in markdown
-    text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", text)       # links: their text
+def _words(text: str, markdown: bool = False) -> str:
+    """Text reduced to its words, for comparing markdown (`markdown`) with the page it became."""
+    if markdown:
+        text = re.sub(r"<[^>\n]+>", " ", text)                   # raw HTML in markdown
+        text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", text)   # links: their text
     return " ".join(re.findall(r"[A-Za-z0-9]+", text))
 
 
@@ -122,7 +123,7 @@ def explanations(clone: Path) -> list[str]:
     for notebook in sorted(clone.glob("solutions/[0-9][0-9]_*/*.ipynb")):
         for cell in nbformat.read(str(notebook), as_version=4).cells:
             if isinstance(cell.metadata.get("course"), dict) and cell.metadata["course"].get("after_grading"):
-                found.append(" ".join(_words(cell.source).split()[:25]))
+                found.append(" ".join(_words(cell.source, markdown=True).split()[:25]))
     return found
 
 
@@ -185,7 +186,8 @@ def test_a_widget_shows_its_figure_and_the_note_to_open_the_notebook(sites):
         assert "Open the notebook to move the sliders" in page
         note = page.index("course-static-widget")
         assert page.rfind("<img", 0, note) > page.rfind("cell_output", 0, note), f"{assignment}: no figure above the note"
-    assert not any("application/vnd.jupyter.widget" in page for page in pages.values())
+    # no widget view (its JavaScript would come from a CDN, and no kernel moves it)
+    assert not any("application/vnd.jupyter.widget-view" in page for page in pages.values())
 
 
 def _hidden_only_lines(clone: Path) -> set[str]:
@@ -243,15 +245,19 @@ class _QuietHandler(SimpleHTTPRequestHandler):
         pass
 
 
+#: MathJax 3 on a page, once it has typeset: Sphinx's formulas (span.math / div.math), how many became a
+#: typeset formula (mjx-container), MathJax's error nodes and undefined macros (noundefined draws them as
+#: red mtext), and formulas left as TeX
 MATH_JS = r"""async () => {
-  if (!window.MathJax || !MathJax.Hub) return {loaded: false};
-  await new Promise(done => MathJax.Hub.Queue(() => done()));
-  const math = [...document.querySelectorAll('.math')];
-  return {loaded: true, formulas: math.length,
-          typeset: document.querySelectorAll('.MathJax, .MathJax_Display').length,
-          errors: [...document.querySelectorAll('.merror, .MathJax_Error')].map(e => e.textContent.slice(0, 120)),
-          untypeset: math.filter(e => !e.querySelector('.MathJax, .MathJax_Display, script[type^="math/tex"]'))
-                         .map(e => e.textContent.slice(0, 80))};
+  const math = [...document.querySelectorAll('span.math.notranslate, div.math.notranslate')];
+  if (!math.length) return {formulas: 0};
+  if (!window.MathJax || !MathJax.startup || !MathJax.startup.promise) return {formulas: math.length, loaded: false};
+  await MathJax.startup.promise;
+  const errors = [...document.querySelectorAll('mjx-merror')].map(e => e.getAttribute('data-mjx-error') || e.textContent);
+  for (const e of document.querySelectorAll('mjx-container mjx-mtext'))
+    if (/red/.test(e.getAttribute('style') || '') && !e.closest('mjx-merror')) errors.push('undefined: ' + e.textContent);
+  return {formulas: math.length, loaded: true, typeset: document.querySelectorAll('mjx-container').length, errors,
+          untypeset: math.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.slice(0, 80))};
 }"""
 
 FIGURES_JS = r"""() => {
@@ -310,9 +316,11 @@ def test_every_page_works_offline_in_a_browser(browser, served, sites, screen):
             with _screenshot_on_failure(page, name):
                 page.goto(f"{served}/{path}", wait_until="load")
                 math = page.evaluate(MATH_JS)
-                if not math["loaded"]:
+                if path.startswith("notebooks/") and not math["formulas"]:
+                    problems.append(f"{path}: no formula found")
+                if math["formulas"] and not math["loaded"]:
                     problems.append(f"{path}: MathJax did not load")
-                else:
+                elif math["formulas"]:
                     if math["errors"] or math["untypeset"]:
                         problems.append(f"{path}: formulas not typeset: {math['errors'] + math['untypeset']}")
                     if path.startswith("notebooks/") and not math["typeset"]:
