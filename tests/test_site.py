@@ -312,7 +312,7 @@ def test_every_page_works_offline_in_a_browser(browser, served, sites, screen):
             errors = []
             page.on("console", lambda message, errors=errors: message.type == "error" and errors.append(message.text))
             page.on("pageerror", lambda error, errors=errors: errors.append(str(error)))
-            name = f"{screen}-{path.replace('/', '_')}"
+            name, known = f"{screen}-{path.replace('/', '_')}", len(problems)
             with _screenshot_on_failure(page, name):
                 page.goto(f"{served}/{path}", wait_until="load")
                 math = page.evaluate(MATH_JS)
@@ -334,7 +334,7 @@ def test_every_page_works_offline_in_a_browser(browser, served, sites, screen):
                     problems.append(f"{path}: no figure")
                 if errors:
                     problems.append(f"{path}: console errors {errors}")
-                if problems:
+                if len(problems) > known:    # this page's: a screenshot of it
                     ARTIFACTS.mkdir(parents=True, exist_ok=True)
                     page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=True)
             page.close()
