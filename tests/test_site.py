@@ -55,15 +55,17 @@ def sites(tmp_path_factory):
     base = tmp_path_factory.mktemp("site")
     clone = base / "clone"
     _git("clone", "--quiet", str(REPO), str(clone), cwd=base)
-    built, seconds = {}, {}
-    for name, flags in (("student", []), ("instructor", ["--solutions"])):
-        out = base / name
-        started = time.perf_counter()
-        result = subprocess.run([sys.executable, "instructor/site.py", "--out", str(out), *flags], cwd=clone,
-                                capture_output=True, text=True, timeout=3600)
-        assert result.returncode == 0, f"make site ({name}) failed:\n{result.stdout}\n{result.stderr}"
+    built, seconds, running = {}, {}, {}
+    started = time.perf_counter()
+    for name, flags in (("student", []), ("instructor", ["--solutions"])):    # the two builds side by side
+        built[name] = base / name
+        running[name] = subprocess.Popen([sys.executable, "instructor/site.py", "--out", str(built[name]), *flags],
+                                         cwd=clone, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    for name, process in running.items():
+        output, _ = process.communicate(timeout=3600)
         seconds[name] = time.perf_counter() - started
-        built[name] = out
+        assert process.returncode == 0, f"make site ({name}) failed:\n{output}"
+        print(output.strip())
     print(f"site build times: {json.dumps({k: round(v) for k, v in seconds.items()})} s")
     return SimpleNamespace(clone=clone, seconds=seconds, **built)
 
