@@ -13,7 +13,7 @@ import warnings
 
 import matplotlib.pyplot as plt
 import numpy as np
-from matplotlib.animation import FuncAnimation
+from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 
@@ -39,17 +39,53 @@ def offline_player(html):
 
 
 def _html(fig, update, frames, fps):
+    """matplotlib's HTML player (the template of `to_jshtml`) of the frames `update(k)` draws.
+
+    The figure is drawn once; each frame restores that background and draws only the artists
+    that move (`update.artists`, or what `update` returns), in their z-order, then is encoded as a
+    PNG straight from Agg's buffer: a frame costs a few milliseconds instead of two full draws."""
+    import base64
+    import io
+    import uuid
+
     from IPython.display import HTML
-    player = FuncAnimation(fig, update, frames=frames, interval=1000 / fps, blit=False)
-    html = offline_player(player.to_jshtml(default_mode="once"))
+    from matplotlib._animation_data import DISPLAY_TEMPLATE, JS_INCLUDE, STYLE_INCLUDE
+    from matplotlib.animation import _embedded_frames
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from PIL import Image
+
+    canvas = FigureCanvasAgg(fig)      # off-screen, whatever the notebook's back end
+    frames = list(frames)
+    moving = list(getattr(update, "artists", None) or update(frames[0]))
+    for artist in moving:
+        artist.set_animated(True)
+    moving.sort(key=lambda a: a.get_zorder())
+    update(frames[0])
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    size = canvas.get_width_height()
+    encoded = []
+    for k in frames:
+        canvas.restore_region(background)
+        update(k)
+        for artist in moving:
+            fig.draw_artist(artist)
+        png = io.BytesIO()
+        Image.frombuffer("RGBA", size, canvas.buffer_rgba(), "raw", "RGBA", 0, 1).convert("RGB").save(
+            png, format="png", compress_level=1)
+        encoded.append(base64.encodebytes(png.getvalue()).decode("ascii"))
     plt.close(fig)
-    return HTML(html)
+    html = JS_INCLUDE + STYLE_INCLUDE + DISPLAY_TEMPLATE.format(
+        id=uuid.uuid4().hex, Nframes=len(encoded), fill_frames=_embedded_frames(encoded, "png"),
+        interval=int(1000 // fps), once_checked="checked", loop_checked="", reflect_checked="")
+    return HTML(offline_player(html))
 
 
 def _canvas(figsize, xlim, ylim):
     """Axes without ticks (drawing tick labels would triple the cost of every frame),
     with a 10 cm scale bar instead."""
-    fig, ax = plt.subplots(figsize=figsize, dpi=80)
+    fig = Figure(figsize=figsize, dpi=80)   # not pyplot's: no interactive canvas is built for it
+    ax = fig.add_subplot()
     fig.subplots_adjust(left=0.02, right=0.98, bottom=0.02, top=0.88)
     ax.set_xlim(*xlim)
     ax.set_ylim(*ylim)
@@ -106,6 +142,7 @@ def _draw_arm(traj, force_scale=0.01):
                        f"red: {getattr(traj, 'force_label', 'force on the surface')}, "
                        f"{_per_newton(force_scale)} per N")
         return arm_line, force_line, title
+    update.artists = (arm_line, force_line, title) + ((surface,) if surface is not None else ())
     return fig, update
 
 
@@ -177,7 +214,8 @@ def render(traj, fps=25, speed=1.0, width=480, height=360, camera=None):
         renderer.update_scene(data, camera=cam if camera is None else camera)
         images.append(renderer.render().copy())
     renderer.close()
-    fig, ax = plt.subplots(figsize=(width / 100, height / 100))
+    fig = Figure(figsize=(width / 100, height / 100))
+    ax = fig.add_subplot()
     fig.subplots_adjust(left=0, right=1, bottom=0, top=1)
     ax.axis("off")
     shown = ax.imshow(images[0])
