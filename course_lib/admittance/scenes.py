@@ -273,7 +273,17 @@ GRID_GAINS = (5000.0, 10000.0, 20000.0, 50000.0, 100000.0)
 
 
 def ringing_grid(quick=False, delay=SENSOR_DELAY):
-    """{(k_wall, K_p): rings?} from simulated presses of the course's admittance controller."""
+    """{(k_wall, K_p): rings?} from simulated presses of the course's admittance controller.
+
+    The map's full grid with the 2 ms sensor (the notebook's map) is recorded (`course_lib.precomputed`,
+    which tests/test_precomputed.py recomputes); any other grid is simulated now."""
+    from .. import precomputed
+    return precomputed.recorded("admittance.ringing_grid", {"quick": quick, "delay": delay},
+                                lambda: compute_ringing_grid(quick, delay))
+
+
+def compute_ringing_grid(quick=False, delay=SENSOR_DELAY):
+    """`ringing_grid`, simulated now: 30 presses of 1.5 s (9 if `quick`)."""
     walls, gains = (GRID_WALLS[::2], GRID_GAINS[::2]) if quick else (GRID_WALLS, GRID_GAINS)
     return {(k_wall, K_p): rings(admittance_presses(k_wall, K_p, delay)) for k_wall in walls for K_p in gains}
 

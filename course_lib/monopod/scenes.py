@@ -147,7 +147,17 @@ def run_hop(k=K, thrust=THRUST, controller=None, duration=3.0, plant=None):
 
 
 def hop_sweep(ks, thrusts, duration=3.0):
-    """`hop_metrics` for a grid of k and thrust: a dict of arrays of shape (len(ks), len(thrusts))."""
+    """`hop_metrics` for a grid of k and thrust: a dict of arrays of shape (len(ks), len(thrusts)).
+
+    The notebook's sweep (4 stiffnesses, 6 thrusts, 3 s) is recorded (`course_lib.precomputed`, which
+    tests/test_precomputed.py recomputes); any other sweep is simulated now."""
+    from .. import precomputed
+    return precomputed.recorded("monopod.hop_sweep", {"ks": ks, "thrusts": thrusts, "duration": duration},
+                                lambda: compute_hop_sweep(ks, thrusts, duration))
+
+
+def compute_hop_sweep(ks, thrusts, duration=3.0):
+    """`hop_sweep`, simulated now: one run of `duration` s per pair."""
     plant = hopping_leg()
     runs = [[run_hop(k, thrust, duration=duration, plant=plant)[1] for thrust in thrusts] for k in ks]
     return {name: np.array([[m[name] for m in row] for row in runs]) for name in runs[0][0]}
