@@ -60,6 +60,7 @@ class LivePlot:
         self.panels = dict(panels)
         self.last_update_seconds = None      # wall-clock time of the last redraw, s
         self.last_update_cpu_seconds = None  # its CPU time in this process (other jobs do not count), s
+        self.last_compute_cpu_seconds = None  # the part of it that `compute` took, s
         self.error = ipywidgets.HTML()
         interactive = plt.isinteractive()
         plt.ioff()  # the figure is shown by the widget, not by the cell's output
@@ -124,12 +125,22 @@ class LivePlot:
                                 f"{html.escape(type(error).__name__)}: {html.escape(str(error))}</span>")
             self._show_failure(error)
             return
+        computed_cpu = time.process_time()
         self.error.value = ""
         self._clear_failure()
         self._draw_lines(result)
         self._draw()
         self.last_update_seconds = time.perf_counter() - started
         self.last_update_cpu_seconds = time.process_time() - started_cpu
+        self.last_compute_cpu_seconds = computed_cpu - started_cpu
+
+    def freeze_layout(self):
+        """Lay the figure out once, for the sliders' first values, and keep that layout: a redraw then
+        costs no layout pass (constrained layout measures every text of the figure on every draw)."""
+        engine = self.figure.get_layout_engine()
+        if engine is not None:
+            engine.execute(self.figure)
+            self.figure.set_layout_engine("none")
 
     def _draw_lines(self, result):
         for panel, lines in result.items():

@@ -108,6 +108,21 @@ WIDGET_RATE = 500.0        # Hz: the widget simulates at 500 Hz on 2 ms physics 
 WIDGET_TIMESTEP = 0.002    # s
 
 
+_MOTION_RUNS = {}
+
+
+def _motion_only_run(tilt, K_p):
+    """The widget's motion-only stroke: it depends on the tilt and K_p alone, so a drag of K_f or K_i (or
+    back to a tilt seen before) reuses the run instead of simulating it again (the last 64 are kept)."""
+    key = (tilt, K_p)
+    if key not in _MOTION_RUNS:
+        if len(_MOTION_RUNS) >= 64:
+            _MOTION_RUNS.pop(next(iter(_MOTION_RUNS)))
+        _MOTION_RUNS[key] = run_stroke(motion_only_controller(K_p=K_p), tilt=tilt, control_rate=WIDGET_RATE,
+                                       timestep=WIDGET_TIMESTEP)
+    return _MOTION_RUNS[key]
+
+
 def stroke_curves(controller_class, tilt=DEMO_TILT, K_p=K_P, K_f=K_F, K_i=K_I):
     """What the widget draws: x tracking error (mm) and normal force (N) of `controller_class` (your
     StrokeController) and of the motion-only controller on a table tilted by `tilt`, K_p applying to both."""
@@ -120,8 +135,7 @@ def stroke_curves(controller_class, tilt=DEMO_TILT, K_p=K_P, K_f=K_F, K_i=K_I):
             raise RuntimeError(f"{getattr(controller_class, '__name__', 'StrokeController')} is not finished yet (it "
                                f"still raises NotImplementedError): complete Exercise 3 to see it here.") from None
         raise
-    motion = run_stroke(motion_only_controller(K_p=K_p), tilt=tilt, control_rate=WIDGET_RATE,
-                        timestep=WIDGET_TIMESTEP)
+    motion = _motion_only_run(float(tilt), float(K_p))
     t = hybrid.t
     return {"tracking": {"your hybrid": (t, 1000 * (hybrid.x[:, 0] - desired_x(t))),
                          "motion only": (t, 1000 * (motion.x[:, 0] - desired_x(t)))},
@@ -141,5 +155,6 @@ def stroke_widget(controller_class):
                     panels={"tracking": dict(xlabel="time (s)", ylabel="x - x_d (mm)"),
                             "force": dict(xlabel="time (s)", ylabel="normal force (N)")},
                     title="Table stroke: drag the tilt (rad) and the gains", figsize=(7.5, 4.2))
+    live.freeze_layout()
     return live
 
