@@ -18,9 +18,16 @@ import course_lib as cl
 DURATION = 5.0  # simulated seconds
 
 
+def planar_jacobian(q, l1=0.5, l2=0.5):
+    """The 2-link arm's tip Jacobian (written here: course_lib leaves it to exercise 02)."""
+    s1, c1 = np.sin(q[0]), np.cos(q[0])
+    s12, c12 = np.sin(q[0] + q[1]), np.cos(q[0] + q[1])
+    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
+
+
 def arm_controller(q, dq):
     """Gravity compensation, a push of 10 N along +x through J^T, joint damping."""
-    return cl.planar_gravity_torques(q) + cl.planar_jacobian(q).T @ np.array([10.0, 0.0]) - 0.5 * dq
+    return cl.planar_gravity_torques(q) + planar_jacobian(q).T @ np.array([10.0, 0.0]) - 0.5 * dq
 
 
 def leg_controller(q, dq):
