@@ -757,6 +757,17 @@ def test_the_widget_redraws_within_a_tenth_of_a_second():
     assert np.nanmax(y) == pytest.approx(1000 / 400.0)
 
 
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the 0.1 s goal is not met: 1.3 s of the arm at 500 Hz take about 0.05-0.1 s of "
+                                       "CPU and an Agg draw of the two panels about 0.1 s (benchmarks/bench_widgets.py)")
+def test_the_widget_drag_costs_the_kernel_a_tenth_of_a_second():
+    """The goal: a drag (update and the figure's Agg draw, kernel CPU, least of 3) within 0.1 s."""
+    from test_widgets import drag_cpu_seconds
+
+    live = adm.admittance_explorer()
+    times = drag_cpu_seconds(live, [{"K_d": 2000.0}, {"B_d": 5.0}, {"M_d": 0.3}])
+    assert np.median(times) < 0.1, times
+
+
 # --- the student build: no answer keys -------------------------------------------------------------------------
 def test_the_course_step_is_the_lessons_law():
     rng = np.random.default_rng(0)

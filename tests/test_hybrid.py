@@ -714,3 +714,19 @@ def test_the_sliding_contact_is_opt_in_and_checked():
     assert table.mj_model.pair_friction[0][0] == pytest.approx(hyb.DEMO_FRICTION)
     with pytest.raises(cl.ParameterError, match="sliding_contact must be True or False"):
         cl.planar_arm(environment="table", sliding_contact="yes")
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="the 0.1 s goal is not met: the student's controller at 500 Hz and the motion-only "
+                                       "stroke take about 0.1-0.2 s of CPU, an Agg draw of the figure 0.1 s more "
+                                       "(benchmarks/bench_widgets.py); a coarser control rate changes the force "
+                                       "transients by up to 4 N, so the widget keeps 500 Hz")
+def test_widget_drag_costs_the_kernel_a_tenth_of_a_second():
+    """The goal: a drag (update and the figure's Agg draw, kernel CPU, least of 3) within 0.1 s, for a tilt
+    not run before (the motion-only run not reused) and for K_f (the motion-only run reused, as in use)."""
+    from course_lib.hybrid import widgets as hyb_widgets
+    from test_widgets import drag_cpu_seconds
+
+    live = hyb.stroke_widget(StrokeController)
+    tilts = drag_cpu_seconds(live, [{"tilt": t} for t in (0.0, -0.02, 0.04)], before=hyb_widgets._MOTION_RUNS.clear)
+    gains = drag_cpu_seconds(live, [{"K_f": k} for k in (0.3, 0.8, 1.2)])
+    assert max(np.median(tilts), np.median(gains)) < 0.1, (tilts, gains)

@@ -94,3 +94,38 @@ def test_a_failure_may_carry_the_part_that_ran():
     x, y = live.line_data("force", "F")
     assert x.size == 50 and y[-1] == pytest.approx(4.0 * x[-1])
     assert "stopped at t = 0.5 s" in live.axes["force"].texts[0].get_text()
+
+
+def drag_cpu_seconds(live, moves, tries=3, before=None):
+    """The kernel's CPU time of each drag in `moves` ({slider: value}), the least of `tries`: the update
+    (compute and new data) plus one Agg draw of the whole figure, which ipympl makes after every update
+    before it sends the picture to the browser. `before()` runs ahead of every try (e.g. to clear a
+    cache that a real first drag would not find filled)."""
+    import time
+
+    times = []
+    for values in moves:
+        tries_seen = []
+        for _ in range(tries):
+            live.set(**{name: live.sliders[name].value for name in values})
+            if before is not None:
+                before()
+            started = time.process_time()
+            live.set(**values)
+            live.figure.canvas.draw()
+            tries_seen.append(time.process_time() - started)
+            assert live.error.value == "", live.error.value
+        times.append(min(tries_seen))
+    return times
+
+
+def test_a_frozen_layout_keeps_the_first_layout():
+    live = make()
+    live.figure.canvas.draw()
+    position = live.axes["signal"].get_position().bounds
+    live.freeze_layout()
+    assert live.figure.get_layout_engine() is None or type(live.figure.get_layout_engine()).__name__ == "PlaceHolderLayoutEngine"
+    live.set(amplitude=9.0)
+    live.figure.canvas.draw()
+    np.testing.assert_allclose(live.axes["signal"].get_position().bounds, position, atol=0.02)
+    assert live.last_compute_cpu_seconds <= live.last_update_cpu_seconds
