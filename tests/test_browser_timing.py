@@ -5,7 +5,7 @@ For every assignment: Run All of the student notebook until its first exercise s
 notebook finished (every answer cell holds the instructor's answer), and a drag of the first widget's slider
 until its figure changes on screen (the least of three drags). The targets: 10 s, 10 s and 0.1 s on top of
 what the browser costs anyway, which is measured in the same run (`overhead`): Run All and Validate of a
-notebook of one empty cell, and the drag of a LivePlot whose compute only returns a stored line. Every
+notebook of one cell that does nothing (`pass`), and the drag of a LivePlot whose compute only scales a stored line. Every
 number lands in test-artifacts/browser/<assignment>-timing.json, the overhead in overhead-timing.json.
 
 Heavy (a kernel, Run All and Validate per assignment): run one assignment at a time, e.g.
@@ -32,17 +32,19 @@ SLOW = {}
 
 # When the first widget's figure changes: the canvas's pixels polled on every animation frame after the
 # mouse is released (JS; performance.now() in ms).
-WATCH_JS = r"""canvas => {
+WATCH_JS = r"""figure => {
   window.__redrawn = null;
-  const before = canvas.toDataURL();
-  document.addEventListener('mouseup', () => {
+  const picture = () => [...figure.querySelectorAll('canvas')].map(c => c.toDataURL()).join();
+  const before = picture();
+  // on the window, in the capture phase: before the slider's own handlers, which may stop the event
+  window.addEventListener('mouseup', () => {
     const released = performance.now();
     const poll = () => {
-      if (canvas.toDataURL() !== before) { window.__redrawn = performance.now() - released; return; }
+      if (picture() !== before) { window.__redrawn = performance.now() - released; return; }
       if (performance.now() - released < 20000) requestAnimationFrame(poll);
     };
     requestAnimationFrame(poll);
-  }, {once: true});
+  }, {once: true, capture: true});
 }"""
 
 
@@ -70,24 +72,27 @@ def timed_validate(page):
     return seconds, text
 
 
-def slider_seconds(page, drags=3, distance=60):
+def slider_seconds(page, drags=3, distance=120):
     """The least time, over `drags` drags of the first LivePlot's slider nearest its figure, from the mouse's
     release to a changed picture on its canvas (s); None if no drag redrew."""
     box = page.locator(".widget-vbox:has(.noUi-handle):has(.jupyter-matplotlib-figure)").first
     box.wait_for(state="attached")
     canvas = box.locator(".jupyter-matplotlib-figure canvas").first
     page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle())
+    figure = box.locator(".jupyter-matplotlib-figure").first
     slider = box.locator(".noUi-handle").last
     slider.evaluate("e => e.scrollIntoView({block: 'center'})")
     time.sleep(1.0)   # the first picture lands
     seen = []
     for k in range(drags):
-        canvas.evaluate(WATCH_JS)
+        figure.evaluate(WATCH_JS)
         where = slider.bounding_box()
         x, y = where["x"] + where["width"] / 2, where["y"] + where["height"] / 2
+        if k == 0:
+            sign = -1 if x > 400 else 1   # towards the middle, then back and forth
         page.mouse.move(x, y)
         page.mouse.down()
-        page.mouse.move(x + (distance if k % 2 == 0 else -distance), y, steps=6)
+        page.mouse.move(x + sign * distance * (1 if k % 2 == 0 else -1), y, steps=8)
         page.mouse.up()
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and page.evaluate("() => window.__redrawn") is None:
@@ -104,11 +109,11 @@ def slider_seconds(page, drags=3, distance=60):
 def overhead(browser, lab):
     """What the browser costs with nothing to compute, measured in this run."""
     (lab.root / "timing").mkdir(exist_ok=True)
-    nbformat.write(_notebook([""]), lab.root / "timing" / "empty.ipynb")
+    nbformat.write(_notebook(["pass"]), lab.root / "timing" / "empty.ipynb")   # (an empty cell never runs)
     nbformat.write(_notebook([
         "from course_lib.notebook import setup\nsetup()\nimport numpy as np\nfrom course_lib.widgets import LivePlot",
-        "t = np.linspace(0, 2, 1000)\nstored = {'p': {'y': (t, np.sin(5 * t))}}\n"
-        "live = LivePlot(lambda gain: stored, sliders={'gain': (0.1, 5, 0.1, 1.0)},\n"
+        "t = np.linspace(0, 2, 1000)\ny = np.sin(5 * t)\n"
+        "live = LivePlot(lambda gain: {'p': {'y': (t, gain * y)}}, sliders={'gain': (0.1, 5, 0.1, 1.0)},\n"
         "                panels={'p': dict(xlabel='time (s)', ylabel='y (m)')}, figsize=(9.0, 4.0))\n"
         "live.widget"]), lab.root / "timing" / "stored_line.ipynb")
     with laptop_page(browser) as page:
