@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release site
+.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release site bench-browser
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -42,6 +42,8 @@ grades: setup           ## grading/grades.csv, or an LMS import file of one assi
 .PHONY: stats
 stats: setup            ## what the class got wrong, per graded cell: grading/reports/stats.html and .csv: make stats [A="NN ..."] [NAMES=1]
 	$(BIN)/python instructor/stats.py $(A)$(if $(filter-out 0,$(NAMES)), --names)
+bench-browser: setup browser ## Run All, Validate and a slider per assignment, timed in Chromium (test-artifacts/browser/)
+	COURSE_BROWSER_TIMING=1 $(BIN)/python -m pytest tests/test_browser_timing.py -q
 release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
 	$(BIN)/python instructor/release.py $(A)
 # SOLUTIONS=1: the instructor's site (worked solutions, explanations; no hidden test) in site-solutions/

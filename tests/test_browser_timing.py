@@ -8,13 +8,15 @@ what the browser costs anyway, which is measured in the same run (`overhead`): R
 notebook of one cell that does nothing (`pass`), and the drag of a LivePlot whose compute only scales a stored line. Every
 number lands in test-artifacts/browser/<assignment>-timing.json, the overhead in overhead-timing.json.
 
-Heavy (a kernel, Run All and Validate per assignment): run one assignment at a time, e.g.
-`pytest tests/test_browser_timing.py -k 05`.
+Heavy (a kernel, Run All and Validate per assignment), and a measurement of goals not met yet (issue 29),
+so it is a benchmark: `make bench-browser` (COURSE_BROWSER_TIMING=1) runs it, `make test` leaves it out.
+One assignment: `COURSE_BROWSER_TIMING=1 pytest tests/test_browser_timing.py -k 05`.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import time
 
 import nbformat
@@ -24,7 +26,9 @@ from test_browser import (ARTIFACTS, ASSIGNMENTS, ROOT, browser, course, lab, la
                           open_notebook, press_validate, run_all, screenshot_on_failure, solution_sources,
                           wait_idle)
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser,
+              pytest.mark.skipif(os.environ.get("COURSE_BROWSER_TIMING") != "1",
+                                 reason="a benchmark of goals not yet met: make bench-browser")]
 
 TARGETS = {"run_all": 10.0, "validate": 10.0, "slider": 0.1}   # s, beyond the browser's own overhead
 #: known misses, each a strict xfail naming what was measured (it turns red once the target is met)
