@@ -37,8 +37,8 @@ autograde: setup sandbox ## grade every submission of A on every core: make auto
 	$(BIN)/python instructor/grade_class.py $(A)
 feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...
 	$(BIN)/python instructor/feedback.py $(A)
-grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...]
-	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))
+grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...] [MISSING_AS_ZERO=1]
+	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))$(if $(filter-out 0,$(MISSING_AS_ZERO)), --missing-as-zero)
 release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
 	$(BIN)/python instructor/release.py $(A)
 

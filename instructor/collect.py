@@ -49,6 +49,13 @@ What is refused, and named in the printed report:
   `MAX_TOTAL` once unpacked (instructor/safe_unzip.py) (sizes are counted while unpacking, not believed from the zip),
   and nested archives (a zip in the zip is not unpacked).
 
+A notebook that cannot be read as one (not JSON, not UTF-8, JSON without a notebook's cells) is
+filed anyway, so that the student is not silently left out: its line says "WARNING: NN.ipynb is not
+a notebook: ..." with what to do, and the last line names every such student. Grading records it as
+`FAILED: ...` with the cause (the report's status; it is not graded again until the file, the tests
+or the deadline change); the exports leave it out, or record 0 with `--missing-as-zero`. Ask the
+student for the notebook and collect again with `--force`.
+
 Resubmissions: several versions of one notebook from one student (`NN.ipynb`,
 `NN (2).ipynb`, `NN (3).ipynb`, Canvas's `NN-1.ipynb`) are resolved per student: the latest
 wins (the highest number; between equal numbers the newest file, in a zip the newest entry),
@@ -171,6 +178,29 @@ def submission_files(chosen: dict[str, Path], times: dict[str, datetime] | None,
     return files
 
 
+def broken_notebook(content: bytes) -> str:
+    """Why a submitted file cannot be graded as a notebook ('' when it can be read as one): not
+    UTF-8 text, not JSON, or JSON that is not a notebook (no nbformat version). nbgrader's autograde
+    fails on such a file (NotJSONError)."""
+    import json
+
+    try:
+        data = json.loads(content.decode("utf-8"))
+    except UnicodeDecodeError:
+        return "not a notebook: not UTF-8 text"
+    except ValueError as exc:
+        return f"not a notebook: not valid JSON ({exc})"
+    if not isinstance(data, dict) or not isinstance(data.get("nbformat"), int) or "cells" not in data:
+        return "not a notebook: JSON without a notebook's nbformat and cells"
+    return ""
+
+
+#: The note of a student whose notebook is broken (it is filed: the report and the exports show it).
+BROKEN = "WARNING: {file} is {why}; filed anyway: grading records it as FAILED (it scores nothing; the exports " \
+         "record 0 with --missing-as-zero); ask the student for the notebook again and collect with --force"
+BROKEN_MARK = "filed anyway: grading records it as FAILED"
+
+
 def file_student(assignment: str, student: str, notebooks: list[Path], released: list[str], root: Path,
                  force: bool, extras=(), *, who: str = "", names: dict[Path, str] | None = None,
                  times: dict[str, datetime] | None = None, own_timestamp: bool = True,
@@ -192,12 +222,15 @@ def file_student(assignment: str, student: str, notebooks: list[Path], released:
         return "skipped: no notebook found" + (f" ({'; '.join([*said, *extras])})" if said or extras else "")
     chosen, notes = resolve_versions(notebooks, released, names)
     files = submission_files(chosen, times, own_timestamp)
+    broken = [BROKEN.format(file=name, why=bad) for name, content in files.items()
+              if name.endswith(".ipynb") and (bad := broken_notebook(content))]
     dest = submitted_dir(root, assignment, student)
     done = "collected"
     if dest.exists() or dest.is_symlink():
         earlier = collected_when(dest, zone)
         if files_of(dest) == files:
-            return f"unchanged (the same submission was collected {earlier})"
+            return f"unchanged (the same submission was collected {earlier})" + \
+                (f" ({'; '.join(broken)})" if broken else "")
         if not force:
             return f"{CONFLICT} (collected {earlier}); re-run with --force to replace it"
         shutil.rmtree(dest) if dest.is_dir() and not dest.is_symlink() else dest.unlink()
@@ -207,6 +240,7 @@ def file_student(assignment: str, student: str, notebooks: list[Path], released:
         (dest / name).write_bytes(content)
     if links:
         notes.append(f"refused symbolic link(s), not followed: {', '.join(links)}")
+    notes += broken
     notes = [*said, *notes, *extras]
     return done + (f" ({'; '.join(notes)})" if notes else "")
 
@@ -413,12 +447,15 @@ def bucket(line: str) -> str:
 
 
 def summary(report: dict, assignment: str, root: Path = ROOT) -> str:
-    """The last line: N collected this run (M replaced), K unchanged, R refused[, S skipped]; T in grading."""
+    """The last line: N collected this run (M replaced), K unchanged, R refused[, S skipped][, B with a
+    broken notebook: names]; T in grading."""
     counts = {k: 0 for k in ("collected", "unchanged", "refused", "skipped", "note")}
     for line in report.values():
         counts[bucket(line)] += 1
     replaced = sum("replaced the submission collected" in line for line in report.values())
     skipped = f", {counts['skipped']} skipped" if counts["skipped"] else ""
+    broken = sorted(student for student, line in report.items() if BROKEN_MARK in line)
+    skipped += f", {len(broken)} with a broken notebook ({', '.join(broken)})" if broken else ""
     return (f"{counts['collected']} collected this run ({replaced} replaced), {counts['unchanged']} unchanged, "
             f"{counts['refused']} refused{skipped}; {len(submitted_students(assignment, root))} submission(s) "
             f"of {assignment} in grading/submitted/")

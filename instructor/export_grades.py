@@ -11,7 +11,9 @@
 timestamp, student_id, last_name, first_name, email, raw_score, late_submission_penalty,
 score (raw_score minus the penalty, never below 0), max_score; one row per submission:
 an assignment a student never handed in (or that was not collected yet) has no row instead
-of nbgrader's 0.0, unless --all. --format canvas / moodle write what those LMSs import
+of nbgrader's 0.0, unless --all. --missing-as-zero (every format) records 0 for every student
+of the gradebook whose grading FAILED (a notebook nbgrader cannot read, ...) or who has no
+submission; without it the LMS files leave those students out and say who they are. --format canvas / moodle write what those LMSs import
 (instructor/lms_export.py): one assignment, one row per student with a submission, the
 final score (rescaled with --out-of). Each prints what it wrote and what to check.
 """
@@ -43,7 +45,8 @@ class Export:
     notes: list[str] = field(default_factory=list)
 
 
-def check_options(fmt: str, column: str = "", out_of=None, include_all: bool = False, feedback=None) -> None:
+def check_options(fmt: str, column: str = "", out_of=None, include_all: bool = False, feedback=None,
+                  missing_as_zero: bool = False) -> None:
     """SystemExit naming an option that does not go with `fmt`."""
     if fmt not in FORMATS:
         raise SystemExit(f"--format {fmt!r}: use one of {', '.join(FORMATS)}")
@@ -61,7 +64,7 @@ def check_options(fmt: str, column: str = "", out_of=None, include_all: bool = F
 
 
 def make_plugin(fmt: str, config, to, assignments, students, column="", out_of=None, include_all=False,
-                feedback=None):
+                feedback=None, missing_as_zero=False):
     """The nbgrader export plugin of `fmt`, configured as `nbgrader export` would be."""
     from instructor.lms_export import CanvasExportPlugin, GradesCsvExportPlugin, MoodleExportPlugin
 
@@ -69,7 +72,7 @@ def make_plugin(fmt: str, config, to, assignments, students, column="", out_of=N
     quiet.addHandler(logging.NullHandler())
     quiet.propagate = False
     common = dict(config=config, log=quiet, to=str(to) if to else "", assignment=list(assignments),
-                  student=list(students))
+                  student=list(students), missing_as_zero=missing_as_zero)
     if fmt == "canvas":
         return CanvasExportPlugin(column=column, out_of=out_of, **common)
     if fmt == "moodle":
@@ -80,16 +83,18 @@ def make_plugin(fmt: str, config, to, assignments, students, column="", out_of=N
 
 def run_export(fmt: str = "nbgrader", to: Path | None = None, assignments=(), students=(), column: str = "",
                out_of: float | None = None, include_all: bool = False, feedback: str | None = None,
-               root: Path = ROOT) -> Export:
+               root: Path = ROOT, missing_as_zero: bool = False) -> Export:
     """Write the export of `fmt` (default file: grading/grades.csv, or for an LMS
-    grading/exports/<assignment>_<fmt>.csv) under the instructor lock."""
+    grading/exports/<assignment>_<fmt>.csv) under the instructor lock. `missing_as_zero`: a 0 for every
+    student whose grading FAILED or who has no submission."""
     from nbgrader.api import Gradebook
 
-    check_options(fmt, column, out_of, include_all, feedback)
+    check_options(fmt, column, out_of, include_all, feedback, missing_as_zero)
     config = load_config(root)
     if fmt == "nbgrader" and not to:
         to = grades_csv_path(root)
-    plugin = make_plugin(fmt, config, to, assignments, students, column, out_of, include_all, feedback)
+    plugin = make_plugin(fmt, config, to, assignments, students, column, out_of, include_all, feedback,
+                         missing_as_zero)
     url = gradebook_url(root)
     with instructor_lock(root, "export_grades.py"):
         check_gradebook(root, db_file(url))
@@ -118,6 +123,10 @@ def main(argv=None):
     parser.add_argument("--all", action="store_true", dest="include_all",
                         help="nbgrader format: also a row with 0 for each assignment a student has no "
                              "submission of (nbgrader's full table); without it those rows are left out")
+    parser.add_argument("--missing-as-zero", action="store_true",
+                        help="record 0 for every student of the gradebook whose grading FAILED (the report says "
+                             "why) or who has no submission (nbgrader format: implies --all); without it those "
+                             "students are left out (the LMS keeps what it has) and the export names them")
     parser.add_argument("--column", default="",
                         help="canvas: title of the score column, as Canvas's export names the assignment, "
                              "e.g. \"Assignment 2 (12345)\" (default: the assignment id, a new column)")
@@ -132,7 +141,7 @@ def main(argv=None):
                              "points{late}\")")
     args = parser.parse_args(argv)
     done = run_export(args.format, args.to, args.assignment, args.student, args.column, args.out_of,
-                      args.include_all, args.feedback)
+                      args.include_all, args.feedback, missing_as_zero=args.missing_as_zero)
     what = "grades" if args.format == "nbgrader" else f"{args.format.capitalize()} grades of {args.assignment[0]}"
     print(f"{what} written to {done.path} ({done.rows} row(s))")
     for note in done.notes:

@@ -9,7 +9,8 @@ nbgrader_config.py removes hidden tests and their tracebacks from these pages
 (instructor/nbgrader_hooks.py); as a second line of defence this script reads
 every page it made and deletes any that still contains a line of a hidden test of ANY
 assignment (also base64-encoded), or the course secret of instructor/seeds.py, and
-exits 1 if it had to.
+exits 1 if it had to. Last, it names every student with a submission who has no page, and why
+(e.g. "broken: FAILED: NotJSONError: ...": a notebook nbgrader could not grade has no page).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ if __package__ in (None, ""):
 
 from instructor.common import ROOT, all_hidden_test_lines, check_assignments, leaked_lines, nbgrader_api
 from instructor.gradebook_safety import check_gradebook
-from instructor.grading_paths import db_file, feedback_pages
+from instructor.grading_paths import db_file, feedback_pages, read_marker, submitted_students
 from instructor.instructor_lock import instructor_lock
 from instructor.seeds import read_secret
 
@@ -61,6 +62,20 @@ def _generate_feedback(assignment, students, root, api) -> list[str]:
     return problems
 
 
+def without_page(assignment: str, students=(), root: Path = ROOT) -> list[str]:
+    """The students with a submission in grading/submitted/ (or those of `students`) who have no feedback
+    page, each with why: the status grade_class.py recorded (FAILED: ...), or not graded yet."""
+    have = {page.parts[-3] for page in feedback_pages(root, assignment)}
+    lines = []
+    for student in list(students) or submitted_students(assignment, root):
+        if student in have:
+            continue
+        status = (read_marker(root, assignment, student) or {}).get("status") or \
+            f"not graded yet (instructor/grade_class.py {assignment})"
+        lines.append(f"{student}: {status}")
+    return lines
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("assignment")
@@ -71,7 +86,11 @@ def main(argv=None):
     for p in problems:
         print(p)
     pages = feedback_pages(ROOT, args.assignment)
-    print(f"{len(pages)} feedback page(s) in grading/feedback/")
+    missing = without_page(args.assignment, args.student)
+    print(f"{len(pages)} feedback page(s) in grading/feedback/"
+          + (f"; {len(missing)} student(s) with a submission have none:" if missing else ""))
+    for line in missing:
+        print(f"  {line}")
     return 1 if problems else 0
 
 

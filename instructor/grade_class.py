@@ -160,6 +160,12 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
         say(f"graded {total} submission(s) in {_fmt_time(time.monotonic() - start)}")
     for line in stale_manual_warning(api.coursedir.db_url, root, statuses):
         say(line)
+    failures = [(a, s, status) for a, per in statuses.items() for s, status in per.items() if is_failed(status)]
+    if failures:
+        say(f"{len(failures)} submission(s) could not be graded (exit status 1; the report's status says why, "
+            "the exports leave them out or record 0 with --missing-as-zero):")
+        for assignment, student, status in failures:
+            say(f"  {assignment} {student}: {status}")
     if write_report:
         report(root, say)
     return statuses

@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from instructor.common import check_assignments, find_submission
-from instructor.failure_rules import FAILED, GRADED
+from instructor.failure_rules import FAILED, GRADED, is_failed
 from instructor.gradebook_safety import snapshot
 from instructor.grading_paths import (read_marker, submitted_dir, submitted_students, symlinks_in, unsafe_id,
                                       work_dir, write_marker)
@@ -100,6 +100,10 @@ def regrade_messages(assignment: str, why: dict[str, list], version: dict) -> li
     if why.get("unversioned"):
         lines.append(f"{assignment}: {len(why['unversioned'])} student(s) were graded before the markers recorded "
                      "which version of the assignment (tests, points) they were graded against: regrading them")
+    if why.get("failed"):
+        names = [s for s, _ in why["failed"]]
+        lines.append(f"{assignment}: {len(names)} student(s) failed last time in a way the machine may cause (time "
+                     f"limit, killed grader or kernel): grading them again ({', '.join(names[:10])})")
     if why.get("deadline"):
         lines.append(f"{assignment}: the due date or late penalty (term.toml) of {len(why['deadline'])} student(s) "
                      "changed since they were graded: regrading them")
@@ -144,6 +148,11 @@ def plan(assignments, students, root: Path, api, force=False, say=print, clear_m
                 reason = regrade_reason(marker, digest, version, deadline_of(gb, assignment, student, root))
                 cleared = clear_manual_grades(gb, root, assignment, student, digest, say) if clear_manual else []
                 if not force and not reason and not cleared:
+                    if is_failed(marker.get("status", "")):     # the same file fails the same way
+                        statuses[assignment][student] = marker["status"]
+                        say(f"{assignment} {student}: {marker['status']} (not graded again: the submission, the "
+                            "tests and the deadline are those it failed with; --force grades it again)")
+                        continue
                     if student in in_gradebook:
                         statuses[assignment][student] = marker.get("status", GRADED)
                         continue

@@ -8,7 +8,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from instructor.failure_rules import FAILED, GRADED, failure_status
-from instructor.grading_paths import read_log, unsafe_id, write_marker
+from instructor.grading_paths import read_log, read_marker, unsafe_id, write_marker
 from instructor.resubmissions import graded_marker, stale_manual_notes
 
 
@@ -85,8 +85,16 @@ def record(task, result, root: Path, main_url: str, files_changed=(), tampered=(
     """Merge the student's grades into the main gradebook and write the marker; the status."""
     status = failure_status(read_log(root, task.assignment, task.student), result.returncode,
                             result.timed_out, result.seconds)
-    if not merge(task.assignment, task.student, result.private_db, main_url) and not status:
+    previous = read_marker(root, task.assignment, task.student)
+    merged = merge(task.assignment, task.student, result.private_db, main_url)
+    if not merged and not status:
         status = f"{FAILED}: nbgrader recorded no submission"
+    if merged:      # the manual grades given to this very submission count again (manual_grade.py)
+        from nbgrader.api import Gradebook
+
+        from instructor.manual_grade import reapply_current_manual
+        with Gradebook(main_url) as gb:
+            reapply_current_manual(gb, root, task.assignment, task.student, previous, task.submission)
     status = status or GRADED
     write_graded_marker(root, task.assignment, task.student, {
         "submission": task.submission, "status": status, "seconds": round(result.seconds, 2),

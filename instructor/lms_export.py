@@ -77,6 +77,7 @@ class Grade:
     score: float                    # the final score
     max_score: float
     needs_manual_grade: bool
+    zero_because: str = ""          # a 0 recorded with missing_as_zero: "no submission", "could not be graded"
 
     @classmethod
     def of(cls, submission) -> "Grade":
@@ -84,6 +85,12 @@ class Grade:
         return cls(student.id, student.first_name or "", student.last_name or "", student.email or "",
                    submission.timestamp, submission.score, submission.late_submission_penalty,
                    final_score(submission), submission.max_score, bool(submission.needs_manual_grade))
+
+    @classmethod
+    def zero(cls, student, max_score: float, because: str, timestamp=None) -> "Grade":
+        """A 0 for a student without a graded submission (missing_as_zero)."""
+        return cls(student.id, student.first_name or "", student.last_name or "", student.email or "", timestamp,
+                   0.0, 0.0, 0.0, max_score, False, because)
 
     def sortable_name(self) -> str:
         """"Last, First" (Canvas's Student column): the Canvas collector stores it whole in last_name."""
@@ -135,11 +142,17 @@ class LmsExportPlugin(ExportPlugin):
         "default: nbgrader's points. Set it to the LMS assignment's points possible / maximum grade."
     )).tag(config=True)
 
+    missing_as_zero = Bool(False, help=(
+        "Also a row with 0 for each student of the gradebook whose grading FAILED or who has no submission "
+        "of the assignment (default: those rows are left out, so the LMS keeps what it has)."
+    )).tag(config=True)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.dest: Path | None = None
         self.rows_written = 0
         self.notes: list[str] = []
+        self.missing: list[str] = []     # students of the gradebook without a submission, left out
 
     # --- what each LMS writes -------------------------------------------------------------
     def header(self, assignment) -> list[str]:
@@ -198,19 +211,42 @@ class LmsExportPlugin(ExportPlugin):
         if students:
             known_or_exit("student", "--student", students, [s.id for s in gradebook.students])
         root, failed, found = self.course_root(), [], []
+        submitted = set()
         for submission in assignment.submissions:
             grade = Grade.of(submission)
+            submitted.add(grade.student_id)
             if students and grade.student_id not in students:
                 continue
             marker = read_marker(root, assignment.name, grade.student_id) or {}
             if is_failed(marker.get("status", "")):
                 failed.append(grade.student_id)
+                if self.missing_as_zero:
+                    found.append(Grade.zero(submission.student, assignment.max_score, "could not be graded",
+                                            submission.timestamp))
             else:
                 found.append(grade)
-        if failed:
+        for student in gradebook.students:       # FAILED before nbgrader recorded a submission, or none at all
+            if student.id in submitted or (students and student.id not in students):
+                continue
+            marker = read_marker(root, assignment.name, student.id) or {}
+            why = "could not be graded" if is_failed(marker.get("status", "")) else "no submission"
+            if why != "no submission":
+                failed.append(student.id)
+            if self.missing_as_zero:
+                found.append(Grade.zero(student, assignment.max_score, why))
+            elif why == "no submission":
+                self.missing.append(student.id)
+        missing = sorted(g.student_id for g in found if g.zero_because == "no submission")
+        if failed and self.missing_as_zero:
+            self.notes.append(f"recorded 0 for {len(failed)} student(s) whose grading FAILED "
+                              f"({', '.join(sorted(failed))}) (--missing-as-zero): see instructor/report.py")
+        elif failed:
             self.notes.append(f"left out {len(failed)} student(s) whose grading FAILED ({', '.join(sorted(failed))}): "
                               f"see instructor/report.py, regrade them with instructor/grade_class.py "
-                              f"{assignment.name}, then export again")
+                              f"{assignment.name}, then export again; or record 0 for them with --missing-as-zero")
+        if missing:
+            self.notes.append(f"recorded 0 for {len(missing)} student(s) without a submission of {assignment.name} "
+                              f"({', '.join(missing)}) (--missing-as-zero)")
         return sorted(found, key=lambda g: (g.last_name.lower(), g.first_name.lower(), g.student_id))
 
     def export(self, gradebook) -> None:
@@ -226,6 +262,11 @@ class LmsExportPlugin(ExportPlugin):
             self.notes.append(f"no graded submission of {assignment.name}"
                               + (f" by {', '.join(map(str, self.student))}" if self.student else "")
                               + ": the file has no row to upload (collect and grade first)")
+        if self.missing:
+            self.notes.append(f"left out {len(self.missing)} student(s) of the gradebook without a submission of "
+                              f"{assignment.name} ({', '.join(sorted(self.missing)[:10])}"
+                              f"{', ...' if len(self.missing) > 10 else ''}): the LMS keeps what it has for them; "
+                              "record 0 with --missing-as-zero")
         manual = sorted(g.student_id for g in grades if g.needs_manual_grade)
         if manual:
             self.notes.append(f"{len(manual)} student(s) still need manual grading ({', '.join(manual)}): their "
@@ -314,13 +355,16 @@ class MoodleExportPlugin(LmsExportPlugin):
             raise SystemExit(f"--feedback {self.feedback!r}: {exc}; write the fields plain, e.g. {{score}}") from None
 
     def comment(self, grade: Grade, assignment) -> str:
+        if grade.zero_because:
+            return f"0 of {points(grade.max_score)} points: {grade.zero_because}"
         return self.feedback.format(
             raw_score=points(grade.raw_score), penalty=points(grade.penalty), score=points(grade.score),
             max_score=points(grade.max_score), grade=self.grade(grade), max_grade=self.max_grade(assignment),
             late=f", late penalty {points(grade.penalty)}" if grade.penalty else "")
 
     def row(self, grade: Grade, assignment) -> list[str]:
-        status = "Submitted for grading - " + ("Needs grading" if grade.needs_manual_grade else "Graded")
+        status = "No submission" if grade.zero_because == "no submission" else \
+            "Submitted for grading - " + ("Needs grading" if grade.needs_manual_grade else "Graded")
         row = [f"{MOODLE_PARTICIPANT}{grade.student_id}", grade.full_name(), grade.email, status, self.grade(grade),
                self.max_grade(assignment), "Yes", utc_iso(grade.timestamp), utc_iso(self.exported_at)]
         return row + [self.comment(grade, assignment)] if self.feedback else row
@@ -350,6 +394,11 @@ class GradesCsvExportPlugin(CsvExportPlugin):
         "(nbgrader's CsvExportPlugin table)."
     )).tag(config=True)
 
+    missing_as_zero = Bool(False, help=(
+        "A row with score 0.0 for each student whose grading FAILED (instead of whatever nbgrader got to) "
+        "and, as include_unsubmitted, for each student and assignment without a submission."
+    )).tag(config=True)
+
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.dest: Path | None = None
@@ -376,7 +425,10 @@ class GradesCsvExportPlugin(CsvExportPlugin):
         known_or_exit("assignment", "--assignment", assignments, [a.name for a in gradebook.assignments])
         all_students = gradebook.students
         known_or_exit("student", "--student", students, [s.id for s in all_students])
-        rows = []
+        from nbgrader.coursedir import CourseDirectory
+
+        coursedir = getattr(self.parent, "coursedir", None) or CourseDirectory(config=self.config)
+        root, rows, failed = Path(coursedir.root), [], []
         for assignment in gradebook.assignments:
             if assignments and assignment.name not in assignments:
                 continue
@@ -385,9 +437,14 @@ class GradesCsvExportPlugin(CsvExportPlugin):
                 if students and student.id not in students:
                     continue
                 submission = submitted.get(student.id)
-                if submission is None and not self.include_unsubmitted:
+                if submission is None and not (self.include_unsubmitted or self.missing_as_zero):
                     self.left_out.append((assignment.name, student.id))
                     continue
+                marker = read_marker(root, assignment.name, student.id) or {}
+                if is_failed(marker.get("status", "")):
+                    failed.append((assignment.name, student.id))
+                    if self.missing_as_zero:
+                        submission = None
                 rows.append(self.row(assignment, student, submission))
         write_csv(self.dest, NBGRADER_COLUMNS, rows)
         self.rows_written = len(rows)
@@ -396,7 +453,13 @@ class GradesCsvExportPlugin(CsvExportPlugin):
                 f"left out {len(self.left_out)} row(s) without a submission: "
                 f"{len({a for a, _ in self.left_out})} assignment(s) not collected for "
                 f"{len({s for _, s in self.left_out})} student(s); --all to include them as 0 "
-                "(nbgrader export: --GradesCsvExportPlugin.include_unsubmitted=True)")
+                "(nbgrader export: --GradesCsvExportPlugin.include_unsubmitted=True), or --missing-as-zero")
+        if failed:
+            names = ", ".join(f"{a} {s}" for a, s in failed)
+            self.notes.append(f"recorded 0 for {len(failed)} submission(s) whose grading FAILED ({names}) "
+                              "(--missing-as-zero)" if self.missing_as_zero else
+                              f"{len(failed)} row(s) of a submission whose grading FAILED ({names}) hold what nbgrader "
+                              "got to: regrade (instructor/grade_class.py) or record 0 with --missing-as-zero")
         self.log.info("grades: %d row(s) written to %s", len(rows), self.dest)
         for note in self.notes:
             self.log.warning(note)

@@ -22,8 +22,12 @@ the same fields formgrader writes, so both can be used side by side:
 - `--keep CELL`: a manual grade (score, extra credit or comment) given to an earlier submission,
   which grade_class.py / autograde.py warn about, is kept for the current submission.
 
-A manual grade given here belongs to the submission that was graded: it is not "given to an
-earlier submission" until a newer submission of the student is graded. The commands that write
+A manual grade given here (or in formgrader) belongs to the submission that was graded: it is not
+"given to an earlier submission" until a newer submission of the student is graded. Regrading the
+same submission (`grade_class.py --force`, a changed test or points, a changed due date in
+term.toml) keeps it silently: nbgrader marks such a cell as needing manual grading again, and
+grade_class.py's record step (`reapply_current_manual`) sets it back. Only a manual grade given
+to an earlier submission is reported (the WARNING of grade_class.py, `--list`). The commands that write
 take the instructor lock (instructor/instructor_lock.py); --list does not.
 """
 
@@ -45,7 +49,7 @@ from instructor.failure_rules import nbgrader_meta
 from instructor.gradebook_safety import check_gradebook
 from instructor.grading_paths import db_file, gradebook_url, read_marker, solutions_dir, submitted_dir, write_marker
 from instructor.instructor_lock import instructor_lock
-from instructor.resubmissions import format_when, stale_manual_notes, standing_stale
+from instructor.resubmissions import format_when, manual_grades, stale_manual_notes, standing_stale
 from instructor.staleness import submission_hash
 
 SCRIPT = ".venv/bin/python instructor/manual_grade.py"
@@ -165,6 +169,37 @@ def _newer_submission_note(root: Path, assignment: str, student: str) -> list[st
     return []
 
 
+# --- regrades keep the manual grades of the graded submission -------------------------------------
+def reapply_current_manual(gb, root: Path, assignment: str, student: str, previous: dict | None,
+                           digest: str) -> list[str]:
+    """After a regrade of the student's submission `digest` was merged into `gb` (grade_class.py's record
+    step), with `previous` the marker as it was before: nbgrader marks every cell with a manual score as
+    needing manual grading again (SaveAutoGrades), even when the instructor gave that score to this very
+    submission. When `previous` says the graded submission was this one (same content hash), the manual
+    scores given to it count again, silently: needs_manual_grade is cleared, except for the manual grades
+    the marker records as given to an earlier submission (still reported, until kept or cleared). A score
+    above the cell's points (the points were lowered since) keeps the flag. The cells set back (grade_ids)."""
+    from instructor.resubmissions import standing_stale
+
+    if not previous or previous.get("submission") != digest:
+        return []            # a new submission: the manual grades were given to an earlier one
+    submission = gb.find_submission(assignment, student)
+    stale = {(e["notebook"], e["cell"]) for e in standing_stale(gb, previous, assignment, student)
+             if e["kind"] == "score"}
+    restored = []
+    for nb in submission.notebooks:
+        for grade in nb.grades:
+            if grade.manual_score is None or not grade.needs_manual_grade or (nb.name, grade.name) in stale:
+                continue
+            if grade.max_score is not None and grade.manual_score > grade.max_score:
+                continue
+            grade.needs_manual_grade = False
+            restored.append(grade.name)
+    if restored:
+        gb.db.commit()
+    return restored
+
+
 # --- the commands ---------------------------------------------------------------------------------
 def list_cells(gb, root: Path, assignment: str, student: str) -> list[str]:
     """--list: the lines to print."""
@@ -229,6 +264,11 @@ def keep_manual(gb, root: Path, assignment: str, student: str, cell: str) -> lis
     standing = standing_stale(gb, marker, assignment, student)
     chosen = [e for e in standing if cell in (e["cell"], f"{e['notebook']}/{e['cell']}")]
     if not chosen:
+        current = [m for m in manual_grades(gb, assignment, student)
+                   if cell in (m["cell"], f"{m['notebook']}/{m['cell']}")]
+        if current:
+            raise SystemExit(f"--keep {cell}: {student}'s manual grade of {cell} was given to the graded submission: "
+                             "it counts already, and regrades keep it (nothing to keep)")
         raise SystemExit(f"--keep {cell}: {student} has no manual grade of {cell} given to an earlier submission; "
                          + (f"those there are: {', '.join(sorted({e['cell'] for e in standing}))}" if standing
                             else "there is none to keep"))

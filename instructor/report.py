@@ -8,7 +8,8 @@ export, `instructor/export_grades.py`, writes grading/grades.csv), one row per s
 and assignment, with the columns
 
     assignment, student, score, max_score, status   "graded", "graded, needs manual grading",
-                                                    "FAILED: ..." (kernel died, grader killed, ...)
+                                                    "FAILED: <why>" (kernel died, grader killed, a file
+                                                    that is not a notebook: "FAILED: NotJSONError: ...")
     kernel_died                                     the notebook's kernel died (os._exit, os.kill, a crash)
     timed_out_cells                                 cells interrupted after the cell timeout
     crashed_cells                                   cells that raised something other than a failed
@@ -25,7 +26,8 @@ and assignment, with the columns
                                                     submission; replaced the one graded ...") and manual
                                                     grades given to an earlier submission that still
                                                     override the automatic score ("manual 1.0 overrides
-                                                    auto 2.0")
+                                                    auto 2.0"), and for a FAILED student what to do
+                                                    (the exports record 0 with --missing-as-zero)
     due, submitted, late_by, penalty, final_score   the deadline (term.toml; " (extension)"), the
                                                     submission time, both in the course time zone, how
                                                     late, the late penalty and the score after it
@@ -63,7 +65,8 @@ if __package__ in (None, ""):
 import nbformat
 
 from instructor.common import ROOT, find_submission
-from instructor.failure_rules import GRADED, cell_failures, cell_name, kernel_died, recorded_status, submission_score
+from instructor.failure_rules import (GRADED, cell_failures, cell_name, is_failed, kernel_died, recorded_status,
+                                      submission_score)
 from instructor.gradebook_safety import check_gradebook
 from instructor.grading_paths import (autograde_table_path, autograded_dir, autograded_notebooks, db_file, gradebook_url,
                                       read_log, reports_dir, submitted_students)
@@ -79,6 +82,11 @@ COLUMNS = ["assignment", "student", "score", "max_score", "status", "kernel_died
            "timed_out_cells", "crashed_cells", "flags", "notes", "due", "submitted", "late_by", "penalty",
            "final_score", "cells"]
 TABLE_COLUMNS = ["student", "score", "max_score", "status", "review"]
+#: The note of a student whose grading FAILED.
+FAILED_NOTE = ("not graded, so no score and no feedback page: the exports leave the student out, or record 0 with "
+               "export_grades.py --missing-as-zero (make grades MISSING_AS_ZERO=1); a file that is not a notebook: "
+               "ask the student for it again and collect with --force; grading again without a change gives the "
+               "same failure (grade_class.py --force)")
 #: The longest entry of the `cells` column.
 ENTRY_LENGTH = 160
 
@@ -280,6 +288,8 @@ def student_row(gb, root: Path, assignment: str, student: str, secret: str | Non
     for key in ("timed_out_cells", "crashed_cells", "flags"):
         row[key] = list(dict.fromkeys(row[key]))
     row["notes"] = submission_notes(root, assignment, student) + stale_manual_notes(gb, root, assignment, student)
+    if is_failed(row["status"]):
+        row["notes"].append(FAILED_NOTE)
     row.update(late_columns(gb, root, assignment, student))
     row["cells"] = cell_entries(gb, root, assignment, student)
     return {column: row[column] for column in COLUMNS}

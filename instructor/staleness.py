@@ -106,16 +106,28 @@ def deadline_of(gb, assignment: str, student: str, root: Path = ROOT) -> dict:
     return {"due": due.isoformat() if due is not None else None, "late_penalty": penalty}
 
 
+#: Failures that may come from the machine (its load, its memory) rather than from the submission: a
+#: plain run grades them again. Any other failure (nbgrader cannot read the notebook, ...) is graded
+#: again only when the submission, the assignment's version or the deadline changed (or with --force).
+RETRIED_FAILURES = ("grading took longer than the limit", "the grader process was killed", "the kernel died")
+
+
+def retried_failure(status: str) -> bool:
+    """A FAILED status that a plain run grades again (RETRIED_FAILURES)."""
+    return is_failed(status) and any(text in status for text in RETRIED_FAILURES)
+
+
 def regrade_reason(marker: dict | None, digest: str, version: dict | None = None, deadline: dict | None = None) -> str:
     """Why the student's submission must be graded (again): "" when the marker says this very submission
-    was graded, without failing, against this version of the assignment and this deadline (None: not
-    asked); else "new", "resubmitted", "failed", "unversioned" (a marker from before versions were
-    recorded), "version" or "deadline"."""
+    was graded against this version of the assignment and this deadline (None: not asked), without
+    failing or with a failure of the submission itself (not RETRIED_FAILURES: the same file fails the
+    same way); else "new", "resubmitted", "failed" (a failure that may come from the machine),
+    "unversioned" (a marker from before versions were recorded), "version" or "deadline"."""
     if not marker or not marker.get("submission"):
         return "new"
     if marker["submission"] != digest:
         return "resubmitted"
-    if is_failed(marker.get("status", "")):
+    if retried_failure(marker.get("status", "")):
         return "failed"
     if version is not None and not isinstance(marker.get("version"), dict):
         return "unversioned"
