@@ -208,8 +208,8 @@ def check_labels(answers, key, vocabulary, points=1.0, *, what="item"):
         elif labels[item] != label:
             wrong.append(names[item])
     right = _len(key) - _len(wrong) - _len(invalid) - _len(missing)
-    score = _round(_float(points) * right / _len(key), 3)
-    lines = [f"{right} of {_len(key)} {what}s labelled right: {score:g} of {_float(points):g} points."]
+    score = _float(points) * right / _len(key)      # exact: nbgrader stores the number the cell returns
+    lines = [f"{right} of {_len(key)} {what}s labelled right: {_round(score, 3):g} of {_float(points):g} points."]
     if wrong:
         lines.append(f"Look again at: {_quoted(wrong)}.")
     if invalid:

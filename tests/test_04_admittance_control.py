@@ -13,11 +13,14 @@ import numpy as np
 import pytest
 
 from conftest import nbgrader_meta, read, release_path, solution_path, with_mistakes
+from notebook_points import point_statements, points_of
 
 ASSIGNMENT = "04_admittance_control"
-POINTS = {"test_exercise_1": 1, "test_exercise_2": 1, "test_admittance_step": 3,
-          "test_AdmittanceController": 3, "test_admittance_tf": 1, "test_steady_force": 1}
+#: {grade_id: points}, the notebook's nbgrader metadata (the issue's: 1 + 1, 3, 3, 1, 1 = 10)
+POINTS = points_of(ASSIGNMENT)
 TOTAL = sum(POINTS.values())
+GRADED = ["test_exercise_1", "test_exercise_2", "test_admittance_step", "test_AdmittanceController",
+          "test_admittance_tf", "test_steady_force"]
 
 STEP_ACCELERATION = "    ddx_c = np.linalg.solve(M_d, f_e - B_d @ dx_c - K_d @ (x_c - x_r))\n"
 STEP_UPDATE = "    dx_c = dx_c + ddx_c * dt\n    x_c = x_c + dx_c * dt\n"
@@ -132,12 +135,14 @@ def _solution_namespace():
     return namespace
 
 
-def test_points_are_those_of_the_issue():
-    """Two questions 1 + 1, the step 3, the controller 3, Y(s) 1, the prediction 1: 10 points."""
-    solution = read(solution_path(ASSIGNMENT))
-    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
-              for c in solution.cells if nbgrader_meta(c).get("grade")}
-    assert points == POINTS and TOTAL == 10
+def test_the_graded_cells_and_the_points_the_text_states():
+    """The six graded cells of the issue, in order (two questions, the step, the controller, Y(s), the
+    prediction); the points the text states (the title's and the introduction's total, each exercise's,
+    each hidden test's comment) are those of the metadata, whatever the instructor set them to."""
+    assert list(POINTS) == GRADED
+    statements = point_statements(read(solution_path(ASSIGNMENT)))
+    assert [s for s in statements if s.stated != s.expected] == []
+    assert sum(s.what == "the assignment" for s in statements) == 2 and TOTAL == sum(POINTS.values())
 
 
 def test_answer_keys_are_those_of_course_md():

@@ -10,7 +10,7 @@ late penalty, applied by real nbgrader.
   across DST), an extension taken out of term.toml removed, no phantom submission;
 - penalty_points: none / zero / per_day / per_hour, started units, the grace period, the cap;
 - format_time / format_duration: exact strings, the zone named, summer time right;
-- a class of assignment 01 (a correct solution, 5 points) graded by the real command,
+- a class of assignment 01 (a correct solution, all its points) graded by the real command,
   `instructor/grade_class.py NN`: on time -> no penalty; 30 h late, per_day 10 % -> 20 % of the
   max taken; within grace -> none; an extension honoured (27 days late against the due date,
   on time against the extension, across the DST change); an extension for a student who never
@@ -40,12 +40,13 @@ import nbformat
 import pytest
 
 from conftest import REPO, copy_course, read, release_path, solution_path, solved
+from notebook_points import total_of
 
 from instructor.term import (CourseLatePenalty, Term, TermError, format_duration, format_time, late_columns,
                              load_term, penalty_points, sync_due_dates)
 
 A = "01_interaction_control"
-MAX = 5.0                                  # points of assignment 01 (a correct solution gets them all)
+MAX = total_of(A)                          # points of assignment 01, its nbgrader metadata (a correct solution gets them all)
 ZURICH = ZoneInfo("Europe/Zurich")
 BIN = Path(sys.executable).parent
 
@@ -424,9 +425,9 @@ def test_30_hours_late_per_day_10_percent_takes_20_percent(graded_class):
     assert seen["gradebook"]["notebook_penalties"] == [pytest.approx(0.2 * MAX)]
     assert seen["columns"] == {"due": "2027-03-01 23:59 CET (Europe/Zurich)",
                                "submitted": "2027-03-03 05:59 CET (Europe/Zurich)",
-                               "late_by": "1 d 6 h", "penalty": pytest.approx(1.0), "final_score": pytest.approx(4.0)}
+                               "late_by": "1 d 6 h", "penalty": pytest.approx(0.2 * MAX), "final_score": pytest.approx(0.8 * MAX)}
     export = seen["export"]     # nbgrader's CsvExportPlugin: the same penalty, the same final score
-    assert float(export["raw_score"]) == MAX and float(export["late_submission_penalty"]) == pytest.approx(1.0)
+    assert float(export["raw_score"]) == MAX and float(export["late_submission_penalty"]) == pytest.approx(0.2 * MAX)
     assert float(export["score"]) == pytest.approx(4.0) == seen["columns"]["final_score"]
     assert export["duedate"] == "2027-03-01 22:59:00" and export["timestamp"] == "2027-03-03 04:59:00"   # UTC
 

@@ -25,9 +25,28 @@ import pytest
 
 from conftest import (cell_by_id, nbgrader_meta, read, release_path, solution_path, solved,
                       with_mistakes)
+from notebook_points import points_of
 
 A1 = "01_interaction_control"
 TESTS = ["test_classify_tasks", "test_classify_properties", "test_exercise_3"]   # notebook order
+#: {grade_id: points} from the notebook's nbgrader metadata (an instructor who changes them changes these)
+POINTS = points_of(A1)
+
+
+def pts(grade_id: str) -> str:
+    return f"{POINTS[grade_id]:g}"
+
+
+def full(grade_id: str) -> str:
+    """The report's entry of a cell with all its points."""
+    return f"{grade_id}: {pts(grade_id)}/{pts(grade_id)}"
+
+
+def shown(value: float) -> str:
+    """A score as the report and the checks show it: 3 decimals at most (the gradebook keeps it exact)."""
+    return f"{round(value, 3):g}"
+
+
 SYNTAX_ERROR = 'def classify_tasks():\n    labels = {}\n    labels["3D printing"] = = "motion"\n    return labels\n'
 
 
@@ -86,18 +105,18 @@ def test_every_graded_cell_in_notebook_order_with_its_gradebook_score(graded):
         assert names == TESTS, (student, row["cells"])
         for grade_id, (score, max_score) in gradebook_scores(root, student).items():
             assert entry(rows, student, grade_id).startswith(f"{grade_id}: {round(score, 3):g}/{max_score:g}")
-    assert rows["instructor"]["cells"] == ["test_classify_tasks: 2/2", "test_classify_properties: 2/2",
-                                           "test_exercise_3: 1/1"]
+    assert rows["instructor"]["cells"] == [full(t) for t in TESTS]
 
 
 def test_a_syntax_error_names_its_message_and_line_and_the_cells_it_cost(graded):
     _, rows = graded
     assert entry(rows, "crashes", "test_classify_tasks") == (
-        "test_classify_tasks: 0/2 lost because classify_tasks failed earlier (SyntaxError: invalid syntax (line 3))")
+        f"test_classify_tasks: 0/{pts('test_classify_tasks')} lost because classify_tasks failed earlier "
+        "(SyntaxError: invalid syntax (line 3))")
     assert entry(rows, "crashes", "test_classify_properties") == (
-        "test_classify_properties: 0/2 lost because classify_properties failed earlier "
+        f"test_classify_properties: 0/{pts('test_classify_properties')} lost because classify_properties failed earlier "
         "(ZeroDivisionError: division by zero (line 1))")
-    assert entry(rows, "crashes", "test_exercise_3") == "test_exercise_3: 1/1"
+    assert entry(rows, "crashes", "test_exercise_3") == full("test_exercise_3")
     assert "classify_tasks: SyntaxError" in rows["crashes"]["crashed_cells"]     # the old column, as it was
 
 
@@ -105,19 +124,30 @@ def test_an_error_of_the_cell_itself_is_shown_as_it_is(graded):
     _, rows = graded
     # no earlier cell defines classify_tasks (it is spelt classify_taskz): the NameError itself
     assert entry(rows, "own_errors", "test_classify_tasks") == (
-        "test_classify_tasks: 0/2 NameError: name 'classify_tasks' is not defined (line 2)")
+        f"test_classify_tasks: 0/{pts('test_classify_tasks')} NameError: name 'classify_tasks' is not defined (line 2)")
     lettr = entry(rows, "own_errors", "test_exercise_3")
-    assert lettr.startswith("test_exercise_3: 0/1 ") and "lettr" in lettr and "lost because" not in lettr, lettr
-    assert entry(rows, "own_errors", "test_classify_properties") == "test_classify_properties: 2/2"
+    assert lettr.startswith(f"test_exercise_3: 0/{pts('test_exercise_3')} ") and "lettr" in lettr and "lost because" not in lettr, lettr
+    assert entry(rows, "own_errors", "test_classify_properties") == full("test_classify_properties")
 
 
 def test_a_partly_wrong_student_gets_the_checks_verdict_per_cell(graded):
     _, rows = graded
+    six_of_seven = POINTS["test_classify_tasks"] * 6 / 7
     assert entry(rows, "partial", "test_classify_tasks") == (
-        "test_classify_tasks: 1.714/2 6 of 7 tasks labelled right: 1.714 of 2 points.")
+        f"test_classify_tasks: {shown(six_of_seven)}/{pts('test_classify_tasks')} 6 of 7 tasks labelled right: "
+        f"{shown(six_of_seven)} of {pts('test_classify_tasks')} points.")
     assert entry(rows, "partial", "test_exercise_3").startswith(
-        "test_exercise_3: 0/1 'b' is not the right statement: 0 of 1 points.")
-    assert entry(rows, "partial", "test_classify_properties") == "test_classify_properties: 2/2"
+        f"test_exercise_3: 0/{pts('test_exercise_3')} 'b' is not the right statement: 0 of {pts('test_exercise_3')} "
+        "points.")
+    assert entry(rows, "partial", "test_classify_properties") == full("test_classify_properties")
+
+
+def test_the_gradebook_keeps_partial_credit_exact(graded):
+    """The display rounds (1.714), the gradebook and the totals do not (check_labels returns points * 6/7)."""
+    root, rows = graded
+    score, max_score = gradebook_scores(root, "partial")["test_classify_tasks"]
+    assert score == POINTS["test_classify_tasks"] * 6 / 7 and max_score == POINTS["test_classify_tasks"]
+    assert score != round(score, 3)
 
 
 def test_entries_are_short_and_plain(graded):
@@ -140,12 +170,13 @@ def test_a_manual_score_is_shown_as_manual(graded):
     url = load_config(root).CourseDirectory.db_url
     with Gradebook(url) as gb:
         grade = gb.find_grade("test_exercise_3", A1, A1, "partial")
-        grade.manual_score = 1.0
+        grade.manual_score = float(POINTS["test_exercise_3"])
         gb.db.commit()
     try:
         row = build_report([A1], ["partial"], root=root)[0]
-        assert "test_exercise_3: 1/1 (manual)" in row["cells"], row["cells"]
-        assert row["score"] == pytest.approx(2 * 6 / 7 + 2 + 1, abs=1e-3)
+        assert f"{full('test_exercise_3')} (manual)" in row["cells"], row["cells"]
+        assert row["score"] == pytest.approx(POINTS["test_classify_tasks"] * 6 / 7 + POINTS["test_classify_properties"]
+                                             + POINTS["test_exercise_3"], abs=1e-3)
     finally:
         with Gradebook(url) as gb:
             gb.find_grade("test_exercise_3", A1, A1, "partial").manual_score = None
@@ -212,7 +243,7 @@ def test_the_checksum_warning_marks_every_hidden_test_even_untouched(graded):
         assert checksum_warnings(root, student) == hidden, student
         assert rows[student]["flags"] == [], rows[student]
     assert checksum_warnings(root, "solution_file") == set()
-    assert rows["solution_file"]["flags"] == [] and rows["solution_file"]["score"] == 5.0
+    assert rows["solution_file"]["flags"] == [] and rows["solution_file"]["score"] == sum(POINTS.values())
     assert checksum_warnings(root, "own_errors") == hidden | {"ex1-items"}
     assert any("edited the read-only or test cell ex1-items" in f for f in rows["own_errors"]["flags"]), rows
 
