@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release
+.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release formgrader
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -39,6 +39,8 @@ feedback: setup         ## feedback pages for A, checked for hidden tests: make 
 	$(BIN)/python instructor/feedback.py $(A)
 grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...] [MISSING_AS_ZERO=1]
 	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))$(if $(filter-out 0,$(MISSING_AS_ZERO)), --missing-as-zero)
+formgrader: setup sandbox ## nbgrader's formgrader on the course (manual grading in the browser): make formgrader [PORT=8890]
+	$(BIN)/python instructor/formgrader.py$(if $(PORT), --port $(PORT))
 release: setup          ## the student release in release/ (no solutions, keys or hidden tests): make release [A="01_... 02_..."]
 	$(BIN)/python instructor/release.py $(A)
 
