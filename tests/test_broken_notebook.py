@@ -153,6 +153,7 @@ def test_the_lms_exports_leave_it_out_and_say_how_to_record_0(broken, fmt, tmp_p
 
 
 def test_canvas_records_0_when_asked(broken, tmp_path):
+    """export_grades.py --format canvas --assignment NN --missing-as-zero"""
     from instructor.export_grades import run_export
 
     done = run_export("canvas", to=tmp_path / "out.csv", assignments=[A1], root=broken["root"], missing_as_zero=True)

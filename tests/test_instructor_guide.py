@@ -247,6 +247,12 @@ EXERCISED: dict[str, list[str]] = {
     "make feedback A=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make grades": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
     "make grades A= FORMAT=": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
+    "make grades A= FORMAT= MISSING_AS_ZERO=": ["tests/test_broken_notebook.py::test_make_grades_passes_missing_as_zero"],
+    "make formgrader": ["tests/test_formgrader.py::test_make_formgrader_runs_it"],
+    "instructor/formgrader.py --no-browser --port": ["tests/test_formgrader.py::test_it_serves_the_course_gradebook"],
+    "instructor/export_grades.py --assignment --format --missing-as-zero": [
+        "tests/test_broken_notebook.py::test_canvas_records_0_when_asked",
+    ],
     "make notebooks": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make release": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make release A=": [HERE + "test_make_targets_run_the_documented_scripts"],
