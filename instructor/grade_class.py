@@ -17,7 +17,9 @@ is this grader with one worker:
    instructor/regenerate.py NN first), takes a snapshot of it, and lists who needs
    grading: everyone but the students whose current submission was graded against the
    current version of the assignment and their current deadline (`--force`: everyone;
-   a resubmission, a changed test or points, a changed due date are each said); the
+   a resubmission, a changed test or points, a changed due date are each said; a submission
+   that failed is graded again only then, or when the failure may be the machine's: a time
+   limit, a killed grader or kernel; the others are said, with their status); the
    course secret is created if there is none. `--clear-manual` first
    removes the manual grades given to an earlier submission than the one graded;
 2. grade: `--jobs` worker processes (default: every core this process may use), each
@@ -38,7 +40,9 @@ is this grader with one worker:
    cell the auto_comment) from the private gradebook into the main one, one student
    at a time, with nbgrader's Gradebook API (update_or_create_*, find_*). Merging sets
    values, so doing it twice changes nothing; manual grades already in the main
-   gradebook are kept, as nbgrader keeps them. Then it writes the student's marker
+   gradebook are kept, as nbgrader keeps them, and those given to the very submission
+   graded count again without "needs manual grading" (manual_grade.reapply_current_manual).
+   Then it writes the student's marker
    (hash of the submission, status, which worker graded it and when, the version and
    deadline it was graded against, the earlier submissions and the manual grades given
    to them; the layout is instructor/grading_paths.py's). A run that crashed or was
@@ -50,7 +54,7 @@ is this grader with one worker:
 
 Progress goes to stdout: students done, failures, elapsed time and time left.
 Exit status: 0 when every submission was graded (--strict: and nothing flagged),
-1 otherwise.
+1 otherwise; the last lines name every submission that could not be graded, with why.
 """
 
 from __future__ import annotations
