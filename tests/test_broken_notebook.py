@@ -201,3 +201,23 @@ def test_feedback_names_who_has_no_page(broken):
     missing = without_page(A1, ["instructor", "broken", "broken2"], root=root)
     assert [line.split(":")[0] for line in missing] == ["broken", "broken2"]
     assert missing[0].startswith("broken: FAILED: NotJSONError")
+
+
+@pytest.mark.parametrize("status, reason", [
+    ("FAILED: NotJSONError: Notebook does not appear to be JSON: 'this is not json'", ""),
+    ("FAILED: nbgrader recorded no submission", ""),
+    ("FAILED: the kernel died (the notebook stops or kills its own process)", "failed"),
+    ("FAILED: grading took longer than the limit (600 s); the worker was stopped", "failed"),
+    ("FAILED: the grader process was killed (signal 9), e.g. by the student's code", "failed"),
+])
+def test_which_failures_a_plain_run_grades_again(status, reason):
+    """A failure of the file itself waits for a change; one the machine may cause is retried."""
+    from instructor.staleness import regrade_reason
+
+    version, deadline = {"hash": "v1"}, {"due": None, "late_penalty": {}}
+    marker = {"submission": "s", "status": status, "version": version, "deadline": deadline}
+    assert regrade_reason(marker, "s", version, deadline) == reason
+    assert regrade_reason(marker, "t", version, deadline) == "resubmitted"
+    assert regrade_reason(marker, "s", {"hash": "v2"}, deadline) == (reason or "version")
+    assert regrade_reason(marker, "s", version, {"due": "2099-01-01T00:00:00", "late_penalty": {}}) == \
+        (reason or "deadline")
