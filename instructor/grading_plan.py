@@ -103,7 +103,7 @@ def regrade_messages(assignment: str, why: dict[str, list], version: dict) -> li
     if why.get("failed"):
         names = [s for s, _ in why["failed"]]
         lines.append(f"{assignment}: {len(names)} student(s) failed last time in a way the machine may cause (time "
-                     f"limit, killed grader or kernel): grading them again ({', '.join(names[:10])})")
+                     f"limit, killed grader or kernel, ...): grading them again ({', '.join(names[:10])})")
     if why.get("deadline"):
         lines.append(f"{assignment}: the due date or late penalty (term.toml) of {len(why['deadline'])} student(s) "
                      "changed since they were graded: regrading them")

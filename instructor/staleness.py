@@ -106,22 +106,23 @@ def deadline_of(gb, assignment: str, student: str, root: Path = ROOT) -> dict:
     return {"due": due.isoformat() if due is not None else None, "late_penalty": penalty}
 
 
-#: Failures that may come from the machine (its load, its memory) rather than from the submission: a
-#: plain run grades them again. Any other failure (nbgrader cannot read the notebook, ...) is graded
-#: again only when the submission, the assignment's version or the deadline changed (or with --force).
-RETRIED_FAILURES = ("grading took longer than the limit", "the grader process was killed", "the kernel died")
+#: Failures of the submitted file itself, as nbgrader names them (failure_rules.real_cause): the same file
+#: fails the same way, so it is graded again only when the submission, the assignment's version or the
+#: deadline changed (or with --force). Every other failure (a time limit, a killed grader or kernel, a
+#: failure nbgrader did not explain) may be the machine's: a plain run grades it again.
+FILE_FAILURES = ("NotJSONError:", "ValidationError:", "UnicodeDecodeError:", "JSONDecodeError:")
 
 
 def retried_failure(status: str) -> bool:
-    """A FAILED status that a plain run grades again (RETRIED_FAILURES)."""
-    return is_failed(status) and any(text in status for text in RETRIED_FAILURES)
+    """A FAILED status that a plain run grades again (any but FILE_FAILURES)."""
+    return is_failed(status) and not status.removeprefix("FAILED: ").startswith(FILE_FAILURES)
 
 
 def regrade_reason(marker: dict | None, digest: str, version: dict | None = None, deadline: dict | None = None) -> str:
     """Why the student's submission must be graded (again): "" when the marker says this very submission
     was graded against this version of the assignment and this deadline (None: not asked), without
-    failing or with a failure of the submission itself (not RETRIED_FAILURES: the same file fails the
-    same way); else "new", "resubmitted", "failed" (a failure that may come from the machine),
+    failing or with a failure of the submitted file itself (FILE_FAILURES: the same file fails the
+    same way); else "new", "resubmitted", "failed" (any other failure: it may be the machine's),
     "unversioned" (a marker from before versions were recorded), "version" or "deadline"."""
     if not marker or not marker.get("submission"):
         return "new"

@@ -205,7 +205,9 @@ def test_feedback_names_who_has_no_page(broken):
 
 @pytest.mark.parametrize("status, reason", [
     ("FAILED: NotJSONError: Notebook does not appear to be JSON: 'this is not json'", ""),
-    ("FAILED: nbgrader recorded no submission", ""),
+    ("FAILED: ValidationError: The notebook is invalid", ""),
+    ("FAILED: nbgrader recorded no submission", "failed"),
+    ("FAILED: nbgrader exited with status 1", "failed"),       # e.g. its worker crashed: unexplained
     ("FAILED: the kernel died (the notebook stops or kills its own process)", "failed"),
     ("FAILED: grading took longer than the limit (600 s); the worker was stopped", "failed"),
     ("FAILED: the grader process was killed (signal 9), e.g. by the student's code", "failed"),
