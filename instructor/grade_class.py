@@ -18,8 +18,9 @@ is this grader with one worker:
    grading: everyone but the students whose current submission was graded against the
    current version of the assignment and their current deadline (`--force`: everyone;
    a resubmission, a changed test or points, a changed due date are each said; a submission
-   that failed is graded again only then, or when the failure may be the machine's: a time
-   limit, a killed grader or kernel; the others are said, with their status); the
+   that failed is graded again only then, or when the failure may be the machine's (any
+   but one nbgrader blames on the file: NotJSONError, ...); the others are said, with
+   their status); the
    course secret is created if there is none. `--clear-manual` first
    removes the manual grades given to an earlier submission than the one graded;
 2. grade: `--jobs` worker processes (default: every core this process may use), each
