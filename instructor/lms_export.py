@@ -20,7 +20,8 @@ The score uploaded is the final one, as CsvExportPlugin's `score`: nbgrader's sc
 late submission penalty, never below 0; `out_of` rescales it (score / max_score * out_of) and
 the LMS files round it to 2 decimals. A student's row is there only if nbgrader has a
 submission of theirs, and not when instructor/grade_class.py recorded them as FAILED (their
-score would be whatever nbgrader got to). Student ids and names are those the LMS collectors
+score would be whatever nbgrader got to); `missing_as_zero` (export_grades.py --missing-as-zero)
+gives those students, and every student of the gradebook without a submission, a 0. Student ids and names are those the LMS collectors
 store: the Canvas user id (digits) with the sortable name ("Doe, Jane") in last_name; the
 Moodle participant id (digits) with the name in first_name / last_name.
 """
@@ -206,7 +207,8 @@ class LmsExportPlugin(ExportPlugin):
 
     def grades(self, gradebook, assignment) -> list[Grade]:
         """Students with a submission (by name, as nbgrader lists students), FAILED ones
-        left out with a note."""
+        left out with a note; with `missing_as_zero` a 0 for those and for every student of the
+        gradebook without a submission (without it, the latter are named in a note)."""
         students = [str(s) for s in self.student]
         if students:
             known_or_exit("student", "--student", students, [s.id for s in gradebook.students])
