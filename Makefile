@@ -7,7 +7,8 @@ BIN    := $(VENV)/bin
 # The course's JupyterLab settings (no news prompt, every cell drawn), for every user of this environment
 LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 
-.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release site bench-browser
+.PHONY: course test test-fast setup browser sandbox notebooks check-notebooks collect autograde feedback grades release site \
+        bench-browser formgrader stats
 
 FIRST  := 01_interaction_control/01_interaction_control.ipynb
 
@@ -37,9 +38,10 @@ autograde: setup sandbox ## grade every submission of A on every core: make auto
 	$(BIN)/python instructor/grade_class.py $(A)
 feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...
 	$(BIN)/python instructor/feedback.py $(A)
-grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...]
-	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))
-.PHONY: stats
+grades: setup           ## grading/grades.csv, or an LMS import file of one assignment: make grades [FORMAT=canvas|moodle A=...] [MISSING_AS_ZERO=1]
+	$(BIN)/python instructor/export_grades.py$(if $(FORMAT), --format $(FORMAT))$(if $(A), $(foreach a,$(A),--assignment $(a)))$(if $(filter-out 0,$(MISSING_AS_ZERO)), --missing-as-zero)
+formgrader: setup sandbox ## nbgrader's formgrader on the course (manual grading in the browser): make formgrader [PORT=8890]
+	$(BIN)/python instructor/formgrader.py$(if $(PORT), --port $(PORT))
 stats: setup            ## what the class got wrong, per graded cell: grading/reports/stats.html and .csv: make stats [A="NN ..."] [NAMES=1]
 	$(BIN)/python instructor/stats.py $(A)$(if $(filter-out 0,$(NAMES)), --names)
 bench-browser: setup browser ## Run All, Validate and a slider per assignment, timed in Chromium (test-artifacts/browser/)
