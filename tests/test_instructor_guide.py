@@ -248,6 +248,10 @@ EXERCISED: dict[str, list[str]] = {
     "make feedback A=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make grades": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
     "make stats A= NAMES=": ["tests/test_stats.py::test_make_stats_runs_the_script"],
+    "make stats A=": [HERE + "test_make_targets_run_the_documented_scripts",
+                      "tests/test_stats.py::test_make_stats_runs_the_script"],
+    "make site": [HERE + "test_make_targets_run_the_documented_scripts"],
+    "make site SOLUTIONS=": [HERE + "test_make_targets_run_the_documented_scripts"],
     "make grades A= FORMAT=": [EXPORTS + "test_make_grades_passes_format_and_assignment"],
     "make grades A= FORMAT= MISSING_AS_ZERO=": ["tests/test_broken_notebook.py::test_make_grades_passes_missing_as_zero"],
     "make formgrader": ["tests/test_formgrader.py::test_make_formgrader_runs_it"],
@@ -737,6 +741,9 @@ MAKE_RUNS = {
     ("release", "A=01_interaction_control 02_jacobian_transpose"):
         ".venv/bin/python instructor/release.py 01_interaction_control 02_jacobian_transpose",
     ("test",): ".venv/bin/python -m pytest",
+    ("site",): ".venv/bin/python instructor/site.py",
+    ("site", "SOLUTIONS=1"): ".venv/bin/python instructor/site.py --solutions",
+    ("stats", f"A={A2}"): f".venv/bin/python instructor/stats.py {A2}",
 }
 
 
