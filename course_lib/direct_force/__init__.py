@@ -20,7 +20,6 @@ from .scenes import (CONTROL_PERIOD, F_D, FOOT_MASS, G0, GROUND_STIFFNESS, HIP_H
                      press_summary, proportional_step, run, settling_by_rate, settling_time, steady_force_by_reading)
 from .selfchecks import (CALL_SEQUENCES, DEMO_LAW, OFFSET_CASES, check_direct_force_law, check_force_to_position,
                          judge_direct_force_law, judge_force_to_position, offset_variants)
-from .widgets import force_widget
 
 __all__ = ["EXERCISE_4_OPTIONS", "PREDICTION_CASES", "SIMULATION", "check_command_beyond_wall",
            "check_inner_loop_question", "judge_command_beyond_wall", "simulated_prediction",
@@ -30,3 +29,12 @@ __all__ = ["EXERCISE_4_OPTIONS", "PREDICTION_CASES", "SIMULATION", "check_comman
            "steady_force_by_reading", "CALL_SEQUENCES", "DEMO_LAW", "OFFSET_CASES", "check_direct_force_law",
            "check_force_to_position", "judge_direct_force_law", "judge_force_to_position", "offset_variants",
            "force_widget"]
+
+
+def __getattr__(name):
+    """`force_widget` is imported on first use: its module loads ipywidgets, which grading never needs."""
+    if name == "force_widget":
+        from .widgets import force_widget
+        globals()[name] = force_widget
+        return force_widget
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

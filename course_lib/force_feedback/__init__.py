@@ -33,7 +33,6 @@ from .scenes import (CONTROL_PERIOD, FRICTION, START, WALL_X, controller_state, 
                      wall_plant)
 from .selfchecks import (MUJOCO_JACOBIANS, check_joint_torques, check_pi_controller, check_pi_reset,
                          check_pi_step, check_tip_jacobian, course_jacobians, self_check_direct_case)
-from .widgets import force_widget
 
 __all__ = ["WALL_X", "FRICTION", "START", "CONTROL_PERIOD", "wall_plant", "press", "open_loop_controller",
            "controller_state", "force_widget", "numbers", "mujoco_tip_jacobian", "judge_tip_jacobian",
@@ -41,3 +40,12 @@ __all__ = ["WALL_X", "FRICTION", "START", "CONTROL_PERIOD", "wall_plant", "press
            "LAW_MISTAKES", "judge_pi_law", "judge_pi_runs", "judge_pi_controller", "judge_pi_reset",
            "MUJOCO_JACOBIANS", "course_jacobians", "self_check_direct_case", "check_tip_jacobian",
            "check_joint_torques", "check_pi_step", "check_pi_controller", "check_pi_reset"]
+
+
+def __getattr__(name):
+    """`force_widget` is imported on first use: its module loads ipywidgets, which grading never needs."""
+    if name == "force_widget":
+        from .widgets import force_widget
+        globals()[name] = force_widget
+        return force_widget
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
