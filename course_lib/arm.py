@@ -22,7 +22,7 @@ from importlib import resources
 import mujoco
 import numpy as np
 
-from .robot import ParameterError, Plant, RobotModel, as_vector, check_numbers, check_timestep
+from .robot import ParameterError, Plant, RobotModel, as_vector, check_numbers, check_timestep, compiled_model
 
 ENVIRONMENTS = ("none", "wall", "table")
 GRAVITY = 9.81
@@ -185,7 +185,7 @@ def _sliding_contact(root, env, friction):
 def _arm_model(p: ArmParameters) -> RobotModel:
     """The robot alone, as a controller knows it: no wall, no table."""
     p = dataclasses.replace(p, environment="none")
-    return RobotModel(mujoco.MjModel.from_xml_string(arm_xml(p)), site="tip", task_axes=[0, 2], params=p)
+    return RobotModel(compiled_model(arm_xml(p)), site="tip", task_axes=[0, 2], params=p)
 
 
 BASE_RADIUS = 0.04   # m, the base cylinder of models/planar_arm.xml
@@ -286,7 +286,7 @@ def planar_arm(**parameters) -> Plant:
     if unknown:
         raise ParameterError(f"unknown arm parameter(s) {unknown}; the arm knows {sorted(known)}")
     p = ArmParameters(**parameters)
-    mj_model = mujoco.MjModel.from_xml_string(arm_xml(p))
+    mj_model = compiled_model(arm_xml(p))
     tip_radius = float(mj_model.geom("tip").size[0])
     _check_placement(p, tip_radius)
     env_bodies = [] if p.environment == "none" else [p.environment]

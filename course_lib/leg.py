@@ -27,7 +27,7 @@ import mujoco
 import numpy as np
 
 from .arm import START_TOLERANCE, _set, add_contact_sensor, add_state_sensors
-from .robot import ParameterError, Plant, RobotModel, check_numbers, check_timestep
+from .robot import ParameterError, Plant, RobotModel, check_numbers, check_timestep, compiled_model
 
 HIP_MODES = ("free", "clamped")
 
@@ -118,7 +118,7 @@ def leg_xml(p: LegParameters, with_ground=True) -> str:
 
 def _leg_model(p: LegParameters) -> RobotModel:
     xml = leg_xml(p, with_ground=False)
-    return RobotModel(mujoco.MjModel.from_xml_string(xml), site="foot", task_axes=[2], params=p)
+    return RobotModel(compiled_model(xml), site="foot", task_axes=[2], params=p)
 
 
 def _leg_state_type(p: LegParameters):
@@ -182,7 +182,7 @@ def boom_leg(**parameters) -> Plant:
             f"{p.touchdown_height + p.travel:.3g} m (the default {LegParameters.hip_height} m touches at rest length)")
     joints = ["boom", "leg"] if p.hip == "free" else ["leg"]
     home = [p.touchdown_height + 0.1, 0.0] if p.hip == "free" else [0.0]
-    return Plant("boom leg", mujoco.MjModel.from_xml_string(leg_xml(p)), p,
+    return Plant("boom leg", compiled_model(leg_xml(p)), p,
                  site="foot", task_axes=[2], robot_joints=joints, tip_geom="foot",
                  environment_bodies=["ground"], build_model=_leg_model, max_speed=30.0,
                  home=home, state_type=_leg_state_type(p), check_start=_start_check(p))

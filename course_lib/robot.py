@@ -13,6 +13,7 @@ task-space components only ([x, z] for the arm, [z] for the leg).
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -114,6 +115,27 @@ def as_vector(name, value, size):
     if not np.all(np.isfinite(v)):
         raise ParameterError(f"{name} must be finite, got {v}; give {size} finite number{'s' if size > 1 else ''}")
     return v
+
+
+#: MuJoCo models compiled from XML, one per distinct XML text (`compiled_model`)
+_COMPILED: dict[str, mujoco.MjModel] = {}
+_COMPILED_LIMIT = 64
+
+
+def compiled_model(xml: str) -> mujoco.MjModel:
+    """A fresh MjModel of `xml`: compiled once per distinct text, then copied (mj_copyModel, a few
+    times faster than compiling). Each call returns a model of its own, so one that a scene
+    changes (friction, a solver setting) changes no other."""
+    model = _COMPILED.get(xml)
+    if model is None:
+        if len(_COMPILED) >= _COMPILED_LIMIT:
+            _COMPILED.pop(next(iter(_COMPILED)))
+        model = _COMPILED[xml] = mujoco.MjModel.from_xml_string(xml)
+    return _copy_model(model)
+
+
+def _copy_model(model: mujoco.MjModel) -> mujoco.MjModel:
+    return copy.deepcopy(model)
 
 
 class RobotModel:
