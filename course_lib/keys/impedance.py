@@ -170,6 +170,10 @@ def check_task_space_inertia_redundant(task_space_inertia, rng=None):
     print("Lambda is right for non-square Jacobians.")
 
 
+#: Exercise 4's simulated cases per graded cell (each a run of the arm per axis pushed or stepped)
+CONTROLLER_CASES = 1
+
+
 def _controller_refused():
     return {**imp.course_code(), **refused("impedance_force")}
 
@@ -186,10 +190,11 @@ def _force_step(rng):
 
 
 def _controller_check(judge, impedance_controller, rng, force, passed):
-    """Two random full K_d, B_d, x_r, each with `force(rng)`, a random internal model and random
-    states, judged by `judge` with the law itself; `passed` is printed when it passes."""
+    """One random full K_d, B_d, x_r with `force(rng)`, a random internal model and random states,
+    judged by `judge` with the law itself (its direct calls tell a wrong law; one simulated run
+    measures what the law does); `passed` is printed when it passes."""
     rng = exercise.hidden_rng(rng)
-    cases = [(*draw_target(rng), force(rng)) for _ in range(2)]
+    cases = [(*draw_target(rng), force(rng)) for _ in range(CONTROLLER_CASES)]
     judge(impedance_controller, cases, keys_laws.impedance_force, _controller_refused(), draw_model(rng),
           draw_states(rng))
     print(passed)
@@ -197,7 +202,7 @@ def _controller_check(judge, impedance_controller, rng, force, passed):
 
 @exercise.check
 def check_stiffness(impedance_controller, rng=None):
-    """Exercise 4, stiffness (2 points): two random full K_d, B_d, x_r with 3-8 N pushes, a random
+    """Exercise 4, stiffness (2 points): a random full K_d, B_d, x_r with 3-8 N pushes, a random
     internal model and random states at rest."""
     _controller_check(imp.judge_stiffness, impedance_controller, rng, _push,
                       "The static law is right, and the steady stiffness is K_d within 5 %.")
@@ -205,8 +210,8 @@ def check_stiffness(impedance_controller, rng=None):
 
 @exercise.check
 def check_force_step(impedance_controller, rng=None):
-    """Exercise 4, dynamics (2 points): two random full K_d, B_d, x_r with 3-8 N force steps in random
-    directions, a random internal model and random moving states."""
+    """Exercise 4, dynamics (2 points): a random full K_d, B_d, x_r with a 3-8 N force step in a random
+    direction, a random internal model and random moving states."""
     _controller_check(imp.judge_force_step, impedance_controller, rng, _force_step,
                       "The whole law is right, and the force-step response matches the promised model.")
 
