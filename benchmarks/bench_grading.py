@@ -95,7 +95,7 @@ def _hand_in(root: Path, student: str, assignment: str, nb) -> None:
     dest.mkdir(parents=True, exist_ok=True)
     nbformat.write(nb, str(dest / f"{assignment}.ipynb"))
     if COURSE_LIB is not None and not (dest / "course_lib").exists():
-        shutil.copytree(COURSE_LIB, dest / "course_lib", ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(COURSE_LIB, dest / "course_lib")     # with its compiled modules, as installed
 
 
 def course_copy(dest: Path, ref: str | None) -> Path:
@@ -110,6 +110,9 @@ def course_copy(dest: Path, ref: str | None) -> Path:
     COURSE_LIB = dest.parent / f"course_lib-{ref}"
     if not COURSE_LIB.exists():
         shutil.move(str(dest / "course_lib"), str(COURSE_LIB))
+        # compiled once here: the kernel's copy is read-only, and compiling every module on every
+        # import would be a cost the installed course_lib (with its __pycache__) does not have
+        subprocess.run([sys.executable, "-m", "compileall", "-q", str(COURSE_LIB)], check=True)
     else:
         shutil.rmtree(dest / "course_lib")
     return dest
