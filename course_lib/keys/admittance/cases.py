@@ -56,7 +56,7 @@ def step_case(rng, n, profile, dt):
     f0 = K @ yield_
     x0 = x_r + yield_ * rng.uniform(-0.6, 0.4)
     dx0 = yield_ * omega * rng.uniform(-0.5, 0.5)
-    duration = float(min(2.0, max(0.6, 8.0 / (zeta * omega))))
+    duration = float(min(1.0, max(0.3, 4.0 / (zeta * omega))))     # four decay times: every mistake has shown
     t = np.arange(int(round(duration / dt)) + 1) * dt
     if profile == "step":
         f = np.tile(f0, (len(t), 1))

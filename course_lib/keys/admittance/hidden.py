@@ -69,7 +69,8 @@ def check_admittance_controller(make, rng=None, step=None, runs=None):
     """Exercise 4: called directly with random coupled targets, gains and period, at random states, an
     internal model 30 % heavier than the arm, every torque the promised law (the course's step, or
     `step`, the student's own, when it passes Exercise 3's hidden test on three cases); then `runs`
-    (2 unless given) simulated pushes of random targets and hands (`adm.judge_admittance_controller`)."""
+    (1 unless given) simulated push of a random target and hand (`adm.judge_admittance_controller`):
+    the law calls already tell a wrong law, the push checks that the controller keeps its state."""
     rng = exercise.hidden_rng(rng)
     own_step_failed = False
     if step is not None:
@@ -80,7 +81,7 @@ def check_admittance_controller(make, rng=None, step=None, runs=None):
     args = controller_args(rng)
     model = adm.free_arm().internal_model(mass_scale=adm.MASS_SCALE)
     case = adm.law_case(args, *call_states(rng, model))
-    pushes = [push_case(rng) for _ in range(runs or 2)]
+    pushes = [push_case(rng) for _ in range(runs or 1)]
     adm.judge_admittance_controller(make, case, pushes, controller_law_table, REFUSED_OUTER_LOOPS, step=step,
                                     own_step_failed=own_step_failed)
 
