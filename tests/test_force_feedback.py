@@ -100,9 +100,10 @@ def test_the_right_answers_pass_the_self_checks_and_the_hidden_tests_in_seconds(
 
 
 def test_the_hidden_simulation_test_is_not_flaky():
-    """Fifteen random cases: the reference controller always lands within 2 %."""
+    """Sixteen random cases (eight hidden tests of two runs each): the reference controller always lands
+    within 2 %."""
     rng = np.random.default_rng(7)
-    for _ in range(5):
+    for _ in range(8):
         hidden.check_pi_controller(PIForceController, rng=rng)
 
 

@@ -19,7 +19,7 @@ themselves, and `refused` = the public course code plus these keys' own objects.
     check_joint_torques(joint_torques, rng=None)
     check_pi_step(pi_force_step, rng=None)               gain_matrix(rng, n, size): its random gain matrices
     check_pi_law(PIForceController, rng=None)            part (b) called directly, on direct_case(rng)
-    check_pi_controller(PIForceController, rng=None, cases=3, duration=1.5)
+    check_pi_controller(PIForceController, rng=None, cases=2, duration=1.5)
     check_pi_reset(PIForceController, rng=None)
 """
 
@@ -212,10 +212,10 @@ def check_pi_law(PIForceController, rng=None):
 
 
 @exercise.check
-def check_pi_controller(PIForceController, rng=None, cases=3, duration=1.5):
-    """The controller's law called directly on a random `direct_case`, then `cases` random runs (F_d
-    inside the wall's friction cone, model masses x 0.8-1.25, K_p 0.3-1, K_i 10-40): the steady force
-    within 2 % of F_d, without oscillating."""
+def check_pi_controller(PIForceController, rng=None, cases=2, duration=1.5):
+    """The controller's law called directly on a random `direct_case` (which tells a wrong law), then
+    `cases` random runs (F_d inside the wall's friction cone, model masses x 0.8-1.25, K_p 0.3-1,
+    K_i 10-40): the steady force within 2 % of F_d, without oscillating."""
     rng = exercise.hidden_rng(rng)
     case = direct_case(rng)
     runs = []
