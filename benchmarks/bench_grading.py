@@ -10,16 +10,16 @@ as plain `nbgrader autograde NN --student S --force` runs it: one CLI process pe
 temporary copy of the course, and timed on the wall clock:
 
 - floor: a bare notebook (one graded cell, `assert 1 + 1 == 2`, importing nothing): nbgrader's
-  start, the sandbox and a kernel. Measured once before every assignment's pair, so that it
-  sees the same load as they do;
+  start, the sandbox and a kernel. Measured just before every assignment's pair (and right after
+  the class run), and each ratio is taken against that sample, so that it sees the same load;
 - set-up: the assignment's instructor notebook with only its set-up cell (grade_id "setup") left;
 - instructor: the student notebook with the instructor's answers in it (every test cell runs);
 - class: `instructor/grade_class.py NN --force --jobs J` on a class of `--class-size` students
   who all hand in the instructor's answers of `--class-assignment` (default 01).
 
-The machine may be shared, so the times are noisy: each figure is the least of its `--rounds`
-samples (the cost, not another process's load), and everything is printed as a ratio against
-the floor measured in the same run (set-up and instructor: / floor; class: / (size x floor)).
+The machine may be shared, so the times are noisy: everything is printed as a ratio against the
+floor sampled next to it in the same run (set-up and instructor: / floor; class: / (size x floor)),
+each the least of its `--rounds` samples (the cost, not another process's load).
 With `--ref REF` (e.g. `--ref main`), the course (config, notebooks, instructor/) and course_lib
 are those of git revision REF: its course_lib goes into every submission's folder, where the
 kernel imports it before the installed one. That is how "before" figures are measured with the
@@ -165,31 +165,35 @@ def floor_report(args) -> int:
         print(f"code of {args.ref or 'this work tree'}; {os.cpu_count()} CPUs, {len(os.sched_getaffinity(0))} usable; load average "
               f"{os.getloadavg()[0]:.2f}; least of {args.rounds} round(s)", flush=True)
         autograde_seconds(root, BARE)                   # warm-up: the gradebook, the caches
-        floors, times = [], {}
+        floors, times, ratios = [], {}, {}
         for _ in range(args.rounds):
             for name in names:
                 floors.append(autograde_seconds(root, BARE))
                 for kind, assignment in (("setup", f"zz_setup_{name}"), ("instructor", name)):
                     seconds = autograde_seconds(root, assignment)
                     times[(name, kind)] = min(seconds, times.get((name, kind), seconds))
+                    # against the floor sampled just before it: a load that drifts over the run cancels
+                    ratio = seconds / floors[-1]
+                    ratios[(name, kind)] = min(ratio, ratios.get((name, kind), ratio))
                 print(f"  {name}: floor {floors[-1]:.1f} s, set-up {times[(name, 'setup')]:.1f} s, "
                       f"instructor {times[(name, 'instructor')]:.1f} s", flush=True)
         floor = min(floors)
         print(f"\nfloor (bare one-cell notebook): {floor:.2f} s (least of {len(floors)}; "
               f"largest {max(floors):.2f} s)\n")
-        print(f"| assignment | set-up only (s) | x floor | instructor version (s) | x floor |")
-        print(f"|---|---|---|---|---|")
+        print("x floor: against the floor sampled just before the assignment (least over the rounds)\n")
+        print("| assignment | set-up only (s) | x floor | instructor version (s) | x floor |")
+        print("|---|---|---|---|---|")
         worst = {"setup": 0.0, "instructor": 0.0}
         for name in names:
             s, i = times[(name, "setup")], times[(name, "instructor")]
-            worst["setup"], worst["instructor"] = max(worst["setup"], s / floor), max(worst["instructor"], i / floor)
-            print(f"| {name} | {s:.1f} | {s / floor:.2f} | {i:.1f} | {i / floor:.2f} |")
+            rs, ri = ratios[(name, "setup")], ratios[(name, "instructor")]
+            worst["setup"], worst["instructor"] = max(worst["setup"], rs), max(worst["instructor"], ri)
+            print(f"| {name} | {s:.1f} | {rs:.2f} | {i:.1f} | {ri:.2f} |")
         print(f"\nworst set-up ratio {worst['setup']:.2f} (target <= {TARGETS['setup']}), "
               f"worst instructor ratio {worst['instructor']:.2f} (target <= {TARGETS['instructor']})")
         if args.class_size:
             seconds = class_seconds(croot, args.class_assignment, args.class_size, args.jobs)
-            floors.append(autograde_seconds(root, BARE))
-            floor = min(floors)
+            floor = autograde_seconds(root, BARE)     # the floor right after it, under the same load
             print(f"class of {args.class_size} on {args.class_assignment} (instructor versions), grade_class.py "
                   f"--jobs {args.jobs}: {seconds:.1f} s = {seconds / (args.class_size * floor):.2f} x "
                   f"({args.class_size} x floor {floor:.2f} s) (target <= {TARGETS['class']})")
