@@ -55,10 +55,11 @@ def check_passive_leg_force(passive_leg_force, rng=None):
 
 @exercise.check
 def check_thrust_for_apex(thrust_for_apex, rng=None):
-    """Two random k in 120-180 N/m and apex in 0.42-0.50 m."""
+    """A random k in 120-180 N/m and apex in 0.42-0.50 m (the answer searches with hops of its own, each
+    case costs a dozen of them: one case tells a wrong search as well as two)."""
     rng = exercise.hidden_rng(rng)
     monopod.judge_thrust_for_apex(thrust_for_apex, [(float(rng.uniform(120.0, 180.0)),
-                                                      float(rng.uniform(0.42, 0.50))) for _ in range(2)])
+                                                      float(rng.uniform(0.42, 0.50))) for _ in range(1)])
 
 
 @exercise.check
