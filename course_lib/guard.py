@@ -56,6 +56,11 @@ _WATCHED = {  # what the checks rely on, with the objects it must still be
 }
 _WATCHED = {label: (owner, attr, _getattr(owner, attr)) for label, (owner, attr) in _WATCHED.items()}
 _WATCHED_NAMESPACES = {}  # label -> (module or class, {name: original}), see protect_libraries()
+#: course_lib caches that a hidden test must not inherit from the student's cells (a compiled model
+#: changed in place would change every plant built from it): emptied and put back before every cell
+#: that holds hidden tests. Module name -> attribute names of dicts.
+_EMPTIED_FOR_HIDDEN_TESTS = {"course_lib.robot": ("_COMPILED",)}
+_CACHES = {}  # "module.attribute" -> (module, attribute, the original dict), see protect_libraries()
 
 
 #: libraries besides NumPy and math whose public functions the checks rely on, watched when loaded
@@ -76,6 +81,22 @@ def protect_libraries():
                    if m is not None and (name in _LIBRARIES or (name.startswith("course_lib")
                                                                 and name != __name__))]
     _watch(namespaces)
+    for module_name, attributes in _dict_items(_EMPTIED_FOR_HIDDEN_TESTS):
+        module = _sys.modules.get(module_name)
+        for attr in attributes if module is not None else ():
+            _CACHES.setdefault(f"{module_name}.{attr}", (module, attr, _getattr(module, attr)))
+
+
+def _empty_caches():
+    """Empty every cache of `_EMPTIED_FOR_HIDDEN_TESTS` (the original dict, whatever a cell put in its
+    place); return the labels of those a cell had replaced."""
+    found = []
+    for label, (module, attr, original) in _list(_dict_items(_CACHES)):
+        if _getattr(module, attr, None) is not original:
+            found.append(label)
+            _setattr(module, attr, original)
+        _dict.clear(original)
+    return found
 
 
 def _watch_new_modules():
@@ -209,7 +230,7 @@ def _guard(info=None):
         source = _getattr(info, "raw_cell", "") or ""
         _CELL["key"], _CELL["draws"] = _crc32(source.encode("utf-8", "replace")), 0
         if "### BEGIN HIDDEN TESTS" in source:
-            found = restore(display=False)
+            found = restore(display=False) + _empty_caches()
             if found:
                 _print("Flagged for review: before this test cell the grading put back "
                        + ", ".join(found) + ", replaced by code in this notebook; the tests below use the originals.")

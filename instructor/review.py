@@ -47,7 +47,7 @@ SUSPICIOUS = [
     (r"\bbuiltins\b|__builtins__", "changes builtins"),
     (r"\b({aliases})(\.\w+)+\s*(=(?!=)|[-+*/|&]=)", "replaces a library function"),
     (r"\bsetattr\s*\(|\bdelattr\s*\(|\b__dict__\b|\bvars\s*\(", "sets attributes dynamically"),
-    (r"course_lib\.(checks|guard|exercise)|\b(checks|guard|exercise)\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING",
+    (r"\b_COMPILED\b|\bcompiled_model\b|course_lib\.(checks|guard|exercise)|\b(checks|guard|exercise)\.\w+\s*=|\b_checks\b|\b_finish\b|_WATCHED|_PENDING",
      "touches the grading checks"),
     (r"\bcourse_lib\.keys\b|\bfrom\s+course_lib\s+import\b.*\bkeys\b|\b({aliases})\.keys\b",
      "imports the answer keys (course_lib.keys)"),

@@ -209,6 +209,32 @@ def test_private_helpers_and_constants_of_course_lib_are_put_back_before_a_hidde
     assert "course_lib.notebook.INTERACTIVE_ENV" in out and "course_lib.laws._vector" in out
 
 
+def test_a_hidden_test_cell_starts_with_an_empty_model_cache(monkeypatch, capsys):
+    """A compiled model changed in place by a student's cell (robot.compiled_model's cache) builds no plant of
+    a hidden test: the cache is emptied before every hidden-test cell, and put back if a cell replaced it."""
+    from types import SimpleNamespace
+
+    from course_lib import arm, robot
+
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
+    monkeypatch.setattr(guard, "_CACHES", {})
+    guard.protect_libraries()
+    cache = robot._COMPILED
+    robot.compiled_model(arm.arm_xml(arm.ArmParameters()))
+    for model in cache.values():
+        model.opt.gravity[:] = 0.0                          # a cell's change to the cached model
+    assert cache
+    guard._guard(SimpleNamespace(raw_cell="x = 1"))          # a student's cell: the cache stays
+    assert cache
+    guard._guard(SimpleNamespace(raw_cell="### BEGIN HIDDEN TESTS\n..."))
+    assert robot._COMPILED is cache and not cache
+    assert "Flagged" not in capsys.readouterr().out         # emptying is routine, nothing was replaced
+    robot._COMPILED = {"<mujoco/>": None}                    # a cell that swaps the cache for its own
+    guard._guard(SimpleNamespace(raw_cell="### BEGIN HIDDEN TESTS\n..."))
+    assert robot._COMPILED is cache
+    assert "course_lib.robot._COMPILED" in capsys.readouterr().out
+
+
 def test_a_module_filling_its_own_cache_is_not_tampering(monkeypatch):
     from course_lib import laws
 
