@@ -292,7 +292,7 @@ def test_constraints_partial_credit_per_item(capsys):
     answer["crank rotation"]["vy"] = "natural"
     answer["peg in a hole"]["fz"] = "NATURAL "            # case and spaces do not matter
     del answer["sliding on a flat surface"]["mz"]
-    assert hidden.check_constraints(lambda: answer, rng=np.random.default_rng()) == pytest.approx(round(3 * 34 / 36, 3))
+    assert hidden.check_constraints(lambda: answer, rng=np.random.default_rng()) == pytest.approx(3 * 34 / 36)
     out = capsys.readouterr().out
     assert "'crank rotation: vy'" in out and "'sliding on a flat surface: mz'" in out
 

@@ -94,7 +94,7 @@ def test_right_answers_earn_the_points_in_any_case_and_spacing(capsys):
 
 def test_partly_right_answers_earn_part_of_the_points_and_read_which_items(capsys):
     tasks = dict(TASK_KEY, **{"surface polishing": "motion", "3D printing": "force"})
-    assert hidden.check_classify_tasks(answer(tasks), rng=RNG()) == pytest.approx(round(2 * 5 / 7, 3))
+    assert hidden.check_classify_tasks(answer(tasks), rng=RNG()) == pytest.approx(2 * 5 / 7)
     out = capsys.readouterr().out
     assert "Look again at: 'surface polishing', '3D printing'." in out and "motion" not in out
     assert hidden.check_exercise_3(answer("b"), rng=RNG()) == 0.0
