@@ -156,4 +156,4 @@ def check_impedance_tf(impedance_tf):
 def check_damping_for_band(damping_for_band):
     """Exercise 5 (b): a one-decade band for 1 kg and 400 N/m, a two-decade one for 2 kg and 800 N/m."""
     judge_damping_for_band(damping_for_band, list(SELF_CHECK_BANDS), lambda *case: SELF_CHECK_BANDS[case], {},
-                           hint="a band n decades wide has crossovers whose ratio (b_d/m_d)/(k_d/b_d) is 10^n.")
+                           hint="A band n decades wide has crossovers whose ratio (b_d/m_d)/(k_d/b_d) is 10^n.")
