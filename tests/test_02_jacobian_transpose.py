@@ -12,10 +12,11 @@ tests/test_force_feedback.py.
 from __future__ import annotations
 
 from conftest import with_mistakes
+from notebook_points import points_of
 
 ASSIGNMENT = "02_jacobian_transpose"
-POINTS = {"test_tip_jacobian": 3, "test_joint_torques": 2, "test_pi_force_step": 1,
-          "test_pi_closed_loop": 2, "test_pi_reset": 1}
+POINTS = points_of(ASSIGNMENT)     # {grade_id: points}: the notebook's metadata (an instructor may change them)
+GRADED = ['test_tip_jacobian', 'test_joint_torques', 'test_pi_force_step', 'test_pi_closed_loop', 'test_pi_reset']
 
 # the solution's lines that the submissions below edit
 CALL_RETURN = "        return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))"

@@ -15,12 +15,11 @@ import re
 import pytest
 
 from conftest import nbgrader_meta, read, release_path, solution_answers, solution_path, with_answers, with_mistakes
+from notebook_points import points_of
 
 ASSIGNMENT = "03_impedance_control"
-POINTS = {"test_exercise_1": 1, "test_cosine_impedance": 1, "test_cosine_phase": 1,
-          "test_task_space_inertia_square": 1, "test_task_space_inertia_redundant": 1,
-          "test_impedance_stiffness": 2, "test_impedance_dynamics": 2,
-          "test_impedance_tf": 1, "test_damping_for_band": 1}
+POINTS = points_of(ASSIGNMENT)     # {grade_id: points}: the notebook's metadata (an instructor may change them)
+GRADED = ['test_exercise_1', 'test_cosine_impedance', 'test_cosine_phase', 'test_task_space_inertia_square', 'test_task_space_inertia_redundant', 'test_impedance_stiffness', 'test_impedance_dynamics', 'test_impedance_tf', 'test_damping_for_band']
 TOTAL = sum(POINTS.values())
 CONTROLLER_CELLS = ["test_impedance_stiffness", "test_impedance_dynamics"]
 INERTIA_CELLS = ["test_task_space_inertia_square", "test_task_space_inertia_redundant"]
@@ -223,12 +222,9 @@ def test_the_over_damped_submission_scores_the_same_for_every_student(monkeypatc
 
 # --- the notebook itself -------------------------------------------------------------------
 def test_points_are_those_of_the_course():
-    """COURSE.md: 1 + 2 + 2 + 4 + 2 points."""
-    solution = read(solution_path(ASSIGNMENT))
-    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
-              for c in solution.cells if nbgrader_meta(c).get("grade")}
-    assert points == POINTS
-    assert TOTAL == 11
+    """The graded cells in order; their points are the metadata's (COURSE.md: 1 + 2 + 2 + 4 + 2), and
+    tests/test_points.py checks the text states them."""
+    assert list(POINTS) == GRADED and all(points > 0 for points in POINTS.values())
 
 
 def test_answer_keys_are_those_of_the_lesson():

@@ -9,11 +9,13 @@ in tests/test_direct_force.py.
 from __future__ import annotations
 
 from conftest import nbgrader_meta, read, solution_path, with_mistakes
+from notebook_points import points_of
 
 ASSIGNMENT = "05_direct_force_control"
 # issue 13 moved points from transcription to prediction: the law 3 -> 2, the loop 3 -> 2, the new
 # prediction of where x_com settles 2, the question (now Exercise 4) 1; 7 in all, as before.
-POINTS = {"test_force_to_position": 2, "test_DirectForceLaw": 2, "test_command_beyond_wall": 2, "test_exercise_4": 1}
+POINTS = points_of(ASSIGNMENT)     # {grade_id: points}: the notebook's metadata (an instructor may change them)
+GRADED = ['test_force_to_position', 'test_DirectForceLaw', 'test_command_beyond_wall', 'test_exercise_4']
 
 # the solution lines the edits start from
 LAW_RETURN = "    return K_p * f_e + K_v * (f_e - f_e_previous) / dt\n"
@@ -170,11 +172,9 @@ def submissions(release, solution):
 
 
 def test_points_are_those_of_the_course():
-    """The law 2, the simulation 2, the prediction 2, the question 1 (issue 13; COURSE.md had 3, 3 and 1)."""
-    solution = read(solution_path(ASSIGNMENT))
-    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
-              for c in solution.cells if nbgrader_meta(c).get("grade")}
-    assert points == POINTS
+    """The graded cells in order: the law, the simulation, the prediction, the question (issue 13). Their points
+    are the metadata's (COURSE.md: 2, 2, 2, 1); tests/test_points.py checks the text states them."""
+    assert list(POINTS) == GRADED and all(points > 0 for points in POINTS.values())
 
 
 def test_the_notebook_no_longer_calls_a_lagging_foot_the_commanded_position():

@@ -12,11 +12,11 @@ flagged) and alternative-correct answers (full marks).
 from __future__ import annotations
 
 from conftest import nbgrader_meta, read, solution_answers, solution_path, with_answers, with_mistakes
+from notebook_points import points_of
 
 ASSIGNMENT = "07_monopod"
-POINTS = {"test_hop_phase": 1, "test_passive_leg_force": 1, "test_thrust_for_apex": 1, "test_soft_hop": 1,
-          "test_GroundForcePI": 1, "test_MeasuredForcePI": 1, "test_tuned_pi_gains": 1,
-          "test_LegImpedance_formula": 1, "test_LegImpedance_stiffness": 1, "test_LegImpedance_damping": 1}
+POINTS = points_of(ASSIGNMENT)     # {grade_id: points}: the notebook's metadata (an instructor may change them)
+GRADED = ['test_hop_phase', 'test_passive_leg_force', 'test_thrust_for_apex', 'test_soft_hop', 'test_GroundForcePI', 'test_MeasuredForcePI', 'test_tuned_pi_gains', 'test_LegImpedance_formula', 'test_LegImpedance_stiffness', 'test_LegImpedance_damping']
 
 # the typical mistakes, as (answer cell, text in it, replacement)
 def period_hard_coded(cell):
@@ -217,15 +217,10 @@ def submissions(release, solution):
 
 
 def test_points_are_those_of_the_course():
-    """Exercise 1: 4 points, exercise 2: 3 (1 each for the estimate loop, the measured-force loop and the
-    gains), exercise 3: 3 (COURSE.md)."""
-    solution = read(solution_path(ASSIGNMENT))
-    points = {nbgrader_meta(c)["grade_id"]: nbgrader_meta(c)["points"]
-              for c in solution.cells if nbgrader_meta(c).get("grade")}
-    assert points == POINTS
-    assert sum(points[c] for c in list(POINTS)[:4]) == 4
-    assert sum(points[c] for c in list(POINTS)[4:7]) == 3
-    assert sum(points[c] for c in list(POINTS)[7:]) == 3
+    """The graded cells in order: exercise 1's four, exercise 2's three (the estimate loop, the measured-force
+    loop, the gains), exercise 3's three. Their points are the metadata's (COURSE.md: 4, 3 and 3);
+    tests/test_points.py checks the text states them."""
+    assert list(POINTS) == GRADED and all(points > 0 for points in POINTS.values())
 
 
 def test_no_reference_implementation_is_shown_before_its_exercise():
