@@ -8,7 +8,7 @@ in tests/test_direct_force.py.
 
 from __future__ import annotations
 
-from conftest import nbgrader_meta, read, solution_path, with_mistakes
+from conftest import read, solution_path, with_mistakes
 from notebook_points import points_of
 
 ASSIGNMENT = "05_direct_force_control"
