@@ -152,13 +152,14 @@ def page(browser, request):
 
 
 @contextlib.contextmanager
-def screenshot_on_failure(page, name):
+def screenshot_on_failure(page, name, folder=ARTIFACTS):
+    """The page's screenshot in `folder`/`name`.png if the block fails."""
     try:
         yield
     except BaseException:
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
         with contextlib.suppress(Exception):
-            page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=True)
+            page.screenshot(path=str(folder / f"{name}.png"), full_page=True)
         raise
 
 

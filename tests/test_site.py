@@ -17,7 +17,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import html.parser
 import json
@@ -35,18 +34,14 @@ from urllib.parse import urlparse
 import nbformat
 import pytest
 
-from test_browser import browser  # noqa: F401 -- the fixture: Debian's Chromium, as the other browser tests drive it
-from test_release import MARKERS, _cells, _generic, _region_lines, must_write, secret_lines
+from test_browser import browser, screenshot_on_failure  # noqa: F401 -- the fixture: Debian's Chromium, as the other browser tests drive it
+from test_release import MARKERS, _cells, _git, _generic, _region_lines, must_write, secret_lines
 
 pytestmark = pytest.mark.integration
 
 REPO = Path(__file__).resolve().parents[1]
 ARTIFACTS = REPO / "test-artifacts" / "site"
 VIEWPORTS = {"laptop": {"width": 1366, "height": 768}, "phone": {"width": 390, "height": 844}}
-
-
-def _git(*args, cwd):
-    return subprocess.run(["git", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout
 
 
 @pytest.fixture(scope="module")
@@ -280,17 +275,6 @@ def _assignments_of(site: Path) -> list[str]:
     return sorted(p.name for p in (site / "notebooks").iterdir() if p.is_dir())
 
 
-@contextlib.contextmanager
-def _screenshot_on_failure(page, name):
-    try:
-        yield
-    except BaseException:
-        ARTIFACTS.mkdir(parents=True, exist_ok=True)
-        with contextlib.suppress(Exception):
-            page.screenshot(path=str(ARTIFACTS / f"{name}.png"), full_page=True)
-        raise
-
-
 @pytest.mark.browser
 @pytest.mark.parametrize("screen", sorted(VIEWPORTS))
 def test_every_page_works_offline_in_a_browser(browser, served, sites, screen):
@@ -315,7 +299,7 @@ def test_every_page_works_offline_in_a_browser(browser, served, sites, screen):
             page.on("console", lambda message, errors=errors: message.type == "error" and errors.append(message.text))
             page.on("pageerror", lambda error, errors=errors: errors.append(str(error)))
             name, known = f"{screen}-{path.replace('/', '_')}", len(problems)
-            with _screenshot_on_failure(page, name):
+            with screenshot_on_failure(page, name, ARTIFACTS):
                 page.goto(f"{served}/{path}", wait_until="load")
                 math = page.evaluate(MATH_JS)
                 if path.startswith("notebooks/") and not math["formulas"]:
