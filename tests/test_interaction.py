@@ -70,6 +70,10 @@ def test_the_self_checks_name_format_mistakes():
 
 
 def test_the_self_checks_do_not_need_the_keys(monkeypatch):
+    from course_lib import guard
+
+    # a guard armed by an earlier test of this process would see the keys' module leave course_lib.keys
+    monkeypatch.setattr(guard, "_WATCHED_NAMESPACES", {})
     monkeypatch.setitem(sys.modules, "course_lib.keys.interaction", None)  # as in the student release
     monkeypatch.delattr("course_lib.keys.interaction", raising=False)
     ic.check_classify_tasks(answer(TASK_KEY))
