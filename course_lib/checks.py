@@ -71,9 +71,8 @@ __all__ = [
 
 # --- trusted references, captured at import time ---------------------------------
 _float, _int, _str, _dict, _list, _tuple, _bool = float, int, str, dict, list, tuple, bool
-_len, _isinstance, _type, _abs, _round, _sorted = len, isinstance, type, abs, round, sorted
-_enumerate, _zip, _range, _callable, _print, _max, _any, _getattr, _setattr = (
-    enumerate, zip, range, callable, print, max, any, getattr, setattr)
+_len, _isinstance, _type, _abs, _round = len, isinstance, type, abs, round
+_enumerate, _zip, _callable, _print, _any, _getattr = enumerate, zip, callable, print, any, getattr
 _Exception, _AssertionError, _NotImplementedError = Exception, AssertionError, NotImplementedError
 _exception_text = BaseException.__str__
 _str_copy = str.__str__          # an exact str copy of any str, even of a str subclass
@@ -83,9 +82,7 @@ _isfinite = _math.isfinite
 _np_array = _np.array
 _COURSE_DIR = _os.path.dirname(_os.path.abspath(__file__))
 _STDLIB = _os.path.dirname(_os.__file__)
-_np_tolist = _np.ndarray.tolist
-_np_ravel = _np.ravel
-_np_array2string = _np.array2string
+_np_tolist, _np_ravel, _np_array2string = _np.ndarray.tolist, _np.ravel, _np.array2string
 _np_unravel_index = _np.unravel_index
 _np_default_rng = _np.random.default_rng
 
@@ -356,13 +353,9 @@ def normalize(text):
 
 
 # --- helpers ----------------------------------------------------------------------------
-def _autograding():
-    return nbgrader_mode() == "autograde"
-
-
 def _complain(message):
     """A format problem: an error for the student, a printed note under autograde."""
-    if _autograding():
+    if nbgrader_mode() == "autograde":
         _print("Self-check: " + message)
     else:
         raise CheckFailed(message)
