@@ -232,6 +232,19 @@ def test_the_page_opens_from_disk_with_every_plot_drawn(stats_class, browser):
     assert width <= 1366
 
 
+def test_the_script_reads_the_codes_the_checks_write():
+    """instructor/stats.py keeps its own copy of the diagnosis line's pattern and the fixed codes (it does not
+    import course_lib, which would load MuJoCo and take the grading seed): the copies are the checks' own."""
+    from course_lib import exercise
+
+    from instructor import stats
+
+    assert stats.DIAGNOSIS.pattern == exercise.DIAGNOSIS_PATTERN.pattern
+    assert stats.DIAGNOSIS.flags == exercise.DIAGNOSIS_PATTERN.flags
+    assert (stats.NOT_ATTEMPTED, stats.WRONG, stats.ERROR) == (exercise.NOT_ATTEMPTED, exercise.WRONG, exercise.ERROR)
+    assert stats.DIAGNOSIS.findall(exercise.DIAGNOSIS_LINE.format("spring-sign")) == ["spring-sign"]
+
+
 def test_make_stats_runs_the_script():
     """`make stats A="..." NAMES=1` runs instructor/stats.py with those assignments and --names (make -n, the
     environment of an outer make, as under `make test-fast`, left out)."""
