@@ -20,10 +20,10 @@ course: setup           ## open JupyterLab on notebooks/, at the first assignmen
 # module's fixtures run on one worker (tests/conftest.py xdist_group); TEST_JOBS=0 runs them in this process.
 TEST_JOBS ?= 2
 test: setup browser sandbox
-	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup --no-loadscope-reorder
 
 test-fast: setup        ## the edit loop: every test that grades, drives a browser or builds the release left out
-	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup -m "not integration and not browser and not release" -q
+	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup --no-loadscope-reorder -m "not integration and not browser and not release" -q
 
 setup: $(VENV)/.installed $(LAB_SETTINGS)
 

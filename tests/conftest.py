@@ -265,6 +265,7 @@ _TMP: Path | None = None
 
 
 def pytest_configure(config):
+    config.pluginmanager.register(HeavyGroupsFirst(), "course-heavy-groups-first")
     # nbgrader's own code trips these; they say nothing about the course.
     config.addinivalue_line("filterwarnings", "ignore:Object of type .* not in session")
     config.addinivalue_line("filterwarnings", "ignore:Cell is missing an id field")
@@ -290,6 +291,20 @@ GRADING_FIXTURES = {"grading_run", "tamper_class", "class_of_01", "graded_class"
 SHARED_FIXTURES = {"grading_run": "round-trips", "tamper_class": "hostile-class", "class_of_01": "class-of-01"}
 
 
+#: the groups that take minutes, longest first (the last full run's times). `make test` gives them out in this order
+#: (`--no-loadscope-reorder`: xdist would otherwise start the groups with the most tests first), so that the long
+#: ones start at once and the short ones fill in around them, and no worker is left alone with a long one at the
+#: end. The round trips start when their group does. Other groups follow: those of a tier first, in file order.
+HEAVY_GROUPS = ["round-trips", "test_browser.py", "test_release.py", "hostile-class", "test_stats.py",
+                "test_seeds.py", "test_site.py", "test_instructor_guide.py", "test_lms_round_trip.py",
+                "test_resubmission.py", "test_midterm_change.py", "test_deadlines.py", "class-of-01"]
+
+
+def group_rank(group: str, tiered: bool) -> int:
+    """Where a group's tests come in the run: HEAVY_GROUPS in their order, then the other groups of a tier."""
+    return HEAVY_GROUPS.index(group) if group in HEAVY_GROUPS else len(HEAVY_GROUPS) + (0 if tiered else 1)
+
+
 def xdist_group(item) -> str:
     """The xdist group of a test: the shared session fixture it uses, else its module (whose module-scoped
     fixtures are then made once, and whose temporary files, gradebooks and servers no other worker sees)."""
@@ -301,13 +316,30 @@ def xdist_group(item) -> str:
 def pytest_collection_modifyitems(config, items):
     grouped = config.pluginmanager.hasplugin("xdist")
     for item in items:
-        tier = MODULE_TIERS.get(item.path.name)
-        if tier is None and GRADING_FIXTURES & set(getattr(item, "fixturenames", ())):
-            tier = "integration"
+        tier = tier_of(item)
         if tier is not None:
             item.add_marker(getattr(pytest.mark, tier))
         if grouped:
             item.add_marker(pytest.mark.xdist_group(xdist_group(item)))
+
+
+class HeavyGroupsFirst:
+    """Under pytest-xdist (on each worker, which all collect alike): the tests in group_rank order, each group's
+    tests in their order, so that a module's fixtures are still made once. Runs after pytest's own reordering."""
+
+    @pytest.hookimpl(trylast=True)
+    def pytest_collection_modifyitems(self, config, items):
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            ranks = {id(item): group_rank(xdist_group(item), tier_of(item) is not None) for item in items}
+            items.sort(key=lambda item: ranks[id(item)])
+
+
+def tier_of(item) -> str | None:
+    """integration, browser or release: by module (MODULE_TIERS) or by a grading fixture; None for the fast tier."""
+    tier = MODULE_TIERS.get(item.path.name)
+    if tier is None and GRADING_FIXTURES & set(getattr(item, "fixturenames", ())):
+        tier = "integration"
+    return tier
 
 
 def _needs_round_trip(item):

@@ -15,7 +15,8 @@ repository (so only committed files count), holds no answers and works on its ow
 - its pyproject.toml asks for the same pinned ranges as this repository's;
 - a fresh copy of it passes its own README's test command (`python3 course.py test`: a new virtual
   environment, course_lib's student-side tests, every notebook run as a student would).
-  That installs the whole course from PyPI (pip's cache is reused) and takes a few minutes.
+  That installs the whole course from PyPI (pip's cache is reused) and takes a few minutes. It is run
+  again once the student has worked (some notebooks half done, the others finished): it still passes.
 """
 
 from __future__ import annotations
@@ -425,30 +426,35 @@ def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
     assert Path(where).resolve().is_relative_to(fresh.resolve()) and keys == "None", probe.stdout
     print(f"make test in a fresh copy of the release: {took:.0f} s; {summary[-1].strip()}")
 
-    # the same command in the student's folder once some, then all exercises are done: it checks the
-    # set-up, never the student's answers, so it passes however far the student is
-    for state in ("half done", "worked"):
-        _work_on(fresh, clone, share=0.5 if state == "half done" else 1.0)
-        again = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
-                               text=True, timeout=45 * 60)
-        lines = [line for line in (again.stdout + again.stderr).splitlines() if re.search(r"\d+ passed", line)]
-        assert again.returncode == 0 and lines and "failed" not in lines[-1], (
-            f"`{command}` in a {state} folder:\n{again.stdout[-6000:]}\n--- stderr:\n{again.stderr[-2000:]}")
+    # the same command in the student's folder once the student has worked: it checks the set-up, never the
+    # student's answers, so it passes however far the student is. One run covers both states: every other
+    # notebook half done, the rest with every exercise done (a test that read notebooks/ would fail on either)
+    shares = _work_on(fresh, clone, shares=(0.5, 1.0))
+    assert set(shares.values()) == {0.5, 1.0}, shares
+    again = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
+                           text=True, timeout=45 * 60)
+    lines = [line for line in (again.stdout + again.stderr).splitlines() if re.search(r"\d+ passed", line)]
+    assert again.returncode == 0 and lines and "failed" not in lines[-1], (
+        f"`{command}` in a folder where the student has worked ({shares}):\n{again.stdout[-6000:]}\n"
+        f"--- stderr:\n{again.stderr[-2000:]}")
 
 
-def _work_on(release: Path, clone: Path, share: float) -> None:
-    """The student's notebooks in `release` with the first `share` of their answer cells filled in from the
-    instructor's solutions (the rest as released)."""
+def _work_on(release: Path, clone: Path, shares: tuple[float, ...]) -> dict[str, float]:
+    """The student's notebooks in `release`, the n-th with the first `shares[n % len(shares)]` of its answer
+    cells filled in from the instructor's solutions (the rest as released); {notebook: share}."""
     import nbformat
     from conftest import solution_answers, with_answers
 
-    for path in sorted(release.glob("notebooks/[0-9][0-9]_*/*.ipynb")):
-        assignment = path.parent.name
+    done = {}
+    for n, path in enumerate(sorted(release.glob("notebooks/[0-9][0-9]_*/*.ipynb"))):
+        assignment, share = path.parent.name, shares[n % len(shares)]
         answers = solution_answers(nbformat.read(str(clone / "solutions" / assignment / path.name), as_version=4))
         chosen = dict(list(answers.items())[:max(1, round(share * len(answers)))])
         released = nbformat.read(str(clone / "notebooks" / assignment / path.name), as_version=4)
         nbformat.write(with_answers(released, chosen), str(path))
         assert path.read_bytes() != (clone / "notebooks" / assignment / path.name).read_bytes(), path
+        done[path.stem] = share
+    return done
 
 
 @pytest.mark.parametrize("end", ["oldest", "newest", "below the range"])

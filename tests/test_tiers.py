@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 
@@ -17,21 +18,38 @@ def make_env() -> dict:
     return {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "TEST_JOBS")}
 
 
-def _collected(*args):
+def _collect(*args) -> subprocess.CompletedProcess:
     done = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
                            "--strict-markers", *args], cwd=str(REPO), capture_output=True, text=True, timeout=300,
                           env={**os.environ, "COURSE_TESTS_NO_PREFETCH": "1"})
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return [line for line in done.stdout.splitlines() if "::" in line]
+    return done
+
+
+def _collected(*args) -> list[str]:
+    """The test ids pytest collects with `args`."""
+    return [line for line in _collect(*args).stdout.splitlines() if "::" in line]
+
+
+def _fast_and_every() -> tuple[list[str], int]:
+    """(the fast tier's test ids, the number of tests of the whole suite), from one collection: pytest's
+    summary line "F/N tests collected (D deselected)" gives N."""
+    done = _collect("-m", FAST)
+    fast = [line for line in done.stdout.splitlines() if "::" in line]
+    summary = re.search(r"^(\d+)/(\d+) tests? collected \((\d+) deselected\)", done.stdout, re.M)
+    assert summary, done.stdout[-2000:]
+    selected, every, deselected = map(int, summary.groups())
+    assert selected == len(fast) and every == selected + deselected, summary.group(0)
+    return fast, every
 
 
 def test_make_test_fast_runs_the_fast_tier():
     shown = subprocess.run(["make", "-n", "test-fast"], cwd=str(REPO), capture_output=True, text=True, timeout=120,
                            env=make_env())
-    assert f'.venv/bin/python -m pytest -n 2 --dist loadgroup -m "{FAST}" -q' in shown.stdout.splitlines(), (
+    assert f'.venv/bin/python -m pytest -n 2 --dist loadgroup --no-loadscope-reorder -m "{FAST}" -q' in shown.stdout.splitlines(), (
         shown.stdout + shown.stderr)
-    every, fast = _collected(), _collected("-m", FAST)
-    assert 0 < len(fast) < len(every)
+    fast, every = _fast_and_every()
+    assert 0 < len(fast) < every
     modules = {line.split("::")[0].rpartition("/")[2] for line in fast}
     assert not modules & set(MODULE_TIERS), modules & set(MODULE_TIERS)
     assert "tests/test_round_trips.py" not in {line.split("::")[0] for line in fast}
@@ -53,7 +71,7 @@ def test_make_test_runs_on_two_workers_and_keeps_shared_fixtures_together():
 
     shown = subprocess.run(["make", "-n", "test"], cwd=str(REPO), capture_output=True, text=True, timeout=120,
                            env=make_env())
-    assert ".venv/bin/python -m pytest -n 2 --dist loadgroup" in shown.stdout.splitlines(), shown.stdout
+    assert ".venv/bin/python -m pytest -n 2 --dist loadgroup --no-loadscope-reorder" in shown.stdout.splitlines(), shown.stdout
     assert '"pytest-xdist>=3.6,<4",' in (REPO / "pyproject.toml").read_text()
 
     def item(module, *fixtures):
@@ -67,3 +85,16 @@ def test_make_test_runs_on_two_workers_and_keeps_shared_fixtures_together():
     assert xdist_group(item("test_01_interaction_control.py", "grading_run")) == "round-trips"
     assert xdist_group(item("test_sandbox.py", "tmp_path")) == "test_sandbox.py"
     assert set(SHARED_FIXTURES) <= GRADING_FIXTURES
+
+
+def test_the_long_groups_are_given_out_first_and_each_names_a_real_group():
+    from conftest import HEAVY_GROUPS, SHARED_FIXTURES, group_rank
+
+    tests = REPO / "tests"
+    for group in HEAVY_GROUPS:
+        assert group in SHARED_FIXTURES.values() or (tests / group).is_file(), f"{group}: no such group"
+    assert len(set(HEAVY_GROUPS)) == len(HEAVY_GROUPS)
+    ranks = [group_rank(group, True) for group in HEAVY_GROUPS]
+    assert ranks == sorted(ranks) and max(ranks) < group_rank("test_sandbox.py", True) < group_rank("test_plotting.py", False)
+    make = (REPO / "Makefile").read_text()
+    assert make.count("--dist loadgroup --no-loadscope-reorder") == 2, "xdist's own reordering would undo the order"
