@@ -479,6 +479,6 @@ def test_every_dependency_has_wheels_for_the_oldest_and_newest_supported_python(
         capture_output=True, text=True, timeout=600)
     errors = [line for line in result.stderr.splitlines() if line.startswith("ERROR")]
     if end == "below the range":
-        assert result.returncode != 0 and errors, f"Python %d.%d has every wheel: widen SUPPORTED" % version
+        assert result.returncode != 0 and errors, "Python %d.%d has every wheel: widen SUPPORTED" % version
     else:
         assert result.returncode == 0, "Python %d.%d: " % version + "\n".join(errors or [result.stderr[-2000:]])
