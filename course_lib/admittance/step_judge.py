@@ -108,8 +108,8 @@ def _step_error(step, case, law, name="admittance_step"):
     return float(np.max(np.abs(got - exact))), size, got, exact
 
 
-def _step_diagnosis(step, case):
-    """What a wrong step most likely did, judged by which wrong integrator its trajectory follows."""
+def _step_diagnosis(got, case):
+    """What a wrong step most likely did, judged by which wrong integrator its trajectory `got` follows."""
     M, B, K, x_r, dt = case["M_d"], case["B_d"], case["K_d"], case["x_r"], float(case["t"][1] - case["t"][0])
 
     def wrong(ddx):
@@ -148,7 +148,6 @@ def _step_diagnosis(step, case):
         (fixed_dt if abs(dt - 0.001) > 1e-12 else None,
          f"the step uses dt = 0.001 s instead of the dt it is given ({dt:g} s)"),
     ]
-    got = integrate(step, M, B, K, x_r, case["x0"], case["dx0"], case["t"], case["f"])
     for candidate, why in candidates:
         if candidate is None:
             continue
@@ -186,7 +185,7 @@ def judge_admittance_step(step, cases, law, refused):
                  f"(M_d = {show(case['M_d'])}, B_d = {show(case['B_d'])}, K_d = {show(case['K_d'])}, "
                  f"x_r = {show(case['x_r'])}, start x_c = {show(case['x0'])}, dx_c = {show(case['dx0'])}, "
                  f"force at t = 0: {show(case['f'][0])} N, at the end: {show(case['f'][-1])} N)")
-        why = _step_diagnosis(step, case)
+        why = _step_diagnosis(got, case)
         if math.isfinite(error):
             k = int(np.argmax(np.max(np.abs(got - exact), axis=1)))
             what = (f"at t = {case['t'][k]:.3f} s x_c was {show(got[k])} m, the exact solution {show(exact[k])} m "
