@@ -488,6 +488,7 @@ def test_only_the_student_whose_deadline_changed_is_regraded(graded_class):
 
 
 # --- plain `nbgrader autograde` ------------------------------------------------------------------------------------
+@pytest.mark.integration
 def test_plain_nbgrader_autograde_follows_term_toml(tmp_path):
     """Collected with instructor/collect.py (timestamp.txt beside each notebook), graded by the
     nbgrader CLI alone (no sync beforehand) under "zero"."""

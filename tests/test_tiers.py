@@ -98,3 +98,75 @@ def test_the_long_groups_are_given_out_first_and_each_names_a_real_group():
     assert ranks == sorted(ranks) and max(ranks) < group_rank("test_sandbox.py", True) < group_rank("test_plotting.py", False)
     make = (REPO / "Makefile").read_text()
     assert make.count("--dist loadgroup --no-loadscope-reorder") == 2, "xdist's own reordering would undo the order"
+
+
+#: what grades a class: a call of one of these functions, `nbgrader autograde` run as a command (both words among
+#: a call's string arguments, or in a list given to it), or one of the course's grading scripts
+GRADING_CALLS = {"grade_class", "grade_command", "autograde_all", "grade", "grade_hostile_class", "grade_class_of_01"}
+GRADING_SCRIPTS = ("grade_class.py", "autograde.py")
+
+
+def _grades(node) -> str | None:
+    """What in the function `node` grades through nbgrader, if anything."""
+    import ast
+
+    for sub in ast.walk(node):
+        if not isinstance(sub, ast.Call):
+            continue
+        name = getattr(sub.func, "id", None) or getattr(sub.func, "attr", None)
+        if name in GRADING_CALLS:
+            return f"calls {name}()"
+        words = [c.value for arg in sub.args for c in ast.walk(arg)
+                 if isinstance(c, ast.Constant) and isinstance(c.value, str)]
+        if "nbgrader" in words and "autograde" in words:
+            return "runs nbgrader autograde"
+        script = next((w for w in words if w.endswith(GRADING_SCRIPTS)), None)
+        if script:
+            return f"runs {script}"
+    return None
+
+
+def _marks(node) -> set[str]:
+    import ast
+
+    return {d.attr for dec in node.decorator_list for d in ast.walk(dec) if isinstance(d, ast.Attribute)}
+
+
+def test_no_test_of_the_fast_tier_grades_through_nbgrader_itself():
+    """A test that runs nbgrader's autograde or the course's grading scripts itself (or through a fixture of its
+    module that does) is an integration test, even where it uses none of the grading fixtures: read from the
+    test modules' code, so that a new such test cannot slip into the edit loop."""
+    import ast
+
+    misplaced = []
+    for path in sorted((REPO / "tests").glob("test_*.py")):
+        if path.name in MODULE_TIERS:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        functions = [n for n in tree.body if isinstance(n, ast.FunctionDef)]
+        tiers = {"integration", "browser", "release"}
+        module_marked = any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "pytestmark" for t in n.targets)
+                            and tiers & {a.attr for a in ast.walk(n.value) if isinstance(a, ast.Attribute)}
+                            for n in tree.body)
+        if module_marked:
+            continue
+        fixtures = {f.name: f for f in functions if "fixture" in _marks(f)}
+
+        def closure(f, seen=()):
+            """The fixtures `f` asks for, and theirs (this module's), by name."""
+            names = {a.arg for a in f.args.args}
+            for name in names & set(fixtures) - set(seen):
+                names |= closure(fixtures[name], (*seen, name))
+            return names
+
+        for f in functions:
+            if not f.name.startswith("test_") or tiers & _marks(f):
+                continue
+            asked = closure(f)
+            if asked & GRADING_FIXTURES:
+                continue            # conftest marks it integration
+            why = _grades(f) or next((f"its fixture {n} {_grades(fixtures[n])}" for n in sorted(asked & set(fixtures))
+                                      if _grades(fixtures[n])), None)
+            if why:
+                misplaced.append(f"{path.name}::{f.name} {why}: mark it @pytest.mark.integration")
+    assert not misplaced, "\n".join(misplaced)
