@@ -11,7 +11,10 @@ guide gives, as subprocesses from the course root:
 
 with a term.toml (per_day 10 %), and the LMS file must hold exactly the LMS ids, the names the
 LMS gave, and the final scores after the late penalty: 5, 4 and 0 of 5, and no row for a student
-who handed in no notebook.
+who handed in no notebook. Each course copy comes with 01 generated (tests/graded_class.py
+`prepared_course`: one generate_assignment for both copies, which grade_class.py would otherwise run
+in each, as it does on an instructor's fresh clone: the recipe of tests/test_instructor_guide.py
+covers that).
 """
 
 from __future__ import annotations
@@ -26,7 +29,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import copy_course, read, release_path, solution_path
+from conftest import read, release_path, solution_path
+from graded_class import prepared_course
 from lms_fixtures import canvas_zip, moodle_zip
 
 A = "01_interaction_control"
@@ -59,8 +63,7 @@ def download(lms: str, path: Path) -> Path:
 
 
 def lms_round_trip(lms: str, root: Path) -> tuple:
-    """Collect, grade and export one LMS's download in a fresh course copy at `root`."""
-    copy_course(root)
+    """Collect, grade and export one LMS's download in a course copy at `root` (prepared_course)."""
     (root / "term.toml").write_text(TERM)
     zipped = download(lms, root / "download.zip")
     collected = run(root, "instructor/collect.py", A, zipped.name)
@@ -74,7 +77,7 @@ def lms_round_trip(lms: str, root: Path) -> tuple:
 @pytest.fixture(scope="module")
 def round_trips(tmp_path_factory):
     """Both LMS round trips, side by side (each course copy is its own; the commands are subprocesses)."""
-    roots = {lms: tmp_path_factory.mktemp(lms) / "course" for lms in LMSES}
+    roots = {lms: prepared_course(tmp_path_factory.mktemp(lms) / "course", [A]) for lms in LMSES}
     with ThreadPoolExecutor(max_workers=len(LMSES)) as pool:
         futures = {lms: pool.submit(lms_round_trip, lms, root) for lms, root in roots.items()}
         return {lms: future.result() for lms, future in futures.items()}
