@@ -5,7 +5,8 @@ The gradebook is made through nbgrader itself: `generate_assignment` of three as
 a copied course, then students named as the LMS collectors store them (Canvas: user id and
 sortable name in last_name; Moodle: participant id, first and last name) and submissions
 whose grade cells get auto scores and late penalties through nbgrader's Gradebook API. One
-test grades a real (tiny) class with the course's autograde and exports it.
+test exports a class really graded through nbgrader: a copy of the session's class of 01 (conftest
+`class_of_01`, graded once by grade_class.py).
 """
 
 from __future__ import annotations
@@ -17,10 +18,9 @@ import sys
 from datetime import datetime, timedelta, timezone
 from pathlib import Path
 
-import nbformat
 import pytest
 
-from conftest import ASSIGNMENTS, REPO, copy_course, read, release_path, solution_path
+from conftest import ASSIGNMENTS, REPO, copy_course
 
 A1, A2, A3 = ASSIGNMENTS[:3]          # A3 is generated but never collected
 CANVAS_HEADER = ["Student", "ID", "SIS User ID", "SIS Login ID", "Section"]
@@ -341,31 +341,31 @@ def test_make_grades_passes_format_and_assignment():
 
 
 # --- a real graded class ------------------------------------------------------------------------
-def test_a_graded_class_exports_to_canvas(tmp_path):
-    """Two students graded by the course's own autograde (sandboxed), a third who handed
-    nothing in: the Canvas file has the two, with nbgrader's scores."""
+def test_a_graded_class_exports_to_canvas(class_of_01, tmp_path):
+    """A class really graded through nbgrader (a copy of the session's class of 01, conftest `class_of_01`:
+    graded by the course's grade_class.py, sandboxed) and a student who handed nothing in: the Canvas
+    file has every student graded, with nbgrader's scores, and neither the one without a submission nor
+    the one whose grading FAILED."""
     from nbgrader.api import Gradebook
 
-    from instructor.autograde import autograde_all
+    from graded_class import graded_copy
     from instructor.common import nbgrader_api
     from instructor.export_grades import run_export
 
-    root = copy_course(tmp_path / "course")
-    api = nbgrader_api(root)
-    assert api.generate_assignment(A1, force=True)["success"]
-    names = {"40123": "Doe, Jane", "40124": "Roe, Richard", "40125": "Poe, Edgar"}
-    with Gradebook(api.coursedir.db_url) as gb:
+    root = graded_copy(class_of_01.root, tmp_path / "course")
+    statuses = class_of_01.statuses[A1]
+    graded_ones = sorted(s for s, status in statuses.items() if status == "graded")
+    failed = sorted(s for s, status in statuses.items() if status.startswith("FAILED"))
+    assert {"instructor", "untouched"} <= set(graded_ones) and failed, statuses
+    names = {student: f"Doe, {student}" for student in statuses}
+    names["40125"] = "Poe, Edgar"                     # in the gradebook, never handed in
+    with Gradebook(nbgrader_api(root).coursedir.db_url) as gb:
         for student, name in names.items():
             gb.update_or_create_student(student, last_name=name)
-    for student, notebook in (("40123", solution_path(A1, root)), ("40124", release_path(A1, root))):
-        dest = root / "grading" / "submitted" / student / A1
-        dest.mkdir(parents=True)
-        nbformat.write(read(notebook), str(dest / f"{A1}.ipynb"))
-    rows = {row["student"]: row for row in autograde_all(A1, root=root, api=api)}
-    assert set(rows) == {"40123", "40124"} and all(r["status"] == "graded" for r in rows.values()), rows
+        final = {s: max(0.0, gb.find_submission(A1, s).score - gb.find_submission(A1, s).late_submission_penalty)
+                 for s in graded_ones}
+        max_score = gb.find_assignment(A1).max_score
     done = run_export("canvas", assignments=[A1], out_of=10, root=root)
     got = {row[1]: (row[0], float(row[5])) for row in rows_of(done.path)[1:]}
-    max_score = float(rows["40123"]["max_score"])
-    assert got == {s: (names[s], pytest.approx(round(float(rows[s]["score"]) / max_score * 10, 2), abs=1e-9))
-                   for s in ("40123", "40124")}
-    assert got["40123"][1] == 10.0 and got["40124"][1] < 10.0
+    assert got == {s: (names[s], pytest.approx(round(final[s] / max_score * 10, 2), abs=1e-9)) for s in graded_ones}
+    assert got["instructor"][1] == 10.0 and got["untouched"][1] < 10.0
