@@ -5,7 +5,9 @@ about lateness. Unit tests: the three times-file formats and their errors, the "
 download" warning, Canvas's LATE mark standing in. Then a Canvas class of 01 whose entries all carry
 the zip's build time (after the due date), collected and graded by the real commands (nbgrader, the
 sandbox): without a times file the LATE-marked student alone loses the penalty and the report says
-why; with Canvas's API answer (--times) each student's real lateness counts.
+why; with Canvas's API answer (--times) each student's real lateness counts. Each of those two course
+copies comes with 01 generated (tests/graded_class.py `prepared_course`: one generate_assignment, made
+once per session, instead of grade_class.py's in each copy).
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ from zoneinfo import ZoneInfo
 
 import pytest
 
-from conftest import copy_course, read, release_path, solution_path, solved
+from conftest import read, release_path, solution_path, solved
+from graded_class import prepared_course
 from lms_fixtures import canvas_zip
 
 from instructor.submission_times import (TimesError, download_warning, late_mark_time, read_times, settle)
@@ -136,7 +139,7 @@ def _graded(tmp_path: Path, *times_args: str) -> tuple[dict, str, float]:
     """({student: (score, penalty)}, collect.s output, max score) of the Canvas class collected with `times_args`."""
     from nbgrader.api import Gradebook
 
-    root = copy_course(tmp_path / "course")
+    root = prepared_course(tmp_path / "course", [A])
     (root / "term.toml").write_text(textwrap.dedent(TERM), encoding="utf-8")
     notebook = solved(read(release_path(A, root)), read(solution_path(A, root)))
     archive = canvas_zip(tmp_path / "canvas.zip", {12345: ("doejane", notebook, BUILT),
