@@ -19,7 +19,7 @@ late penalty, applied by real nbgrader.
   others keep their grades. The penalty is in the gradebook and in nbgrader's CSV export
   (`instructor/export_grades.py`); `late_columns` gives exact strings;
 - plain `nbgrader autograde` (the CLI alone, after `instructor/collect.py` with timestamp.txt)
-  follows term.toml too ("zero": the late notebook scores 0);
+  follows term.toml too ("zero": the late notebook scores 0; the integration tier, like the class above);
 - term.toml is not git-ignored (course configuration) and never reaches the student release.
 """
 
@@ -304,13 +304,17 @@ def test_term_toml_is_course_configuration_not_a_release_file(tmp_path):
 
 
 # --- the term's CLI ------------------------------------------------------------------------------------------------
-def test_term_command_prints_the_deadlines_or_the_error(tmp_path):
+def test_term_command_prints_the_deadlines_or_the_error(tmp_path, monkeypatch, capsys):
+    """The deadlines through the command as typed (`python instructor/term.py`, a subprocess: it imports
+    nbgrader, seconds); no term.toml and a bad one through its `main` in this process, on the same course."""
+    import instructor.term as term_module
+
     root = copy_course(tmp_path / "course")
-    run = lambda: subprocess.run([sys.executable, "instructor/term.py"], cwd=root, capture_output=True, text=True)
-    result = run()
-    assert result.returncode == 0 and "no term.toml at the course root: no due dates, no late penalty" in result.stdout
+    monkeypatch.setattr(term_module, "ROOT", root)
+    assert term_module.main([]) == 0
+    assert "no term.toml at the course root: no due dates, no late penalty" in capsys.readouterr().out
     shutil.copy(REPO / "docs" / "term.example.toml", root / "term.toml")
-    result = run()
+    result = subprocess.run([sys.executable, "instructor/term.py"], cwd=root, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[:2] == ["time zone: Europe/Zurich",
@@ -320,8 +324,10 @@ def test_term_command_prints_the_deadlines_or_the_error(tmp_path):
     assert "  bob: due 2027-03-17 23:59 CET (Europe/Zurich) (extension)" in lines
     assert "03_impedance_control: no due date" in lines
     write_term(root, '[late_penalty]\nmethod = "per_week"\n')
-    result = run()
-    assert result.returncode == 1 and "term.toml: late_penalty.method = 'per_week'; use one of" in result.stderr
+    with pytest.raises(SystemExit) as error:     # a TermError: the command exits 1 with it on stderr
+        term_module.main([])
+    assert isinstance(error.value, TermError) and isinstance(error.value.code, str)   # exit status 1
+    assert "term.toml: late_penalty.method = 'per_week'; use one of" in str(error.value.code)
 
 
 # --- a class graded by the real command ------------------------------------------------------------------------------
@@ -488,6 +494,7 @@ def test_only_the_student_whose_deadline_changed_is_regraded(graded_class):
 
 
 # --- plain `nbgrader autograde` ------------------------------------------------------------------------------------
+@pytest.mark.integration        # it grades through nbgrader (a subprocess), with no grading fixture to say so
 def test_plain_nbgrader_autograde_follows_term_toml(tmp_path):
     """Collected with instructor/collect.py (timestamp.txt beside each notebook), graded by the
     nbgrader CLI alone (no sync beforehand) under "zero"."""
