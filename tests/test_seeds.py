@@ -6,13 +6,13 @@
   file is created once, mode 0600, never printed; the course's executor
   (sandbox.SandboxedExecute) gives each student's kernel, sandboxed or not, that student's
   seed and never the secret, and the grader's own environment never holds a seed;
-- real nbgrader: assignment 02 for borderline students (the instructor's pi_force_step,
+- real nbgrader: assignment 02 for three students (the instructor's pi_force_step,
   wrong only for large time steps, while the hidden test draws dt in [1e-4, 1e-2])
   graded twice with `grade_class.py --force` and once serially by
   `instructor/autograde.py`: identical scores and identical failure messages each
   time; two students' messages show different inputs; the secret is in no file of
   grading/ (autograded notebooks, feedback pages, logs, reports, gradebook);
-- every grading path: a borderline class (right only for some draws) graded twice with plain
+- every grading path: a borderline class of two (right only for some draws) graded twice with plain
   `nbgrader autograde` and twice with `grade_class.py`: four identical score vectors that are
   not constant across the students, and the kernel's seed each time the student's.
 """
@@ -201,8 +201,10 @@ def wrong_above(threshold: float):
              f"integral = np.asarray(integral, dtype=float) + F_e * (dt if dt <= {threshold} else 2 * dt)")]
 
 
-CLASS = {"borderline_1": wrong_above(0.005), "borderline_2": wrong_above(0.005), "borderline_3": wrong_above(0.005),
-         # fail unless all four hidden dt are below 0.0011 (about 1 in 10,000): their messages show their inputs
+# One borderline student (wrong unless all four hidden dt are below 0.005: about 15 seeds in 16 fail) and two
+# that fail unless all four are below 0.0011 (about 1 in 10,000): their messages show their inputs. (More
+# students with the same mistake, under other names, would show nothing these three do not.)
+CLASS = {"borderline_1": wrong_above(0.005),
          "mostly_wrong_1": wrong_above(0.0011), "mostly_wrong_2": wrong_above(0.0011)}
 PROBE = "borderline_1"      # also prints its kernel's environment
 HIDDEN_INPUTS = re.compile(r"pi_force_step\(F_d=.*?dt=[0-9.e-]+.*?\)")
@@ -319,8 +321,10 @@ def test_failed_checks_are_not_crashes(seeded_class):
 # --- every grading path: plain nbgrader twice, grade_class.py twice -------------------------------
 # Right only when all four hidden time steps are below 8.5 ms: about half the seeds pass, so whether a
 # student keeps test_pi_force_step depends on the student's draw. The course secret is fixed, so the
-# draws (and so the vector below) are the same on every machine; with it the vector is not constant.
-BORDERLINE = {f"draw_{i}": wrong_above(0.0085) for i in range(1, 5)}
+# draws (and so the vector below) are the same on every machine; with it the vector is not constant:
+# draw_1 loses the cell, draw_2 keeps it (two students with the same notebook are enough to show that the
+# draw decides; draw_3 and draw_4 of the earlier class of four scored as draw_1 and draw_2).
+BORDERLINE = {f"draw_{i}": wrong_above(0.0085) for i in range(1, 3)}
 BORDERLINE_SECRET = "1234" * 16
 SEED_PROBE = "draw_1"       # its first cell prints the kernel's seed before the course's checks take it
 
