@@ -13,7 +13,9 @@
 once; a slider change only replaces the lines' data and redraws, which keeps the
 response within about a tenth of a second when `compute` is fast. With the ipympl
 backend (`course_lib.notebook.setup()` picks it in JupyterLab) the figure itself is
-the widget; elsewhere it is re-rendered into an output area. On a static page (the
+the widget; elsewhere it is re-rendered into an output area, from the moment the
+widget is first asked for (`live.widget`): what is set up before that (styles, legends,
+a frozen layout, `redraw()`) is rendered once, as it is then, not once per step. On a static page (the
 course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
 moves the sliders: `live.widget` shows the figure at the sliders' values and a note
 to open the notebook.
@@ -115,14 +117,30 @@ class LivePlot:
             self.figure.canvas.header_visible = False  # ipympl's "Figure 1" title bar
         self._holding = False
         self._failure_marks = []
+        # the output area is rendered into once the widget is asked for (nobody sees it before): until
+        # then a redraw only marks it stale; on a static page never (StaticView shows the figure itself)
+        self._shown, self._stale = False, False
         for slider in self.sliders.values():
             slider.observe(self._moved, names="value")
         self.update()
         self._legends_beside_covered_data()
         view = self.figure.canvas if self._output is None else self._output
-        self.widget = ipywidgets.VBox([ipywidgets.VBox(list(self.sliders.values())), self.error, view])
+        self._widget = ipywidgets.VBox([ipywidgets.VBox(list(self.sliders.values())), self.error, view])
         if _static_page():
-            self.widget = StaticView(self)
+            self._widget = StaticView(self)
+
+    @property
+    def widget(self):
+        """What to display: the sliders, the error line and the figure (on a static page, a `StaticView`)."""
+        if not self._shown and not isinstance(self._widget, StaticView):
+            self._shown = True
+            if self._stale:   # the last update's drawing, done now: its time counts in the update's
+                started, started_cpu = time.perf_counter(), time.process_time()
+                self._draw()
+                if self.last_update_seconds is not None:
+                    self.last_update_seconds += time.perf_counter() - started
+                    self.last_update_cpu_seconds += time.process_time() - started_cpu
+        return self._widget
 
     @property
     def values(self):
@@ -238,10 +256,18 @@ class LivePlot:
         else:
             self._lines[key].set_ydata([level, level])
 
+    def redraw(self):
+        """Draw the figure again as it is now, without re-computing (after a change of style or legends)."""
+        self._draw()
+
     def _draw(self):
         if self._output is None:
             self.figure.canvas.draw_idle()
             return
+        if not self._shown:        # the output area is not shown yet: render it when it is (see widget)
+            self._stale = True
+            return
+        self._stale = False
         from IPython.display import display
         with self._output:
             self._output.clear_output(wait=True)

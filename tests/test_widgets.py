@@ -129,3 +129,52 @@ def test_a_frozen_layout_keeps_the_first_layout():
     live.figure.canvas.draw()
     np.testing.assert_allclose(live.axes["signal"].get_position().bounds, position, atol=0.02)
     assert live.last_compute_cpu_seconds <= live.last_update_cpu_seconds
+
+
+def test_the_output_area_is_drawn_once_when_the_widget_is_shown(monkeypatch):
+    """Headless (no ipympl), the figure is rendered into the output area from the moment the widget is
+    asked for: what a notebook sets up before that (styles, legends, positions, `redraw()`) costs one
+    render, not one per step; that render counts in `last_update_seconds`; every update after it renders."""
+    import time
+
+    import IPython.display
+
+    from course_lib import widgets
+
+    monkeypatch.delenv(widgets.STATIC_ENV, raising=False)
+    rendered = []
+
+    def display(*objects, **kwargs):
+        time.sleep(0.05)                 # a render that takes its time
+        rendered.extend(objects)
+    monkeypatch.setattr(IPython.display, "display", display)
+    live = make()
+    assert rendered == []                # nobody sees the output area yet
+    computed = live.last_update_seconds
+    live.axes["signal"].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
+    live.redraw()
+    live.update()
+    assert rendered == []
+    live.widget
+    assert rendered == [live.figure] and live.last_update_seconds >= 0.05 > computed
+    live.widget
+    assert rendered == [live.figure]     # asking again draws nothing new
+    live.set(amplitude=2.0)
+    assert rendered == [live.figure] * 2
+    live.redraw()
+    assert rendered == [live.figure] * 3
+
+
+def test_on_a_static_page_the_output_area_is_never_drawn(monkeypatch):
+    """The static page shows the figure itself (StaticView): rendering the unused output area is work saved."""
+    import IPython.display
+
+    from course_lib import widgets
+
+    monkeypatch.setenv(widgets.STATIC_ENV, "1")
+    rendered = []
+    monkeypatch.setattr(IPython.display, "display", lambda *objects, **kwargs: rendered.extend(objects))
+    live = make()
+    assert isinstance(live.widget, widgets.StaticView)
+    live.set(amplitude=2.0)
+    assert rendered == []

@@ -86,7 +86,7 @@ def admittance_explorer():
     live.figure.set_layout_engine("none")
     live.axes["response"].set_position([0.09, 0.60, 0.62, 0.31])
     live.axes["bode"].set_position([0.09, 0.11, 0.62, 0.36])
-    live.update()
+    live.redraw()       # the styles and positions above (the data is that of the first update)
     return live
 
 

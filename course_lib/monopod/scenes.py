@@ -224,7 +224,7 @@ def legends_beside(live):
     for ax in live.axes.values():
         if ax.get_legend() is not None:
             ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
-    live.update()
+    live.redraw()
     return live
 
 
