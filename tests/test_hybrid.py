@@ -730,3 +730,26 @@ def test_widget_drag_costs_the_kernel_a_tenth_of_a_second():
     tilts = drag_cpu_seconds(live, [{"tilt": t} for t in (0.0, -0.02, 0.04)], before=hyb_widgets._MOTION_RUNS.clear)
     gains = drag_cpu_seconds(live, [{"K_f": k} for k in (0.3, 0.8, 1.2)])
     assert max(np.median(tilts), np.median(gains)) < 0.1, (tilts, gains)
+
+
+def test_a_demo_run_is_simulated_once_and_is_the_fresh_run():
+    """tilt_comparison and friction_comparison reuse the demo controllers' strokes (hyb.demo_run): the reused run
+    is, array for array, what simulating the controller afresh gives, and the student's class is simulated anew."""
+    from course_lib.hybrid import scenes
+
+    scenes._DEMO_RUNS.clear()
+    first = hyb.tilt_comparison(hyb.DEMO_TILT)
+    again = hyb.tilt_comparison(hyb.DEMO_TILT)
+    assert again["runs"][0] is first["runs"][0] and again["runs"][1] is first["runs"][1]
+    fresh = (hyb.run_stroke(hyb.open_loop_force_controller(), tilt=hyb.DEMO_TILT),
+             hyb.run_stroke(hyb.motion_only_controller(), tilt=hyb.DEMO_TILT))
+    for reused, new in zip(first["runs"], fresh):
+        for name in ("t", "q", "dq", "x", "dx", "F", "tau", "in_contact"):
+            np.testing.assert_array_equal(getattr(reused, name), getattr(new, name), err_msg=name)
+    flat = hyb.friction_comparison(hyb.DEMO_FRICTION)[0.0][0]
+    assert flat is hyb.demo_run("open loop") and flat is hyb.tilt_comparison(0.0)["runs"][0]
+    yours = hyb.tilt_comparison(hyb.DEMO_TILT, StrokeController)
+    assert yours["runs"][1] is first["runs"][1] and yours["runs"][0] is not hyb.tilt_comparison(
+        hyb.DEMO_TILT, StrokeController)["runs"][0]
+    with pytest.raises(cl.ParameterError, match="kind must be one of"):
+        hyb.demo_run("hybrid")

@@ -34,6 +34,7 @@ so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x 
     tilt_comparison(tilt, StrokeController) normal force at the stroke's end: hybrid vs motion only
                                             (without a class: the open-loop-force hybrid)
     friction_comparison(friction)           what friction along the stroke does to the hybrid stroke
+    demo_run("motion only", tilt)           a demo controller's stroke, simulated once and reused
     Dynamics(model)                         fast g~(q), J~(q) of a model (the demos' and the keys' controllers)
 """
 
@@ -379,11 +380,31 @@ def end_force(traj, window=0.1):
     return float(normal_force(traj)[traj.t >= traj.t[-1] - window].mean())
 
 
-def _hybrid(controller_class, **parameters):
-    """The student's class with these parameters (see stroke_controller), else the open-loop-force demo."""
+_DEMO_RUNS = {}
+
+
+def demo_run(kind, tilt=0.0, friction=0.0, mass_scale=1.0):
+    """The stroke of one of the demos' own controllers with its default parameters: `kind` "motion only"
+    (motion_only_controller()) or "open loop" (open_loop_force_controller()). They keep no state and the
+    simulation is deterministic, so each run is simulated once per tilt, friction and mass scale and then
+    reused: the comparisons before and after exercise 3 share their motion-only strokes (the last 32 kept)."""
+    controllers = {"motion only": motion_only_controller, "open loop": open_loop_force_controller}
+    if kind not in controllers:
+        raise ParameterError(f"kind must be one of {sorted(controllers)}, got {kind!r}")
+    key = (kind, float(tilt), float(friction), float(mass_scale))
+    if key not in _DEMO_RUNS:
+        if len(_DEMO_RUNS) >= 32:
+            _DEMO_RUNS.pop(next(iter(_DEMO_RUNS)))
+        _DEMO_RUNS[key] = run_stroke(controllers[kind](), tilt=tilt, friction=friction, mass_scale=mass_scale)
+    return _DEMO_RUNS[key]
+
+
+def _hybrid_run(controller_class, tilt=0.0, friction=0.0, mass_scale=1.0):
+    """The stroke of the student's class with the worked example's parameters (see stroke_controller), else of
+    the open-loop-force demo (demo_run)."""
     if controller_class is None:
-        return open_loop_force_controller(**{k: v for k, v in parameters.items() if k in ("K_p", "K_v")})
-    return stroke_controller(controller_class, **parameters)
+        return demo_run("open loop", tilt=tilt, friction=friction, mass_scale=mass_scale)
+    return run_stroke(stroke_controller(controller_class), tilt=tilt, friction=friction, mass_scale=mass_scale)
 
 
 def tilt_comparison(tilt=DEMO_TILT, controller_class=None, mass_scale=1.0):
@@ -391,14 +412,14 @@ def tilt_comparison(tilt=DEMO_TILT, controller_class=None, mass_scale=1.0):
     motion-only one (both tuned for the flat table; neither is told about the tilt). The hybrid one is
     `controller_class` (your StrokeController) with the worked example's parameters, or without it the
     open-loop-force demo controller."""
-    hybrid = run_stroke(_hybrid(controller_class), tilt=tilt, mass_scale=mass_scale)
-    motion = run_stroke(motion_only_controller(), tilt=tilt, mass_scale=mass_scale)
+    hybrid = _hybrid_run(controller_class, tilt=tilt, mass_scale=mass_scale)
+    motion = demo_run("motion only", tilt=tilt, mass_scale=mass_scale)
     return {"hybrid": end_force(hybrid), "motion_only": end_force(motion), "runs": (hybrid, motion)}
 
 
 def friction_comparison(friction=DEMO_FRICTION, controller_class=None, mass_scale=1.0):
     """A hybrid stroke (as in tilt_comparison) without and with Coulomb `friction`: the runs and their metrics."""
-    runs = {mu: run_stroke(_hybrid(controller_class), friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
+    runs = {mu: _hybrid_run(controller_class, friction=mu, mass_scale=mass_scale) for mu in (0.0, friction)}
     return {mu: (traj, stroke_metrics(traj)) for mu, traj in runs.items()}
 
 
