@@ -64,6 +64,25 @@ class Trajectory(SimpleNamespace):
                                  f"use one of {list(_RECORDED)} or a logged name {sorted(self.log)}")
         return np.mean(values[self.t >= self.t[-1] - window], axis=0)
 
+    def until(self, duration):
+        """The first `duration` seconds of the run (its first round(duration * control_rate) steps) as a
+        Trajectory of their own: what a run of that duration records, without simulating it again (the
+        simulation is deterministic, and a controller that does not look at the run's length cannot tell)."""
+        duration = as_number("duration", duration, f"a positive number of seconds, at most the run's "
+                             f"{len(self.t) / self.control_rate:g} s", positive=True, example=1.0)
+        steps = int(round(duration * self.control_rate))
+        if not 1 <= steps <= len(self.t):
+            raise ParameterError(f"until({duration:g}): the run is {len(self.t) / self.control_rate:g} s long "
+                                 f"({len(self.t)} steps); give a duration from one step to that")
+        fields = {}
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray) and value.shape[:1] == self.t.shape:
+                value = value[:steps].copy()
+            elif name == "log":
+                value = {key: np.asarray(v)[:steps].copy() for key, v in value.items()}
+            fields[name] = value
+        return Trajectory(**fields)
+
     def __repr__(self):
         return (f"<Trajectory of {self.plant.name}: {len(self.t)} steps, "
                 f"{self.t[-1]:.3f} s, logged {sorted(self.log)}>")

@@ -174,3 +174,24 @@ def test_no_call_is_mistaken_for_an_assertion_with_a_message():
         for node in ast.walk(ast.parse((here / name).read_text())):
             if isinstance(node, ast.Expr) and isinstance(node.value, ast.Tuple) and node.value.elts:
                 assert not isinstance(node.value.elts[0], ast.Call), f"{name}:{node.lineno} builds a tuple"
+
+
+def test_the_first_seconds_of_a_run_are_the_shorter_run():
+    """Trajectory.until(d): the rows of the first d seconds, equal to what a run of d seconds records
+    (07 animates the first 1.6 s of its 3 s hopping run instead of simulating them again)."""
+    from course_lib import monopod
+
+    plant = monopod.hopping_leg()
+    run = lambda duration: cl.simulate(plant, monopod.passive_controller(k=120.0, thrust=0.04), duration,  # noqa: E731
+                                       q0=[monopod.DROP_HEIGHT, 0.0], progress=False)
+    long, short = run(3.0), run(1.6)
+    head = long.until(1.6)
+    assert len(head.t) == len(short.t) == 1600 and head.control_rate == short.control_rate
+    for name in ("t", "q", "dq", "x", "dx", "F", "tau", "in_contact", "qpos"):
+        np.testing.assert_array_equal(getattr(head, name), getattr(short, name), err_msg=name)
+    assert head.log.keys() == short.log.keys()
+    for name in short.log:
+        np.testing.assert_array_equal(head.log[name], short.log[name], err_msg=name)
+    assert len(long.t) == 3000                      # the run itself is left whole
+    with pytest.raises(cl.ParameterError, match="the run is 3 s long"):
+        long.until(4.0)
