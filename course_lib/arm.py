@@ -321,6 +321,11 @@ def planar_mass_matrix(q, p: ArmParameters = ArmParameters()):
 def planar_gravity_torques(q, p: ArmParameters = ArmParameters(), gravity=GRAVITY):
     """`g(q)`: torques that hold the arm still against gravity."""
     q1, q2 = as_vector("q", q, 2)
+    return _planar_gravity(q1, q2, p, gravity)
+
+
+def _planar_gravity(q1, q2, p, gravity=GRAVITY):
+    """`planar_gravity_torques` of joint angles already checked (the course's controllers, every step)."""
     c1, c12 = math.cos(q1), math.cos(q1 + q2)
     g2 = p.m2 * (p.l2 / 2) * gravity * c12
     return np.array([(p.m1 * p.l1 / 2 + p.m2 * p.l1) * gravity * c1 + g2, g2])

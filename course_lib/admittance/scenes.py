@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 
 from .. import laws as _laws
-from ..arm import planar_arm, planar_gravity_torques
+from ..arm import _planar_gravity, planar_arm
 from ..robot import as_number, as_vector
 from ..sim import SimulationError, simulate
 from .target import semi_implicit_map
@@ -141,7 +141,7 @@ def _fast_model(model, q):
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)          # the Jacobian needs the joint axes in the com frame (cdof)
     mujoco.mj_jacSite(m, d, jac, None, model._site)
-    return planar_gravity_torques(q, model.params), jac[model.task_axes]
+    return _planar_gravity(q[0], q[1], model.params), jac[model.task_axes]   # q: the simulation's, checked
 
 
 class AdmittanceArm:
