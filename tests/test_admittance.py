@@ -905,3 +905,18 @@ def test_no_reference_to_the_lesson_in_the_student_text():
     """Students do not have the lesson: the notebook never leans on it."""
     text = "\n".join(c.source for c in read(solution_path(ASSIGNMENT)).cells)
     assert "lesson" not in text.lower()
+
+
+def test_the_course_controllers_model_is_the_robot_models():
+    """_fast_model (the course's admittance and impedance controllers, every step): g(q) and J(q) are those of
+    the controller's RobotModel, for the exact and a heavier model, at random joint angles."""
+    from course_lib.admittance.scenes import _fast_model
+
+    rng = np.random.default_rng(7)
+    plant = adm.free_arm()
+    for model in (plant.true_model, plant.internal_model(mass_scale=1.3)):
+        for _ in range(10):
+            q = rng.uniform(-np.pi, np.pi, 2)
+            g, J = _fast_model(model, q)
+            np.testing.assert_allclose(g, model.gravity_torques(q), rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(J, model.jacobian(q), rtol=1e-9, atol=1e-12)
