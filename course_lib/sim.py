@@ -325,7 +325,7 @@ def _check_timing(dt, duration, control_rate, force_delay):
     physics_rate = 1.0 / dt
     substeps = round(physics_rate / control_rate)
     if substeps < 1 or abs(substeps * dt * control_rate - 1.0) > 1e-6:
-        faster = (f" (it cannot be faster than the physics)" if control_rate > physics_rate * (1 + 1e-9) else "")
+        faster = (" (it cannot be faster than the physics)" if control_rate > physics_rate * (1 + 1e-9) else "")
         raise ParameterError(f"control_rate {control_rate:g} Hz must divide the physics rate {physics_rate:.0f} Hz "
                              f"(the plant's timestep {dt:g} s) by a whole number{faster}: e.g. "
                              f"{physics_rate:.0f}, {physics_rate / 2:.0f} or {physics_rate / 5:.0f} Hz")
