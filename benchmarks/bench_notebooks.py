@@ -50,8 +50,9 @@ def run_cells(nb, cwd, env, stop_at_error):
     saved = {k: os.environ.get(k) for k in env}
     os.environ.update(env)
     try:
+        # the kernel's own log below ERROR (its warning that it listens on TCP) would clutter the table
         client = NotebookClient(nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(cwd)}},
-                                allow_errors=False)
+                                allow_errors=False, extra_arguments=["--IPKernelApp.log_level=ERROR"])
         started = time.perf_counter()
         cells = []
         with client.setup_kernel():
