@@ -727,7 +727,7 @@ def test_widget_drag_costs_the_kernel_a_tenth_of_a_second():
     from test_widgets import drag_cpu_seconds
 
     live = hyb.stroke_widget(StrokeController)
-    tilts = drag_cpu_seconds(live, [{"tilt": t} for t in (0.0, -0.02, 0.04)], before=hyb_widgets._MOTION_RUNS.clear)
+    tilts = drag_cpu_seconds(live, [{"tilt": t} for t in (0.0, -0.02, 0.04)], before=hyb_widgets._motion_only_run.cache_clear)
     gains = drag_cpu_seconds(live, [{"K_f": k} for k in (0.3, 0.8, 1.2)])
     assert max(np.median(tilts), np.median(gains)) < 0.1, (tilts, gains)
 
@@ -737,7 +737,7 @@ def test_a_demo_run_is_simulated_once_and_is_the_fresh_run():
     is, array for array, what simulating the controller afresh gives, and the student's class is simulated anew."""
     from course_lib.hybrid import scenes
 
-    scenes._DEMO_RUNS.clear()
+    scenes._demo_stroke.cache_clear()
     first = hyb.tilt_comparison(hyb.DEMO_TILT)
     again = hyb.tilt_comparison(hyb.DEMO_TILT)
     assert again["runs"][0] is first["runs"][0] and again["runs"][1] is first["runs"][1]

@@ -40,6 +40,7 @@ so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x 
 
 from __future__ import annotations
 
+import functools
 import math
 
 import mujoco
@@ -380,23 +381,22 @@ def end_force(traj, window=0.1):
     return float(normal_force(traj)[traj.t >= traj.t[-1] - window].mean())
 
 
-_DEMO_RUNS = {}
-
-
 def demo_run(kind, tilt=0.0, friction=0.0, mass_scale=1.0):
     """The stroke of one of the demos' own controllers with its default parameters: `kind` "motion only"
     (motion_only_controller()) or "open loop" (open_loop_force_controller()). They keep no state and the
     simulation is deterministic, so each run is simulated once per tilt, friction and mass scale and then
     reused: the comparisons before and after exercise 3 share their motion-only strokes (the last 32 kept)."""
-    controllers = {"motion only": motion_only_controller, "open loop": open_loop_force_controller}
-    if kind not in controllers:
-        raise ParameterError(f"kind must be one of {sorted(controllers)}, got {kind!r}")
-    key = (kind, float(tilt), float(friction), float(mass_scale))
-    if key not in _DEMO_RUNS:
-        if len(_DEMO_RUNS) >= 32:
-            _DEMO_RUNS.pop(next(iter(_DEMO_RUNS)))
-        _DEMO_RUNS[key] = run_stroke(controllers[kind](), tilt=tilt, friction=friction, mass_scale=mass_scale)
-    return _DEMO_RUNS[key]
+    if kind not in _DEMO_CONTROLLERS:
+        raise ParameterError(f"kind must be one of {sorted(_DEMO_CONTROLLERS)}, got {kind!r}")
+    return _demo_stroke(kind, float(tilt), float(friction), float(mass_scale))
+
+
+_DEMO_CONTROLLERS = {"motion only": motion_only_controller, "open loop": open_loop_force_controller}
+
+
+@functools.lru_cache(maxsize=32)
+def _demo_stroke(kind, tilt, friction, mass_scale):
+    return run_stroke(_DEMO_CONTROLLERS[kind](), tilt=tilt, friction=friction, mass_scale=mass_scale)
 
 
 def _hybrid_run(controller_class, tilt=0.0, friction=0.0, mass_scale=1.0):

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -108,19 +109,11 @@ WIDGET_RATE = 500.0        # Hz: the widget simulates at 500 Hz on 2 ms physics 
 WIDGET_TIMESTEP = 0.002    # s
 
 
-_MOTION_RUNS = {}
-
-
+@functools.lru_cache(maxsize=64)
 def _motion_only_run(tilt, K_p):
     """The widget's motion-only stroke: it depends on the tilt and K_p alone, so a drag of K_f or K_i (or
     back to a tilt seen before) reuses the run instead of simulating it again (the last 64 are kept)."""
-    key = (tilt, K_p)
-    if key not in _MOTION_RUNS:
-        if len(_MOTION_RUNS) >= 64:
-            _MOTION_RUNS.pop(next(iter(_MOTION_RUNS)))
-        _MOTION_RUNS[key] = run_stroke(motion_only_controller(K_p=K_p), tilt=tilt, control_rate=WIDGET_RATE,
-                                       timestep=WIDGET_TIMESTEP)
-    return _MOTION_RUNS[key]
+    return run_stroke(motion_only_controller(K_p=K_p), tilt=tilt, control_rate=WIDGET_RATE, timestep=WIDGET_TIMESTEP)
 
 
 def stroke_curves(controller_class, tilt=DEMO_TILT, K_p=K_P, K_f=K_F, K_i=K_I):
