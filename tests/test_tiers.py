@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import ast
 import os
 import re
 import subprocess
@@ -10,6 +11,7 @@ import sys
 
 from conftest import GRADING_FIXTURES, MODULE_TIERS, REPO
 
+TIERS = {"integration", "browser", "release"}
 FAST = "not integration and not browser and not release"
 
 
@@ -108,8 +110,6 @@ GRADING_SCRIPTS = ("grade_class.py", "autograde.py")
 
 def _grades(node) -> str | None:
     """What in the function `node` grades through nbgrader, if anything."""
-    import ast
-
     for sub in ast.walk(node):
         if not isinstance(sub, ast.Call):
             continue
@@ -127,8 +127,6 @@ def _grades(node) -> str | None:
 
 
 def _marks(node) -> set[str]:
-    import ast
-
     return {d.attr for dec in node.decorator_list for d in ast.walk(dec) if isinstance(d, ast.Attribute)}
 
 
@@ -136,17 +134,14 @@ def test_no_test_of_the_fast_tier_grades_through_nbgrader_itself():
     """A test that runs nbgrader's autograde or the course's grading scripts itself (or through a fixture of its
     module that does) is an integration test, even where it uses none of the grading fixtures: read from the
     test modules' code, so that a new such test cannot slip into the edit loop."""
-    import ast
-
     misplaced = []
     for path in sorted((REPO / "tests").glob("test_*.py")):
         if path.name in MODULE_TIERS:
             continue
         tree = ast.parse(path.read_text(encoding="utf-8"))
         functions = [n for n in tree.body if isinstance(n, ast.FunctionDef)]
-        tiers = {"integration", "browser", "release"}
         module_marked = any(isinstance(n, ast.Assign) and any(getattr(t, "id", "") == "pytestmark" for t in n.targets)
-                            and tiers & {a.attr for a in ast.walk(n.value) if isinstance(a, ast.Attribute)}
+                            and TIERS & {a.attr for a in ast.walk(n.value) if isinstance(a, ast.Attribute)}
                             for n in tree.body)
         if module_marked:
             continue
@@ -160,7 +155,7 @@ def test_no_test_of_the_fast_tier_grades_through_nbgrader_itself():
             return names
 
         for f in functions:
-            if not f.name.startswith("test_") or tiers & _marks(f):
+            if not f.name.startswith("test_") or TIERS & _marks(f):
                 continue
             asked = closure(f)
             if asked & GRADING_FIXTURES:
