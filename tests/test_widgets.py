@@ -16,6 +16,15 @@ def sine(amplitude, frequency):
     return {"signal": {"y": (t, amplitude * np.sin(2 * np.pi * frequency * t)), "hlines": {"limit": amplitude}}}
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Each test's LivePlot figures closed after it (pyplot keeps them, and warns past 20 open)."""
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
 def make():
     return LivePlot(sine, sliders={"amplitude": (0.1, 10, 0.1, 1.0), "frequency": (1, 10, 1, 2)},
                     panels={"signal": dict(xlabel="time (s)", ylabel="y (m)")})
