@@ -18,7 +18,9 @@ widget is first asked for (`live.widget`): what is set up before that (styles, l
 a frozen layout, `redraw()`) is rendered once, as it is then, not once per step. On a static page (the
 course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
 moves the sliders: `live.widget` shows the figure at the sliders' values and a note
-to open the notebook.
+to open the notebook. While nbgrader runs the notebook (autograde, Validate) a LivePlot
+computes its lines but draws nothing: neither the feedback page, the formgrader nor the
+Validate dialog shows a widget, so a drawing there would only cost grading time.
 """
 
 from __future__ import annotations
@@ -75,6 +77,13 @@ class StaticView:
         display(self.live.figure)
         display(HTML(f"<p class='course-static-widget'>{self.live.error.value}<em>Open the notebook to move "
                      f"the sliders</em> (shown here at {html.escape(values)}).</p>"))
+
+
+def _unseen():
+    """True while nbgrader runs the notebook: what a widget draws then is shown to nobody."""
+    from .checks import is_grading
+
+    return is_grading()
 
 
 def _uses_ipympl():
@@ -215,7 +224,8 @@ class LivePlot:
         engine) keep their legends."""
         from .plotting import legend_overlaps
 
-        if self.figure.get_layout_engine() is None or not any(ax.get_legend() for ax in self.axes.values()):
+        if _unseen() or self.figure.get_layout_engine() is None or not any(
+                ax.get_legend() for ax in self.axes.values()):
             return
         if any(legend_overlaps(self.figure)):
             for ax in self.axes.values():
@@ -261,6 +271,9 @@ class LivePlot:
         self._draw()
 
     def _draw(self):
+        if _unseen():              # nbgrader runs the notebook: nobody sees the widget
+            self._stale = True
+            return
         if self._output is None:
             self.figure.canvas.draw_idle()
             return

@@ -159,13 +159,13 @@ def test_the_output_area_is_drawn_once_when_the_widget_is_shown(monkeypatch):
     monkeypatch.setattr(IPython.display, "display", display)
     live = make()
     assert rendered == []                # nobody sees the output area yet
-    computed = live.last_update_seconds
     live.axes["signal"].legend(loc="upper left", bbox_to_anchor=(1.02, 1.0))
     live.redraw()
     live.update()
     assert rendered == []
+    computed = live.last_update_seconds  # the last update's own time, without a render
     live.widget
-    assert rendered == [live.figure] and live.last_update_seconds >= 0.05 > computed
+    assert rendered == [live.figure] and live.last_update_seconds >= computed + 0.05   # the render counts
     live.widget
     assert rendered == [live.figure]     # asking again draws nothing new
     live.set(amplitude=2.0)
@@ -187,3 +187,29 @@ def test_on_a_static_page_the_output_area_is_never_drawn(monkeypatch):
     assert isinstance(live.widget, widgets.StaticView)
     live.set(amplitude=2.0)
     assert rendered == []
+
+
+def test_nothing_is_drawn_while_nbgrader_runs_the_notebook(monkeypatch):
+    """Under autograde and Validate no page shows a widget (feedback, formgrader and the Validate dialog
+    render none): a LivePlot computes its lines, so that what the notebook reads from it is there, and
+    draws nothing; outside nbgrader the same calls draw."""
+    import IPython.display
+
+    from course_lib import widgets
+
+    monkeypatch.delenv(widgets.STATIC_ENV, raising=False)
+    rendered = []
+    monkeypatch.setattr(IPython.display, "display", lambda *objects, **kwargs: rendered.extend(objects))
+    for mode in ("autograde", "validate"):
+        monkeypatch.setenv("NBGRADER_EXECUTION", mode)
+        live = make()
+        live.widget
+        live.set(amplitude=2.0)
+        live.redraw()
+        assert rendered == [], mode
+        x, y = live.line_data("signal", "y")
+        assert np.max(np.abs(y)) == pytest.approx(2.0, rel=1e-3), mode   # the lines follow the sliders
+    monkeypatch.delenv("NBGRADER_EXECUTION")
+    live = make()
+    live.widget
+    assert rendered == [live.figure]
