@@ -176,10 +176,18 @@ def animate(traj, fps=25, speed=1.0, force_scale=0.01):
 
     For the arm, a red arrow from the tip shows the force on the surface, `force_scale` metres per
     newton (1 cm per N unless told; the title says which): choose it so the largest force stays in the
-    frame."""
+    frame. While nbgrader runs the notebook (autograde, Validate) it draws nothing and returns a note
+    saying so: nobody watches it there, and its frames would cost every grading a second or more."""
     if not (fps > 0 and speed > 0 and force_scale > 0):
         raise ValueError(f"fps, speed and force_scale must be positive, got fps={fps!r}, speed={speed!r}, "
                          f"force_scale={force_scale!r}")
+    from .checks import is_grading
+
+    if is_grading():
+        from IPython.display import HTML
+
+        return HTML("<p class='course-animation-skipped'><em>The animation of this run plays here when you "
+                    "run the notebook; nbgrader skips it while it grades.</em></p>")
     if traj.plant.name == "planar arm":
         fig, update = _draw_arm(traj, force_scale)
     else:

@@ -51,6 +51,22 @@ def test_animation_is_an_html_player_and_warns_nothing(run, request):
     assert html.count("<button") == 9 and "\u25b6" in html and "\u23f8" in html   # play, pause, ...: plain characters
 
 
+@pytest.mark.parametrize("mode", ["autograde", "validate"])
+def test_while_nbgrader_grades_the_animation_is_a_note_and_draws_nothing(wall_run, monkeypatch, mode):
+    import matplotlib.pyplot as plt
+
+    from course_lib import animation
+
+    monkeypatch.setenv("NBGRADER_EXECUTION", mode)
+    monkeypatch.setattr(animation, "_draw_arm", lambda *args: pytest.fail("drew the arm while grading"))
+    figures = plt.get_fignums()
+    html = cl.animate(wall_run, fps=10).data
+    assert "nbgrader skips it while it grades" in html and "data:image/png" not in html
+    assert plt.get_fignums() == figures
+    with pytest.raises(ValueError, match="fps"):
+        cl.animate(wall_run, fps=0)          # a wrong argument is still named
+
+
 def test_render_uses_opengl_or_says_how_to_get_it():
     """With an OpenGL back-end MuJoCo draws the frames; without one, the error points to animate()."""
     code = ("import numpy as np, course_lib as cl\n"
