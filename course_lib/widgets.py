@@ -110,6 +110,10 @@ class LivePlot:
         finally:
             if interactive:
                 plt.ion()
+        if not _uses_ipympl():
+            # pyplot lets go of it (the output area shows it): else the inline back-end would also show
+            # it as a stray picture under a later cell that changes it (a `set`, new legends) or plots
+            plt.close(self.figure)
         self.axes = dict(zip(self.panels, axes[:, 0]))
         for name, ax in self.axes.items():
             options = self.panels[name]

@@ -213,3 +213,29 @@ def test_nothing_is_drawn_while_nbgrader_runs_the_notebook(monkeypatch):
     live = make()
     live.widget
     assert rendered == [live.figure]
+
+
+def test_a_widget_s_figure_is_never_a_stray_picture_under_a_later_cell(tmp_path, monkeypatch):
+    """In a kernel with the inline back-end (nbval, the website's build, nbgrader, a plain nbconvert run),
+    the next cell that draws a plot shows that plot alone, and so does a later one that also moves a
+    slider from code: the widget's figure belongs to its output area, not to pyplot's figures to show
+    (which the inline back-end shows, all of them, after the next cell that plots)."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    from course_lib import widgets
+
+    for name in ("MPLBACKEND", "NBGRADER_EXECUTION", widgets.STATIC_ENV, "COURSE_INTERACTIVE"):
+        monkeypatch.delenv(name, raising=False)
+    cells = ["import matplotlib.pyplot as plt\nimport numpy as np\nfrom course_lib.notebook import setup\n"
+             "from course_lib.widgets import LivePlot\nsetup()",
+             "live = LivePlot(lambda a: {'p': {'y': (np.arange(3.0), a * np.arange(3.0))}},\n"
+             "                sliders={'a': (0.0, 2.0, 0.1, 1.0)}, panels={'p': dict(xlabel='t (s)', ylabel='y (m)')})\n"
+             "live.widget",
+             "fig, ax = plt.subplots()\nax.plot([0, 1], [0, 1], label='a line')\nax.legend()",
+             "live.set(a=2.0)\nplt.plot([0, 1], [1, 0])"]
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
+    NotebookClient(nb, timeout=120, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}).execute()
+    for cell in nb.cells[2:]:
+        pictures = [o for o in cell.outputs if "image/png" in o.get("data", {})]
+        assert len(pictures) == 1, (cell.source, [list(o.get("data", {})) for o in cell.outputs])
