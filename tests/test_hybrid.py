@@ -671,6 +671,28 @@ def test_the_contact_frame_removes_the_force_on_the_free_axis():
     assert np.array_equal(flat[0].tau, flat[1].tau)
 
 
+def test_the_landings_are_recorded_at_the_notebooks_arguments(monkeypatch):
+    """Section 5.4's cell reads hyb.landings(), recorded (course_lib.precomputed; tests/test_precomputed.py
+    recomputes the record): its defaults are the recorded arguments and STATED's lift and damping, the call
+    simulates nothing, and other arguments simulate with the code the record came from."""
+    from conftest import read, solution_path
+
+    from course_lib import precomputed
+    from course_lib.hybrid import scenes
+
+    cell = next(c.source for c in read(solution_path("06_hybrid_control")).cells if c.get("id") == "damping-run")
+    assert "hyb.landings()" in cell and "run_stroke" not in cell
+    assert precomputed.ENTRIES["hybrid.landings"][2] == {"K_ds": hyb.APPROACH_DAMPINGS, "lift": hyb.APPROACH_LIFT}
+    assert hyb.APPROACH_LIFT == STATED["approach_lift"] / 1000
+    assert hyb.APPROACH_DAMPINGS == (0.0, STATED["approach_damping"])
+    compute = scenes.compute_landings
+    monkeypatch.setattr(scenes, "compute_landings", lambda *a: pytest.fail("the record was not used"))
+    recorded = hyb.landings()
+    monkeypatch.setattr(scenes, "compute_landings", compute)
+    assert sorted(recorded) == [0.0, 60.0] and recorded[0.0]["bounces"] == 1 and recorded[60.0]["bounces"] == 0
+    assert hyb.landings(K_ds=(60.0,)) == {60.0: recorded[60.0]}      # not recorded: simulated now, the same run
+
+
 def test_damping_on_the_force_axis_keeps_a_landing_tip_on_the_table():
     """Section 5.4 (issue 26.6, Modern Robotics 11.5): from 3 cm above, the undamped open-loop force lands at
     about 270 N and bounces off once; with K_d = 60 N·s/m it lands later, never leaves, peaks near 80 N; both

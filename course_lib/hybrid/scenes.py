@@ -35,6 +35,7 @@ so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x 
                                             (without a class: the open-loop-force hybrid)
     friction_comparison(friction)           what friction along the stroke does to the hybrid stroke
     demo_run("motion only", tilt)           a demo controller's stroke, simulated once and reused
+    landings()                              section 5.4's two landings from 3 cm (recorded: course_lib.precomputed)
     Dynamics(model)                         fast g~(q), J~(q) of a model (the demos' and the keys' controllers)
 """
 
@@ -47,6 +48,7 @@ import mujoco
 import numpy as np
 
 from .. import laws as _laws
+from .. import precomputed
 from ..arm import planar_arm
 from ..robot import ParameterError, as_number, as_vector
 from ..sim import simulate
@@ -430,6 +432,26 @@ def touchdown(traj):
     first = int(np.argmax(contact))
     bounces = int(np.sum(np.diff(contact[first:].astype(int)) == -1))
     return {"first_contact": float(traj.t[first]), "bounces": bounces, "peak_force": float(normal_force(traj).max())}
+
+
+APPROACH_LIFT = 0.03              # m, section 5.4: the tip starts this far above the table
+APPROACH_DAMPINGS = (0.0, 60.0)   # N·s/m, section 5.4: K_d of the open-loop force law, undamped and damped
+
+
+def landings(K_ds=APPROACH_DAMPINGS, lift=APPROACH_LIFT):
+    """Section 5.4: {K_d: touchdown(run) and "pressing": pressing_force(run)} of the open-loop-force stroke
+    with damping K_d on the force axis, started `lift` m above the table. The notebook's two landings are
+    recorded (`course_lib.precomputed`, recomputed by tests/test_precomputed.py); other arguments simulate."""
+    return precomputed.recorded("hybrid.landings", {"K_ds": K_ds, "lift": lift}, lambda: compute_landings(K_ds, lift))
+
+
+def compute_landings(K_ds=APPROACH_DAMPINGS, lift=APPROACH_LIFT):
+    """`landings`, simulated now: one stroke of 2 s per K_d."""
+    out = {}
+    for K_d in K_ds:
+        run = run_stroke(open_loop_force_controller(K_d=K_d), lift=lift)
+        out[float(K_d)] = {**touchdown(run), "pressing": pressing_force(run)}
+    return out
 
 
 def compliance_sink(traj):
