@@ -30,6 +30,7 @@ ENTRIES = {
                           {"ks": (80.0, 120.0, 150.0, 180.0), "thrusts": tuple(np.linspace(0.0, 0.1, 6).tolist()),
                            "duration": 3.0}),
     "hybrid.landings": ("course_lib.hybrid.scenes", "compute_landings", {"K_ds": (0.0, 60.0), "lift": 0.03}),
+    "hybrid.told_stroke": ("course_lib.hybrid.scenes", "compute_told_stroke", {"tilt": 0.03}),
 }
 
 _FILE = Path(__file__).with_name("precomputed_values.py")

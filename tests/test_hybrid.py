@@ -693,6 +693,28 @@ def test_the_landings_are_recorded_at_the_notebooks_arguments(monkeypatch):
     assert hyb.landings(K_ds=(60.0,)) == {60.0: recorded[60.0]}      # not recorded: simulated now, the same run
 
 
+def test_the_told_stroke_is_recorded_at_the_notebooks_tilt(monkeypatch):
+    """Section 5.1's cell reads hyb.told_stroke(0.03), recorded (tests/test_precomputed.py recomputes the record):
+    the call simulates nothing, its numbers are those of the stroke of contact_frame_controller(0.03) as the
+    section states them, and another tilt simulates."""
+    from conftest import read, solution_path
+
+    from course_lib import precomputed
+    from course_lib.hybrid import scenes
+
+    cell = next(c.source for c in read(solution_path("06_hybrid_control")).cells if c.get("id") == "told-tilt-run")
+    assert "hyb.told_stroke(0.03)" in cell and "run_stroke" not in cell
+    assert precomputed.ENTRIES["hybrid.told_stroke"][2] == {"tilt": hyb.DEMO_TILT} and hyb.DEMO_TILT == 0.03
+    monkeypatch.setattr(scenes, "compute_told_stroke", lambda *a: pytest.fail("the record was not used"))
+    told = hyb.told_stroke(0.03)
+    assert round(told["free_force"], 2) + 0.0 == STATED["free_axis_force_frame"]
+    assert round(1000 * told["x_rms"], 2) == STATED["x_rms_tilted_frame"]
+    assert told["normal_force"] == pytest.approx(hyb.F_PRESS, abs=0.05)
+    calls = []
+    monkeypatch.setattr(scenes, "compute_told_stroke", lambda tilt: calls.append(tilt) or {})
+    assert hyb.told_stroke(0.02) == {} and calls == [0.02]
+
+
 def test_damping_on_the_force_axis_keeps_a_landing_tip_on_the_table():
     """Section 5.4 (issue 26.6, Modern Robotics 11.5): from 3 cm above, the undamped open-loop force lands at
     about 270 N and bounces off once; with K_d = 60 N·s/m it lands later, never leaves, peaks near 80 N; both

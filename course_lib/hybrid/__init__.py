@@ -20,7 +20,7 @@ from .scenes import (APPROACH_DAMPINGS, APPROACH_LIFT, CONTROL_RATE, DEMO_FRICTI
                      friction_comparison, internal_model, landings, motion_only_controller, moving_average, normal_force,
                      open_loop_force_controller, pressing_force, pressing_reference, run_stroke, series_stiffness,
                      sliding_window, start_pose, stroke_controller, stroke_metrics, stroke_reference, stroke_window, surface_height, surface_reference,
-                     table_arm, tilt_comparison, touchdown)
+                     table_arm, tilt_comparison, told_stroke, touchdown)
 from .widgets import WIDGET_RATE, WIDGET_TIMESTEP, plot_stroke, sketch_contact_frames, stroke_curves, stroke_widget
 from .labels import (COLUMNS, COMPONENTS, CONSTRAINT_TYPES, POINTS, SCHEMES, TASKS, canonical, check_constraints,
                      check_summary_table, judge_constraints, judge_summary_table, nested_labels)

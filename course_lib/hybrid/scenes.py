@@ -36,6 +36,7 @@ so the worked example's F_d = [0, -10] N. The objective s (F - F_d) + (1 - s)(x 
     friction_comparison(friction)           what friction along the stroke does to the hybrid stroke
     demo_run("motion only", tilt)           a demo controller's stroke, simulated once and reused
     landings()                              section 5.4's two landings from 3 cm (recorded: course_lib.precomputed)
+    told_stroke(tilt)                       section 5.1's stroke of the controller told the tilt (recorded there too)
     Dynamics(model)                         fast g~(q), J~(q) of a model (the demos' and the keys' controllers)
 """
 
@@ -432,6 +433,21 @@ def touchdown(traj):
     first = int(np.argmax(contact))
     bounces = int(np.sum(np.diff(contact[first:].astype(int)) == -1))
     return {"first_contact": float(traj.t[first]), "bounces": bounces, "peak_force": float(normal_force(traj).max())}
+
+
+def told_stroke(tilt=DEMO_TILT):
+    """Section 5.1: the stroke of `contact_frame_controller(tilt)` on the table tilted by `tilt`, as means over
+    the stroke: "free_force", the force along its free axis (the tangent, N), "normal_force" (N), and "x_rms",
+    the x tracking RMS error (m). The notebook's tilt is recorded (`course_lib.precomputed`); others simulate."""
+    return precomputed.recorded("hybrid.told_stroke", {"tilt": tilt}, lambda: compute_told_stroke(tilt))
+
+
+def compute_told_stroke(tilt=DEMO_TILT):
+    """`told_stroke`, simulated now: one stroke of 2 s."""
+    run = run_stroke(contact_frame_controller(tilt), tilt=tilt)
+    window = stroke_window(run)
+    return {"free_force": float(contact_frame_forces(run, tilt)[window, 0].mean()),
+            "normal_force": float(normal_force(run)[window].mean()), "x_rms": stroke_metrics(run)["x_rms"]}
 
 
 APPROACH_LIFT = 0.03              # m, section 5.4: the tip starts this far above the table
