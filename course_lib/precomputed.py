@@ -26,6 +26,8 @@ import numpy as np
 ENTRIES = {
     "admittance.ringing_grid": ("course_lib.admittance.scenes", "compute_ringing_grid",
                                 {"quick": False, "delay": 0.002}),
+    "admittance.pressed_force": ("course_lib.admittance.scenes", "compute_pressed_force",
+                                 {"k_wall": 20000.0, "K_p": 30000.0, "K_d": 600.0, "x_r": (0.59, 0.0), "duration": 2.0}),
     "monopod.hop_sweep": ("course_lib.monopod.scenes", "compute_hop_sweep",
                           {"ks": (80.0, 120.0, 150.0, 180.0), "thrusts": tuple(np.linspace(0.0, 0.1, 6).tolist()),
                            "duration": 3.0}),

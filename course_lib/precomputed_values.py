@@ -1,6 +1,7 @@
 """Written by `python -m course_lib.precomputed`: do not edit by hand."""
 
-VALUES = {'admittance.ringing_grid': {(3000.0, 5000.0): False,
+VALUES = {'admittance.pressed_force': {'mean_force': 5.714495055840881},
+ 'admittance.ringing_grid': {(3000.0, 5000.0): False,
                              (3000.0, 10000.0): False,
                              (3000.0, 20000.0): False,
                              (3000.0, 50000.0): False,

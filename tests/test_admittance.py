@@ -237,6 +237,30 @@ def test_the_steady_force_prediction_is_what_mujoco_measures():
         assert measured == pytest.approx(hidden.steady_force(k_wall, K_p, K_d, gap), rel=2e-3), (k_wall, K_p, K_d, gap)
 
 
+def test_exercise_6s_press_is_recorded_at_the_notebooks_arguments(monkeypatch):
+    """The cell after Exercise 6 reads adm.pressed_force(...) for the self-check's press (recorded,
+    course_lib.precomputed; tests/test_precomputed.py recomputes it): the call simulates nothing, the
+    recorded force is the key's steady force there, and another press simulates."""
+    from conftest import read, solution_path
+
+    from course_lib import precomputed
+    from course_lib.admittance import scenes
+
+    cell = next(c.source for c in read(solution_path("04_admittance_control")).cells if c.get("id") == "ex6-demo")
+    assert "adm.pressed_force(20000.0, 30000.0, 600.0, x_r=(0.59, 0.0), duration=2.0)" in cell
+    assert "steady_force(20000.0, 30000.0, 600.0, 0.01)" in cell and "press_wall" not in cell
+    k_wall, K_p, K_d, gap = adm.FIXED_FORCE_CASES[0]
+    assert precomputed.ENTRIES["admittance.pressed_force"][2] == {"k_wall": k_wall, "K_p": K_p, "K_d": K_d,
+                                                                 "x_r": (0.59, 0.0), "duration": 2.0}
+    assert 0.59 == pytest.approx(0.58 + gap)          # the contact point at 0.58 m, x_r the case's gap behind it
+    monkeypatch.setattr(scenes, "compute_pressed_force", lambda *a: pytest.fail("the record was not used"))
+    press = adm.pressed_force(20000.0, 30000.0, 600.0, x_r=(0.59, 0.0), duration=2.0)
+    assert press["mean_force"] == pytest.approx(hidden.steady_force(k_wall, K_p, K_d, gap), rel=2e-3)
+    calls = []
+    monkeypatch.setattr(scenes, "compute_pressed_force", lambda *a: calls.append(a) or {})
+    assert adm.pressed_force(20000.0, 30000.0, 600.0, x_r=(0.60, 0.0)) == {} and len(calls) == 1
+
+
 def test_impedance_settles_on_every_wall_of_the_map():
     for k_wall in adm.GRID_WALLS:
         run = adm.press_wall(adm.ImpedanceArm(x_r=adm.X_WALL_REFERENCE), adm.wall_arm(k_wall))

@@ -46,8 +46,8 @@ from .scenes import (
     K_STAR, M_D, PUSH, PUSH_DURATION, PUSH_END, PUSH_START, RING_THRESHOLD, SENSOR_DELAY, SOFT_WALL, STICTION_SOLIMP,
     STICTION_SOLREF, STIFF_WALL,
     WALL_X, X_R, X_WALL_REFERENCE, AdmittanceArm, Hand, ImpedanceArm, WristSensor, admittance_presses,
-    contact_stiffness, estimated_k_star, free_arm, inner_velocity_gain, press_wall, push_and_release, push_summary,
-    ring_amplitude, ringing_grid, rings, settle_after_release, wall_arm,
+    contact_stiffness, estimated_k_star, free_arm, inner_velocity_gain, press_wall, pressed_force, push_and_release,
+    push_summary, ring_amplitude, ringing_grid, rings, settle_after_release, wall_arm,
 )
 from .target import (
     DISCRETE_TARGETS, discretisation_errors, exact_response, own_step, semi_implicit_map, stable_period,

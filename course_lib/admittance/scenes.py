@@ -282,6 +282,24 @@ def ringing_grid(quick=False, delay=SENSOR_DELAY):
                                 lambda: compute_ringing_grid(quick, delay))
 
 
+def pressed_force(k_wall, K_p, K_d, x_r, duration=2.0):
+    """Exercise 6's press in MuJoCo: the course's admittance controller (the example target with `K_d`,
+    the inner loop `K_p` with its K_v, `inner_velocity_gain`) pressing from `x_r` behind a `k_wall` N/m
+    wall: {"mean_force": the mean F_x over the last 0.5 s of the `duration` s press (N)}. The notebook's
+    press (the self-check's) is recorded (`course_lib.precomputed`); other presses are simulated now."""
+    from .. import precomputed
+    return precomputed.recorded("admittance.pressed_force",
+                                {"k_wall": k_wall, "K_p": K_p, "K_d": K_d, "x_r": x_r, "duration": duration},
+                                lambda: compute_pressed_force(k_wall, K_p, K_d, x_r, duration))
+
+
+def compute_pressed_force(k_wall, K_p, K_d, x_r, duration=2.0):
+    """`pressed_force`, simulated now."""
+    presser = AdmittanceArm(x_r=x_r, K_d=K_d, K_p=K_p, K_v=inner_velocity_gain(K_p))
+    press = press_wall(presser, wall_arm(k_wall), duration=duration)
+    return {"mean_force": float(press.F[press.t > duration - 0.5, 0].mean())}
+
+
 def compute_ringing_grid(quick=False, delay=SENSOR_DELAY):
     """`ringing_grid`, simulated now: 30 presses of 1.5 s (9 if `quick`)."""
     walls, gains = (GRID_WALLS[::2], GRID_GAINS[::2]) if quick else (GRID_WALLS, GRID_GAINS)
