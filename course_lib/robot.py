@@ -112,7 +112,8 @@ def as_vector(name, value, size):
         hint = " (use a flat array, e.g. np.ravel(...))" if v.size == size else ""
         raise ParameterError(f"{name} must have shape ({size},), got shape {v.shape}{hint}: "
                              f"{_shown(value)}; give {what}")
-    if not np.all(np.isfinite(v)):
+    # a tenth of np.isfinite's time on these few numbers: this runs several times in every control step
+    if not all(map(math.isfinite, v.tolist())):
         raise ParameterError(f"{name} must be finite, got {v}; give {size} finite number{'s' if size > 1 else ''}")
     return v
 

@@ -13,14 +13,33 @@ def test_the_record_is_what_the_code_computes_now(name):
     module, function, arguments = precomputed.ENTRIES[name]
     record = precomputed.recorded(name, dict(arguments), lambda: pytest.fail("the record was not used"))
     now = precomputed.fresh(name)
-    assert record.keys() == now.keys()
-    for key in now:
-        if isinstance(now[key], np.ndarray):
-            np.testing.assert_allclose(record[key], now[key], rtol=1e-9, atol=1e-12, err_msg=f"{name}[{key!r}]")
-        else:
-            assert record[key] == now[key], (
-                f"{name}[{key!r}] is recorded as {record[key]!r} but computes to {now[key]!r}: "
-                f"run python -m course_lib.precomputed")
+    _assert_same(record, now, name)
+
+
+def _assert_same(record, now, where):
+    """A record against a fresh computation: the same keys, numbers within rounding (another machine's CPU
+    may differ in the last digits of a long simulation), anything else (a bool, a name) exactly."""
+    if isinstance(now, dict):
+        assert isinstance(record, dict) and record.keys() == now.keys(), (
+            f"{where}: recorded keys {sorted(record, key=str)} but computes {sorted(now, key=str)}: "
+            f"run python -m course_lib.precomputed")
+        for key in now:
+            _assert_same(record[key], now[key], f"{where}[{key!r}]")
+    elif isinstance(now, (np.ndarray, float, np.floating, list, tuple)) and \
+            np.asarray(now).dtype.kind in "fiu":
+        np.testing.assert_allclose(record, now, rtol=1e-9, atol=1e-12,
+                                   err_msg=f"{where}: run python -m course_lib.precomputed")
+    else:
+        assert record == now, f"{where} is recorded as {record!r} but computes to {now!r}: " \
+                              f"run python -m course_lib.precomputed"
+
+
+def test_the_comparison_allows_rounding_only():
+    _assert_same({"a": 1.0, "b": {"c": [2.0, 3.0]}}, {"a": 1.0 + 1e-13, "b": {"c": [2.0, 3.0 + 1e-12]}}, "x")
+    for record, now in (({"a": 1.0}, {"a": 1.0 + 1e-6}), ({"a": [1.0]}, {"a": [1.001]}), ({"a": True}, {"a": False}),
+                        ({"a": 1.0}, {"a": 1.0, "b": 2.0})):
+        with pytest.raises(AssertionError):
+            _assert_same(record, now, "x")
 
 
 def test_other_arguments_are_computed():
