@@ -181,6 +181,19 @@ def test_check_hop_phase_accepts_any_case_and_refuses_swapped_phases_and_the_cou
     assert hidden.check_hop_phase(hop_phase, rng=RNG(4)) == 1.0
 
 
+def test_two_situations_that_print_alike_still_count_twice():
+    """The hidden test's 15 random velocities are named with 3 decimals: two that round alike are two
+    calls, each scored (before, they were one item, and the swapped phases' share was 6 of 14)."""
+    from course_lib.monopod import judges
+
+    def swapped(in_contact, leg_velocity):
+        return "flight" if not in_contact else ("compression" if leg_velocity > 0 else "thrust")
+    situations = [(True, -0.5001), (True, -0.5004), (False, 1.0)]
+    assert judges.situation(*situations[0]) == judges.situation(*situations[1])
+    assert judges.judge_hop_phase(swapped, situations, keys.hop_phase, hidden.REFUSED, points=1.0) == \
+        pytest.approx(1 / 3)
+
+
 def _passive(thrust_phase="thrust"):
     def passive_leg_force(state, k=120.0, thrust=0.04):
         phase = _capitalised(state.in_contact, state.leg_velocity).strip().lower()

@@ -72,7 +72,10 @@ def judge_hop_phase(hop_phase, situations, law, refused, points=None):
             print(f"The {len(situations)} situations the table states get their phases; the hidden test "
                   "asks for 15 random ones.")
         return None
-    names = [situation(*s) for s in situations]
+    names = []
+    for number, s in enumerate(situations, 1):   # one item per call, also when two random velocities
+        name = situation(*s)                     # print alike (3 decimals): else they would count once
+        names.append(name if name not in names else f"{name} (call {number})")
     key = {name: law(*s) for name, s in zip(names, situations)}
     answers = {name: checks.call(hop_phase, *s, name="hop_phase") for name, s in zip(names, situations)}
     return checks.check_labels(answers, key, PHASES, points=points, what="situation")
