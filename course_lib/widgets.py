@@ -113,7 +113,10 @@ class LivePlot:
         if not _uses_ipympl():
             # pyplot lets go of it (the output area shows it): else the inline back-end would also show
             # it as a stray picture under a later cell that changes it (a `set`, new legends) or plots
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+
             plt.close(self.figure)
+            FigureCanvasAgg(self.figure)   # drawn off-screen, as before (close left it a bare canvas)
         self.axes = dict(zip(self.panels, axes[:, 0]))
         for name, ax in self.axes.items():
             options = self.panels[name]
