@@ -89,6 +89,9 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
             hide_figure_headers()
         else:
             ip.run_line_magic("matplotlib", "inline")
+            from .checks import is_grading
+            if is_grading():
+                figures_as_a_note(ip)
     import matplotlib.pyplot as plt
     plt.rcParams.update({
         "figure.figsize": (7.0, 3.5),
@@ -97,6 +100,23 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
         "grid.alpha": 0.3,
         "legend.frameon": False,
     })
+
+
+#: What a figure shows while nbgrader runs the notebook (autograde, Validate), instead of its picture
+FIGURE_NOTE = "(a figure: drawn when you run the notebook, not while it is graded)"
+
+
+def figures_as_a_note(ip) -> None:
+    """While nbgrader runs the notebook, a figure is shown as one line of text, not drawn: nobody sees
+    Validate's run, and drawing every figure (a layout pass, every text rasterised, a PNG encoded) took
+    a good part of each grading. The figures themselves are still made, so a cell that builds one runs as
+    it does for the student, and a check can still draw one on its own canvas."""
+    from matplotlib.figure import Figure
+
+    formatters = ip.display_formatter.formatters
+    for mime in ("image/png", "image/jpeg", "image/svg+xml", "application/pdf", "text/html"):
+        formatters[mime].pop(Figure, None)
+    formatters["text/plain"].for_type(Figure, lambda figure, printer, cycle: printer.text(FIGURE_NOTE))
 
 
 def hide_figure_headers() -> None:

@@ -57,3 +57,39 @@ def test_interactive_figures_have_no_numbered_title_bar():
         assert Canvas(Figure()).header_visible is False
     finally:
         plt.switch_backend(backend)
+
+
+def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
+    """In a kernel under autograde or Validate (NBGRADER_EXECUTION), a cell that makes a figure runs as it
+    does for the student and shows one line saying so instead of a picture (nobody sees Validate's run,
+    and the drawing took a good part of every grading); a check can still draw the figure on its own canvas.
+    Outside nbgrader the same cells show the figure as a PNG."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    from course_lib.notebook import FIGURE_NOTE
+
+    cells = ["from course_lib.notebook import setup\nsetup()\nimport matplotlib.pyplot as plt",
+             "fig, ax = plt.subplots()\nax.plot([0, 1], [0, 2], label='line')\nax.legend();",
+             "fig2 = plt.figure()\nfig2.add_subplot().plot([1, 2])\nplt.show()",
+             "fig3 = plt.figure()\nfig3.add_subplot().plot([1, 2])\nfig3.canvas.draw()\n"
+             "print('drawn', fig3.canvas.get_renderer().width > 0)"]
+    for name in ("MPLBACKEND", "COURSE_INTERACTIVE", "NBGRADER_EXECUTION"):
+        monkeypatch.delenv(name, raising=False)
+    for mode in ("autograde", "validate", None):
+        if mode:
+            monkeypatch.setenv("NBGRADER_EXECUTION", mode)
+        else:
+            monkeypatch.delenv("NBGRADER_EXECUTION", raising=False)
+        nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(c) for c in cells])
+        NotebookClient(nb, timeout=120, kernel_name="python3").execute()
+        shown = [[o for o in cell.outputs if o.output_type in ("display_data", "execute_result")] for cell in nb.cells]
+        stderr = [o for cell in nb.cells for o in cell.outputs if o.get("name") == "stderr"]
+        assert not stderr, (mode, stderr)
+        assert "drawn True" in "".join(o.get("text", "") for o in nb.cells[3].outputs), mode
+        for outputs in shown[1:]:
+            assert len(outputs) == 1, (mode, outputs)
+            if mode:
+                assert outputs[0]["data"] == {"text/plain": FIGURE_NOTE}, mode
+            else:
+                assert "image/png" in outputs[0]["data"], outputs[0]["data"].keys()

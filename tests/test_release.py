@@ -13,10 +13,11 @@ repository (so only committed files count), holds no answers and works on its ow
   exercise's hidden test, run on the instructor's side; the instructor's own answer, called the
   same way, passes it (so the test can tell);
 - its pyproject.toml asks for the same pinned ranges as this repository's;
-- a fresh copy of it passes its own README's test command (`python3 course.py test`: a new virtual
-  environment, course_lib's student-side tests, every notebook run as a student would).
-  That installs the whole course from PyPI (pip's cache is reused) and takes a few minutes. It is run
-  again once the student has worked (some notebooks half done, the others finished): it still passes.
+- a copy of it passes its own README's test command (`python3 course.py test`: a new virtual
+  environment, course_lib's student-side tests, every notebook run as a student would), in a folder
+  where the student has left some notebooks as released, half done others and finished the rest: the
+  command checks the set-up, never the answers. That installs the whole course from PyPI (pip's cache
+  is reused) and takes a few minutes.
 """
 
 from __future__ import annotations
@@ -402,18 +403,24 @@ def _clean_environment() -> dict:
 
 
 def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
+    """One run of the README's test command, in a new environment, in a student's folder in every state at
+    once: notebooks as released, half done and finished (the command checks the set-up, never the
+    answers: it reads its own copies in tests/notebooks/, so a test that read notebooks/ would fail on the
+    half-done ones)."""
     clone, release = built
     fresh = tmp_path / "course"
     shutil.copytree(release, fresh)
     command = _readme_test_command(fresh)
     assert command == "python3 course.py test"
+    shares = _work_on(fresh, clone, shares=(0.0, 0.5, 1.0))
+    assert set(shares.values()) == {0.0, 0.5, 1.0}, shares
     start = time.monotonic()
     result = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
                             text=True, timeout=45 * 60)
     took = time.monotonic() - start
     output = result.stdout + result.stderr
-    assert result.returncode == 0, (f"`{command}` failed after {took:.0f} s:\n{result.stdout[-8000:]}\n"
-                                    f"--- stderr:\n{result.stderr[-2000:]}")
+    assert result.returncode == 0, (f"`{command}` failed after {took:.0f} s in a folder where the student has "
+                                    f"worked ({shares}):\n{result.stdout[-8000:]}\n--- stderr:\n{result.stderr[-2000:]}")
     summary = [line for line in output.splitlines() if re.search(r"\d+ passed", line)]
     assert summary and "failed" not in summary[-1], output[-3000:]
     assert "test_notebooks.py" in output, output[-3000:]
@@ -426,28 +433,20 @@ def test_a_fresh_copy_passes_its_own_readme_test_command(built, tmp_path):
     assert Path(where).resolve().is_relative_to(fresh.resolve()) and keys == "None", probe.stdout
     print(f"make test in a fresh copy of the release: {took:.0f} s; {summary[-1].strip()}")
 
-    # the same command in the student's folder once the student has worked: it checks the set-up, never the
-    # student's answers, so it passes however far the student is. One run covers both states: every other
-    # notebook half done, the rest with every exercise done (a test that read notebooks/ would fail on either)
-    shares = _work_on(fresh, clone, shares=(0.5, 1.0))
-    assert set(shares.values()) == {0.5, 1.0}, shares
-    again = subprocess.run(command, shell=True, cwd=fresh, env=_clean_environment(), capture_output=True,
-                           text=True, timeout=45 * 60)
-    lines = [line for line in (again.stdout + again.stderr).splitlines() if re.search(r"\d+ passed", line)]
-    assert again.returncode == 0 and lines and "failed" not in lines[-1], (
-        f"`{command}` in a folder where the student has worked ({shares}):\n{again.stdout[-6000:]}\n"
-        f"--- stderr:\n{again.stderr[-2000:]}")
-
 
 def _work_on(release: Path, clone: Path, shares: tuple[float, ...]) -> dict[str, float]:
     """The student's notebooks in `release`, the n-th with the first `shares[n % len(shares)]` of its answer
-    cells filled in from the instructor's solutions (the rest as released); {notebook: share}."""
+    cells filled in from the instructor's solutions (the rest as released; a share of 0 leaves the file as
+    released); {notebook: share}."""
     import nbformat
     from conftest import solution_answers, with_answers
 
     done = {}
     for n, path in enumerate(sorted(release.glob("notebooks/[0-9][0-9]_*/*.ipynb"))):
         assignment, share = path.parent.name, shares[n % len(shares)]
+        if share == 0:
+            done[path.stem] = share
+            continue
         answers = solution_answers(nbformat.read(str(clone / "solutions" / assignment / path.name), as_version=4))
         chosen = dict(list(answers.items())[:max(1, round(share * len(answers)))])
         released = nbformat.read(str(clone / "notebooks" / assignment / path.name), as_version=4)
