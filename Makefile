@@ -19,10 +19,15 @@ course: setup           ## open JupyterLab on notebooks/, at the first assignmen
 # The suite on TEST_JOBS processes (pytest-xdist): the tests that share a graded class, the round trips, or a
 # module's fixtures run on one worker (tests/conftest.py xdist_group); TEST_JOBS=0 runs them in this process.
 TEST_JOBS ?= 2
+# The course's own modules compiled once (compileall writes them even where PYTHONDONTWRITEBYTECODE is set,
+# as on the build machines): else every kernel, script and worker of the suite compiles them again.
+COMPILE = $(BIN)/python -m compileall -q course_lib instructor tests benchmarks
 test: setup browser sandbox
+	$(COMPILE)
 	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup --no-loadscope-reorder
 
 test-fast: setup        ## the edit loop: every test that grades, drives a browser or builds the release left out
+	$(COMPILE)
 	$(BIN)/python -m pytest -n $(TEST_JOBS) --dist loadgroup --no-loadscope-reorder -m "not integration and not browser and not release" -q
 
 setup: $(VENV)/.installed $(LAB_SETTINGS)
@@ -35,6 +40,7 @@ check-notebooks: setup  ## fail if notebooks/ is not what solutions/ generates
 collect: setup          ## file a folder or an LMS zip: make collect A=... FROM=... [LMS=canvas|moodle|folders] [TIMES=file] [FORCE=1]
 	$(BIN)/python instructor/collect.py $(A) $(FROM)$(if $(LMS), --lms $(LMS))$(if $(TIMES), --times $(TIMES))$(if $(filter-out 0,$(FORCE)), --force)
 autograde: setup sandbox ## grade every submission of A on every core: make autograde A=...
+	$(COMPILE)
 	$(BIN)/python instructor/grade_class.py $(A)
 feedback: setup         ## feedback pages for A, checked for hidden tests: make feedback A=...
 	$(BIN)/python instructor/feedback.py $(A)

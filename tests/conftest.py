@@ -126,8 +126,9 @@ def copy_course(dest: Path, extra_config: str = "") -> Path:
     for name in COPIED:
         src = REPO / name
         if src.is_dir():
-            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns(
-                "__pycache__", ".ipynb_checkpoints"))
+            # compiled modules come along (their source's mtime is kept, so they stay valid): a script run in
+            # the copy does not compile instructor/ again
+            shutil.copytree(src, dest / name, ignore=shutil.ignore_patterns(".ipynb_checkpoints"))
         else:
             shutil.copy2(src, dest / name)
     if extra_config:
