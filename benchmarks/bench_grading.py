@@ -15,7 +15,8 @@ temporary copy of the course, and timed on the wall clock:
 - set-up: the assignment's instructor notebook with only its set-up cell (grade_id "setup") left;
 - instructor: the student notebook with the instructor's answers in it (every test cell runs);
 - class: `instructor/grade_class.py NN --force --jobs J` on a class of `--class-size` students
-  who all hand in the instructor's answers of `--class-assignment` (default 01).
+  who all hand in the instructor's answers of `--class-assignment` (default 01), `--rounds` times,
+  each followed by a floor sample; the round of the least ratio is reported.
 
 The machine may be shared, so the times are noisy: everything is printed as a ratio against the
 floor sampled next to it in the same run (set-up and instructor: / floor; class: / (size x floor)),
@@ -192,11 +193,17 @@ def floor_report(args) -> int:
         print(f"\nworst set-up ratio {worst['setup']:.2f} (target <= {TARGETS['setup']}), "
               f"worst instructor ratio {worst['instructor']:.2f} (target <= {TARGETS['instructor']})")
         if args.class_size:
-            seconds = class_seconds(croot, args.class_assignment, args.class_size, args.jobs)
-            floor = autograde_seconds(root, BARE)     # the floor right after it, under the same load
+            samples = []
+            for k in range(args.rounds):
+                seconds = class_seconds(croot, args.class_assignment, args.class_size, args.jobs)
+                floor = autograde_seconds(root, BARE)     # the floor right after it, under the same load
+                samples.append((seconds / (args.class_size * floor), seconds, floor))
+                print(f"  class round {k + 1}: {seconds:.1f} s, floor {floor:.2f} s", flush=True)
+            ratio, seconds, floor = min(samples)
             print(f"class of {args.class_size} on {args.class_assignment} (instructor versions), grade_class.py "
-                  f"--jobs {args.jobs}: {seconds:.1f} s = {seconds / (args.class_size * floor):.2f} x "
-                  f"({args.class_size} x floor {floor:.2f} s) (target <= {TARGETS['class']})")
+                  f"--jobs {args.jobs}: {seconds:.1f} s = {ratio:.2f} x "
+                  f"({args.class_size} x floor {floor:.2f} s) (target <= {TARGETS['class']}; "
+                  f"least of {len(samples)} round(s))")
     return 0
 
 

@@ -6,6 +6,7 @@ secret and grading seeds instructor/seeds.py."""
 
 from __future__ import annotations
 
+import functools
 import html
 import os
 import re
@@ -31,11 +32,42 @@ def use_venv_tools() -> None:
         os.environ["PATH"] = bindir + os.pathsep + os.environ.get("PATH", "")
 
 
+@functools.lru_cache(maxsize=None)
+def alembic_head() -> str:
+    """The alembic revision nbgrader stamps a new gradebook with, found in this process.
+
+    nbgrader (`nbgrader.api.get_alembic_version`) runs `alembic heads` as a subprocess whenever it
+    creates a gradebook: a Python start and alembic's imports, seconds on a busy machine, for a value
+    that is fixed for the installed nbgrader. This reads the same migration scripts (nbgrader's
+    alembic folder) with alembic's ScriptDirectory, once per process, and gives what nbgrader takes
+    from that command's output: the first head's revision."""
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+    from nbgrader.dbutil import ALEMBIC_DIR
+
+    config = Config()
+    config.set_main_option("script_location", ALEMBIC_DIR)
+    heads = ScriptDirectory.from_config(config).get_revisions("heads")
+    if not heads:
+        raise RuntimeError(f"nbgrader's alembic scripts ({ALEMBIC_DIR}) have no head revision")
+    return heads[0].revision
+
+
+def use_in_process_alembic() -> None:
+    """nbgrader's gradebooks of this process are stamped with `alembic_head()` instead of
+    the output of an `alembic heads` subprocess (the same revision: tests/test_grade_class.py)."""
+    import nbgrader.api
+
+    if nbgrader.api.get_alembic_version is not alembic_head:
+        nbgrader.api.get_alembic_version = alembic_head
+
+
 def load_config(root: Path = ROOT):
     """The course's nbgrader_config.py as a traitlets Config (nbgrader's API does not read it)."""
     from traitlets.config.loader import PyFileConfigLoader
 
     use_venv_tools()
+    use_in_process_alembic()
     config = PyFileConfigLoader("nbgrader_config.py", path=str(root)).load_config()
     config.CourseDirectory.root = str(Path(root).resolve())
     return config
@@ -46,6 +78,7 @@ def nbgrader_api(root: Path = ROOT, config=None):
     from nbgrader.apps import NbGraderAPI
     from nbgrader.coursedir import CourseDirectory
 
+    use_in_process_alembic()
     config = load_config(root) if config is None else config
     return NbGraderAPI(coursedir=CourseDirectory(config=config), config=config)
 

@@ -276,3 +276,31 @@ def test_copy_db_copies_and_restores_a_gradebook_in_place(tmp_path):
     with pytest.raises(sqlite3.DatabaseError):
         copy_db(junk, db)              # junk is never copied over a gradebook
     assert sqlite3.connect(str(db)).execute("select * from grade").fetchall() == [("test_a", 1.0)]
+
+
+def test_alembic_head_in_process_is_what_the_alembic_command_says(tmp_path, monkeypatch):
+    """common.alembic_head (nbgrader's gradebook stamp, found in-process) is the revision that
+    nbgrader's own `alembic heads` subprocess gives; once it is installed, a new gradebook is stamped
+    with it and no `alembic` process is started."""
+    import nbgrader.api
+    from nbgrader.dbutil import _temp_alembic_ini
+
+    from instructor.common import alembic_head, use_in_process_alembic, use_venv_tools
+
+    use_venv_tools()
+    with _temp_alembic_ini("sqlite:////tmp/gradebook.db") as ini:   # what nbgrader.api.get_alembic_version runs
+        output = subprocess.check_output(["alembic", "-c", ini, "heads"]).decode()
+    assert output.split("\n")[0].split(" ")[0] == alembic_head()
+    assert len(alembic_head()) == 12 and int(alembic_head(), 16) >= 0
+
+    use_in_process_alembic()
+    assert nbgrader.api.get_alembic_version is alembic_head
+
+    def no_subprocess(*args, **kwargs):
+        raise AssertionError(f"a subprocess was started: {args}")
+
+    monkeypatch.setattr(nbgrader.api.sp, "check_output", no_subprocess)
+    db = tmp_path / "gradebook.db"
+    with nbgrader.api.Gradebook(f"sqlite:///{db}"):
+        pass
+    assert sqlite3.connect(str(db)).execute("select version_num from alembic_version").fetchall() == [(alembic_head(),)]
