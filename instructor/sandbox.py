@@ -56,7 +56,7 @@ from jupyter_client.manager import AsyncKernelManager
 from jupyter_core.utils import run_sync
 from nbgrader.coursedir import CourseDirectory
 from nbgrader.preprocessors import Execute
-from traitlets import Bool, Integer, Unicode
+from traitlets import Bool, Integer, Unicode, default
 
 from instructor.seeds import SEED_ENV, course_secret, grading_seed
 
@@ -353,6 +353,14 @@ class SandboxedExecute(Execute):
     def __init__(self, *args, **kwargs):
         kwargs["kernel_manager_class"] = SandboxedKernelManager
         super().__init__(*args, **kwargs)
+
+    @default("shutdown_kernel")
+    def _shutdown_kernel_default(self):
+        # When the last cell has replied, every output the grade depends on is in: the kernel is
+        # killed (SIGKILL to bwrap, whose PID namespace dies with it) instead of being asked to shut
+        # down, which costs a second per student (ipykernel's shutdown, Python's teardown) and runs
+        # the student's atexit code. c.Execute.shutdown_kernel = "graceful" brings nbclient's back.
+        return "immediate"
 
     def course_root(self) -> Path:
         """The course root of the nbgrader run (its CourseDirectory), which holds `.course_secret`."""
