@@ -73,9 +73,9 @@ from instructor.common import ROOT, load_config, nbgrader_api, use_venv_tools
 from instructor.failure_rules import is_failed
 from instructor.gradebook_safety import backup_gradebook, check_gradebook
 from instructor.grading_paths import db_file, work_dir
-from instructor.grading_plan import plan
+from instructor.grading_plan import plan, sure_to_grade
 from instructor.grading_record import record, stale_manual_warning
-from instructor.grading_workers import IN_FLIGHT, IN_FLIGHT_LOCK, cpu_count, grade
+from instructor.grading_workers import IN_FLIGHT, IN_FLIGHT_LOCK, cpu_count, grade, start_workers
 from instructor.instructor_lock import instructor_lock
 from instructor.integrity import CourseLibWatch, Guard
 
@@ -128,6 +128,30 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
     if student_timeout is None:   # generous: several cells may each run up to the cell timeout
         student_timeout = max(600.0, 10.0 * float(config.Execute.get("timeout", 60) or 60))
 
+    # the workers that will surely be needed start now and import nbgrader while the gradebook is prepared
+    started = start_workers(root, min(jobs, sure_to_grade(assignments, students, root, force)))
+    try:
+        statuses = _plan_and_grade(assignments, students, root, api, force, say, clear_manual, jobs,
+                                   student_timeout, sandboxed, started)
+    finally:
+        for worker in started:     # `grade` stopped them, unless planning failed
+            worker._kill()
+    for line in stale_manual_warning(api.coursedir.db_url, root, statuses):
+        say(line)
+    failures = [(a, s, status) for a, per in statuses.items() for s, status in per.items() if is_failed(status)]
+    if failures:
+        say(f"{len(failures)} submission(s) could not be graded (exit status 1; the report's status says why, "
+            "the exports leave them out or record 0 with --missing-as-zero):")
+        for assignment, student, status in failures:
+            say(f"  {assignment} {student}: {status}")
+    if write_report:
+        report(root, say)
+    return statuses
+
+
+def _plan_and_grade(assignments, students, root, api, force, say, clear_manual, jobs, student_timeout, sandboxed,
+                    started):
+    """Steps 1-3 (plan, grade, record), on the workers `started` ahead and more if needed; the statuses."""
     tasks, statuses = plan(assignments, students, root, api, force, say, clear_manual)
     total, done, failed = len(tasks), 0, 0
     watch = CourseLibWatch()
@@ -137,7 +161,7 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
     start = time.monotonic()
     if total:
         say(f"grading {total} submission(s) with {min(jobs, total)} worker(s) ({cpu_count()} core(s) available)")
-    for task, result in grade(tasks, root, jobs, student_timeout):
+    for task, result in grade(tasks, root, jobs, student_timeout, started):
         files_changed = watch.changes()
         if files_changed:
             say(f"WARNING: course_lib files changed on disk while grading {task.student}: {files_changed}; "
@@ -163,16 +187,6 @@ def _grade_class(assignments, students, root, jobs, force, student_timeout, quie
             + (f", {failed} failed" if failed else ""))
     if total:
         say(f"graded {total} submission(s) in {_fmt_time(time.monotonic() - start)}")
-    for line in stale_manual_warning(api.coursedir.db_url, root, statuses):
-        say(line)
-    failures = [(a, s, status) for a, per in statuses.items() for s, status in per.items() if is_failed(status)]
-    if failures:
-        say(f"{len(failures)} submission(s) could not be graded (exit status 1; the report's status says why, "
-            "the exports leave them out or record 0 with --missing-as-zero):")
-        for assignment, student, status in failures:
-            say(f"  {assignment} {student}: {status}")
-    if write_report:
-        report(root, say)
     return statuses
 
 

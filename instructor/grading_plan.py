@@ -110,6 +110,24 @@ def regrade_messages(assignment: str, why: dict[str, list], version: dict) -> li
     return lines
 
 
+def sure_to_grade(assignments, students, root: Path, force=False) -> int:
+    """How many submissions `plan` will surely hand to the workers, from the folders alone (cheap: no
+    gradebook): with `force`, every submitting student with a safe id; otherwise those never graded
+    (no marker). Students with a marker may or may not be graded again; they are not counted. An
+    unknown assignment counts nothing (`plan` says why)."""
+    try:
+        names = check_assignments(list(assignments), root)
+    except SystemExit:
+        return 0
+    count = 0
+    for assignment in names:
+        for student in list(students) or submitted_students(assignment, root):
+            if not unsafe_id(student) and submitted_dir(root, assignment, student).is_dir() and (
+                    force or read_marker(root, assignment, student) is None):
+                count += 1
+    return count
+
+
 def plan(assignments, students, root: Path, api, force=False, say=print, clear_manual=False):
     """(tasks, statuses): what to grade, and the recorded status of the students skipped
     because their current submission was graded already against the current version of the

@@ -77,8 +77,11 @@ class Worker:
     own and dies with this process. If a notebook kills it (its kernel's parent) or it
     hangs past the time limit, that student FAILED and a fresh worker takes over."""
 
-    def __init__(self, root: Path):
+    def __init__(self, root: Path, start: bool = False):
         self.root, self.proc = Path(root), None
+        self.taken = False       # by a grading thread of `grade`
+        if start:        # started ahead (`start_workers`): it warms up while the parent plans
+            self._start()
 
     def _start(self):
         env = dict(os.environ)
@@ -132,12 +135,27 @@ class Worker:
             self._kill()
 
 
+def warm_up(root: Path) -> None:
+    """What every worker's first student would otherwise wait for, done before the first request
+    (while the parent plans): nbgrader's and the course's executor's imports (the course's
+    nbgrader_config.py, read again for every student), nbgrader's autograde converter, and the
+    matplotlib font cache the executor copies into each kernel's private folder. It grades nothing
+    and writes nothing (nbgrader_config.py makes grading/ if it is missing)."""
+    from nbgrader.converters import Autograde  # noqa: F401
+
+    from instructor import sandbox
+
+    load_config(root)
+    sandbox._matplotlib_cache()
+
+
 def worker_main(root: Path) -> int:
     """The worker's loop (`grading_workers.py ROOT`): one JSON request per line on
     stdin, {assignment, student, private_db}; one JSON reply per line on stdout."""
     reply = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)                 # whatever else is printed must not mix with the replies
     sys.stdout = sys.stderr
+    warm_up(root)
     for line in sys.stdin:
         request = json.loads(line)
         assignment, student = request["assignment"], request["student"]
@@ -178,8 +196,15 @@ def _grade_student(task: Task, root: Path, timeout: float, workers: list) -> Wor
     write_log(root, task.assignment, task.student, "")
     worker = getattr(_WORKERS, "worker", None)
     if worker is None or worker.root != Path(root):
-        worker = _WORKERS.worker = Worker(root)
-        workers.append(worker)
+        with IN_FLIGHT_LOCK:      # one started ahead by `start_workers`, or a new one
+            spare = [w for w in workers if w.root == Path(root) and not w.taken]
+            if spare:
+                worker = spare[0]
+            else:
+                worker = Worker(root)
+                workers.append(worker)
+            worker.taken = True
+        _WORKERS.worker = worker
     start = time.monotonic()
     reply = worker.grade({"assignment": task.assignment, "student": task.student, "private_db": str(private)},
                          timeout)
@@ -188,9 +213,16 @@ def _grade_student(task: Task, root: Path, timeout: float, workers: list) -> Wor
                         or None)
 
 
-def grade(tasks, root: Path, jobs: int, timeout: float):
-    """Grade the tasks on `jobs` workers; yield (task, WorkerResult) as each one finishes."""
-    workers: list[Worker] = []
+def start_workers(root: Path, count: int) -> list[Worker]:
+    """`count` workers started now, for `grade` (`started`): each imports nbgrader and warms up
+    (`warm_up`) while the caller plans; `grade` stops them, used or not."""
+    return [Worker(root, start=True) for _ in range(max(0, count))]
+
+
+def grade(tasks, root: Path, jobs: int, timeout: float, started=()):
+    """Grade the tasks on `jobs` workers (the `started` ones first: `start_workers`); yield
+    (task, WorkerResult) as each one finishes. Every worker, used or not, is stopped at the end."""
+    workers: list[Worker] = list(started)
     with ThreadPoolExecutor(max_workers=max(1, min(jobs, len(tasks) or 1))) as pool:
         futures = {pool.submit(grade_student, task, root, timeout, workers): task for task in tasks}
         try:
@@ -198,7 +230,10 @@ def grade(tasks, root: Path, jobs: int, timeout: float):
                 yield futures[future], future.result()
         finally:
             for worker in workers:
-                worker.stop()
+                if worker.taken:
+                    worker.stop()
+                else:             # started ahead but not needed: it holds no student's work
+                    worker._kill()
 
 
 if __name__ == "__main__":
