@@ -304,3 +304,33 @@ def test_alembic_head_in_process_is_what_the_alembic_command_says(tmp_path, monk
     with nbgrader.api.Gradebook(f"sqlite:///{db}"):
         pass
     assert sqlite3.connect(str(db)).execute("select version_num from alembic_version").fetchall() == [(alembic_head(),)]
+
+
+def test_workers_started_ahead_are_counted_used_and_stopped(tmp_path):
+    """grade_class.py starts, before planning, as many workers as there are submissions it will surely
+    grade (grading_plan.sure_to_grade: with --force every submitting student with a safe id, otherwise
+    those never graded); `grade` hands them to its threads and, used or not, none outlives it."""
+    import nbformat
+    from conftest import copy_course, place
+
+    from instructor.grading_paths import write_marker
+    from instructor.grading_plan import sure_to_grade
+    from instructor.grading_workers import grade, start_workers
+
+    root = copy_course(tmp_path / "course")
+    nb = nbformat.v4.new_notebook()
+    for student in ("ann", "bob", "cid"):
+        place(root, student, A1, nb)
+    write_marker(root, A1, "bob", {"submission": "x", "status": "graded"})
+    assert sure_to_grade([A1], (), root) == 2                 # bob was graded: maybe again, maybe not
+    assert sure_to_grade([A1], (), root, force=True) == 3
+    assert sure_to_grade([A1], ["bob"], root) == 0
+    assert sure_to_grade([A1], ["ann", "nobody"], root) == 1   # no submission: nothing to grade
+    assert sure_to_grade([A2], (), root, force=True) == 0
+    assert sure_to_grade(["99_unknown"], (), root) == 0
+
+    started = start_workers(root, 2)
+    procs = [w.proc for w in started]
+    assert all(p is not None and p.poll() is None for p in procs)
+    assert list(grade([], root, 2, 60.0, started)) == []     # nothing to grade: they are stopped unused
+    assert all(w.proc is None for w in started) and all(p.poll() is not None for p in procs)
