@@ -24,7 +24,8 @@ is this grader with one worker:
    course secret is created if there is none. `--clear-manual` first
    removes the manual grades given to an earlier submission than the one graded;
 2. grade: `--jobs` worker processes (default: every core this process may use), each
-   importing nbgrader once, grade one student at a time: a copy of the snapshot
+   importing nbgrader once (those surely needed are started before step 1, so that they
+   import while the gradebook is prepared), grade one student at a time: a copy of the snapshot
    becomes the student's PRIVATE gradebook and the worker runs nbgrader's
    `autograde NN --student S --force` (its API, i.e. what the CLI runs) against it.
    The course's executor (instructor/sandbox.py `SandboxedExecute`, as for plain
