@@ -574,7 +574,7 @@ def press_validate(page):
 
 def validate(page):
     page.keyboard.press("Control+s")
-    page.wait_for_selector(".jp-mod-dirty", state="detached")
+    page.wait_for_selector(".lm-TabBar-tab.jp-mod-dirty", state="detached")   # saved (a cell edited since it ran stays dirty)
     dialog = press_validate(page)
     text = dialog.inner_text()
     dialog.locator("button").last.click()
@@ -675,7 +675,7 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
         open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
         fill_cell(page, marker, wrong)
         page.keyboard.press("Control+s")
-        page.wait_for_selector(".jp-mod-dirty", state="detached")
+        page.wait_for_selector(".lm-TabBar-tab.jp-mod-dirty", state="detached")   # saved (a cell edited since it ran stays dirty)
         press_validate(page)
         seen = page.evaluate(DIALOG_JS)
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
