@@ -197,9 +197,10 @@ class RobotModel:
         """`g(q)`: the joint torques that hold the robot still against gravity."""
         return self.bias_torques(q, np.zeros(self.n))
 
-    def task_space_inertia(self, q):
-        """`Λ(q) = (J M⁻¹ Jᵀ)⁻¹`, the mass the tip feels like in task space."""
-        J = self.jacobian(q)
+    def task_space_inertia(self, q, J=None):
+        """`Λ(q) = (J M⁻¹ Jᵀ)⁻¹`, the mass the tip feels like in task space; `J`: the Jacobian at `q`, if
+        the caller has it already (a controller that also needs it for its torques)."""
+        J = self.jacobian(q) if J is None else J
         return np.linalg.inv(J @ np.linalg.solve(self.mass_matrix(q), J.T))
 
 

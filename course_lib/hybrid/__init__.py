@@ -13,14 +13,16 @@ The hidden tests, the answer keys and the course's own hybrid controller are the
 release leaves out; nothing here imports it.
 """
 
-from .scenes import (APPROACH_DAMPINGS, APPROACH_LIFT, CONTROL_RATE, DEMO_FRICTION, DEMO_TILT, DT, DURATION, F_D, F_PRESS, FORCE_MEAN_BOUND,
-                     FORCE_PEAK_BOUND, HOLD, K_F, K_I, K_P, K_V, MASS_SCALE, MAX_TILT, S_TABLE, STATED, STROKE_TIME,
-                     TABLE_STIFFNESS, TABLE_Z, TIP_RADIUS, X_END, X_RMS_BOUND, X_START, Dynamics,
-                     MotionOnlyController, OpenLoopForceController, SLIDING_SPEED, compliance_sink, contact_frame_controller, contact_frame_forces, demo_run, desired_x, end_force,
-                     friction_comparison, internal_model, landings, motion_only_controller, moving_average, normal_force,
-                     open_loop_force_controller, pressing_force, pressing_reference, run_stroke, series_stiffness,
-                     sliding_window, start_pose, stroke_controller, stroke_metrics, stroke_reference, stroke_window, surface_height, surface_reference,
-                     table_arm, tilt_comparison, told_stroke, touchdown)
+from .scenes import (APPROACH_DAMPINGS, APPROACH_LIFT, CONTROL_RATE, DEMO_FRICTION, DEMO_TILT, DT, DURATION, F_D,
+                     F_PRESS, FORCE_MEAN_BOUND, FORCE_PEAK_BOUND, HOLD, K_F, K_I, K_P, K_V, MASS_SCALE, MAX_TILT,
+                     S_TABLE, STATED, STROKE_TIME, TABLE_STIFFNESS, TABLE_Z, TIP_RADIUS, X_END, X_RMS_BOUND, X_START,
+                     Dynamics, MotionOnlyController, OpenLoopForceController, SLIDING_SPEED, compliance_sink,
+                     contact_frame_controller, contact_frame_forces, demo_run, desired_x, end_force,
+                     friction_comparison, internal_model, landings, motion_only_controller, moving_average,
+                     normal_force, open_loop_force_controller, pressing_force, pressing_reference, run_stroke,
+                     series_stiffness, sliding_window, start_pose, stroke_controller, stroke_metrics, stroke_reference,
+                     stroke_window, surface_height, surface_reference, table_arm, tilt_comparison, told_stroke,
+                     touchdown)
 from .widgets import WIDGET_RATE, WIDGET_TIMESTEP, plot_stroke, sketch_contact_frames, stroke_curves, stroke_widget
 from .labels import (COLUMNS, COMPONENTS, CONSTRAINT_TYPES, POINTS, SCHEMES, TASKS, canonical, check_constraints,
                      check_summary_table, judge_constraints, judge_summary_table, nested_labels)

@@ -119,9 +119,8 @@ def force_feedback_impedance(M_d, B_d, K_d, x_r):
     x_r = as_vector("x_r", x_r, 2)
 
     def controller(state, model):
-        # Λ = (J M⁻¹ Jᵀ)⁻¹ computed as model.task_space_inertia computes it, with the one J the torques use
-        J = model.jacobian(state.q)
-        Lambda = _inv(J @ _solve(model.mass_matrix(state.q), J.T))
+        J = model.jacobian(state.q)                       # one J for Λ and for the torques
+        Lambda = model.task_space_inertia(state.q, J=J)
         command = laws.force_feedback_impedance_force(state.F, Lambda, state.x, state.dx, x_r, M_d, B_d, K_d)
         return model.gravity_torques(state.q) + J.T @ command
 
