@@ -69,15 +69,16 @@ $(VENV)/.installed: pyproject.toml
 $(LAB_SETTINGS): jupyter/overrides.json $(VENV)/.installed
 	mkdir -p $(dir $@) && cp jupyter/overrides.json $@
 
-# The browser tests drive Debian's Chromium (Playwright cannot download browsers here).
+# The browser tests drive Debian's headless Chromium (Playwright cannot download browsers here).
 # Installed when missing and possible (root on Debian); otherwise those tests fail and say why.
 browser:
-	@if [ -z "$$CHROMIUM" ] && ! command -v chromium >/dev/null 2>&1; then \
+	@if [ -z "$$CHROMIUM" ] && ! command -v chromium-headless-shell >/dev/null 2>&1; then \
 	  if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
-	    echo "Installing Debian's chromium for the browser tests..."; \
-	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; \
-	  else \
-	    echo "Chromium not found: the browser tests will fail. Install it (Debian: apt-get install chromium) or set CHROMIUM=/path/to/chromium."; \
+	    echo "Installing Debian's headless Chromium for the browser tests..."; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium-headless-shell >/dev/null \
+	      || command -v chromium >/dev/null 2>&1; \
+	  elif ! command -v chromium >/dev/null 2>&1; then \
+	    echo "Chromium not found: the browser tests will fail. Install it (Debian: apt-get install chromium-headless-shell) or set CHROMIUM=/path/to/chromium."; \
 	  fi; \
 	fi
 
