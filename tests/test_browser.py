@@ -55,6 +55,9 @@ BROWSER_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-r
                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 STDERR = "[data-mime-type='application/vnd.jupyter.stderr']"
 TIMEOUT_MS = 120_000
+#: how often the page looks again at a condition waited for (Playwright's default, every animation frame,
+#: keeps Chromium busy for the whole of a Run All)
+POLL_MS = 200
 
 
 # -- the server and the browser -------------------------------------------------------------
@@ -180,7 +183,8 @@ def wait_idle(page):
     """Wait for a started kernel with nothing to do (the indicator alone is idle before it starts)."""
     page.wait_for_function(
         """() => [...document.querySelectorAll('.jp-StatusBar-TextItem')].some(e => /\\| Idle/.test(e.textContent))
-                 && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']")""")
+                 && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']")""",
+        polling=POLL_MS)
 
 
 def run_all(page):
@@ -194,7 +198,7 @@ def run_all(page):
                    return p.length > 0 && p.every(e => !e.textContent.includes('*'))
                        && (failed || p.every(e => /\\[\\d+\\]/.test(e.textContent)))
                        && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']"); }""",
-        timeout=300_000)
+        timeout=300_000, polling=POLL_MS)
 
 
 def error_outputs(page):
@@ -209,18 +213,34 @@ def first_live_plot(page):
     canvas = box.locator(".jupyter-matplotlib-figure canvas").first
     canvas.wait_for(state="attached")
     # ipympl sizes its canvas once the first image arrives from the kernel
-    page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle())
+    page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle(), polling=POLL_MS)
     return box.locator(".noUi-handle").last, canvas   # the slider nearest the figure: in view with it
+
+
+# a signature of a canvas's pixels (its size and two hashes of its RGBA data), null if they cannot be read
+CANVAS_PIXELS_JS = r"""c => {
+  try {
+    const d = new Uint32Array(c.getContext('2d').getImageData(0, 0, c.width, c.height).data.buffer);
+    let a = 2166136261, b = 0;
+    for (let i = 0; i < d.length; i++) { a = Math.imul(a ^ d[i], 16777619); b = (b + Math.imul(d[i], i | 1)) | 0; }
+    return `${c.width}x${c.height}:${a >>> 0}:${b >>> 0}:${d.length}`;
+  } catch (e) { return null; }
+}"""
 
 
 def drag_changes_figure(page, slider, figure, distance=120):
     """Drag a slider as a person would; True if the figure's pixels changed and the widget
-    shows no error (LivePlot blanks its curves and marks the failure when compute raises)."""
+    shows no error (LivePlot blanks its curves and marks the failure when compute raises).
+    The figure's screenshot after the drag must differ from the one before; the page watches the canvas's
+    pixels meanwhile (a screenshot every 0.3 s cost Chromium a quarter of a CPU-second each)."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
     figure.wait_for()
     # to the middle of the page: at 768 px a handle near the top edge hides under the toolbar
     slider.evaluate("e => e.scrollIntoView({block: 'center'})")
     time.sleep(0.5)  # let the first draw land
     before = figure.screenshot()
+    pixels = figure.evaluate(CANVAS_PIXELS_JS)
     box = slider.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
@@ -231,7 +251,14 @@ def drag_changes_figure(page, slider, figure, distance=120):
     # the LivePlot around the slider: a redraw that only shows "could not be simulated" is no answer
     widget = slider.locator("xpath=ancestor::div[contains(@class, 'widget-vbox')][last()]")
     while time.monotonic() < deadline:
-        time.sleep(0.3)
+        if pixels is not None:   # until the canvas's pixels change (or the time is up), then a screenshot
+            with contextlib.suppress(PlaywrightTimeout):   # the time is up: the screenshot decides
+                page.wait_for_function(f"([c, p]) => ({CANVAS_PIXELS_JS})(c) !== p",
+                                       arg=[figure.element_handle(), pixels], polling=300,
+                                       timeout=max(1, (deadline - time.monotonic()) * 1000))
+            pixels = figure.evaluate(CANVAS_PIXELS_JS)
+        else:
+            time.sleep(0.3)
         if figure.screenshot() != before:
             time.sleep(0.3)
             return "could not be simulated" not in widget.inner_text()
@@ -571,7 +598,8 @@ def press_validate(page):
     page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
     dialog = page.locator(".jp-Dialog")
     dialog.wait_for()
-    page.wait_for_function("() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
+    page.wait_for_function("() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')",
+                           polling=POLL_MS)
     return dialog
 
 
@@ -582,6 +610,15 @@ def validate(page):
     text = dialog.inner_text()
     dialog.locator("button").last.click()
     return text
+
+
+def fresh_student_copy(lab, assignment):
+    """The student notebook as released, in a file of its own next to it (its path for `open_notebook`): the
+    page of the `student` fixture may still have the notebook open, and autosaves its Run All into it (then
+    a save here meets "File Changed" and the cells edited are marked as changed since they ran)."""
+    path = lab.root / "notebooks" / assignment / f"{assignment}_validate.ipynb"
+    shutil.copy(ROOT / "notebooks" / assignment / f"{assignment}.ipynb", path)
+    return path.relative_to(lab.root).as_posix()
 
 
 def solution_sources(assignment):
@@ -602,7 +639,7 @@ def test_student_validates_exercises_in_the_page(page, lab):
     format-only (graded after the deadline), never with an error, and nothing says the notebook passes."""
     assignment = "01_interaction_control"
     with screenshot_on_failure(page, "01-validate"):
-        open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
+        open_notebook(page, lab, fresh_student_copy(lab, assignment))
         answers = solution_sources(assignment)
         for grade_id, source in answers.items():
             if grade_id != "answer_exercise_3":
@@ -675,7 +712,7 @@ def test_validate_shows_a_wrong_answer_as_the_course_message_that_fits(page, lab
     (see <assignment>-validate.png)."""
     marker, wrong, name = WRONG_FIRST_ANSWERS[assignment]
     with screenshot_on_failure(page, f"{assignment}-validate-failure"):
-        open_notebook(page, lab, f"notebooks/{assignment}/{assignment}.ipynb")
+        open_notebook(page, lab, fresh_student_copy(lab, assignment))
         fill_cell(page, marker, wrong)
         page.keyboard.press("Control+s")
         page.wait_for_selector(".lm-TabBar-tab.jp-mod-dirty", state="detached")   # saved (a cell edited since it ran stays dirty)
@@ -815,7 +852,8 @@ def test_named_figures_at_a_laptops_size(solution):
             figure.wait_for(state="attached", timeout=60_000)
             figure.evaluate("e => e.scrollIntoView({block: 'center'})")
             with contextlib.suppress(Exception):   # ipympl sizes its canvas once the kernel's first image arrives
-                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000)
+                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000,
+                                       polling=POLL_MS)
             time.sleep(0.5)
             ARTIFACTS.mkdir(parents=True, exist_ok=True)
             save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")
