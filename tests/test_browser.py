@@ -55,9 +55,6 @@ BROWSER_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-r
                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 STDERR = "[data-mime-type='application/vnd.jupyter.stderr']"
 TIMEOUT_MS = 120_000
-#: how often the page looks again at a condition waited for (Playwright's default, every animation frame,
-#: keeps Chromium busy for the whole of a Run All)
-POLL_MS = 200
 
 
 # -- the server and the browser -------------------------------------------------------------
@@ -183,8 +180,7 @@ def wait_idle(page):
     """Wait for a started kernel with nothing to do (the indicator alone is idle before it starts)."""
     page.wait_for_function(
         """() => [...document.querySelectorAll('.jp-StatusBar-TextItem')].some(e => /\\| Idle/.test(e.textContent))
-                 && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']")""",
-        polling=POLL_MS)
+                 && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']")""")
 
 
 def run_all(page):
@@ -198,7 +194,7 @@ def run_all(page):
                    return p.length > 0 && p.every(e => !e.textContent.includes('*'))
                        && (failed || p.every(e => /\\[\\d+\\]/.test(e.textContent)))
                        && document.querySelector(".jp-Notebook-ExecutionIndicator[data-status='idle']"); }""",
-        timeout=300_000, polling=POLL_MS)
+        timeout=300_000)
 
 
 def error_outputs(page):
@@ -213,34 +209,18 @@ def first_live_plot(page):
     canvas = box.locator(".jupyter-matplotlib-figure canvas").first
     canvas.wait_for(state="attached")
     # ipympl sizes its canvas once the first image arrives from the kernel
-    page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle(), polling=POLL_MS)
+    page.wait_for_function("c => c.width > 0 && c.height > 0", arg=canvas.element_handle())
     return box.locator(".noUi-handle").last, canvas   # the slider nearest the figure: in view with it
-
-
-# a signature of a canvas's pixels (its size and two hashes of its RGBA data), null if they cannot be read
-CANVAS_PIXELS_JS = r"""c => {
-  try {
-    const d = new Uint32Array(c.getContext('2d').getImageData(0, 0, c.width, c.height).data.buffer);
-    let a = 2166136261, b = 0;
-    for (let i = 0; i < d.length; i++) { a = Math.imul(a ^ d[i], 16777619); b = (b + Math.imul(d[i], i | 1)) | 0; }
-    return `${c.width}x${c.height}:${a >>> 0}:${b >>> 0}:${d.length}`;
-  } catch (e) { return null; }
-}"""
 
 
 def drag_changes_figure(page, slider, figure, distance=120):
     """Drag a slider as a person would; True if the figure's pixels changed and the widget
-    shows no error (LivePlot blanks its curves and marks the failure when compute raises).
-    The figure's screenshot after the drag must differ from the one before; the page watches the canvas's
-    pixels meanwhile (a screenshot every 0.3 s cost Chromium a quarter of a CPU-second each)."""
-    from playwright.sync_api import TimeoutError as PlaywrightTimeout
-
+    shows no error (LivePlot blanks its curves and marks the failure when compute raises)."""
     figure.wait_for()
     # to the middle of the page: at 768 px a handle near the top edge hides under the toolbar
     slider.evaluate("e => e.scrollIntoView({block: 'center'})")
     time.sleep(0.5)  # let the first draw land
     before = figure.screenshot()
-    pixels = figure.evaluate(CANVAS_PIXELS_JS)
     box = slider.bounding_box()
     x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(x, y)
@@ -251,14 +231,7 @@ def drag_changes_figure(page, slider, figure, distance=120):
     # the LivePlot around the slider: a redraw that only shows "could not be simulated" is no answer
     widget = slider.locator("xpath=ancestor::div[contains(@class, 'widget-vbox')][last()]")
     while time.monotonic() < deadline:
-        if pixels is not None:   # until the canvas's pixels change (or the time is up), then a screenshot
-            with contextlib.suppress(PlaywrightTimeout):   # the time is up: the screenshot decides
-                page.wait_for_function(f"([c, p]) => ({CANVAS_PIXELS_JS})(c) !== p",
-                                       arg=[figure.element_handle(), pixels], polling=300,
-                                       timeout=max(1, (deadline - time.monotonic()) * 1000))
-            pixels = figure.evaluate(CANVAS_PIXELS_JS)
-        else:
-            time.sleep(0.3)
+        time.sleep(0.3)
         if figure.screenshot() != before:
             time.sleep(0.3)
             return "could not be simulated" not in widget.inner_text()
@@ -598,8 +571,7 @@ def press_validate(page):
     page.locator(".jp-Toolbar .jp-ToolbarButtonComponent", has_text="Validate").first.click()
     dialog = page.locator(".jp-Dialog")
     dialog.wait_for()
-    page.wait_for_function("() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')",
-                           polling=POLL_MS)
+    page.wait_for_function("() => !/Validating/.test(document.querySelector('.jp-Dialog')?.innerText || 'Validating')")
     return dialog
 
 
@@ -852,8 +824,7 @@ def test_named_figures_at_a_laptops_size(solution):
             figure.wait_for(state="attached", timeout=60_000)
             figure.evaluate("e => e.scrollIntoView({block: 'center'})")
             with contextlib.suppress(Exception):   # ipympl sizes its canvas once the kernel's first image arrives
-                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000,
-                                       polling=POLL_MS)
+                page.wait_for_function(FIGURES_IN_CELL_DRAWN_JS, arg=cell.element_handle(), timeout=60_000)
             time.sleep(0.5)
             ARTIFACTS.mkdir(parents=True, exist_ok=True)
             save_view(page, figure, ARTIFACTS / f"figure-{assignment}-{cell_id}.png")

@@ -32,7 +32,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from test_browser import ARTIFACTS, POLL_MS, ROOT, browser, course, lab, laptop_page  # noqa: F401 (fixtures)
+from test_browser import ARTIFACTS, ROOT, browser, course, lab, laptop_page  # noqa: F401 (fixtures)
 
 # the page opens one notebook after the other through JupyterLab's own command (window.jupyterapp), instead
 # of loading JupyterLab again for each: the server only exposes the app object to the page
@@ -218,7 +218,7 @@ def open_rendered(page, lab, path, expected_formulas, timeout=90.0):
     `expected_formulas` mjx-containers (the pre-check's count), or no change for 5 s after the last one."""
     if not page.evaluate("() => !!window.jupyterapp"):
         page.goto(f"{lab.url}/lab/workspaces/f{int(time.time() * 1000)}/tree/{path}?reset&token={lab.token}")
-        page.wait_for_function("() => !!window.jupyterapp", polling=POLL_MS)
+        page.wait_for_function("() => !!window.jupyterapp")
     else:   # the page's JupyterLab opens it, as File > Open from Path would, the last notebook closed
         page.evaluate("""async path => {
             const app = window.jupyterapp;
@@ -226,8 +226,8 @@ def open_rendered(page, lab, path, expected_formulas, timeout=90.0):
             await app.commands.execute('docmanager:open', {path, factory: 'Notebook'});
         }""", path)
     page.wait_for_selector(".jp-NotebookPanel .jp-Cell")
-    page.wait_for_function("p => window.jupyterapp.shell.currentWidget?.context?.path === p", arg=path, polling=POLL_MS)
-    page.wait_for_function("() => document.querySelectorAll('.jp-RenderedMarkdown').length > 0", polling=POLL_MS)
+    page.wait_for_function("p => window.jupyterapp.shell.currentWidget?.context?.path === p", arg=path)
+    page.wait_for_function("() => document.querySelectorAll('.jp-RenderedMarkdown').length > 0")
     deadline, last, since = time.monotonic() + timeout, None, time.monotonic()
     while time.monotonic() < deadline:
         # through the notebook, as a reader scrolls (in case a cell renders only when it is in view)
