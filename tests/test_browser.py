@@ -20,8 +20,8 @@ Every run leaves screenshots of what a student sees in test-artifacts/browser/:
 measured (<assignment>-student-page.json, <assignment>-solution-page.json), and a
 full-page screenshot of any failure. Chromium comes from Debian's
 `chromium-headless-shell` package, else its `chromium` (`make test` installs the
-first where it can); point CHROMIUM=/path/to/chromium at another build if needed. Without a browser these tests fail and say so: they
-do not skip.
+first where it can); point CHROMIUM=/path/to/chromium at another build if needed.
+Without a browser these tests fail and say so: they do not skip.
 """
 
 from __future__ import annotations
