@@ -2,16 +2,21 @@
 
     .venv/bin/python benchmarks/bench_widgets.py
 
-For each widget, three slider moves across the first slider's range, and for each move the kernel's
-CPU time (other processes on the machine do not count) of
-  - the update: what a drag costs in the kernel, `compute` (the simulation) and LivePlot's new data,
-  - the draw: one Agg draw of the whole figure, as ipympl does after every update before it sends the
-    picture to the browser,
-  - the floor: the same figure updated with the result it already has (no simulation) and drawn,
-    what any slider of this figure costs at least.
-Each is the least of three tries (the moves take turns), the median over the moves is printed, with
-the ratio (update + draw) / floor. The target is 0.1 s for update + draw; the browser adds its own
-round trip (tests/test_browser.py measures the drag there). Not a test: nothing is asserted.
+Each widget in ipympl's canvas as JupyterLab shows it (the front-end's first drawing done, no data-URL copy
+of every frame), and what one release of a slider costs the kernel in CPU time (other processes on the
+machine do not count): the update (`compute`, the simulation, and the new data), the redraw, and the PNG
+of the changed pixels that ipympl sends. A LivePlot redraws a move whose limits stay from its saved
+background (the curves alone); a move that changes them asks for a full drawing, as the browser then does.
+
+For each widget, moves of the first slider (a step of 5 % of its range at three places, and the jump
+between them), each the least of three tries:
+  - per move: the median, and how many of the moves needed a full drawing,
+  - the floor: the same move with the result it already has (no simulation): what any slider of this
+    figure costs at least,
+  - a full drawing: one Agg drawing of the whole figure (the cost of every move before the saved
+    background), for comparison.
+The target is 0.1 s per move; the browser adds its own round trip (tests/test_browser.py measures the drag
+there). Not a test: nothing is asserted.
 """
 
 from __future__ import annotations
@@ -21,7 +26,7 @@ import time
 
 import matplotlib
 
-matplotlib.use("Agg")
+matplotlib.use("module://ipympl.backend_nbagg")   # the figure is ipympl's canvas, as in JupyterLab
 
 from course_lib import admittance, direct_force, hybrid, impedance  # noqa: E402
 from course_lib.keys import hybrid as keys_hybrid  # noqa: E402
@@ -45,13 +50,17 @@ class _ReferencePI:
         return keys_laws.jacobian_transpose_torques(model.jacobian(state.q), command, model.gravity_torques(state.q))
 
 
+#: the moves, as fractions of the first slider's range: a step of 5 % at three places, and a jump
+STEPS = ((0.30, 0.35), (0.60, 0.65), (0.45, 0.50), (0.35, 0.60))
+
+
 def _moves(live):
-    """Three moves of the first slider, across its range."""
+    """The STEPS of the first slider, as ({slider: from}, {slider: to})."""
     name, slider = next(iter(live.sliders.items()))
     low, high = slider.min, slider.max
-    if type(slider).__name__ == "FloatLogSlider":
-        return [{name: 10 ** (low + (high - low) * f)} for f in (0.3, 0.6, 0.45)]
-    return [{name: low + (high - low) * f} for f in (0.3, 0.6, 0.45)]
+    at = (lambda f: 10 ** (low + (high - low) * f)) if type(slider).__name__ == "FloatLogSlider" else (
+        lambda f: low + (high - low) * f)
+    return [({name: at(a)}, {name: at(b)}) for a, b in STEPS]
 
 
 def _cpu(fn):
@@ -60,25 +69,47 @@ def _cpu(fn):
     return time.process_time() - started
 
 
-def measure(live, tries=3):
-    """Per move: (update, draw, floor) CPU seconds, each the least of `tries`."""
+def shown(live):
+    """The widget as JupyterLab shows it; returns the list that grows by one whenever the figure asks the
+    browser for a full drawing (which the browser answers with canvas.draw(): here at once)."""
+    live.widget
     canvas = live.figure.canvas
+    canvas.syncing_data_url = False     # ipympl stops copying every frame into a data URL once the page is there
+    asked = []
+
+    def draw_idle():
+        asked.append(True)
+        canvas.draw()
+
+    canvas.draw_idle = draw_idle
+    canvas.draw()                        # the page's first drawing
+    return asked
+
+
+def measure(live, asked, tries=3):
+    """Per move: (CPU s of the move, a full drawing needed, floor CPU s, CPU s of one full Agg drawing),
+    each the least of `tries`."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
     compute = live.compute
     rows = []
-    for values in _moves(live):
-        update, draw, floor = [], [], []
+    for start, values in _moves(live):
+        move, full, floor, drawing = [], False, [], []
         for _ in range(tries):
-            live.set(**{k: v * 1.01 for k, v in values.items()})   # from elsewhere, so the move is a change
-            live.set(**values)
-            update.append(live.last_update_cpu_seconds)
-            draw.append(_cpu(canvas.draw))
-            result = compute(**live.values)
+            live.set(**start)
+            asked.clear()
+            move.append(_cpu(lambda: live.set(**values)))
+            full = full or bool(asked)
+            drawing.append(_cpu(lambda: FigureCanvasAgg.draw(live.figure.canvas)))
+            live.set(**start)
+            result = compute(**{**live.values, **values})
             live.compute = lambda **_: result                       # the floor: nothing to simulate
             try:
-                floor.append(_cpu(lambda: (live.update(), canvas.draw())))
+                floor.append(_cpu(lambda: live.set(**values)))
             finally:
                 live.compute = compute
-        rows.append((min(update), min(draw), min(floor)))
+        rows.append((min(move), full, min(floor), min(drawing)))
+    live.figure.canvas.draw()
     return rows
 
 
@@ -92,21 +123,23 @@ def main():
         "05 force_widget": direct_force.force_widget,
         "06 stroke_widget": lambda: hybrid.stroke_widget(keys_hybrid.stroke_controller),
     }
-    print(f"kernel CPU per slider move (median of 3 moves, least of 3 tries each); target {1000 * TARGET:.0f} ms "
-          "for update + draw")
-    print(f"{'widget':<24}{'update':>9}{'draw':>8}{'total':>8}{'floor':>8}{'ratio':>7}")
+    print(f"kernel CPU per slider release under ipympl (median of {len(STEPS)} moves, least of 3 tries each); "
+          f"target {1000 * TARGET:.0f} ms per move")
+    print(f"{'widget':<24}{'per move':>10}{'full redraws':>14}{'floor':>8}{'ratio':>7}{'one full drawing':>18}")
     for label, make in widgets.items():
         try:
             live = make()
         except (AttributeError, TypeError) as error:      # a widget this build does not have
             print(f"{label:<24} not measured: {error}")
             continue
-        rows = measure(live)
-        update, draw, floor = (statistics.median(column) for column in zip(*rows))
-        total = update + draw
-        flag = " " if total <= TARGET else "!"
-        print(f"{label:<24}{1000 * update:6.0f} ms{1000 * draw:5.0f} ms{1000 * total:5.0f} ms{flag}"
-              f"{1000 * floor:4.0f} ms{total / floor:6.1f}x", flush=True)
+        asked = shown(live)
+        rows = measure(live, asked)
+        move, floor, drawing = (statistics.median(column) for column in (
+            [r[0] for r in rows], [r[2] for r in rows], [r[3] for r in rows]))
+        fulls = sum(r[1] for r in rows)
+        flag = " " if move <= TARGET else "!"
+        print(f"{label:<24}{1000 * move:7.0f} ms{flag}{fulls:>8d} of {len(rows)}{1000 * floor:5.0f} ms"
+              f"{move / floor:6.1f}x{1000 * drawing:14.0f} ms", flush=True)
 
 
 if __name__ == "__main__":

@@ -10,10 +10,14 @@
 
 `compute(**values)` returns, for each panel, a dict of labelled `(x, y)` lines
 (and optionally `"hlines": {label: y}` for reference levels). The figure is drawn
-once; a slider change only replaces the lines' data and redraws, which keeps the
-response within about a tenth of a second when `compute` is fast. With the ipympl
-backend (`course_lib.notebook.setup()` picks it in JupyterLab) the figure itself is
-the widget; elsewhere it is re-rendered into an output area, from the moment the
+once; a slider change only replaces the lines' data and redraws. A panel keeps its
+limits while the new curves stay inside them and fill at least half of them (KEEP_VIEW),
+and grows past the curves with some headroom when they leave it: the frame holds still
+while a slider moves a little. With the ipympl backend (`course_lib.notebook.setup()`
+picks it in JupyterLab) the figure itself is the widget, and a move that keeps the limits
+redraws only the curves and what lies over them on the figure's saved background (the
+axes, ticks and labels: their text costs most of a full drawing), pixel for pixel what a
+full drawing gives; elsewhere it is re-rendered into an output area, from the moment the
 widget is first asked for (`live.widget`): what is set up before that (styles, legends,
 a frozen layout, `redraw()`) is rendered once, as it is then, not once per step. On a static page (the
 course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
@@ -90,6 +94,45 @@ def _uses_ipympl():
     return "ipympl" in matplotlib.get_backend() or "widget" in matplotlib.get_backend()
 
 
+#: a panel keeps its limits while its new curves stay inside them and span at least this share of them
+KEEP_VIEW = 0.5
+#: when the curves leave a panel, its limits grow past them by this share of their span on that side
+HEADROOM = 0.15
+#: the z-order of the curves (Line2D's default): a redraw draws what is at or above it on the saved background
+_CURVES = 2
+
+
+def _still_fits(before, data, log):
+    """True if the interval `data` (the curves' extent) lies inside the limits `before` and spans at least
+    KEEP_VIEW of them (in log10 on a log axis)."""
+    with np.errstate(all="ignore"):
+        (b0, b1), (n0, n1) = (np.sort(np.log10(v) if log else np.asarray(v, dtype=float)) for v in (before, data))
+    if not np.all(np.isfinite([b0, b1, n0, n1])) or b1 <= b0:
+        return False
+    return b0 <= n0 and n1 <= b1 and (n1 - n0) >= KEEP_VIEW * (b1 - b0)
+
+
+def _with_headroom(before, now, log):
+    """The new limits `now`, widened by HEADROOM of their span on each side where they grew past `before`
+    (in log10 on a log axis): the next moves in the same direction then still fit."""
+    with np.errstate(all="ignore"):
+        (b0, b1), (n0, n1) = (np.log10(v) if log else np.asarray(v, dtype=float) for v in (before, now))
+    if not np.all(np.isfinite([b0, b1, n0, n1])) or n1 == n0:
+        return now
+    grow = HEADROOM * (n1 - n0)
+    low, high = (n0 - grow if n0 < b0 else n0), (n1 + grow if n1 > b1 else n1)
+    return (10 ** low, 10 ** high) if log else (low, high)
+
+
+def _over_the_background(ax):
+    """The visible artists of `ax` that a redraw draws on the saved background, in the order Axes.draw
+    draws them: from the curves' z-order up (lines, spines, texts, legends), not the axes' own patch and axes."""
+    below = (ax.patch, ax.xaxis, ax.yaxis)
+    return sorted((a for a in ax.get_children()
+                   if all(a is not b for b in below) and a.get_visible() and a.get_zorder() >= _CURVES),
+                  key=lambda a: a.get_zorder())
+
+
 class LivePlot:
     """A figure of one or more panels whose lines follow a set of sliders."""
 
@@ -128,6 +171,9 @@ class LivePlot:
         if title:
             self.figure.suptitle(title)
         self._lines = {}
+        self._scaled = False          # autoscaled once: from then on limits are kept while the curves fit them
+        self._background = None       # (what it shows, the saved pixels) of the figure without its curves
+        self._draw_event = None       # the draw_event connection that saves it (ipympl)
         self._output = None if _uses_ipympl() else ipywidgets.Output()
         if self._output is None:
             self.figure.canvas.header_visible = False  # ipympl's "Figure 1" title bar
@@ -150,6 +196,8 @@ class LivePlot:
         """What to display: the sliders, the error line and the figure (on a static page, a `StaticView`)."""
         if not self._shown and not isinstance(self._widget, StaticView):
             self._shown = True
+            if self._output is None:
+                self._start_blitting()
             if self._stale:   # the last update's drawing, done now: its time counts in the update's
                 started, started_cpu = time.perf_counter(), time.process_time()
                 self._draw()
@@ -221,8 +269,28 @@ class LivePlot:
                     ax.legend(loc="best", fontsize="small")
                 else:
                     self._lines[key].set_data(x, y)
-            ax.relim()
-            ax.autoscale_view()
+            self._rescale(ax)
+        self._scaled = True
+
+    def _rescale(self, ax):
+        """Autoscale `ax` to its lines, but keep its limits while the new curves stay inside them and fill at
+        least KEEP_VIEW of them along each axis (in the axis's own scale): the frame holds still while a
+        slider moves a little, and the figure is then redrawn from its saved background (see `_blit`)."""
+        old = ax.get_xlim(), ax.get_ylim()
+        ax.relim()
+        ax.autoscale_view()
+        if not self._scaled:
+            return
+        for axis, before, now, data, set_limits in (
+                (ax.xaxis, old[0], ax.get_xlim(), ax.dataLim.intervalx, ax.set_xlim),
+                (ax.yaxis, old[1], ax.get_ylim(), ax.dataLim.intervaly, ax.set_ylim)):
+            log = axis.get_scale() == "log"
+            if now == before:
+                continue
+            if _still_fits(before, data, log):
+                set_limits(before, auto=None)
+            else:
+                set_limits(_with_headroom(before, now, log), auto=None)
 
     def _legends_beside_covered_data(self):
         """If a legend covers curves at the sliders' first values, every panel's legend moves beside its
@@ -275,6 +343,7 @@ class LivePlot:
 
     def redraw(self):
         """Draw the figure again as it is now, without re-computing (after a change of style or legends)."""
+        self._background = None
         self._draw()
 
     def _draw(self):
@@ -282,7 +351,10 @@ class LivePlot:
             self._stale = True
             return
         if self._output is None:
-            self.figure.canvas.draw_idle()
+            if self._shown:
+                self._blit()
+            else:              # ipympl draws it when the browser first shows it
+                self.figure.canvas.draw_idle()
             return
         if not self._shown:        # the output area is not shown yet: render it when it is (see widget)
             self._stale = True
@@ -292,6 +364,83 @@ class LivePlot:
         with self._output:
             self._output.clear_output(wait=True)
             display(self.figure)
+
+    def _blit(self):
+        """Redraw the figure for ipympl. If nothing below the curves changed since the last full drawing
+        (limits, layout, size), its saved background is put back and the curves and what lies over them
+        (spines, legends, texts) are drawn on it in the order of a full drawing; the canvas then sends the
+        changed pixels. Else ipympl draws the whole figure (`_drawn` saves the new background). An Agg
+        drawing of every text of the figure costs most of a full redraw, the curves alone a small part.
+
+        Those artists are "animated" (matplotlib's blitting): a change of their data then asks ipympl for no
+        full drawing of its own; every full drawing ends with them (`_drawn`), and saving the figure
+        (the inline back-end, a static page) draws them as always."""
+        canvas = self.figure.canvas
+        self._start_blitting()
+        overlays = self._overlays()
+        if self._background is None or self._background[0] != self._background_shows():
+            canvas.draw_idle()
+            return
+        canvas.restore_region(self._background[1])
+        for ax, artist in overlays:
+            ax.draw_artist(artist)
+        canvas.blit(self.figure.bbox)
+        self._drawn_as_it_is()
+
+    def _start_blitting(self):
+        """From the widget's first showing under ipympl: the artists over the background are animated before
+        the browser's first full drawing, which then saves the background (`_drawn`)."""
+        if self._draw_event is not None:
+            return
+        # Legends beside the panels (under constrained layout) take one drawing to settle: the layout uses
+        # where the last drawing put them. Settled now, so the browser's first drawing is the one every
+        # later drawing gives, and a redraw on its background is pixel for pixel a full drawing.
+        self.figure.draw_without_rendering()
+        self._overlays()
+        self._draw_event = self.figure.canvas.mpl_connect("draw_event", self._drawn)
+        # pyplot's interactive mode asks for a full drawing whenever an artist changes (new data, limits set
+        # again to the same values): a LivePlot draws its figure itself after every change it makes
+        self.figure.stale_callback = None
+
+    def _overlays(self):
+        """(panel, artist) of what is drawn on the saved background, marked animated (see `_blit`)."""
+        found = [(ax, artist) for ax in self.axes.values() for artist in _over_the_background(ax)]
+        for _, artist in found:
+            if not artist.get_animated():
+                artist.set_animated(True)
+        return found
+
+    def _drawn(self, event):
+        """After a full drawing on the screen (not a saved figure): save what it drew (every animated artist
+        left out) as the background, then draw those artists on it."""
+        canvas = self.figure.canvas
+        if event.canvas is not canvas or canvas.is_saving():
+            return
+        drawn_below = any(not artist.get_animated() for ax in self.axes.values() for artist in _over_the_background(ax))
+        overlays = self._overlays()
+        # an artist made since the last redraw (and so not animated yet) is in this drawing: no background then
+        self._background = None if drawn_below else (self._background_shows(), canvas.copy_from_bbox(self.figure.bbox))
+        for ax, artist in overlays:
+            ax.draw_artist(artist)
+        self._drawn_as_it_is()
+
+    def _drawn_as_it_is(self):
+        """The figure on the screen is the figure as it is now: not stale. Else pyplot, which after every
+        message from the browser (each of ipympl's replies, each slider move) asks every stale figure for a
+        drawing, would ask for one after each drawing, and the kernel would draw without end."""
+        self.figure.stale = False
+
+    def _background_shows(self):
+        """What the saved background depends on: the canvas's size, and per panel its place, limits,
+        scales, labels and the artists drawn below the curves."""
+        size = self.figure.canvas.get_width_height(physical=True)
+        title = self.figure.get_suptitle()
+        # a panel's place to a hundredth of a pixel: the layout of a saved copy differs in the last digits
+        return (size, self.figure.dpi, title, tuple(
+            (tuple(round(v * n, 2) for v, n in zip(ax.get_position().bounds, size * 2)),
+             ax.get_xlim(), ax.get_ylim(), ax.get_xscale(), ax.get_yscale(),
+             ax.get_xlabel(), ax.get_ylabel(), sum(1 for a in ax.get_children() if a.get_zorder() < _CURVES))
+            for ax in self.axes.values()))
 
     def line_data(self, panel, label):
         """The `(x, y)` data currently drawn for a line (for tests and self-checks)."""

@@ -89,6 +89,126 @@ def test_values_that_cannot_be_simulated_leave_no_stale_curve():
     np.testing.assert_allclose(live.line_data("force", "F")[1][-1], 1.5)
 
 
+def test_limits_hold_while_the_curves_fit_them():
+    """After the first drawing a panel keeps its limits while its curves stay inside them and fill at least
+    KEEP_VIEW of them; it follows them when they shrink below that, and grows past them by HEADROOM of
+    the span when they leave the frame."""
+    from course_lib.widgets import HEADROOM, KEEP_VIEW
+
+    live = make()
+    ax = live.axes["signal"]
+    first = ax.get_ylim()
+    live.set(amplitude=0.9)                       # inside, and still most of the frame
+    assert ax.get_ylim() == first
+    live.set(amplitude=0.9 * KEEP_VIEW)           # inside, but less than KEEP_VIEW of it: the frame shrinks
+    assert ax.get_ylim()[1] < first[1]
+    live.set(amplitude=3.0)                       # out of the frame: it grows past the curve, with headroom
+    top = 3.0 + 0.05 * 6.0                        # autoscaled: matplotlib's 5 % margin
+    assert ax.get_ylim() == pytest.approx((-top - HEADROOM * 2 * top, top + HEADROOM * 2 * top), rel=1e-3)
+    live.set(amplitude=3.5)                       # and so the next step up still fits
+    assert ax.get_ylim() == pytest.approx((-top - HEADROOM * 2 * top, top + HEADROOM * 2 * top), rel=1e-3)
+    assert ax.get_xlim() == pytest.approx((-0.05, 1.05))   # the time axis as autoscaled, all along
+
+
+#: a LivePlot in ipympl's canvas, as JupyterLab shows it (in a process of its own: the back-end is chosen once)
+IPYMPL_REDRAWS = r"""
+import json, sys
+import matplotlib
+matplotlib.use("module://ipympl.backend_nbagg")
+import matplotlib.pyplot
+import numpy as np
+from matplotlib._pylab_helpers import Gcf
+from course_lib.widgets import LivePlot
+from course_lib import direct_force, impedance, monopod
+
+
+def two_panels(gain, log_gain):
+    t = np.linspace(0, 1, 300)
+    w = np.logspace(0, 3, 100)
+    return {"time": {"y": (t, gain * np.sin(6 * t)), "hlines": {"limit": gain}},
+            "bode": {"|G|": (w, log_gain / (1 + w / 30.0))}}
+
+
+def synthetic():
+    return LivePlot(two_panels, sliders={"gain": (0.1, 10, 0.1, 1.0), "log_gain": (0.1, 100, 0.02, 1.0, "log")},
+                    panels={"time": dict(xlabel="time (s)", ylabel="y"),
+                            "bode": dict(xlabel="w", ylabel="|G|", xscale="log", yscale="log")}, title="check")
+
+
+def pixels(canvas):
+    return np.asarray(canvas.get_renderer().buffer_rgba()).copy()
+
+
+def idle_asks(asked):
+    # the drawings asked for by what the kernel runs after every message from the browser (a comm message
+    # triggers IPython's post_execute, where pyplot asks every stale figure for a drawing)
+    asked.clear()
+    Gcf.draw_all()
+    return len(asked)
+
+
+seen = {}
+for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9}, {"gain": 4.0}, {"log_gain": 0.9},
+                                                     {"log_gain": 50.0}, {"gain": 3.8}]),
+                          ("legends beside (07)", lambda: monopod.legends_beside(synthetic()),
+                           [{"gain": 0.95}, {"gain": 4.0}]),
+                          ("03", impedance.impedance_explorer, [{"m_d": 1.05}, {"m_d": 1.1}, {"k_d": 4000.0}]),
+                          ("05", direct_force.force_widget, [{"K_p": 1.9e-5}, {"K_v": 2.1e-7}, {"K_p": 1.0e-4}])):
+    live = make()
+    live.widget                           # shown in the page
+    canvas = live.figure.canvas
+    canvas.syncing_data_url = False       # what ipympl does once JupyterLab's front-end is there
+    asked = []
+    canvas.draw_idle = lambda: asked.append(1)   # the browser answers draw_idle by asking for canvas.draw()
+    canvas.draw()
+    rows = [{"idle_asks": idle_asks(asked)}]
+    for values in moves:
+        asked.clear()
+        live.set(**values)
+        full = bool(asked)
+        if full:
+            canvas.draw()
+        idle = idle_asks(asked)
+        shown = pixels(canvas)
+        canvas.draw()                     # a full drawing of the same figure
+        again = pixels(canvas)
+        live.figure.savefig(buffer := __import__("io").BytesIO(), format="rgba", dpi=live.figure.dpi)
+        saved = np.frombuffer(buffer.getvalue(), np.uint8).reshape(again.shape)
+        # pixels more than one level of 255 apart: legends beside the panels leave the layout's last digits
+        # (1e-10 of a pixel) to settle, which can move an antialiased edge by one level
+        apart = np.abs(shown.astype(int) - again.astype(int)).max(axis=2) > 1
+        rows.append({"full": full, "idle_asks": idle, "differ": int(apart.sum()),
+                     "saved_differ": int((saved != again).any(axis=2).sum())})
+    seen[name] = rows
+    matplotlib.pyplot.close(live.figure)   # pyplot's stale figures: this widget's only
+print(json.dumps(seen))
+"""
+
+
+def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
+    """In JupyterLab (ipympl) a move whose limits stay redraws only the curves and what lies over them on the
+    saved background: the pixels sent are exactly those of a full drawing, and so is the saved figure (its
+    curves are "animated" for blitting); a move that changes the limits asks for a full drawing; and once drawn,
+    the figure asks for no drawing while it sits idle."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", IPYMPL_REDRAWS], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    for name, rows in seen.items():
+        # drawn, a figure asks for no drawing of its own while it sits idle (else each drawing's reply from
+        # the browser asks for the next: a kernel drawing without end)
+        assert all(row["idle_asks"] == 0 for row in rows), (name, rows)
+        rows = rows[1:]                   # the moves (the first row: the first drawing)
+        # (a full drawing after new limits may lay the panels out again a little: its ticks changed)
+        assert all(row["differ"] == 0 for row in rows if not row["full"]), (name, rows)
+        assert all(row["saved_differ"] == 0 for row in rows), (name, rows)
+        assert not all(row["full"] for row in rows), (name, "no move was redrawn from the background", rows)
+    assert [row["full"] for row in seen["synthetic"][1:]] == [False, False, True, False, True, False], seen["synthetic"]
+
+
 def test_a_failure_may_carry_the_part_that_ran():
     def partial_run(gain):
         t = np.linspace(0, 1, 100)
@@ -107,8 +227,8 @@ def test_a_failure_may_carry_the_part_that_ran():
 
 def drag_cpu_seconds(live, moves, tries=3, before=None):
     """The kernel's CPU time of each drag in `moves` ({slider: value}), the least of `tries`: the update
-    (compute and new data) plus one Agg draw of the whole figure, which ipympl makes after every update
-    before it sends the picture to the browser. `before()` runs ahead of every try (e.g. to clear a
+    (compute and new data) plus one Agg draw of the whole figure, what a drag costs under ipympl when it
+    changes a panel's limits (one that keeps them redraws from the saved background: bench_widgets.py). `before()` runs ahead of every try (e.g. to clear a
     cache that a real first drag would not find filled)."""
     import time
 

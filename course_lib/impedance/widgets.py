@@ -76,8 +76,10 @@ def impedance_explorer():
                 line.set_label(name if name is not None else f"_{key}")   # "_...": not in the legend
                 if name is None:
                     line.set_data([], [])
-            for ax in self.axes.values():
-                ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
+            if names != getattr(self, "_legend_names", None):   # the legends again only when their names change
+                self._legend_names = names
+                for ax in self.axes.values():
+                    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
 
     def compute(m_d, b_d, k_d):
         bode, time = impedance_curves(m_d, b_d, k_d)
