@@ -182,18 +182,25 @@ def all_submissions(module, release, solution) -> dict:
     return submissions
 
 
+def combined_parts(module) -> set[str]:
+    """The alternative-correct submissions that go through nbgrader inside a combined one: the parts
+    named by the table's `COMBINED_ALTERNATIVES` {combined submission: [its parts]}."""
+    return {part for parts in getattr(module, "COMBINED_ALTERNATIVES", {}).values() for part in parts}
+
+
 def round_trip_students(module) -> set[str]:
     """The submissions of a table that go through nbgrader: its `ROUND_TRIP`, by default what
     grading in-process (tests/in_process.py) cannot show: the instructor's notebook, the
     untouched one, the one that combines several mistakes (`COMBINED`, default
-    "several_mistakes"), the alternative-correct ones (those that lose nothing), the
+    "several_mistakes"), the alternative-correct ones (those that lose nothing; those that
+    `COMBINED_ALTERNATIVES` puts together in one submission go through inside it), the
     `BROKEN`, `FLAGGED` and `NOT_IN_PROCESS` ones. Every submission is graded in-process too,
     but those of NOT_IN_PROCESS (tests/test_round_trips.py)."""
     if hasattr(module, "ROUND_TRIP"):
         return set(module.ROUND_TRIP)
     lost = getattr(module, "LOST", {})
     return ({"instructor", "untouched", getattr(module, "COMBINED", "several_mistakes")}
-            | {student for student, cells in lost.items() if not cells}
+            | ({student for student, cells in lost.items() if not cells} - combined_parts(module))
             | set(getattr(module, "BROKEN", {})) | set(getattr(module, "FLAGGED", set()))
             | set(getattr(module, "NOT_IN_PROCESS", {})))
 

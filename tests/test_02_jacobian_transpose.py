@@ -4,7 +4,7 @@ Each wrong submission is the instructor's notebook with small edits of its answe
 cells (`MISTAKES`), the way a student gets it wrong; `LOST` says which graded cells it
 must lose, `MESSAGES` what the student must read about it, `FLAGGED` which ones the
 instructor report lists for review. The alternative-correct submissions (`ALTERNATIVES`)
-keep full marks. tests/test_round_trips.py runs the generic round-trip tests from this
+keep full marks; those of `COMBINED_ALTERNATIVES` go through nbgrader in one submission. tests/test_round_trips.py runs the generic round-trip tests from this
 table; the checks themselves are unit-tested, mistake by mistake, in
 tests/test_force_feedback.py.
 """
@@ -116,6 +116,12 @@ def PIForceController(F_d, K_p=0.5, K_i=20.0, dt=0.001):
     controller.reset = lambda: memory.update(integral=np.zeros(len(F_d)))
     return controller''')],
 }
+# alternatives that change different cells, in one submission for the round trip (conftest.round_trip_students), built
+# from their own edits; each is still graded in-process on its own. closure_controller stays apart: its closure
+# replaces the class in which typed_gains_integrate_after integrates after the step, and would hide it
+COMBINED_ALTERNATIVES = {"combined_alternatives": ["own_planar_jacobian", "typed_gains_integrate_after"]}
+ALTERNATIVES.update({name: [edit for part in parts for edit in ALTERNATIVES[part]]
+                     for name, parts in COMBINED_ALTERNATIVES.items()})
 
 LOST = {  # submission -> graded cells it must lose
     "instructor": [],
@@ -176,9 +182,12 @@ MESSAGES = {
 # refused by the check, but the review's list of reference implementations does not name the laws (yet).
 FLAGGED = {"disabled_checks", "library_jacobian", "library_laws"}   # the last two import the answer keys
 
-# through nbgrader: what only it can show (conftest.round_trip_students' default), and the submission of the
-# fixed defect of issue 25.5 (a slip of part (a) must not cost part (c) its point in a real grading run)
-ROUND_TRIP = {"instructor", "untouched", "several_mistakes", *ALTERNATIVES, *FLAGGED, "step_without_dt"}
+# through nbgrader: what only it can show (conftest.round_trip_students' default: the alternatives but the parts of
+# COMBINED_ALTERNATIVES, which go through inside their combined one), and the submission of the fixed defect of
+# issue 25.5 (a slip of part (a) must not cost part (c) its point in a real grading run)
+ROUND_TRIP = {"instructor", "untouched", "several_mistakes",
+              *(set(ALTERNATIVES) - {part for parts in COMBINED_ALTERNATIVES.values() for part in parts}),
+              *FLAGGED, "step_without_dt"}
 
 
 def submissions(release, solution):

@@ -16,9 +16,15 @@ An assignment's test module `tests/test_<assignment>.py` holds its table:
 
     ROUND_TRIP  {student, ...}                           the submissions that go through nbgrader (default:
                 conftest.round_trip_students: instructor, untouched, COMBINED, the
-                alternative-correct ones, BROKEN, FLAGGED, NOT_IN_PROCESS)
+                alternative-correct ones (each itself or inside its COMBINED_ALTERNATIVES
+                submission), BROKEN, FLAGGED, NOT_IN_PROCESS)
     COMBINED    student                                  the one submission with several typical mistakes in
                 different cells (default "several_mistakes")
+    COMBINED_ALTERNATIVES  {student: [part, ...]}        alternative-correct submissions that can coexist in one
+                notebook (they change different cells, or different lines of one), built from
+                the parts' own edits: nbgrader grades the combined one, full marks, for them
+                all; each part is still a row of LOST, graded in-process on its own. Two forms
+                of one answer cannot coexist (one would hide the other): they stay separate
     NOT_IN_PROCESS  {student: why}                       submissions only a kernel can grade
 
 Every submission of LOST (but NOT_IN_PROCESS) is graded in-process (tests/in_process.py:
@@ -26,7 +32,9 @@ no nbgrader, no kernel): its points per cell and its MESSAGES are checked there,
 code must raise no review note unless it is FLAGGED. conftest.grade runs the real round trip
 (nbgrader, the course's instructor scripts) once per session for the ROUND_TRIP
 submissions; the nbgrader tests below check those, feedback pages and review flags
-included. Tests that only one assignment needs stay in its own module.
+included. A combined alternative holds every line its parts change, and no other change
+(test_a_combined_alternative_holds_each_part_s_edits), so that none of them is dropped on the
+way. Tests that only one assignment needs stay in its own module.
 """
 
 from __future__ import annotations
@@ -34,8 +42,8 @@ from __future__ import annotations
 import nbformat
 import pytest
 
-from conftest import (ASSIGNMENTS, all_submissions, assignment_module, output_text, read,
-                      release_path, round_trip_students, solution_path)
+from conftest import (ASSIGNMENTS, all_submissions, assignment_module, combined_parts, nbgrader_meta, output_text,
+                      read, release_path, round_trip_students, solution_path)
 from instructor.common import page_text
 
 TABLES = {a: m for a in ASSIGNMENTS if (m := assignment_module(a)) is not None and hasattr(m, "LOST")}
@@ -135,10 +143,18 @@ def test_a_submission_that_cannot_be_graded_does_not_stop_the_class(grading_run,
 @pytest.mark.parametrize("assignment", list(TABLES))
 def test_the_round_trip_holds_what_only_nbgrader_can_show(assignment):
     """The instructor's and the untouched notebook, the submission with several mistakes, the
-    alternative-correct ones, the broken, flagged and kernel-only ones go through nbgrader."""
+    alternative-correct ones (each itself, or inside a combined submission that COMBINED_ALTERNATIVES
+    names and that goes through itself), the broken, flagged and kernel-only ones go through nbgrader."""
     table = TABLES[assignment]
     combined = getattr(table, "COMBINED", "several_mistakes")
-    must = ({"instructor", "untouched", combined} | {s for s, lost in table.LOST.items() if not lost}
+    alternatives = {s for s, lost in table.LOST.items() if not lost} - {"instructor"}
+    parts = combined_parts(table)
+    for name, its_parts in getattr(table, "COMBINED_ALTERNATIVES", {}).items():
+        assert name in alternatives and name not in its_parts and len(set(its_parts)) >= 2, (name, its_parts)
+    assert parts <= alternatives - set(getattr(table, "COMBINED_ALTERNATIVES", {})), parts - alternatives
+    # a part must be graded on its own somewhere: in-process (a kernel-only submission stays in the round trip itself)
+    assert not parts & set(getattr(table, "NOT_IN_PROCESS", {}))
+    must = ({"instructor", "untouched", combined} | (alternatives - parts)
             | set(getattr(table, "BROKEN", {})) | set(getattr(table, "FLAGGED", set()))
             | set(getattr(table, "NOT_IN_PROCESS", {})))
     assert must <= round_trip_students(table) <= set(table.LOST) | set(getattr(table, "BROKEN", {}))
@@ -154,6 +170,44 @@ def _submission(assignment, student):
         _SUBMISSIONS[assignment] = all_submissions(TABLES[assignment], read(release_path(assignment)),
                                                    read(solution_path(assignment)))
     return _SUBMISSIONS[assignment][student]
+
+
+def _changed_lines(solution, nb) -> dict[str, tuple[set[str], set[str]]]:
+    """{grade_id: (lines taken out, lines put in)} of every answer cell `nb` changed from the instructor's."""
+    import difflib
+
+    out = {}
+    answers = {nbgrader_meta(c)["grade_id"]: c.source for c in solution.cells if nbgrader_meta(c).get("solution")}
+    for cell in nb.cells:
+        grade_id = nbgrader_meta(cell).get("grade_id")
+        if grade_id in answers and cell.source != answers[grade_id]:
+            diff = list(difflib.ndiff(answers[grade_id].splitlines(), cell.source.splitlines()))
+            out[grade_id] = ({line[2:] for line in diff if line.startswith("- ")},
+                             {line[2:] for line in diff if line.startswith("+ ")})
+    return out
+
+
+@pytest.mark.parametrize("assignment, combined", _cases("COMBINED_ALTERNATIVES"))
+def test_a_combined_alternative_holds_each_part_s_edits(assignment, combined):
+    """The combined alternative-correct submission changes, cell by cell, exactly the lines its parts
+    change: each part's new lines are in it and its old lines are gone (no part dropped or hidden
+    by another), and it changes nothing else."""
+    solution = read(solution_path(assignment))
+    parts = TABLES[assignment].COMBINED_ALTERNATIVES[combined]
+    got = _changed_lines(solution, _submission(assignment, combined))
+    assert got, f"{combined} is the instructor's notebook"
+    expected: dict[str, tuple[set[str], set[str]]] = {}
+    for part in parts:
+        changes = _changed_lines(solution, _submission(assignment, part))
+        assert changes, f"{part} is the instructor's notebook"
+        for grade_id, (out, put_in) in changes.items():
+            assert grade_id in got, f"{combined} leaves {grade_id} as the instructor wrote it: {part}'s edit is missing"
+            assert put_in <= got[grade_id][1], (part, grade_id, put_in - got[grade_id][1])
+            assert out <= got[grade_id][0], (part, grade_id, out - got[grade_id][0])
+            old, new = expected.setdefault(grade_id, (set(), set()))
+            old |= out
+            new |= put_in
+    assert got == expected
 
 
 @pytest.mark.parametrize("assignment, student", _cases("LOST", "in-process"))
