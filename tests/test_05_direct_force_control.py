@@ -2,7 +2,8 @@
 
 Each submission is the instructor's notebook with small edits of its answer cells, the way
 a student gets it wrong (or right in another way); `LOST` says which graded cells each must
-lose, `MESSAGES` what the student reads there. The checks behind the cells are unit-tested
+lose, `MESSAGES` what the student reads there. The alternatives of `COMBINED_ALTERNATIVES` go
+through nbgrader in one submission. The checks behind the cells are unit-tested
 in tests/test_direct_force.py.
 """
 
@@ -110,6 +111,13 @@ ALTERNATIVES = {  # right in another way: full marks
         "    push = f_d - df.FOOT_MASS * df.G0                 # what the leg pushes with: the ground's f_d minus the weight\n"
         "    return x_foot + (push + model_foot_mass * df.G0) / K_in\n")],
 }
+# alternatives that change different cells, in one submission for the round trip (conftest.round_trip_students), built
+# from their own edits; each is still graded in-process on its own. force_balance_with_constants stays apart: it is
+# another form of the prediction that series_spring_in_own_run answers, and one would hide the other
+COMBINED_ALTERNATIVES = {"combined_alternatives": ["own_helper_named_like_the_library", "command_as_running_sum",
+                                                   "capital_letter", "series_spring_in_own_run"]}
+ALTERNATIVES.update({name: [edit for part in parts for edit in ALTERNATIVES[part]]
+                     for name, parts in COMBINED_ALTERNATIVES.items()})
 
 LOST = {  # submission -> graded cells it loses (whole cells)
     "instructor": [],

@@ -1,7 +1,8 @@
 """Assignment 06 (hybrid force/motion control) through the real nbgrader round trip, and its notebook's facts.
 
 The table below is read by tests/test_round_trips.py (generic round trip: full marks, zero, each wrong
-submission losing exactly its cells, the messages students read). The checks themselves are unit-tested,
+submission losing exactly its cells, the messages students read; the alternatives of `COMBINED_ALTERNATIVES`
+go through nbgrader in one submission). The checks themselves are unit-tested,
 mistake by mistake, in tests/test_hybrid.py.
 """
 
@@ -67,6 +68,12 @@ MISTAKES = {
 # conftest.round_trip_students): s inverted in the errors, force control along the stroke, a wrong label
 MISTAKES["several_mistakes"] = [*MISTAKES["s_inverted"], *MISTAKES["force_along_stroke"],
                                 MISTAKES["partly_wrong_labels"][0]]
+# alternatives that coexist in one notebook (in the summary table, summary_other_forms relabels two rows,
+# alternative_forms rewrites the label `both` that the other rows share), in one submission for the round trip (conftest.round_trip_students),
+# built from their own edits; each is still graded in-process on its own. closure_controller stays apart: its closure
+# replaces the class in which alternative_forms integrates after the step, and would hide it
+COMBINED_ALTERNATIVES = {"combined_alternatives": ["alternative_forms", "summary_other_forms"]}
+MISTAKES.update({name: [edit for part in parts for edit in MISTAKES[part]] for name, parts in COMBINED_ALTERNATIVES.items()})
 
 LOST = {  # submission -> points lost per graded cell
     "instructor": {},
@@ -85,6 +92,7 @@ LOST = {  # submission -> points lost per graded cell
     "closure_controller": {},
     "summary_other_forms": {},
     "alternative_forms": {},
+    "combined_alternatives": {},
 }
 EXPECTED_SCORES = {student: round(sum(POINTS.values()) - sum(lost.values()), 3) for student, lost in LOST.items()}
 
