@@ -4,9 +4,9 @@ Each wrong submission is the instructor's notebook with small edits of its answe
 cells (`MISTAKES`), the way a student gets it wrong; `LOST` says which graded cells it
 must lose, `MESSAGES` what the student must read about it, `FLAGGED` which ones the
 instructor report lists for review. The alternative-correct submissions (`ALTERNATIVES`)
-keep full marks; those of `COMBINED_ALTERNATIVES` go through nbgrader in one submission. tests/test_round_trips.py runs the generic round-trip tests from this
-table; the checks themselves are unit-tested, mistake by mistake, in
-tests/test_force_feedback.py.
+keep full marks; those of `COMBINED_ALTERNATIVES` go through nbgrader in one submission.
+tests/test_round_trips.py runs the generic round-trip tests from this table; the checks
+themselves are unit-tested, mistake by mistake, in tests/test_force_feedback.py.
 """
 
 from __future__ import annotations

@@ -69,11 +69,13 @@ MISTAKES = {
 MISTAKES["several_mistakes"] = [*MISTAKES["s_inverted"], *MISTAKES["force_along_stroke"],
                                 MISTAKES["partly_wrong_labels"][0]]
 # alternatives that coexist in one notebook (in the summary table, summary_other_forms relabels two rows,
-# alternative_forms rewrites the label `both` that the other rows share), in one submission for the round trip (conftest.round_trip_students),
-# built from their own edits; each is still graded in-process on its own. closure_controller stays apart: its closure
-# replaces the class in which alternative_forms integrates after the step, and would hide it
+# alternative_forms rewrites the label `both` that the other rows share), in one submission for the round trip
+# (conftest.round_trip_students), built from their own edits; each is still graded in-process on its own.
+# closure_controller stays apart: its closure replaces the class in which alternative_forms integrates after the
+# step, and would hide it
 COMBINED_ALTERNATIVES = {"combined_alternatives": ["alternative_forms", "summary_other_forms"]}
-MISTAKES.update({name: [edit for part in parts for edit in MISTAKES[part]] for name, parts in COMBINED_ALTERNATIVES.items()})
+MISTAKES.update({name: [edit for part in parts for edit in MISTAKES[part]]
+                 for name, parts in COMBINED_ALTERNATIVES.items()})
 
 LOST = {  # submission -> points lost per graded cell
     "instructor": {},
