@@ -27,7 +27,8 @@ import subprocess
 import nbformat
 import pytest
 
-from conftest import REPO, copy_course, output_text, read, release_path, solution_path, with_mistakes
+from conftest import REPO, output_text, read, release_path, solution_path, with_mistakes
+from graded_class import prepared_course
 
 A2 = "02_jacobian_transpose"
 SECRET = "0123456789abcdef" * 4
@@ -232,11 +233,9 @@ def seeded_class(tmp_path_factory):
     from instructor.autograde import autograde_all
     from instructor.feedback import generate_feedback
     from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
     from instructor.seeds import SEED_ENV
 
-    root = copy_course(tmp_path_factory.mktemp("seeds") / "course")
-    regenerate([A2], root)
+    root = prepared_course(tmp_path_factory.mktemp("seeds") / "course", [A2])
     release, solution = read(release_path(A2, root)), read(solution_path(A2, root))
     for student, nb in with_mistakes(release, solution, CLASS).items():
         if student == PROBE:
@@ -343,11 +342,10 @@ def every_path(tmp_path_factory):
     import sys
 
     from instructor.grade_class import grade_class
-    from instructor.regenerate import regenerate
     from instructor.seeds import SECRET_FILE, SEED_ENV
 
-    root = copy_course(tmp_path_factory.mktemp("every_path") / "course")
-    regenerate([A2], root)
+    root = prepared_course(tmp_path_factory.mktemp("every_path") / "course", [A2])
+    assert not (root / SECRET_FILE).exists()
     (root / SECRET_FILE).write_text(BORDERLINE_SECRET + "\n")
     os.chmod(root / SECRET_FILE, 0o600)
     release, solution = read(release_path(A2, root)), read(solution_path(A2, root))
