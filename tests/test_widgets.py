@@ -179,7 +179,10 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
         apart = np.abs(shown.astype(int) - again.astype(int)).max(axis=2) > 1
         rows.append({"full": full, "idle_asks": idle, "differ": int(apart.sum()),
                      "saved_differ": int((saved != again).any(axis=2).sum())})
-    seen[name] = rows
+    canvas.draw()                                      # (saving the figure left it stale)
+    before_hand = idle_asks(asked)
+    next(iter(live.axes.values())).set_ylim(-20, 20)   # a change by hand, in a cell of its own: drawn after it
+    seen[name] = {"moves": rows, "before_hand_asks": before_hand, "by_hand_asks": idle_asks(asked)}
     matplotlib.pyplot.close(live.figure)   # pyplot's stale figures: this widget's only
 print(json.dumps(seen))
 """
@@ -188,8 +191,9 @@ print(json.dumps(seen))
 def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
     """In JupyterLab (ipympl) a move whose limits stay redraws only the curves and what lies over them on the
     saved background: the pixels sent are exactly those of a full drawing, and so is the saved figure (its
-    curves are "animated" for blitting); a move that changes the limits asks for a full drawing; and once drawn,
-    the figure asks for no drawing while it sits idle."""
+    curves are "animated" for blitting); a move that changes the limits asks for a full drawing; once drawn,
+    the figure asks for no drawing while it sits idle, and a change by hand (a cell that sets a panel's limits)
+    asks for one."""
     import json
     import subprocess
     import sys
@@ -197,16 +201,18 @@ def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
     done = subprocess.run([sys.executable, "-c", IPYMPL_REDRAWS], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     seen = json.loads(done.stdout.strip().splitlines()[-1])
-    for name, rows in seen.items():
+    for name, widget in seen.items():
+        rows = widget["moves"]
         # drawn, a figure asks for no drawing of its own while it sits idle (else each drawing's reply from
-        # the browser asks for the next: a kernel drawing without end)
+        # the browser asks for the next: a kernel drawing without end); a change by hand is drawn once
         assert all(row["idle_asks"] == 0 for row in rows), (name, rows)
+        assert (widget["before_hand_asks"], widget["by_hand_asks"]) == (0, 1), (name, widget)
         rows = rows[1:]                   # the moves (the first row: the first drawing)
         # (a full drawing after new limits may lay the panels out again a little: its ticks changed)
         assert all(row["differ"] == 0 for row in rows if not row["full"]), (name, rows)
         assert all(row["saved_differ"] == 0 for row in rows), (name, rows)
         assert not all(row["full"] for row in rows), (name, "no move was redrawn from the background", rows)
-    assert [row["full"] for row in seen["synthetic"][1:]] == [False, False, True, False, True, False], seen["synthetic"]
+    assert [row["full"] for row in seen["synthetic"]["moves"][1:]] == [False, False, True, False, True, False], seen
 
 
 def test_a_failure_may_carry_the_part_that_ran():
