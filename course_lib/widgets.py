@@ -133,6 +133,17 @@ def _over_the_background(ax):
                   key=lambda a: a.get_zorder())
 
 
+def _beside(ax, artist):
+    """True for a legend wholly outside its panel. The curves are clipped to the panel, so nothing they draw
+    lands on it: a redraw takes it from a second saved background, the first with the legends beside drawn
+    on it, while they stay the same (their text costs about half of a redraw)."""
+    from matplotlib.legend import Legend
+
+    if not isinstance(artist, Legend) or not all(line.get_clip_on() for line in ax.lines):
+        return False
+    return not artist.get_window_extent().overlaps(ax.bbox)
+
+
 class LivePlot:
     """A figure of one or more panels whose lines follow a set of sliders."""
 
@@ -173,6 +184,7 @@ class LivePlot:
         self._lines = {}
         self._scaled = False          # autoscaled once: from then on limits are kept while the curves fit them
         self._background = None       # (what it shows, the saved pixels) of the figure without its curves
+        self._with_legends = None     # (the legends beside the panels, the pixels): the background with them
         self._draw_event = None       # the draw_event connection that saves it (ipympl)
         self._output = None if _uses_ipympl() else ipywidgets.Output()
         if self._output is None:
@@ -381,11 +393,27 @@ class LivePlot:
         if self._background is None or self._background[0] != self._background_shows():
             canvas.draw_idle()
             return
-        canvas.restore_region(self._background[1])
+        self._restore(overlays)
         for ax, artist in overlays:
-            ax.draw_artist(artist)
+            if not _beside(ax, artist):
+                ax.draw_artist(artist)
         canvas.blit(self.figure.bbox)
         self._drawn_as_it_is()
+
+    def _restore(self, overlays):
+        """Put the saved background back, with the legends beside the panels drawn on it: from the second
+        saved background while they are the same legends, else drawn now and that one saved again."""
+        canvas = self.figure.canvas
+        beside = [(ax, artist) for ax, artist in overlays if _beside(ax, artist)]
+        saved = self._with_legends
+        if saved is not None and len(saved[0]) == len(beside) and all(
+                a is b for a, (_, b) in zip(saved[0], beside)):
+            canvas.restore_region(saved[1])
+            return
+        canvas.restore_region(self._background[1])
+        for ax, artist in beside:
+            ax.draw_artist(artist)
+        self._with_legends = ([artist for _, artist in beside], canvas.copy_from_bbox(self.figure.bbox))
 
     def _start_blitting(self):
         """From the widget's first showing under ipympl: the artists over the background are animated before
@@ -420,8 +448,15 @@ class LivePlot:
         overlays = self._overlays()
         # an artist made since the last redraw (and so not animated yet) is in this drawing: no background then
         self._background = None if drawn_below else (self._background_shows(), canvas.copy_from_bbox(self.figure.bbox))
-        for ax, artist in overlays:
-            ax.draw_artist(artist)
+        self._with_legends = None
+        if self._background is None:
+            for ax, artist in overlays:
+                ax.draw_artist(artist)
+        else:
+            self._restore(overlays)       # the legends beside the panels, and that background saved
+            for ax, artist in overlays:
+                if not _beside(ax, artist):
+                    ax.draw_artist(artist)
         self._drawn_as_it_is()
 
     def _drawn_as_it_is(self):

@@ -135,6 +135,15 @@ def synthetic():
                             "bode": dict(xlabel="w", ylabel="|G|", xscale="log", yscale="log")}, title="check")
 
 
+def legends_over_the_curves():
+    # each legend in the middle of its panel, where the curves pass under it: a redraw draws it over them
+    live = synthetic()
+    for ax in live.axes.values():
+        ax.legend(loc="center")
+    live.redraw()
+    return live
+
+
 def pixels(canvas):
     return np.asarray(canvas.get_renderer().buffer_rgba()).copy()
 
@@ -152,6 +161,7 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
                                                      {"log_gain": 50.0}, {"gain": 3.8}]),
                           ("legends beside (07)", lambda: monopod.legends_beside(synthetic()),
                            [{"gain": 0.95}, {"gain": 4.0}]),
+                          ("legends over the curves", legends_over_the_curves, [{"gain": 0.95}, {"gain": 0.9}]),
                           ("03", impedance.impedance_explorer, [{"m_d": 1.05}, {"m_d": 1.1}, {"k_d": 4000.0}]),
                           ("05", direct_force.force_widget, [{"K_p": 1.9e-5}, {"K_v": 2.1e-7}, {"K_p": 1.0e-4}])):
     live = make()
