@@ -381,8 +381,9 @@ class LivePlot:
         """Redraw the figure for ipympl. If nothing below the curves changed since the last full drawing
         (limits, layout, size), its saved background is put back (with the legends beside the panels:
         `_restore`) and the curves and what lies over them (spines, legends inside a panel, texts) are drawn
-        on it in the order of a full drawing; the canvas then sends the changed pixels. Else ipympl draws the whole figure (`_drawn` saves the new background). An Agg
-        drawing of every text of the figure costs most of a full redraw, the curves alone a small part.
+        on it in the order of a full drawing; the canvas then sends the changed pixels. Else ipympl draws the
+        whole figure (`_drawn` saves the new background). An Agg drawing of every text of the figure costs
+        most of a full redraw, the curves alone a small part.
 
         Those artists are "animated" (matplotlib's blitting): a change of their data then asks ipympl for no
         full drawing of its own; every full drawing ends with them (`_drawn`), and saving the figure

@@ -5,7 +5,8 @@ For every assignment: Run All of the student notebook until its first exercise s
 notebook finished (every answer cell holds the instructor's answer), and a drag of the first widget's slider
 until its figure changes on screen (the least of three drags). The targets: 10 s, 10 s and 0.1 s on top of
 what the browser costs anyway, which is measured in the same run (`overhead`): Run All and Validate of a
-notebook of one cell that does nothing (`pass`), and the drag of a LivePlot whose compute only scales a stored line. Every
+notebook of one cell that does nothing (`pass`), and the drag of a LivePlot whose compute only shifts a stored line (its
+limits stay: the curve alone is redrawn on the saved background). Every
 number lands in test-artifacts/browser/<assignment>-timing.json, the overhead in overhead-timing.json.
 
 Heavy (a kernel, Run All and Validate per assignment), and a measurement of goals not met yet (issue 29),
@@ -116,8 +117,11 @@ def overhead(browser, lab):
     nbformat.write(_notebook(["pass"]), lab.root / "timing" / "empty.ipynb")   # (an empty cell never runs)
     nbformat.write(_notebook([
         "from course_lib.notebook import setup\nsetup()\nimport numpy as np\nfrom course_lib.widgets import LivePlot",
-        "t = np.linspace(0, 2, 1000)\ny = np.sin(5 * t)\n"
-        "live = LivePlot(lambda gain: {'p': {'y': (t, gain * y)}}, sliders={'gain': (0.1, 5, 0.1, 1.0)},\n"
+        # the stored line moves along the time axis: its limits stay, so the kernel redraws the curve alone on
+        # the saved background (the least any widget's move costs), not the whole figure
+        "t = np.linspace(0, 2, 1000)\n"
+        "live = LivePlot(lambda phase: {'p': {'y': (t, np.sin(5 * t + phase))}},\n"
+        "                sliders={'phase': (0.1, 5, 0.1, 1.0)},\n"
         "                panels={'p': dict(xlabel='time (s)', ylabel='y (m)')}, figsize=(9.0, 4.0))\n"
         "live.widget"]), lab.root / "timing" / "stored_line.ipynb")
     with laptop_page(browser) as page:

@@ -244,8 +244,8 @@ def test_a_failure_may_carry_the_part_that_ran():
 def drag_cpu_seconds(live, moves, tries=3, before=None):
     """The kernel's CPU time of each drag in `moves` ({slider: value}), the least of `tries`: the update
     (compute and new data) plus one Agg draw of the whole figure, what a drag costs under ipympl when it
-    changes a panel's limits (one that keeps them redraws from the saved background: bench_widgets.py). `before()` runs ahead of every try (e.g. to clear a
-    cache that a real first drag would not find filled)."""
+    changes a panel's limits (one that keeps them redraws from the saved background: bench_widgets.py).
+    `before()` runs ahead of every try (e.g. to clear a cache that a real first drag would not find filled)."""
     import time
 
     times = []
