@@ -390,22 +390,29 @@ class LivePlot:
         (the inline back-end, a static page) draws them as always."""
         canvas = self.figure.canvas
         self._start_blitting()
-        overlays = self._overlays()
+        overlays, _ = self._overlays()
         if self._background is None or self._background[0] != self._background_shows():
             canvas.draw_idle()
             return
-        self._restore(overlays)
-        for ax, artist in overlays:
-            if not _beside(ax, artist):
-                ax.draw_artist(artist)
+        self._paint_on_background(overlays)
         canvas.blit(self.figure.bbox)
         self._drawn_as_it_is()
 
-    def _restore(self, overlays):
-        """Put the saved background back, with the legends beside the panels drawn on it: from the second
-        saved background while they are the same legends, else drawn now and that one saved again."""
+    def _paint_on_background(self, overlays):
+        """The saved background put back with the legends beside the panels (`_restore`), and the other
+        `overlays` drawn on it in their order."""
+        beside, over = [], []
+        for ax, artist in overlays:
+            (beside if _beside(ax, artist) else over).append((ax, artist))
+        self._restore(beside)
+        for ax, artist in over:
+            ax.draw_artist(artist)
+
+    def _restore(self, beside):
+        """Put the saved background back, with the legends beside the panels (`beside`: (panel, legend))
+        drawn on it: from the second saved background while they are the same legends, else drawn now and
+        that one saved again."""
         canvas = self.figure.canvas
-        beside = [(ax, artist) for ax, artist in overlays if _beside(ax, artist)]
         saved = self._with_legends
         if saved is not None and len(saved[0]) == len(beside) and all(
                 a is b for a, (_, b) in zip(saved[0], beside)):
@@ -432,12 +439,13 @@ class LivePlot:
         self.figure.stale_callback = None
 
     def _overlays(self):
-        """(panel, artist) of what is drawn on the saved background, marked animated (see `_blit`)."""
+        """(panel, artist) of what is drawn on the saved background, marked animated (see `_blit`), and
+        whether any of them was not animated yet (made since the last redraw)."""
         found = [(ax, artist) for ax in self.axes.values() for artist in _over_the_background(ax)]
-        for _, artist in found:
-            if not artist.get_animated():
-                artist.set_animated(True)
-        return found
+        new = [artist for _, artist in found if not artist.get_animated()]
+        for artist in new:
+            artist.set_animated(True)
+        return found, bool(new)
 
     def _drawn(self, event):
         """After a full drawing on the screen (not a saved figure): save what it drew (every animated artist
@@ -445,8 +453,7 @@ class LivePlot:
         canvas = self.figure.canvas
         if event.canvas is not canvas or canvas.is_saving():
             return
-        drawn_below = any(not artist.get_animated() for ax in self.axes.values() for artist in _over_the_background(ax))
-        overlays = self._overlays()
+        overlays, drawn_below = self._overlays()
         # an artist made since the last redraw (and so not animated yet) is in this drawing: no background then
         self._background = None if drawn_below else (self._background_shows(), canvas.copy_from_bbox(self.figure.bbox))
         self._with_legends = None
@@ -454,10 +461,7 @@ class LivePlot:
             for ax, artist in overlays:
                 ax.draw_artist(artist)
         else:
-            self._restore(overlays)       # the legends beside the panels, and that background saved
-            for ax, artist in overlays:
-                if not _beside(ax, artist):
-                    ax.draw_artist(artist)
+            self._paint_on_background(overlays)     # and the background with the legends beside saved
         self._drawn_as_it_is()
 
     def _drawn_as_it_is(self):
