@@ -171,7 +171,7 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
     asked = []
     canvas.draw_idle = lambda: asked.append(1)   # the browser answers draw_idle by asking for canvas.draw()
     canvas.draw()
-    rows = [{"idle_asks": idle_asks(asked)}]
+    first_asks, rows = idle_asks(asked), []
     for values in moves:
         asked.clear()
         live.set(**values)
@@ -192,7 +192,8 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
     canvas.draw()                                      # (saving the figure left it stale)
     before_hand = idle_asks(asked)
     next(iter(live.axes.values())).set_ylim(-20, 20)   # a change by hand, in a cell of its own: drawn after it
-    seen[name] = {"moves": rows, "before_hand_asks": before_hand, "by_hand_asks": idle_asks(asked)}
+    seen[name] = {"first_asks": first_asks, "moves": rows, "before_hand_asks": before_hand,
+                  "by_hand_asks": idle_asks(asked)}
     matplotlib.pyplot.close(live.figure)   # pyplot's stale figures: this widget's only
 print(json.dumps(seen))
 """
@@ -215,14 +216,13 @@ def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
         rows = widget["moves"]
         # drawn, a figure asks for no drawing of its own while it sits idle (else each drawing's reply from
         # the browser asks for the next: a kernel drawing without end); a change by hand is drawn once
-        assert all(row["idle_asks"] == 0 for row in rows), (name, rows)
+        assert widget["first_asks"] == 0 and all(row["idle_asks"] == 0 for row in rows), (name, widget)
         assert (widget["before_hand_asks"], widget["by_hand_asks"]) == (0, 1), (name, widget)
-        rows = rows[1:]                   # the moves (the first row: the first drawing)
         # (a full drawing after new limits may lay the panels out again a little: its ticks changed)
         assert all(row["differ"] == 0 for row in rows if not row["full"]), (name, rows)
         assert all(row["saved_differ"] == 0 for row in rows), (name, rows)
         assert not all(row["full"] for row in rows), (name, "no move was redrawn from the background", rows)
-    assert [row["full"] for row in seen["synthetic"]["moves"][1:]] == [False, False, True, False, True, False], seen
+    assert [row["full"] for row in seen["synthetic"]["moves"]] == [False, False, True, False, True, False], seen
 
 
 def test_a_failure_may_carry_the_part_that_ran():
