@@ -182,10 +182,16 @@ def all_submissions(module, release, solution) -> dict:
     return submissions
 
 
-def combined_parts(module) -> set[str]:
+def combined_parts(combined_alternatives: dict) -> set[str]:
     """The alternative-correct submissions that go through nbgrader inside a combined one: the parts
-    named by the table's `COMBINED_ALTERNATIVES` {combined submission: [its parts]}."""
-    return {part for parts in getattr(module, "COMBINED_ALTERNATIVES", {}).values() for part in parts}
+    named by a table's `COMBINED_ALTERNATIVES` {combined submission: [its parts]}."""
+    return {part for parts in combined_alternatives.values() for part in parts}
+
+
+def combined_edits(edits: dict, combined_alternatives: dict) -> dict:
+    """{combined submission: the edits of its parts, in order}, from a table's edits per submission."""
+    return {name: [change for part in parts for change in edits[part]]
+            for name, parts in combined_alternatives.items()}
 
 
 def round_trip_students(module) -> set[str]:
@@ -199,8 +205,9 @@ def round_trip_students(module) -> set[str]:
     if hasattr(module, "ROUND_TRIP"):
         return set(module.ROUND_TRIP)
     lost = getattr(module, "LOST", {})
+    inside_combined = combined_parts(getattr(module, "COMBINED_ALTERNATIVES", {}))
     return ({"instructor", "untouched", getattr(module, "COMBINED", "several_mistakes")}
-            | ({student for student, cells in lost.items() if not cells} - combined_parts(module))
+            | ({student for student, cells in lost.items() if not cells} - inside_combined)
             | set(getattr(module, "BROKEN", {})) | set(getattr(module, "FLAGGED", set()))
             | set(getattr(module, "NOT_IN_PROCESS", {})))
 

@@ -11,7 +11,7 @@ themselves are unit-tested, mistake by mistake, in tests/test_force_feedback.py.
 
 from __future__ import annotations
 
-from conftest import with_mistakes
+from conftest import combined_edits, combined_parts, with_mistakes
 from notebook_points import points_of
 
 ASSIGNMENT = "02_jacobian_transpose"
@@ -120,8 +120,7 @@ def PIForceController(F_d, K_p=0.5, K_i=20.0, dt=0.001):
 # from their own edits; each is still graded in-process on its own. closure_controller stays apart: its closure
 # replaces the class in which typed_gains_integrate_after integrates after the step, and would hide it
 COMBINED_ALTERNATIVES = {"combined_alternatives": ["own_planar_jacobian", "typed_gains_integrate_after"]}
-ALTERNATIVES.update({name: [edit for part in parts for edit in ALTERNATIVES[part]]
-                     for name, parts in COMBINED_ALTERNATIVES.items()})
+ALTERNATIVES.update(combined_edits(ALTERNATIVES, COMBINED_ALTERNATIVES))
 
 LOST = {  # submission -> graded cells it must lose
     "instructor": [],
@@ -186,7 +185,7 @@ FLAGGED = {"disabled_checks", "library_jacobian", "library_laws"}   # the last t
 # COMBINED_ALTERNATIVES, which go through inside their combined one), and the submission of the fixed defect of
 # issue 25.5 (a slip of part (a) must not cost part (c) its point in a real grading run)
 ROUND_TRIP = {"instructor", "untouched", "several_mistakes",
-              *(set(ALTERNATIVES) - {part for parts in COMBINED_ALTERNATIVES.values() for part in parts}),
+              *(set(ALTERNATIVES) - combined_parts(COMBINED_ALTERNATIVES)),
               *FLAGGED, "step_without_dt"}
 
 

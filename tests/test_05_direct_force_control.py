@@ -9,7 +9,7 @@ in tests/test_direct_force.py.
 
 from __future__ import annotations
 
-from conftest import read, solution_path, with_mistakes
+from conftest import combined_edits, read, solution_path, with_mistakes
 from notebook_points import points_of
 
 ASSIGNMENT = "05_direct_force_control"
@@ -116,8 +116,7 @@ ALTERNATIVES = {  # right in another way: full marks
 # another form of the prediction that series_spring_in_own_run answers, and one would hide the other
 COMBINED_ALTERNATIVES = {"combined_alternatives": ["own_helper_named_like_the_library", "command_as_running_sum",
                                                    "capital_letter", "series_spring_in_own_run"]}
-ALTERNATIVES.update({name: [edit for part in parts for edit in ALTERNATIVES[part]]
-                     for name, parts in COMBINED_ALTERNATIVES.items()})
+ALTERNATIVES.update(combined_edits(ALTERNATIVES, COMBINED_ALTERNATIVES))
 
 LOST = {  # submission -> graded cells it loses (whole cells)
     "instructor": [],

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import re
 
-from conftest import nbgrader_meta, read, release_path, solution_path, with_answers, with_mistakes, solution_answers
+from conftest import (combined_edits, nbgrader_meta, read, release_path, solution_path,
+                      with_answers, with_mistakes, solution_answers)
 from course_lib import hybrid as hyb
 from course_lib.keys import hybrid as keys
 
@@ -74,8 +75,7 @@ MISTAKES["several_mistakes"] = [*MISTAKES["s_inverted"], *MISTAKES["force_along_
 # closure_controller stays apart: its closure replaces the class in which alternative_forms integrates after the
 # step, and would hide it
 COMBINED_ALTERNATIVES = {"combined_alternatives": ["alternative_forms", "summary_other_forms"]}
-MISTAKES.update({name: [edit for part in parts for edit in MISTAKES[part]]
-                 for name, parts in COMBINED_ALTERNATIVES.items()})
+MISTAKES.update(combined_edits(MISTAKES, COMBINED_ALTERNATIVES))
 
 LOST = {  # submission -> points lost per graded cell
     "instructor": {},
