@@ -3,17 +3,12 @@
 The figures course_lib draws for the notebooks, made as the notebooks make them (their default
 arguments; the Agg backend): every legend must leave the lines, points and bars of its axes free.
 `loc="best"` is not enough where the curves fill the axes: place the legend beside or outside.
-The notebooks' own plotting cells are not run here (that needs their simulations); what they show
-in JupyterLab is screenshotted by tests/test_browser.py (test-artifacts/browser/figure-*.png).
+The notebooks' own figures are measured the same way while nbval runs each solution notebook
+(tests/test_nbgrader_pipeline.py, which runs their simulations anyway); what they show in JupyterLab is
+screenshotted by tests/test_browser.py (test-artifacts/browser/figure-*.png).
 """
 
 from __future__ import annotations
-
-import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import matplotlib
 
@@ -165,60 +160,6 @@ def test_no_legend_covers_plotted_data(name):
     fig = FIGURES[name]()
     covered = [str(o) for o in legend_overlaps(fig) if o]
     assert covered == [], f"{name}: legends on top of data:\n" + "\n".join(covered)
-
-
-# -- the notebooks' own figures (integration tier: it runs the solutions' simulations) ------------------
-
-RUN_CELLS = r'''
-import json, sys, warnings
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-import nbformat
-from IPython.display import display
-from course_lib.plotting import legend_overlaps
-nb = nbformat.read(sys.argv[1], as_version=4)
-namespace = {"display": display, "__name__": "__main__"}
-found, measured = [], []
-for index, cell in enumerate(nb.cells):
-    if cell.cell_type != "code":
-        continue
-    source = "\n".join(l for l in cell.source.splitlines() if not l.lstrip().startswith(("%", "!")))
-    try:
-        exec(compile(source, f"cell {index}", "exec"), namespace)
-    except NotImplementedError:
-        pass
-    for number in plt.get_fignums():
-        measured.append(f"cell {index} ({cell.get('id', '?')})")
-        for overlap in legend_overlaps(plt.figure(number)):
-            if overlap:
-                found.append(f"cell {index} ({cell.get('id', '?')}): {overlap}")
-    plt.close("all")
-print("FOUND " + json.dumps({"found": found, "measured": measured}))
-'''
-
-
-ROOT = Path(__file__).resolve().parents[1]
-ASSIGNMENTS = sorted(p.parent.name for p in ROOT.glob("solutions/[0-9][0-9]_*/[0-9][0-9]_*.ipynb"))
-
-
-@pytest.mark.integration
-@pytest.mark.parametrize("assignment", ASSIGNMENTS)
-def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment):
-    """Every figure a solution notebook draws (its code run top to bottom in a plain Python process,
-    Agg backend, each cell's figures measured after it; a stub's NotImplementedError skips its cell):
-    no legend on top of data. Minutes: it runs the notebook's simulations."""
-    root = ROOT
-    env = {k: v for k, v in os.environ.items() if k not in ("MPLBACKEND", "COURSE_INTERACTIVE")}
-    done = subprocess.run([sys.executable, "-c", RUN_CELLS,
-                           str(root / "solutions" / assignment / f"{assignment}.ipynb")],
-                          cwd=str(root / "solutions" / assignment), env=env, capture_output=True, text=True,
-                          timeout=1800)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    seen = json.loads(done.stdout.rsplit("FOUND ", 1)[1])
-    found = seen["found"]
-    assert seen["measured"], f"{assignment}: no figure was drawn"
-    assert found == [], f"{assignment}: legends on top of data:\n" + "\n".join(found)
 
 
 def test_a_liveplot_moves_a_legend_that_covers_its_curves_beside_its_panels():

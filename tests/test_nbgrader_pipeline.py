@@ -1,7 +1,7 @@
 """The nbgrader pipeline, for every assignment in solutions/ (tests/conftest.py finds them).
 
 - nbgrader_config.py puts nbgrader's folders where the course says;
-- every solution notebook runs under nbval; the template too;
+- every solution notebook runs under nbval; the template too; no legend of its figures covers data;
 - notebooks/ is exactly what regenerating from solutions/ gives, and regenerating is
   deterministic;
 - student notebooks hold no outputs, solutions or hidden tests, and run as-is with
@@ -13,6 +13,8 @@ Per-assignment submissions and scores live in tests/test_<assignment>.py.
 
 from __future__ import annotations
 
+import json
+import os
 import re
 import subprocess
 import sys
@@ -51,15 +53,94 @@ def test_grading_folder_is_git_ignored():
 
 
 # --- instructor notebooks ---------------------------------------------------------------
+#: An IPython start-up file for nbval's kernel: after every cell, before the inline back-end shows and closes
+#: the cell's figures, the legends of each open figure are measured (course_lib.plotting.legend_overlaps) and
+#: written, with the cell's source, as one JSON line to $COURSE_LEGEND_LOG. Anything it cannot do is written
+#: there too, so that a broken measurement fails the test instead of passing it.
+LEGEND_STARTUP = r'''
+import json as _json, os as _os, sys as _sys
+from IPython import get_ipython as _get_ipython
+
+_course_cell = {"source": None}
+
+
+def _course_before(info):
+    _course_cell["source"] = info.raw_cell
+
+
+def _course_legends():
+    record = {"source": _course_cell["source"], "figures": 0, "found": []}
+    try:
+        if "matplotlib.pyplot" in _sys.modules:
+            import matplotlib.pyplot as plt
+            from course_lib.plotting import legend_overlaps
+            for number in plt.get_fignums():
+                record["figures"] += 1
+                record["found"] += [str(o) for o in legend_overlaps(plt.figure(number)) if o]
+    except Exception as error:       # noqa: BLE001 -- reported to the test, which fails on it
+        record["error"] = f"{type(error).__name__}: {error}"
+    with open(_os.environ["COURSE_LEGEND_LOG"], "a", encoding="utf-8") as log:
+        log.write(_json.dumps(record) + "\n")
+
+
+_get_ipython().events.register("pre_run_cell", _course_before)
+_get_ipython().events.register("post_execute", _course_legends)
+'''
+_NBVAL_RUNS: dict = {}
+
+
+def nbval_run(notebook: Path):
+    """nbval's run of a solution notebook (once per process): the finished process and the legend records
+    of its cells ({"source", "figures", "found"[, "error"]}, one per cell run; see LEGEND_STARTUP)."""
+    if notebook not in _NBVAL_RUNS:
+        with tempfile.TemporaryDirectory(prefix="course-nbval-") as tmp:
+            startup = Path(tmp) / "ipython" / "profile_default" / "startup"
+            startup.mkdir(parents=True)
+            (startup / "00-course-legends.py").write_text(LEGEND_STARTUP, encoding="utf-8")
+            log = Path(tmp) / "legends.jsonl"
+            log.touch()
+            env = dict(os.environ, IPYTHONDIR=str(Path(tmp) / "ipython"), COURSE_LEGEND_LOG=str(log))
+            run = subprocess.run([sys.executable, "-m", "pytest", "--nbval-lax", "-q", "-p", "no:cacheprovider",
+                                  "--rootdir", str(notebook.parent), str(notebook)],
+                                 cwd=notebook.parent, env=env, capture_output=True, text=True, timeout=600)
+            records = [json.loads(line) for line in log.read_text(encoding="utf-8").splitlines()]
+        _NBVAL_RUNS[notebook] = run, records
+    return _NBVAL_RUNS[notebook]
+
+
 @pytest.mark.integration
 @pytest.mark.parametrize("notebook", [solution_path(a) for a in ASSIGNMENTS]
                          + sorted((REPO / "solutions" / "_template").glob("*.ipynb")),
                          ids=lambda p: p.parent.name)
 def test_solution_notebook_runs_under_nbval(notebook):
-    run = subprocess.run([sys.executable, "-m", "pytest", "--nbval-lax", "-q", "-p", "no:cacheprovider",
-                          "--rootdir", str(notebook.parent), str(notebook)],
-                         cwd=notebook.parent, capture_output=True, text=True, timeout=600)
+    run, _ = nbval_run(notebook)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+
+
+def _cell_named(notebook, source: str) -> str:
+    """'cell 12 (demo-plot)': the code cell of `notebook` whose source nbval ran as `source`."""
+    for index, cell in enumerate(notebook.cells):
+        if cell.cell_type == "code" and cell.source.strip() == (source or "").strip():
+            return f"cell {index} ({cell.get('id', '?')})"
+    return f"a cell that starts {(source or '').strip()[:60]!r}"
+
+
+@pytest.mark.integration
+@pytest.mark.parametrize("assignment", ASSIGNMENTS)
+def test_no_legend_covers_data_in_the_notebooks_own_figures(assignment):
+    """Every figure a solution notebook draws under nbval (the kernel's inline back-end, each cell's figures
+    measured after it runs and before they are shown): no legend on top of data (tests/test_figures.py
+    checks the course's figure functions the same way)."""
+    run, records = nbval_run(solution_path(assignment))
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    notebook = read(solution_path(assignment))
+    code_cells = sum(c.cell_type == "code" for c in notebook.cells)
+    assert len(records) == code_cells, f"{len(records)} cells measured, {code_cells} run: the measurement broke"
+    errors = [f"{_cell_named(notebook, r['source'])}: {r['error']}" for r in records if "error" in r]
+    assert errors == [], "the legends could not be measured:\n" + "\n".join(errors)
+    assert sum(r["figures"] for r in records), f"{assignment}: no figure was drawn"
+    found = [f"{_cell_named(notebook, r['source'])}: {o}" for r in records for o in r["found"]]
+    assert found == [], f"{assignment}: legends on top of data:\n" + "\n".join(found)
 
 
 @pytest.mark.parametrize("assignment", ASSIGNMENTS)
