@@ -6,7 +6,8 @@ the arguments `course.py` starts it with. Then, as a new student:
 
 - the start command lands on assignment 01 (the address JupyterLab prints, and `/`);
 - of nbgrader only Validate shows: no Nbgrader menu, no formgrader, no assignment or course list;
-- no notebook shows the unsaved mark after it is opened and its kernel has started;
+- no notebook shows the unsaved mark after it is opened and its kernel has started (the notebooks
+  opened one after the other in one page, as a student goes on to the next assignment);
 - the page asks no host but the local server, also while 01 (answered from the instructor's
   solutions) runs its animations.
 
@@ -124,18 +125,39 @@ def test_of_nbgrader_only_validate_shows(student_page, shipped):
         assert response.status == 404, (panel, response.status)
 
 
+def open_from_path(page, path: str) -> None:
+    """Open a notebook as a student does in a JupyterLab page already loaded: File > Open from Path..."""
+    page.locator(".lm-MenuBar-itemLabel", has_text="File").first.click()
+    page.locator(".lm-Menu-itemLabel", has_text="Open from Path").first.click()
+    dialog = page.locator(".jp-Dialog")
+    dialog.locator("input").fill(path)
+    dialog.locator(".jp-Dialog-button.jp-mod-accept").click()
+    dialog.wait_for(state="detached")
+
+
+CURRENT_TAB = ".lm-DockPanel-tabBar .lm-TabBar-tab.lm-mod-current"
+
+
 @pytest.mark.parametrize("assignment", sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*")))
 def test_a_notebook_opened_is_not_changed(student_page, shipped, assignment):
+    """Each notebook opened in turn in one page (the first one loads JupyterLab, the others come through
+    File > Open from Path, as a student opens the next assignment); the notebooks opened before stay open,
+    and none of them may show the unsaved mark."""
     out, course, url, token, log = shipped
-    student_page.goto(f"{url}/lab/workspaces/open{assignment[:2]}/tree/{assignment}/{assignment}.ipynb"
-                      f"?reset&token={token}")
-    student_page.wait_for_selector(".jp-NotebookPanel .jp-Cell")
-    wait_idle(student_page)
+    path = f"{assignment}/{assignment}.ipynb"
+    if student_page.locator(".lm-MenuBar-itemLabel").count() == 0:      # no JupyterLab in the page yet
+        student_page.goto(f"{url}/lab/workspaces/opened/tree/{path}?reset&token={token}")
+    else:
+        open_from_path(student_page, path)
+    student_page.wait_for_function("([selector, name]) => document.querySelector(selector)?.innerText.includes(name)",
+                                   arg=[CURRENT_TAB, f"{assignment}.ipynb"])
+    student_page.locator(".jp-NotebookPanel .jp-Cell").locator("visible=true").first.wait_for()   # its cells shown
+    wait_idle(student_page)               # the status bar: the current notebook's kernel
     time.sleep(2.0)                       # the kernel's language_info arrives after idle
-    dirty = student_page.locator(".lm-TabBar-tab.jp-mod-dirty").count()
+    dirty = student_page.locator(".lm-TabBar-tab.jp-mod-dirty").all_inner_texts()
     if dirty:
         _shot(student_page, f"{assignment}-unsaved")
-    assert dirty == 0, f"{assignment} shows the unsaved mark right after it was opened"
+    assert dirty == [], f"opening {assignment}: these notebooks show the unsaved mark: {dirty}"
 
 
 def test_the_page_asks_no_other_host_also_while_01_animates(student_page, shipped):
