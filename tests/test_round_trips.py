@@ -148,10 +148,11 @@ def test_the_round_trip_holds_what_only_nbgrader_can_show(assignment):
     table = TABLES[assignment]
     combined = getattr(table, "COMBINED", "several_mistakes")
     alternatives = {s for s, lost in table.LOST.items() if not lost} - {"instructor"}
-    parts = combined_parts(getattr(table, "COMBINED_ALTERNATIVES", {}))
-    for name, its_parts in getattr(table, "COMBINED_ALTERNATIVES", {}).items():
+    combining = getattr(table, "COMBINED_ALTERNATIVES", {})
+    parts = combined_parts(combining)
+    for name, its_parts in combining.items():
         assert name in alternatives and name not in its_parts and len(set(its_parts)) >= 2, (name, its_parts)
-    assert parts <= alternatives - set(getattr(table, "COMBINED_ALTERNATIVES", {})), parts - alternatives
+    assert parts <= alternatives - set(combining), parts - alternatives
     # a part must be graded on its own somewhere: in-process (a kernel-only submission stays in the round trip itself)
     assert not parts & set(getattr(table, "NOT_IN_PROCESS", {}))
     must = ({"instructor", "untouched", combined} | (alternatives - parts)
