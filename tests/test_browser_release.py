@@ -92,6 +92,10 @@ def _shot(page, name):
         page.screenshot(path=str(ARTIFACTS / f"release-{name}.png"))
 
 
+#: the tab of the document shown in the main area
+CURRENT_TAB = ".lm-DockPanel-tabBar .lm-TabBar-tab.lm-mod-current"
+
+
 def _first_notebook(course) -> str:
     return course.FIRST
 
@@ -106,7 +110,7 @@ def test_the_start_command_lands_on_01(student_page, shipped):
     student_page.wait_for_selector(".jp-NotebookPanel .jp-Cell")
     _shot(student_page, "start")
     assert f"/lab/tree/{first}" in student_page.url, student_page.url
-    current = student_page.locator(".lm-DockPanel-tabBar .lm-TabBar-tab.lm-mod-current").inner_text()
+    current = student_page.locator(CURRENT_TAB).inner_text()
     assert Path(first).name in current, f"the page opened {current!r}, not {first}"
 
 
@@ -133,9 +137,6 @@ def open_from_path(page, path: str) -> None:
     dialog.locator("input").fill(path)
     dialog.locator(".jp-Dialog-button.jp-mod-accept").click()
     dialog.wait_for(state="detached")
-
-
-CURRENT_TAB = ".lm-DockPanel-tabBar .lm-TabBar-tab.lm-mod-current"
 
 
 @pytest.mark.parametrize("assignment", sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*")))
