@@ -6,7 +6,8 @@ Each widget in ipympl's canvas as JupyterLab shows it (the front-end's first dra
 of every frame), and what one release of a slider costs the kernel in CPU time (other processes on the
 machine do not count): the update (`compute`, the simulation, and the new data), the redraw, and the PNG
 of the changed pixels that ipympl sends. A LivePlot redraws a move whose limits stay from its saved
-background (the curves alone); a move that changes them asks for a full drawing, as the browser then does.
+background (the curves alone); a move that changes them is drawn in full at once (the legends beside the
+panels put back from their last drawing where they stayed the same).
 
 For each widget, moves of the first slider (a step of 5 % of its range at three places, and the jump
 between them), each the least of three tries:
@@ -70,20 +71,14 @@ def _cpu(fn):
 
 
 def shown(live):
-    """The widget as JupyterLab shows it; returns the list that grows by one whenever the figure asks the
-    browser for a full drawing (which the browser answers with canvas.draw(): here at once)."""
+    """The widget as JupyterLab shows it; returns the list that grows by one at every full drawing of it."""
     live.widget
     canvas = live.figure.canvas
     canvas.syncing_data_url = False     # ipympl stops copying every frame into a data URL once the page is there
-    asked = []
-
-    def draw_idle():
-        asked.append(True)
-        canvas.draw()
-
-    canvas.draw_idle = draw_idle
+    drawn = []
+    canvas.mpl_connect("draw_event", lambda event: drawn.append(True))
     canvas.draw()                        # the page's first drawing
-    return asked
+    return drawn
 
 
 def measure(live, asked, tries=3):

@@ -17,7 +17,8 @@ while a slider moves a little. With the ipympl backend (`course_lib.notebook.set
 picks it in JupyterLab) the figure itself is the widget, and a move that keeps the limits
 redraws only the curves and what lies over them on the figure's saved background (the
 axes, ticks and labels: their text costs most of a full drawing), pixel for pixel what a
-full drawing gives; elsewhere it is re-rendered into an output area, from the moment the
+full drawing gives; a move that changes them is drawn in full at once, the legends beside
+the panels put back from their last drawing where they stayed the same; elsewhere it is re-rendered into an output area, from the moment the
 widget is first asked for (`live.widget`): what is set up before that (styles, legends,
 a frozen layout, `redraw()`) is rendered once, as it is then, not once per step. On a static page (the
 course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
@@ -144,6 +145,37 @@ def _beside(ax, artist):
     return not artist.get_window_extent().overlaps(ax.bbox)
 
 
+#: pixels around a legend beside its panel that its drawing may reach (its antialiased edge)
+_LEGEND_EDGE = 2
+
+
+def _style(artist):
+    """What a legend's text or handle looks like, as far as its getters tell (for `_legend_look`)."""
+    return (type(artist).__name__, artist.get_visible(), *(
+        str(getattr(artist, getter)()) for getter in ("get_text", "get_color", "get_fontsize", "get_linestyle",
+                                                     "get_linewidth", "get_marker", "get_facecolor",
+                                                     "get_edgecolor", "get_alpha") if hasattr(artist, getter)))
+
+
+def _legend_look(canvas, legend):
+    """(look, box) of a legend beside its panel: how it looks on the canvas (the box of its pixels, its
+    texts and handles, the canvas's size, and the one colour of the canvas in that box now, before it is
+    drawn), and that box; (None, box) where the box is not of one colour (something else drawn there: a
+    title, ticks, another legend), or (None, None) where the legend lies off the canvas."""
+    from matplotlib.transforms import Bbox
+
+    box = Bbox.intersection(legend.get_window_extent(canvas.get_renderer()).padded(_LEGEND_EDGE),
+                            canvas.figure.bbox)
+    if box is None:
+        return None, None
+    under = np.asarray(canvas.copy_from_bbox(box)).reshape(-1, 4)
+    if under.size == 0 or (under != under[0]).any():
+        return None, box
+    return (box.bounds, canvas.get_width_height(physical=True), canvas.figure.dpi, tuple(under[0]),
+            tuple(_style(text) for text in legend.texts),
+            tuple(_style(handle) for handle in legend.legend_handles)), box
+
+
 class LivePlot:
     """A figure of one or more panels whose lines follow a set of sliders."""
 
@@ -185,6 +217,7 @@ class LivePlot:
         self._scaled = False          # autoscaled once: from then on limits are kept while the curves fit them
         self._background = None       # (what it shows, the saved pixels) of the figure without its curves
         self._with_legends = None     # (the legends beside the panels, the pixels): the background with them
+        self._legend_pixels = {}      # panel -> (its legend beside, its look, its pixels): see `_put_beside`
         self._draw_event = None       # the draw_event connection that saves it (ipympl)
         self._output = None if _uses_ipympl() else ipywidgets.Output()
         if self._output is None:
@@ -381,9 +414,11 @@ class LivePlot:
         """Redraw the figure for ipympl. If nothing below the curves changed since the last full drawing
         (limits, layout, size), its saved background is put back (with the legends beside the panels:
         `_restore`) and the curves and what lies over them (spines, legends inside a panel, texts) are drawn
-        on it in the order of a full drawing; the canvas then sends the changed pixels. Else ipympl draws the
-        whole figure (`_drawn` saves the new background). An Agg drawing of every text of the figure costs
-        most of a full redraw, the curves alone a small part.
+        on it in the order of a full drawing; the canvas then sends the changed pixels. Else the whole figure
+        is drawn now and sent (`_drawn` saves the new background): not asked of the browser (`draw_idle`),
+        which would answer with a request to draw, a round trip of its own (about 0.1 s in JupyterLab) before
+        the drawing starts. An Agg drawing of every text of the figure costs most of a full redraw, the curves
+        alone a small part.
 
         Those artists are "animated" (matplotlib's blitting): a change of their data then asks ipympl for no
         full drawing of its own; every full drawing ends with them (`_drawn`), and saving the figure
@@ -392,7 +427,7 @@ class LivePlot:
         self._start_blitting()
         overlays, _ = self._overlays()
         if self._background is None or self._background[0] != self._background_shows():
-            canvas.draw_idle()
+            canvas.draw()
             return
         self._paint_on_background(overlays)
         canvas.blit(self.figure.bbox)
@@ -410,8 +445,8 @@ class LivePlot:
 
     def _restore(self, beside):
         """Put the saved background back, with the legends beside the panels (`beside`: (panel, legend))
-        drawn on it: from the second saved background while they are the same legends, else drawn now and
-        that one saved again."""
+        on it: from the second saved background while they are the same legends, else put on it now
+        (`_put_beside`) and that one saved again."""
         canvas = self.figure.canvas
         saved = self._with_legends
         if saved is not None and len(saved[0]) == len(beside) and all(
@@ -419,9 +454,26 @@ class LivePlot:
             canvas.restore_region(saved[1])
             return
         canvas.restore_region(self._background[1])
-        for ax, artist in beside:
-            ax.draw_artist(artist)
+        for ax, legend in beside:
+            self._put_beside(ax, legend)
         self._with_legends = ([artist for _, artist in beside], canvas.copy_from_bbox(self.figure.bbox))
+
+    def _put_beside(self, ax, legend):
+        """Draw a legend beside its panel on the restored background, or put back its pixels of the last
+        drawing of it where it looks the same and lay on the same one colour then as now (`_legend_look`):
+        the pixels are then those a drawing gives. A full redraw (new limits) leaves the legends beside as
+        they were, and their text cost about a third of it."""
+        canvas = self.figure.canvas
+        look, box = _legend_look(canvas, legend)
+        kept = self._legend_pixels.get(ax)
+        if look is not None and kept is not None and kept[0] is legend and kept[1] == look:
+            canvas.restore_region(kept[2])
+            return
+        ax.draw_artist(legend)
+        if look is None:
+            self._legend_pixels.pop(ax, None)
+        else:
+            self._legend_pixels[ax] = (legend, look, canvas.copy_from_bbox(box))
 
     def _start_blitting(self):
         """From the widget's first showing under ipympl: the artists over the background are animated before

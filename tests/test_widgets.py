@@ -168,16 +168,16 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
     live.widget                           # shown in the page
     canvas = live.figure.canvas
     canvas.syncing_data_url = False       # what ipympl does once JupyterLab's front-end is there
-    asked = []
+    asked, drawn = [], []
     canvas.draw_idle = lambda: asked.append(1)   # the browser answers draw_idle by asking for canvas.draw()
+    canvas.mpl_connect("draw_event", lambda event: drawn.append(1))
     canvas.draw()
     first_asks, rows = idle_asks(asked), []
     for values in moves:
         asked.clear()
+        drawn.clear()
         live.set(**values)
-        full = bool(asked)
-        if full:
-            canvas.draw()
+        full, move_asks = bool(drawn), len(asked)
         idle = idle_asks(asked)
         shown = pixels(canvas)
         canvas.draw()                     # a full drawing of the same figure
@@ -187,7 +187,7 @@ for name, make, moves in (("synthetic", synthetic, [{"gain": 0.95}, {"gain": 0.9
         # pixels more than one level of 255 apart: legends beside the panels leave the layout's last digits
         # (1e-10 of a pixel) to settle, which can move an antialiased edge by one level
         apart = np.abs(shown.astype(int) - again.astype(int)).max(axis=2) > 1
-        rows.append({"full": full, "idle_asks": idle, "differ": int(apart.sum()),
+        rows.append({"full": full, "move_asks": move_asks, "idle_asks": idle, "differ": int(apart.sum()),
                      "saved_differ": int((saved != again).any(axis=2).sum())})
     canvas.draw()                                      # (saving the figure left it stale)
     before_hand = idle_asks(asked)
@@ -202,7 +202,8 @@ print(json.dumps(seen))
 def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
     """In JupyterLab (ipympl) a move whose limits stay redraws only the curves and what lies over them on the
     saved background: the pixels sent are exactly those of a full drawing, and so is the saved figure (its
-    curves are "animated" for blitting); a move that changes the limits asks for a full drawing; once drawn,
+    curves are "animated" for blitting); a move that changes the limits is drawn in full at once, without
+    asking the browser for a drawing (draw_idle: a round trip before the drawing starts); once drawn,
     the figure asks for no drawing while it sits idle, and a change by hand (a cell that sets a panel's limits)
     asks for one."""
     import json
@@ -217,12 +218,74 @@ def test_under_ipympl_a_redraw_from_the_saved_background_is_a_full_drawing():
         # drawn, a figure asks for no drawing of its own while it sits idle (else each drawing's reply from
         # the browser asks for the next: a kernel drawing without end); a change by hand is drawn once
         assert widget["first_asks"] == 0 and all(row["idle_asks"] == 0 for row in rows), (name, widget)
+        assert all(row["move_asks"] == 0 for row in rows), (name, "a move asked the browser for a drawing", rows)
         assert (widget["before_hand_asks"], widget["by_hand_asks"]) == (0, 1), (name, widget)
         # (a full drawing after new limits may lay the panels out again a little: its ticks changed)
         assert all(row["differ"] == 0 for row in rows if not row["full"]), (name, rows)
         assert all(row["saved_differ"] == 0 for row in rows), (name, rows)
         assert not all(row["full"] for row in rows), (name, "no move was redrawn from the background", rows)
     assert [row["full"] for row in seen["synthetic"]["moves"]] == [False, False, True, False, True, False], seen
+
+
+#: 03's explorer (its legends beside the panels) in ipympl's canvas, through moves that change the limits
+LEGENDS_BESIDE_REDRAWS = IPYMPL_REDRAWS[:IPYMPL_REDRAWS.index("def two_panels")] + r"""
+from matplotlib.legend import Legend
+
+drawn = []
+legend_draw = Legend.draw
+Legend.draw = lambda self, renderer: (drawn.append(self), legend_draw(self, renderer))[1]
+live = impedance.impedance_explorer()
+live.widget
+canvas = live.figure.canvas
+canvas.syncing_data_url = False
+full = []
+canvas.mpl_connect("draw_event", lambda event: full.append(1))
+canvas.draw()
+rows = []
+for case, change, k_d in (("names change", None, 2000.0), ("same legends", None, 10000.0),
+                          ("same legends", None, 2000.0), ("a text changed", "text", 10000.0),
+                          ("a text under a legend", "under", 2000.0),
+                          ("a text under a legend", None, 10000.0)):
+    time_legend = live.axes["time"].get_legend()
+    if change == "text":
+        time_legend.texts[0].set_text("changed")
+    elif change == "under":
+        # a text of the panel's, outside it and below its curves (so in the background), under the legend
+        box = time_legend.get_window_extent().transformed(live.axes["time"].transAxes.inverted())
+        live.axes["time"].text(box.x0 + 0.3 * box.width, box.y0 + 0.3 * box.height, "under", fontsize=6,
+                               transform=live.axes["time"].transAxes, zorder=1, clip_on=False)
+    drawn.clear(), full.clear()
+    live.set(k_d=k_d)
+    panels = {id(ax.get_legend()): name for name, ax in live.axes.items()}
+    legends = sorted(panels.get(id(legend), "?") for legend in drawn)
+    shown = np.asarray(canvas.get_renderer().buffer_rgba()).copy()
+    live.figure.savefig(buffer := __import__("io").BytesIO(), format="rgba", dpi=live.figure.dpi)
+    saved = np.frombuffer(buffer.getvalue(), np.uint8).reshape(shown.shape)
+    rows.append({"case": case, "full": bool(full), "legends_drawn": legends,
+                 "differ": int((shown != saved).any(axis=2).sum())})
+    canvas.draw()                      # (saving left it stale)
+print(json.dumps(rows))
+"""
+
+
+def test_a_full_redraw_puts_back_the_legends_beside_that_stayed_the_same():
+    """A move that changes the limits draws the figure in full, but a legend beside its panel that looks as
+    it did (same artist, place, texts) and lies on the figure's face alone, then as now, is put back from its
+    last drawing: its text costs about a third of such a redraw. A legend made anew, a text changed in it, or
+    anything drawn under it has it drawn again. Every time the pixels are those of the figure saved."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LEGENDS_BESIDE_REDRAWS], capture_output=True, text=True,
+                          timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    rows = json.loads(done.stdout.strip().splitlines()[-1])
+    assert all(row["full"] for row in rows), rows
+    assert all(row["differ"] == 0 for row in rows), rows
+    # at 03's defaults the two crossovers coincide and share one name: once k_d moved, each has its own (new
+    # legends, for both panels)
+    assert [row["legends_drawn"] for row in rows] == [["bode", "time"], [], [], ["time"], ["time"], ["time"]], rows
 
 
 def test_a_failure_may_carry_the_part_that_ran():
