@@ -17,10 +17,12 @@ while a slider moves a little. With the ipympl backend (`course_lib.notebook.set
 picks it in JupyterLab) the figure itself is the widget, and a move that keeps the limits
 redraws only the curves and what lies over them on the figure's saved background (the
 axes, ticks and labels: their text costs most of a full drawing), pixel for pixel what a
-full drawing gives; a move that changes them is drawn in full at once, the legends beside
-the panels put back from their last drawing where they stayed the same; elsewhere it is re-rendered into an output area, from the moment the
-widget is first asked for (`live.widget`): what is set up before that (styles, legends,
-a frozen layout, `redraw()`) is rendered once, as it is then, not once per step. On a static page (the
+full drawing gives; a move that changes them is drawn in full at once, in the layout of the
+figure's first showing while its ticks and labels fit in it, with the legends beside the
+panels put back from their last drawing where they stayed the same. Elsewhere it is
+re-rendered into an output area, from the moment the widget is first asked for
+(`live.widget`): what is set up before that (styles, legends, a frozen layout, `redraw()`)
+is rendered once, as it is then, not once per step. On a static page (the
 course's website, built with COURSE_STATIC_WIDGETS=1 by instructor/site.py) no kernel
 moves the sliders: `live.widget` shows the figure at the sliders' values and a note
 to open the notebook. While nbgrader runs the notebook (autograde, Validate) a LivePlot
@@ -145,8 +147,8 @@ def _beside(ax, artist):
     return not artist.get_window_extent().overlaps(ax.bbox)
 
 
-#: pixels around a legend beside its panel that its drawing may reach (its antialiased edge)
-_LEGEND_EDGE = 2
+#: whole pixels around a legend beside its panel that its drawing may reach (its frame's antialiased edge)
+_LEGEND_EDGE = 3
 
 
 def _style(artist):
@@ -164,7 +166,11 @@ def _legend_look(canvas, legend):
     title, ticks, another legend), or (None, None) where the legend lies off the canvas."""
     from matplotlib.transforms import Bbox
 
-    box = Bbox.intersection(legend.get_window_extent(canvas.get_renderer()).padded(_LEGEND_EDGE),
+    extent = legend.get_window_extent(canvas.get_renderer())
+    # on whole pixels: the canvas copies a box from the whole pixels its edges fall in, its top and right
+    # edges left out
+    box = Bbox.intersection(Bbox.from_extents(np.floor(extent.x0) - _LEGEND_EDGE, np.floor(extent.y0) - _LEGEND_EDGE,
+                                              np.ceil(extent.x1) + _LEGEND_EDGE, np.ceil(extent.y1) + _LEGEND_EDGE),
                             canvas.figure.bbox)
     if box is None:
         return None, None
@@ -219,6 +225,7 @@ class LivePlot:
         self._with_legends = None     # (the legends beside the panels, the pixels): the background with them
         self._legend_pixels = {}      # panel -> (its legend beside, its look, its pixels): see `_put_beside`
         self._draw_event = None       # the draw_event connection that saves it (ipympl)
+        self._layout = None           # the layout engine held back while ipympl shows the figure: `_lay_out`
         self._output = None if _uses_ipympl() else ipywidgets.Output()
         if self._output is None:
             self.figure.canvas.header_visible = False  # ipympl's "Figure 1" title bar
@@ -389,6 +396,8 @@ class LivePlot:
     def redraw(self):
         """Draw the figure again as it is now, without re-computing (after a change of style or legends)."""
         self._background = None
+        if self._layout is not None:    # laid out again as well, for what changed
+            self._layout.execute(self.figure)
         self._draw()
 
     def _draw(self):
@@ -427,11 +436,30 @@ class LivePlot:
         self._start_blitting()
         overlays, _ = self._overlays()
         if self._background is None or self._background[0] != self._background_shows():
+            self._lay_out()
             canvas.draw()
             return
         self._paint_on_background(overlays)
         canvas.blit(self.figure.bbox)
         self._drawn_as_it_is()
+
+    def _lay_out(self):
+        """Before a full redraw under ipympl: the figure keeps the layout of its first showing while every
+        panel's ticks and labels, as they are now, still fit in it (inside the figure and clear of the
+        other panels); else its layout engine lays it out again. Constrained layout measures every text
+        of the figure, and a full redraw cost about twice as much with it."""
+        if self._layout is not None and not self._layout_holds():
+            self._layout.execute(self.figure)
+
+    def _layout_holds(self):
+        """True if each panel's tight box (its ticks, labels and title; legends left out) lies inside the
+        figure and clear of every other panel's."""
+        renderer = self.figure.canvas.get_renderer()
+        boxes = [ax.get_tightbbox(renderer, bbox_extra_artists=[]) for ax in self.axes.values()]
+        whole = self.figure.bbox
+        inside = all(whole.x0 <= box.x0 and box.x1 <= whole.x1 and whole.y0 <= box.y0 and box.y1 <= whole.y1
+                     for box in boxes)
+        return inside and not any(a.overlaps(b) for k, a in enumerate(boxes) for b in boxes[k + 1:])
 
     def _paint_on_background(self, overlays):
         """The saved background put back with the legends beside the panels (`_restore`), and the other
@@ -484,6 +512,10 @@ class LivePlot:
         # where the last drawing put them. Settled now, so the browser's first drawing is the one every
         # later drawing gives, and a redraw on its background is pixel for pixel a full drawing.
         self.figure.draw_without_rendering()
+        engine = self.figure.get_layout_engine()
+        if engine is not None and type(engine).__name__ != "PlaceHolderLayoutEngine":
+            self._layout = engine            # from now on laid out only when needed (`_lay_out`)
+            self.figure.set_layout_engine("none")
         self._overlays()
         self._draw_event = self.figure.canvas.mpl_connect("draw_event", self._drawn)
         # pyplot's interactive mode asks for a full drawing whenever an artist changes (new data, limits set

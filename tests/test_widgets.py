@@ -288,6 +288,60 @@ def test_a_full_redraw_puts_back_the_legends_beside_that_stayed_the_same():
     assert [row["legends_drawn"] for row in rows] == [["bode", "time"], [], [], ["time"], ["time"], ["time"]], rows
 
 
+#: a LivePlot under constrained layout in ipympl's canvas, through moves whose tick labels grow
+LAYOUT_HELD = IPYMPL_REDRAWS[:IPYMPL_REDRAWS.index("def two_panels")] + r"""
+def signal(amplitude):
+    t = np.linspace(0, 1, 200)
+    return {"top": {"y": (t, amplitude * np.sin(6 * t))}, "bottom": {"z": (t, amplitude * np.cos(6 * t))}}
+
+
+live = LivePlot(signal, sliders={"amplitude": (0.1, 1e6, 0.1, 1.0)},
+                panels={"top": dict(xlabel="time (s)", ylabel="y (m)"),
+                        "bottom": dict(xlabel="time (s)", ylabel="z (m)")})
+for ax in live.axes.values():
+    ax.ticklabel_format(axis="y", style="plain", useOffset=False)   # labels as wide as their numbers
+live.widget
+canvas = live.figure.canvas
+canvas.syncing_data_url = False
+engine = live._layout
+layouts, full = [], []
+execute = engine.execute
+engine.execute = lambda figure: (layouts.append(1), execute(figure))[1]
+canvas.mpl_connect("draw_event", lambda event: full.append(1))
+canvas.draw()
+rows = []
+for amplitude in (2.0, 3.0, 300000.0, 500000.0, "redraw"):
+    layouts.clear(), full.clear()
+    live.redraw() if amplitude == "redraw" else live.set(amplitude=amplitude)
+    shown = np.asarray(canvas.get_renderer().buffer_rgba()).copy()
+    live.figure.savefig(buffer := __import__("io").BytesIO(), format="rgba", dpi=live.figure.dpi)
+    saved = np.frombuffer(buffer.getvalue(), np.uint8).reshape(shown.shape)
+    rows.append({"amplitude": amplitude, "full": bool(full), "laid_out": len(layouts),
+                 "fits": live._layout_holds(), "differ": int((shown != saved).any(axis=2).sum())})
+    canvas.draw()                      # (saving left it stale)
+print(json.dumps({"engine": type(engine).__name__, "rows": rows}))
+"""
+
+
+def test_under_ipympl_the_layout_is_kept_while_the_labels_fit_in_it():
+    """Under ipympl a figure keeps the layout of its first showing through full redraws while every panel's
+    ticks and labels fit in it: constrained layout measures every text of the figure, and a full redraw
+    cost about twice as much with it. Tick labels grown past the figure's edge have it laid out again,
+    once, and then they fit; `redraw()` lays it out too. Every time the pixels are those of the figure saved."""
+    import json
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-c", LAYOUT_HELD], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-3000:]
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    rows = seen["rows"]
+    assert seen["engine"] == "ConstrainedLayoutEngine", seen
+    assert [row["full"] for row in rows] == [True] * 5, rows
+    assert [row["laid_out"] for row in rows] == [0, 0, 1, 0, 1], rows   # "-300000" does not fit; "redraw"
+    assert all(row["fits"] and row["differ"] == 0 for row in rows), rows
+
+
 def test_a_failure_may_carry_the_part_that_ran():
     def partial_run(gain):
         t = np.linspace(0, 1, 100)
