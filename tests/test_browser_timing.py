@@ -35,20 +35,34 @@ TARGETS = {"run_all": 10.0, "validate": 10.0, "slider": 0.1}   # s, beyond the b
 #: known misses, each a strict xfail naming what was measured (it turns red once the target is met)
 SLOW = {}
 
-# When the first widget's figure changes: the canvas's pixels polled on every animation frame after the
-# mouse is released (JS; performance.now() in ms).
+# When the first widget's figure changes on screen: from the mouse's release (performance.now(), ms) to the
+# animation frame after the first drawing onto one of its canvases that leaves their pixels other than they were
+# at the release (ipympl paints each picture it receives with drawImage). Its pixels are read only then: a
+# watcher that encoded every canvas on every animation frame (toDataURL) kept a core of the two busy and
+# slowed the kernel it timed.
 WATCH_JS = r"""figure => {
   window.__redrawn = null;
-  const picture = () => [...figure.querySelectorAll('canvas')].map(c => c.toDataURL()).join();
-  const before = picture();
+  const canvases = [...figure.querySelectorAll('canvas')];
+  const picture = () => canvases.map(c => {
+    const data = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+    return new Uint32Array(data.buffer.slice(0));
+  });
+  const same = (a, b) => a.every((pixels, k) => pixels.length === b[k].length && pixels.every((v, i) => v === b[k][i]));
+  // the browser's own drawImage, kept from the first watch: a watch that never saw a change leaves no wrapper
+  const draw = window.__drawImage = window.__drawImage || CanvasRenderingContext2D.prototype.drawImage;
+  let released = null, before = null;
+  CanvasRenderingContext2D.prototype.drawImage = function (...args) {
+    const result = draw.apply(this, args);
+    if (released !== null && canvases.includes(this.canvas) && !same(picture(), before)) {
+      CanvasRenderingContext2D.prototype.drawImage = draw;
+      requestAnimationFrame(() => { window.__redrawn = performance.now() - released; });
+    }
+    return result;
+  };
   // on the window, in the capture phase: before the slider's own handlers, which may stop the event
   window.addEventListener('mouseup', () => {
-    const released = performance.now();
-    const poll = () => {
-      if (picture() !== before) { window.__redrawn = performance.now() - released; return; }
-      if (performance.now() - released < 20000) requestAnimationFrame(poll);
-    };
-    requestAnimationFrame(poll);
+    released = performance.now();
+    before = picture();
   }, {once: true, capture: true});
 }"""
 
