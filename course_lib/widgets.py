@@ -162,8 +162,8 @@ def _style(artist):
 def _legend_look(canvas, legend):
     """(look, box) of a legend beside its panel: how it looks on the canvas (the box of its pixels, its
     texts and handles, the canvas's size, and the one colour of the canvas in that box now, before it is
-    drawn), and that box; (None, box) where the box is not of one colour (something else drawn there: a
-    title, ticks, another legend), or (None, None) where the legend lies off the canvas."""
+    drawn), and that box; (None, None) where the legend lies off the canvas or the box is not of one colour
+    (something else is drawn there: a title, ticks, another legend)."""
     from matplotlib.transforms import Bbox
 
     extent = legend.get_window_extent(canvas.get_renderer())
@@ -176,7 +176,7 @@ def _legend_look(canvas, legend):
         return None, None
     under = np.asarray(canvas.copy_from_bbox(box)).reshape(-1, 4)
     if under.size == 0 or (under != under[0]).any():
-        return None, box
+        return None, None
     return (box.bounds, canvas.get_width_height(physical=True), canvas.figure.dpi, tuple(under[0]),
             tuple(_style(text) for text in legend.texts),
             tuple(_style(handle) for handle in legend.legend_handles)), box
