@@ -283,9 +283,9 @@ def test_a_full_redraw_puts_back_the_legends_beside_that_stayed_the_same():
     rows = json.loads(done.stdout.strip().splitlines()[-1])
     assert all(row["full"] for row in rows), rows
     assert all(row["differ"] == 0 for row in rows), rows
-    # at 03's defaults the two crossovers coincide and share one name: once k_d moved, each has its own (new
-    # legends, for both panels)
-    assert [row["legends_drawn"] for row in rows] == [["bode", "time"], [], [], ["time"], ["time"], ["time"]], rows
+    # at 03's defaults the two crossovers coincide and share one name: once k_d moved, each has its own (a new
+    # legend for the Bode panel)
+    assert [row["legends_drawn"] for row in rows] == [["bode"], [], [], ["time"], ["time"], ["time"]], rows
 
 
 #: a LivePlot under constrained layout in ipympl's canvas, through moves whose tick labels grow

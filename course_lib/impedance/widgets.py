@@ -76,9 +76,10 @@ def impedance_explorer():
                 line.set_label(name if name is not None else f"_{key}")   # "_...": not in the legend
                 if name is None:
                     line.set_data([], [])
-            if names != getattr(self, "_legend_names", None):   # the legends again only when their names change
+            before = getattr(self, "_legend_names", None)
+            if names != before:   # a legend again only when its names change: the Bode panel's (both at first)
                 self._legend_names = names
-                for ax in self.axes.values():
+                for ax in self.axes.values() if before is None else [self.axes["bode"]]:
                     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, fontsize="small")
 
     def compute(m_d, b_d, k_d):
