@@ -11,7 +11,7 @@
 `compute(**values)` returns, for each panel, a dict of labelled `(x, y)` lines
 (and optionally `"hlines": {label: y}` for reference levels). The figure is drawn
 once; a slider change only replaces the lines' data and redraws. A panel keeps its
-limits while the new curves stay inside them and fill at least half of them (KEEP_VIEW),
+limits while the new curves stay inside them and fill at least half of them (redraw.KEEP_VIEW),
 and grows past the curves with some headroom when they leave it: the frame holds still
 while a slider moves a little. With the ipympl backend (`course_lib.notebook.setup()`
 picks it in JupyterLab) the figure itself is the widget, and a move that keeps the limits
@@ -41,6 +41,8 @@ import ipywidgets
 import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
+
+from .redraw import CURVES, legend_look, lies_beside, over_the_background, still_fits, with_headroom
 
 
 def _slider(name, spec):
@@ -95,91 +97,6 @@ def _unseen():
 
 def _uses_ipympl():
     return "ipympl" in matplotlib.get_backend() or "widget" in matplotlib.get_backend()
-
-
-#: a panel keeps its limits while its new curves stay inside them and span at least this share of them
-KEEP_VIEW = 0.5
-#: when the curves leave a panel, its limits grow past them by this share of their span on that side
-HEADROOM = 0.15
-#: the z-order of the curves (Line2D's default): a redraw draws what is at or above it on the saved background
-_CURVES = 2
-
-
-def _still_fits(before, data, log):
-    """True if the interval `data` (the curves' extent) lies inside the limits `before` and spans at least
-    KEEP_VIEW of them (in log10 on a log axis)."""
-    with np.errstate(all="ignore"):
-        (b0, b1), (n0, n1) = (np.sort(np.log10(v) if log else np.asarray(v, dtype=float)) for v in (before, data))
-    if not np.all(np.isfinite([b0, b1, n0, n1])) or b1 <= b0:
-        return False
-    return b0 <= n0 and n1 <= b1 and (n1 - n0) >= KEEP_VIEW * (b1 - b0)
-
-
-def _with_headroom(before, now, log):
-    """The new limits `now`, widened by HEADROOM of their span on each side where they grew past `before`
-    (in log10 on a log axis): the next moves in the same direction then still fit."""
-    with np.errstate(all="ignore"):
-        (b0, b1), (n0, n1) = (np.log10(v) if log else np.asarray(v, dtype=float) for v in (before, now))
-    if not np.all(np.isfinite([b0, b1, n0, n1])) or n1 == n0:
-        return now
-    grow = HEADROOM * (n1 - n0)
-    low, high = (n0 - grow if n0 < b0 else n0), (n1 + grow if n1 > b1 else n1)
-    return (10 ** low, 10 ** high) if log else (low, high)
-
-
-def _over_the_background(ax):
-    """The visible artists of `ax` that a redraw draws on the saved background, in the order Axes.draw
-    draws them: from the curves' z-order up (lines, spines, texts, legends), not the axes' own patch and axes."""
-    below = (ax.patch, ax.xaxis, ax.yaxis)
-    return sorted((a for a in ax.get_children()
-                   if all(a is not b for b in below) and a.get_visible() and a.get_zorder() >= _CURVES),
-                  key=lambda a: a.get_zorder())
-
-
-def _beside(ax, artist):
-    """True for a legend wholly outside its panel. The curves are clipped to the panel, so nothing they draw
-    lands on it: a redraw takes it from a second saved background, the first with the legends beside drawn
-    on it, while they stay the same (their text costs about half of a redraw)."""
-    from matplotlib.legend import Legend
-
-    if not isinstance(artist, Legend) or not all(line.get_clip_on() for line in ax.lines):
-        return False
-    return not artist.get_window_extent().overlaps(ax.bbox)
-
-
-#: whole pixels around a legend beside its panel that its drawing may reach (its frame's antialiased edge)
-_LEGEND_EDGE = 3
-
-
-def _style(artist):
-    """What a legend's text or handle looks like, as far as its getters tell (for `_legend_look`)."""
-    return (type(artist).__name__, artist.get_visible(), *(
-        str(getattr(artist, getter)()) for getter in ("get_text", "get_color", "get_fontsize", "get_linestyle",
-                                                     "get_linewidth", "get_marker", "get_facecolor",
-                                                     "get_edgecolor", "get_alpha") if hasattr(artist, getter)))
-
-
-def _legend_look(canvas, legend):
-    """(look, box) of a legend beside its panel: how it looks on the canvas (the box of its pixels, its
-    texts and handles, the canvas's size, and the one colour of the canvas in that box now, before it is
-    drawn), and that box; (None, None) where the legend lies off the canvas or the box is not of one colour
-    (something else is drawn there: a title, ticks, another legend)."""
-    from matplotlib.transforms import Bbox
-
-    extent = legend.get_window_extent(canvas.get_renderer())
-    # on whole pixels: the canvas copies a box from the whole pixels its edges fall in, its top and right
-    # edges left out
-    box = Bbox.intersection(Bbox.from_extents(np.floor(extent.x0) - _LEGEND_EDGE, np.floor(extent.y0) - _LEGEND_EDGE,
-                                              np.ceil(extent.x1) + _LEGEND_EDGE, np.ceil(extent.y1) + _LEGEND_EDGE),
-                            canvas.figure.bbox)
-    if box is None:
-        return None, None
-    under = np.asarray(canvas.copy_from_bbox(box)).reshape(-1, 4)
-    if under.size == 0 or (under != under[0]).any():
-        return None, None
-    return (box.bounds, canvas.get_width_height(physical=True), canvas.figure.dpi, tuple(under[0]),
-            tuple(_style(text) for text in legend.texts),
-            tuple(_style(handle) for handle in legend.legend_handles)), box
 
 
 class LivePlot:
@@ -339,10 +256,10 @@ class LivePlot:
             log = axis.get_scale() == "log"
             if now == before:
                 continue
-            if _still_fits(before, data, log):
+            if still_fits(before, data, log):
                 set_limits(before, auto=None)
             else:
-                set_limits(_with_headroom(before, now, log), auto=None)
+                set_limits(with_headroom(before, now, log), auto=None)
 
     def _legends_beside_covered_data(self):
         """If a legend covers curves at the sliders' first values, every panel's legend moves beside its
@@ -466,7 +383,7 @@ class LivePlot:
         `overlays` drawn on it in their order."""
         beside, over = [], []
         for ax, artist in overlays:
-            (beside if _beside(ax, artist) else over).append((ax, artist))
+            (beside if lies_beside(ax, artist) else over).append((ax, artist))
         self._restore(beside)
         for ax, artist in over:
             ax.draw_artist(artist)
@@ -488,11 +405,11 @@ class LivePlot:
 
     def _put_beside(self, ax, legend):
         """Draw a legend beside its panel on the restored background, or put back its pixels of the last
-        drawing of it where it looks the same and lay on the same one colour then as now (`_legend_look`):
+        drawing of it where it looks the same and lay on the same one colour then as now (`legend_look`):
         the pixels are then those a drawing gives. A full redraw (new limits) leaves the legends beside as
         they were, and their text cost about a third of it."""
         canvas = self.figure.canvas
-        look, box = _legend_look(canvas, legend)
+        look, box = legend_look(canvas, legend)
         kept = self._legend_pixels.get(ax)
         if look is not None and kept is not None and kept[0] is legend and kept[1] == look:
             canvas.restore_region(kept[2])
@@ -525,7 +442,7 @@ class LivePlot:
     def _overlays(self):
         """(panel, artist) of what is drawn on the saved background, marked animated (see `_blit`), and
         whether any of them was not animated yet (made since the last redraw)."""
-        found = [(ax, artist) for ax in self.axes.values() for artist in _over_the_background(ax)]
+        found = [(ax, artist) for ax in self.axes.values() for artist in over_the_background(ax)]
         new = [artist for _, artist in found if not artist.get_animated()]
         for artist in new:
             artist.set_animated(True)
@@ -563,7 +480,7 @@ class LivePlot:
         return (size, self.figure.dpi, title, tuple(
             (tuple(round(v * n, 2) for v, n in zip(ax.get_position().bounds, size * 2)),
              ax.get_xlim(), ax.get_ylim(), ax.get_xscale(), ax.get_yscale(),
-             ax.get_xlabel(), ax.get_ylabel(), sum(1 for a in ax.get_children() if a.get_zorder() < _CURVES))
+             ax.get_xlabel(), ax.get_ylabel(), sum(1 for a in ax.get_children() if a.get_zorder() < CURVES))
             for ax in self.axes.values()))
 
     def line_data(self, panel, label):

@@ -93,7 +93,7 @@ def test_limits_hold_while_the_curves_fit_them():
     """After the first drawing a panel keeps its limits while its curves stay inside them and fill at least
     KEEP_VIEW of them; it follows them when they shrink below that, and grows past them by HEADROOM of
     the span when they leave the frame."""
-    from course_lib.widgets import HEADROOM, KEEP_VIEW
+    from course_lib.redraw import HEADROOM, KEEP_VIEW
 
     live = make()
     ax = live.axes["signal"]
