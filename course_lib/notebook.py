@@ -110,9 +110,15 @@ def figures_as_a_note(ip) -> None:
     """While nbgrader runs the notebook, a figure is shown as one line of text, not drawn: nobody sees
     Validate's run, and drawing every figure (a layout pass, every text rasterised, a PNG encoded) took
     a good part of each grading. The figures themselves are still made, so a cell that builds one runs as
-    it does for the student, and a check can still draw one on its own canvas."""
+    it does for the student, and a check can still draw one on its own canvas.
+
+    pyplot's own hook after every cell (its "REPL display hook") would still draw each figure a cell
+    changed, with Agg, before the note is shown: it is taken out too (`plt.ion()` or `%matplotlib`
+    put it back)."""
+    import matplotlib.pyplot as plt
     from matplotlib.figure import Figure
 
+    plt.uninstall_repl_displayhook()
     formatters = ip.display_formatter.formatters
     for mime in ("image/png", "image/jpeg", "image/svg+xml", "application/pdf", "text/html"):
         formatters[mime].pop(Figure, None)

@@ -69,11 +69,14 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
 
     from course_lib.notebook import FIGURE_NOTE
 
-    cells = ["from course_lib.notebook import setup\nsetup()\nimport matplotlib.pyplot as plt",
-             "fig, ax = plt.subplots()\nax.plot([0, 1], [0, 2], label='line')\nax.legend();",
-             "fig2 = plt.figure()\nfig2.add_subplot().plot([1, 2])\nplt.show()",
-             "fig3 = plt.figure()\nfig3.add_subplot().plot([1, 2])\nfig3.canvas.draw()\n"
-             "print('drawn', fig3.canvas.get_renderer().width > 0)"]
+    cells = ["from course_lib.notebook import setup\nsetup()\nimport matplotlib.pyplot as plt\n"
+             "import matplotlib.figure\ndrawn = []\ndraw = matplotlib.figure.Figure.draw\n"
+             "matplotlib.figure.Figure.draw = lambda figure, renderer: (drawn.append(figure), draw(figure, renderer))[1]",
+             "fig, ax = plt.subplots(num='first')\nax.plot([0, 1], [0, 2], label='line')\nax.legend();",
+             "fig2 = plt.figure('second')\nfig2.add_subplot().plot([1, 2])\nplt.show()",
+             "fig3 = plt.figure('third')\nfig3.add_subplot().plot([1, 2])\nfig3.canvas.draw()\n"
+             "print('drawn', fig3.canvas.get_renderer().width > 0)",
+             "print('figures drawn:', sorted({f.get_label() for f in drawn}))"]
     for name in ("MPLBACKEND", "COURSE_INTERACTIVE", "NBGRADER_EXECUTION"):
         monkeypatch.delenv(name, raising=False)
     for mode in ("autograde", "validate", None):
@@ -87,7 +90,9 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
         stderr = [o for cell in nb.cells for o in cell.outputs if o.get("name") == "stderr"]
         assert not stderr, (mode, stderr)
         assert "drawn True" in "".join(o.get("text", "") for o in nb.cells[3].outputs), mode
-        for outputs in shown[1:]:
+        # graded, only the figure a cell draws itself is drawn (pyplot's hook after each cell draws none)
+        assert f"figures drawn: {['third'] if mode else ['first', 'second', 'third']}" in nb.cells[4].outputs[0]["text"], (mode, nb.cells[4])
+        for outputs in shown[1:4]:
             assert len(outputs) == 1, (mode, outputs)
             if mode:
                 assert outputs[0]["data"] == {"text/plain": FIGURE_NOTE}, mode
