@@ -89,6 +89,7 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
             hide_figure_headers()
         else:
             ip.run_line_magic("matplotlib", "inline")
+            drawn_once_when_shown()
             from .checks import is_grading
             if is_grading():
                 figures_as_a_note(ip)
@@ -106,19 +107,26 @@ def _choose_matplotlib_backend(interactive: bool | None) -> None:
 FIGURE_NOTE = "(a figure: drawn when you run the notebook, not while it is graded)"
 
 
+def drawn_once_when_shown() -> None:
+    """With static figures (the inline back-end) a figure is drawn when its cell's output shows it. pyplot's
+    own hook after every cell (its REPL display hook, which `%matplotlib inline` installs) draws it once more
+    before that, with Agg, to no effect: what shows is the picture drawn for the output (or, while nbgrader
+    runs the notebook, a line of text: that drawing was most of a figure's cost there), and the back-end
+    closes the cell's figures once shown. So the hook is taken out (`plt.ion()` or `%matplotlib` put it
+    back)."""
+    import matplotlib.pyplot as plt
+
+    plt.uninstall_repl_displayhook()
+
+
 def figures_as_a_note(ip) -> None:
     """While nbgrader runs the notebook, a figure is shown as one line of text, not drawn: nobody sees
     Validate's run, and drawing every figure (a layout pass, every text rasterised, a PNG encoded) took
     a good part of each grading. The figures themselves are still made, so a cell that builds one runs as
-    it does for the student, and a check can still draw one on its own canvas.
-
-    pyplot's own hook after every cell (its "REPL display hook") would still draw each figure a cell
-    changed, with Agg, before the note is shown: it is taken out too (`plt.ion()` or `%matplotlib`
-    put it back)."""
-    import matplotlib.pyplot as plt
+    it does for the student, and a check can still draw one on its own canvas. (Nor does pyplot draw them
+    after each cell: `drawn_once_when_shown`.)"""
     from matplotlib.figure import Figure
 
-    plt.uninstall_repl_displayhook()
     formatters = ip.display_formatter.formatters
     for mime in ("image/png", "image/jpeg", "image/svg+xml", "application/pdf", "text/html"):
         formatters[mime].pop(Figure, None)

@@ -62,8 +62,11 @@ def test_interactive_figures_have_no_numbered_title_bar():
 def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
     """In a kernel under autograde or Validate (NBGRADER_EXECUTION), a cell that makes a figure runs as it
     does for the student and shows one line saying so instead of a picture (nobody sees Validate's run,
-    and the drawing took a good part of every grading); a check can still draw the figure on its own canvas.
-    Outside nbgrader the same cells show the figure as a PNG."""
+    and the drawing took a good part of every grading), and no figure is drawn but one a cell draws itself;
+    a check can still draw the figure on its own canvas. Outside nbgrader the same cells show the figure as
+    a PNG, each figure drawn only for it (pyplot's hook after each cell drew it once more)."""
+    import json
+
     import nbformat
     from nbclient import NotebookClient
 
@@ -71,12 +74,17 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
 
     cells = ["from course_lib.notebook import setup\nsetup()\nimport matplotlib.pyplot as plt\n"
              "import matplotlib.figure\ndrawn = []\ndraw = matplotlib.figure.Figure.draw\n"
-             "matplotlib.figure.Figure.draw = lambda figure, renderer: (drawn.append(figure), draw(figure, renderer))[1]",
+             "matplotlib.figure.Figure.draw = lambda figure, renderer: (drawn.append(figure.get_label()), draw(figure, renderer))[1]",
              "fig, ax = plt.subplots(num='first')\nax.plot([0, 1], [0, 2], label='line')\nax.legend();",
              "fig2 = plt.figure('second')\nfig2.add_subplot().plot([1, 2])\nplt.show()",
              "fig3 = plt.figure('third')\nfig3.add_subplot().plot([1, 2])\nfig3.canvas.draw()\n"
              "print('drawn', fig3.canvas.get_renderer().width > 0)",
-             "print('figures drawn:', sorted({f.get_label() for f in drawn}))"]
+             "print('figures drawn:', sorted(set(drawn)))",
+             # how often the inline back-end draws a figure for its PNG, as its output formatter does
+             "from IPython.core.pylabtools import print_figure\nfrom matplotlib_inline.config import InlineBackend\n"
+             "probe = plt.figure('probe')\nprobe.add_subplot().plot([1, 2])\nbefore = len(drawn)\n"
+             "print_figure(probe, 'png', **InlineBackend.instance().print_figure_kwargs)\nplt.close(probe)\n"
+             "import json\nfrom collections import Counter\nprint(json.dumps({**Counter(drawn[:before]), 'one PNG': len(drawn) - before}))"]
     for name in ("MPLBACKEND", "COURSE_INTERACTIVE", "NBGRADER_EXECUTION"):
         monkeypatch.delenv(name, raising=False)
     for mode in ("autograde", "validate", None):
@@ -90,8 +98,12 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
         stderr = [o for cell in nb.cells for o in cell.outputs if o.get("name") == "stderr"]
         assert not stderr, (mode, stderr)
         assert "drawn True" in "".join(o.get("text", "") for o in nb.cells[3].outputs), mode
-        # graded, only the figure a cell draws itself is drawn (pyplot's hook after each cell draws none)
-        assert f"figures drawn: {['third'] if mode else ['first', 'second', 'third']}" in nb.cells[4].outputs[0]["text"], (mode, nb.cells[4])
+        # graded, only the figure a cell draws itself is drawn; else a figure is drawn for its PNG only (not
+        # also by pyplot's hook after each cell, before the PNG)
+        printed = ["".join(o.get("text", "") for o in cell.outputs if o.get("name") == "stdout") for cell in nb.cells]
+        assert f"figures drawn: {['third'] if mode else ['first', 'second', 'third']}" in printed[4], (mode, printed[4])
+        draws = json.loads(printed[5])
+        assert draws["one PNG"] >= 1 and (mode or draws["first"] == draws["second"] == draws["one PNG"]), (mode, draws)
         for outputs in shown[1:4]:
             assert len(outputs) == 1, (mode, outputs)
             if mode:
