@@ -74,7 +74,8 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
 
     cells = ["from course_lib.notebook import setup\nsetup()\nimport matplotlib.pyplot as plt\n"
              "import matplotlib.figure\ndrawn = []\ndraw = matplotlib.figure.Figure.draw\n"
-             "matplotlib.figure.Figure.draw = lambda figure, renderer: (drawn.append(figure.get_label()), draw(figure, renderer))[1]",
+             "matplotlib.figure.Figure.draw = lambda figure, renderer: "
+             "(drawn.append(figure.get_label()), draw(figure, renderer))[1]",
              "fig, ax = plt.subplots(num='first')\nax.plot([0, 1], [0, 2], label='line')\nax.legend();",
              "fig2 = plt.figure('second')\nfig2.add_subplot().plot([1, 2])\nplt.show()",
              "fig3 = plt.figure('third')\nfig3.add_subplot().plot([1, 2])\nfig3.canvas.draw()\n"
@@ -84,7 +85,8 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
              "from IPython.core.pylabtools import print_figure\nfrom matplotlib_inline.config import InlineBackend\n"
              "probe = plt.figure('probe')\nprobe.add_subplot().plot([1, 2])\nbefore = len(drawn)\n"
              "print_figure(probe, 'png', **InlineBackend.instance().print_figure_kwargs)\nplt.close(probe)\n"
-             "import json\nfrom collections import Counter\nprint(json.dumps({**Counter(drawn[:before]), 'one PNG': len(drawn) - before}))"]
+             "import json\nfrom collections import Counter\n"
+             "print(json.dumps({**Counter(drawn[:before]), 'one PNG': len(drawn) - before}))"]
     for name in ("MPLBACKEND", "COURSE_INTERACTIVE", "NBGRADER_EXECUTION"):
         monkeypatch.delenv(name, raising=False)
     for mode in ("autograde", "validate", None):
@@ -97,10 +99,10 @@ def test_while_nbgrader_grades_a_figure_is_a_note_and_is_not_drawn(monkeypatch):
         shown = [[o for o in cell.outputs if o.output_type in ("display_data", "execute_result")] for cell in nb.cells]
         stderr = [o for cell in nb.cells for o in cell.outputs if o.get("name") == "stderr"]
         assert not stderr, (mode, stderr)
-        assert "drawn True" in "".join(o.get("text", "") for o in nb.cells[3].outputs), mode
+        printed = ["".join(o.get("text", "") for o in cell.outputs if o.get("name") == "stdout") for cell in nb.cells]
+        assert "drawn True" in printed[3], mode
         # graded, only the figure a cell draws itself is drawn; else a figure is drawn for its PNG only (not
         # also by pyplot's hook after each cell, before the PNG)
-        printed = ["".join(o.get("text", "") for o in cell.outputs if o.get("name") == "stdout") for cell in nb.cells]
         assert f"figures drawn: {['third'] if mode else ['first', 'second', 'third']}" in printed[4], (mode, printed[4])
         draws = json.loads(printed[5])
         assert draws["one PNG"] >= 1 and (mode or draws["first"] == draws["second"] == draws["one PNG"]), (mode, draws)
