@@ -10,6 +10,8 @@ import numpy as np
 KEEP_VIEW = 0.5
 #: when the curves leave a panel, its limits grow past them by this share of their span on that side
 HEADROOM = 0.15
+
+
 def still_fits(before, data, log):
     """True if the interval `data` (the curves' extent) lies inside the limits `before` and spans at least
     KEEP_VIEW of them (in log10 on a log axis)."""
