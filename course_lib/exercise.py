@@ -68,6 +68,8 @@ DIAGNOSIS_LINE = "[diagnosis: {}]"
 #: how a judge that diagnoses by itself (not with `diagnose`) introduces the cause it found
 LIKELY_CAUSE = "Likely cause: "
 DIAGNOSIS_PATTERN = re.compile(r"^\[diagnosis: ([a-z0-9][a-z0-9-]*)\]\s*$", re.MULTILINE)
+#: a number as a message prints it (-0.00023, 6e-05, 1.5E+03, inf, nan): never part of a code
+_NUMBER = re.compile(r"(?<![a-z_])[-+]?(?:(?:\d+\.?\d*|\.\d+)(?:e[-+]?\d+)?|inf|nan)(?![a-z_])", re.IGNORECASE)
 _SLUG_SKIP = {"the", "a", "an", "is", "are", "it", "its", "of", "to", "in", "on", "and", "with", "your", "you",
               "that", "this", "be", "as", "by", "for", "was"}
 graded_later = checks.graded_later
@@ -87,7 +89,8 @@ def diagnosis_code(text, words=5):
     symbols and small words left out, at most `words` words joined by "-" ("the force has the wrong
     sign: ..." -> "force-has-wrong-sign"; the same for every student whatever numbers the text holds)."""
     clause = re.split(r"[:;,]\s|\.\s|\.$|\s\(", str(text).strip(), maxsplit=1)[0]
-    found = [w for w in re.findall(r"[a-z]+", re.sub(r"['\u2019]s\b", "", clause.lower())) if w not in _SLUG_SKIP]
+    clause = _NUMBER.sub(" ", re.sub(r"['\u2019]s\b", "", clause.lower()))     # 6e-05 is a number, not the word "e"
+    found = [w for w in re.findall(r"[a-z]+", clause) if w not in _SLUG_SKIP]
     return "-".join(found[:words]) or WRONG
 
 

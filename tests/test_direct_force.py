@@ -188,21 +188,30 @@ def test_force_to_position_check_fails_a_mutated_law():
         hidden.check_force_to_position(lambda *a: 0.5 * own_offset(*a), rng=np.random.default_rng(1))
 
 
-WRONG_LAWS = [
-    (lambda f_d, f, fp, K_p, K_v, dt: -own_offset(f_d, f, fp, K_p, K_v, dt), "error has the wrong sign"),
-    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f) - K_v * (fp - f) / dt, "derivative has the wrong sign"),
-    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f), r"derivative term K_v \(f_e - f_e_previous\) / dt is missing"),
-    (lambda f_d, f, fp, K_p, K_v, dt: K_v * (fp - f) / dt, "proportional term K_p f_e is missing"),
-    (lambda f_d, f, fp, K_p, K_v, dt: own_offset(f_d, f, fp, K_p, K_v, 0.001), "not by dt"),
-    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f) + K_v * (fp - f) * dt, "expected"),
+WRONG_LAWS = [   # (law, what the message says, its diagnosis code: the one instructor/stats.py counts)
+    (lambda f_d, f, fp, K_p, K_v, dt: -own_offset(f_d, f, fp, K_p, K_v, dt), "error has the wrong sign",
+     "force-error-sign"),
+    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f) - K_v * (fp - f) / dt, "derivative has the wrong sign",
+     "derivative-sign"),
+    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f), r"derivative term K_v \(f_e - f_e_previous\) / dt is missing",
+     "derivative-missing"),
+    (lambda f_d, f, fp, K_p, K_v, dt: K_v * (fp - f) / dt, "proportional term K_p f_e is missing",
+     "proportional-missing"),
+    (lambda f_d, f, fp, K_p, K_v, dt: own_offset(f_d, f, fp, K_p, K_v, 0.001), "not by dt", "derivative-over-1-ms"),
+    # multiplied by dt: next to nothing, which some draws tell from a missing term and some do not
+    (lambda f_d, f, fp, K_p, K_v, dt: K_p * (f_d - f) + K_v * (fp - f) * dt, "expected",
+     ("derivative-missing", "wrong")),
 ]
 
 
-@pytest.mark.parametrize("wrong, message", WRONG_LAWS)
-def test_force_to_position_check_names_the_mistake_on_every_single_draw(wrong, message):
+@pytest.mark.parametrize("wrong, message, code", WRONG_LAWS)
+def test_force_to_position_check_names_the_mistake_on_every_single_draw(wrong, message, code):
+    """The message names the mistake and its diagnosis code is the mistake's, whatever numbers the draw printed
+    (a code slugged from "returned 6e-05 m" once split one mistake into two codes)."""
     for seed in range(200):   # class 5: every random draw alone catches it
         with pytest.raises(AssertionError, match=message) as failure:
             hidden.check_force_to_position(wrong, rng=np.random.default_rng(seed), cases=1)
+        assert failure.value.diagnosis in ((code,) if isinstance(code, str) else code), (seed, str(failure.value))
         assert "force_to_position(f_d=" in str(failure.value) and "dt=" in str(failure.value)
 
 

@@ -378,6 +378,9 @@ def test_the_code_is_the_same_for_every_student_whatever_the_numbers():
     assert (exercise.diagnosis_code("the integral used dt = 0.001 s instead of 0.002 s")
             == exercise.diagnosis_code("the integral used dt = 0.004 s instead of 0.01 s"))
     assert exercise.diagnosis_code("42") == "wrong"
+    # the numbers as they print, exponents too (6e-05 once gave the word "e": "returned-e-m" beside "returned-m")
+    assert {exercise.diagnosis_code(f"returned {v} m, expected 0 m: ...")
+            for v in ("6e-05", "-0.00023", "1.5E+03", "nan", "-inf", "7")} == {"returned-m"}
     with pytest.raises(CheckFailed) as raised:
         exercise.fail("12 calls at dt = 0.002 s: off by 3 mm. Likely cause: the step forgets the period dt (x += v).")
     assert raised.value.diagnosis == "step-forgets-period-dt"

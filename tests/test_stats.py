@@ -1,10 +1,10 @@
 """`make stats` (instructor/stats.py): what the class got wrong, per graded cell, for the instructor.
 
-One small class of 04 and 06, graded by instructor/grade_class.py (what `make autograde` runs): the
-instructor's answers, a blank notebook and two or three typical mistakes each from the MISTAKES tables
-of tests/test_04_admittance_control.py and tests/test_06_hybrid_control.py (two students share a
-mistake, so that a diagnosis counts 2; one labelling of 06 with one wrong label, partial credit), one
-30 h late under a 10 %-per-started-day penalty.
+One small class of 01 and 05 (the two quickest assignments to grade), graded by instructor/grade_class.py (what
+`make autograde` runs): the instructor's answers, a blank notebook and typical mistakes of each (two students share
+a mistake, so that a diagnosis counts 2): 01's labellings with some labels wrong (partial credit) and a wrong
+letter, and mistakes from the MISTAKES table of tests/test_05_direct_force_control.py; one submission 30 h late
+under a 10 %-per-started-day penalty.
 Then the numbers of the page and of the CSV are checked against the class as built: full, partial and
 zero credit and the stubs per cell, the diagnoses and their counts (the checks' codes), the lateness and
 its penalty; the page is anonymous unless NAMES=1, and opens in headless Chromium with every plot drawn.
@@ -21,27 +21,48 @@ from pathlib import Path
 
 import pytest
 
-from conftest import place, read, release_path, solution_path, solved
+from conftest import place, read, release_path, solution_answers, solution_path, solved, with_answers, with_mistakes
 from graded_class import grade_command, prepared_course
 from test_browser import browser, laptop_page  # noqa: F401  (the browser tests' Chromium)
 
-import test_04_admittance_control as t04
-import test_06_hybrid_control as t06
+import test_01_interaction_control as t01
+import test_05_direct_force_control as t05
 
-A4, A6 = t04.ASSIGNMENT, t06.ASSIGNMENT
+A1, A5 = t01.ASSIGNMENT, t05.ASSIGNMENT
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts" / "stats"
 DUE = "2027-03-01 23:59"
-#: student -> (04's submission, 06's submission): "instructor", "untouched" or a key of MISTAKES
+TASKS, PROPERTIES, CHOICE = t01.CELLS["tasks"], t01.CELLS["properties"], t01.CELLS["choice"]
+
+
+def one_wrong_task(release, solution):
+    """01 answered right but for one task's label: partial credit on one labelling cell."""
+    tasks = dict(t01.TASK_KEY, **{"surface polishing": "motion"})
+    answers = dict(solution_answers(solution), classify_tasks=t01.returning("classify_tasks", tasks))
+    return with_answers(release, answers)
+
+
+def wrong_letter(release, solution):
+    """01 answered right but for Exercise 3's letter."""
+    return with_answers(release, dict(solution_answers(solution),
+                                      answer_exercise_3=t01.returning("answer_exercise_3", "a")))
+
+
+#: 01's submissions of this class that tests/test_01_interaction_control.py does not build, and what each loses
+BUILT_01 = {"one_wrong_task": one_wrong_task, "wrong_letter": wrong_letter}
+LOST_01 = {"one_wrong_task": {TASKS: 2 - round(2 * 6 / 7, 3)}, "wrong_letter": {CHOICE: 1}}
+#: student -> (01's submission, 05's submission): "instructor", "untouched", 01's "partly_wrong" (tests/
+#: test_01_interaction_control.py: 5 of 7 tasks, 10 of 12 statements, letter b), a key of BUILT_01, or a key
+#: of 05's MISTAKES
 CLASS = {
     "ana_q7": ("instructor", "instructor"),
     "ben_q7": ("untouched", "untouched"),
-    "cleo_q7": ("force_sign_flipped", "s_inverted"),
-    "dan_q7": ("step_missing_dt", "partly_wrong_labels"),
-    "eve_q7": ("force_sign_flipped", "s_inverted"),
-    "finn_q7": ("other_mistakes", "force_error_sign"),
+    "cleo_q7": ("partly_wrong", "error_sign"),
+    "dan_q7": ("one_wrong_task", "wrong_dt"),
+    "eve_q7": ("partly_wrong", "error_sign"),
+    "finn_q7": ("wrong_letter", "absolute_command"),
 }
-LATE = {("finn_q7", A4): "2027-03-03T05:59:00+01:00"}       # 30 h late: 2 started days, 20 % of 10 points
+LATE = {("finn_q7", A5): "2027-03-03T05:59:00+01:00"}       # 30 h late: 2 started days, 20 % of 05's points
 ON_TIME = "2027-03-01T20:00:00+01:00"
 TERM = f'''timezone = "Europe/Zurich"
 [late_penalty]
@@ -49,40 +70,55 @@ method = "per_day"
 percent = 10
 grace_minutes = 5
 [due]
-"{A4}" = "{DUE}"
-"{A6}" = "{DUE}"
+"{A1}" = "{DUE}"
+"{A5}" = "{DUE}"
 '''
+
+
+def submissions_of(assignment: str, release, solution) -> dict:
+    """{kind: notebook} of every submission kind CLASS gives `assignment`."""
+    column = 0 if assignment == A1 else 1
+    kinds = {kinds[column] for kinds in CLASS.values()}
+    built = {"instructor": solved(release, solution), "untouched": release}
+    if assignment == A1:
+        built["partly_wrong"] = with_answers(release, t01.partly_wrong_answers())
+        built.update({kind: make(release, solution) for kind, make in BUILT_01.items()})
+    else:
+        built.update(with_mistakes(release, solution, {k: v for k, v in t05.MISTAKES.items() if k in kinds}))
+    return {kind: built[kind] for kind in kinds}
 
 
 def build_class(root: Path) -> dict:
     """The class in a fresh course copy at `root`, graded; {(student, assignment): submission kind}."""
-    prepared_course(root, [A4, A6], "c.Execute.timeout = 120")
+    prepared_course(root, [A1, A5], "c.Execute.timeout = 120")
     (root / "term.toml").write_text(TERM, encoding="utf-8")
     built = {}
-    for assignment, module, column in ((A4, t04, 0), (A6, t06, 1)):
+    for assignment, column in ((A1, 0), (A5, 1)):
         release, solution = read(release_path(assignment, root)), read(solution_path(assignment, root))
-        wrong = t04.with_mistakes(release, solution, module.MISTAKES)
+        notebooks = submissions_of(assignment, release, solution)
         for student, kinds in CLASS.items():
-            kind = kinds[column]
-            nb = {"instructor": solved(release, solution), "untouched": release}.get(kind) or wrong[kind]
-            place(root, student, assignment, nb)
+            place(root, student, assignment, notebooks[kinds[column]])
             stamp = LATE.get((student, assignment), ON_TIME)
             (root / "grading" / "submitted" / student / assignment / "timestamp.txt").write_text(stamp + "\n")
-            built[(student, assignment)] = kind
-    done = grade_command(root, [A4, A6], 900)
+            built[(student, assignment)] = kinds[column]
+    done = grade_command(root, [A1, A5], 900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return built
 
 
+def points_of(assignment: str) -> dict:
+    return (t01 if assignment == A1 else t05).POINTS
+
 
 def expected_scores() -> dict:
     """{(assignment, cell): {student: points}} of the class as built, from the assignments' own tables:
-    04's LOST names the cells a submission loses (all their points), 06's the points it loses per cell."""
+    05's LOST names the cells a submission loses (all their points), 01's (and LOST_01) the points it loses
+    per cell."""
     out = {}
-    for assignment, module, column in ((A4, t04, 0), (A6, t06, 1)):
-        for cell, points in module.POINTS.items():
+    for assignment, lost_table, column in ((A1, {**t01.LOST, **LOST_01}, 0), (A5, t05.LOST, 1)):
+        for cell, points in points_of(assignment).items():
             for student, kinds in CLASS.items():
-                lost = module.LOST[kinds[column]]
+                lost = lost_table[kinds[column]]
                 taken = (points if cell in lost else 0.0) if isinstance(lost, list) else lost.get(cell, 0.0)
                 out.setdefault((assignment, cell), {})[student] = round(points - taken, 3)
     return out
@@ -104,7 +140,7 @@ def read_csv(path: Path) -> list[dict]:
 def stats_class(tmp_path_factory):
     root = tmp_path_factory.mktemp("stats") / "course"
     built = build_class(root)
-    run_stats(root, A4, A6)
+    run_stats(root, A1, A5)
     reports = root / "grading" / "reports"
     return {"root": root, "built": built, "page": (reports / "stats.html").read_text(encoding="utf-8"),
             "cells": {(r["assignment"], r["cell"]): r for r in read_csv(reports / "stats.csv")},
@@ -120,7 +156,7 @@ def test_counts_per_cell_are_the_class_built(stats_class):
     assert set(stats_class["cells"]) == set(expected)
     for (assignment, cell), scores in expected.items():
         row = stats_class["cells"][(assignment, cell)]
-        top = (t04 if assignment == A4 else t06).POINTS[cell]
+        top = points_of(assignment)[cell]
         full = sum(v == top for v in scores.values())
         zero = sum(v == 0 for v in scores.values())
         assert (int(row["students"]), int(row["full"]), int(row["partial"]), int(row["zero"])) == \
@@ -128,22 +164,20 @@ def test_counts_per_cell_are_the_class_built(stats_class):
         assert int(row["not_attempted"]) == 1 and float(row["not_attempted_share"]) == round(1 / len(CLASS), 3)
         assert float(row["mean_points"]) == pytest.approx(sum(scores.values()) / len(CLASS), abs=1e-3)
         assert float(row["max_points"]) == top and int(row["manual"]) == 0
-    assert int(stats_class["cells"][(A6, "test_constraints")]["partial"]) == 1        # dan's one wrong label
+    assert int(stats_class["cells"][(A1, TASKS)]["partial"]) == 3          # cleo and eve 5 of 7, dan 6 of 7
 
 
 #: (assignment, cell) -> {diagnosis code: count} of the failing submissions, as the class was built
 DIAGNOSES = {
-    (A4, "test_exercise_1"): {"not-attempted": 1, "chose-c": 1},                  # finn: 'return "c"'
-    (A4, "test_exercise_2"): {"not-attempted": 1, "chose-a": 1},                  # finn: 'return "a"'
-    (A4, "test_admittance_step"): {"not-attempted": 1, "step-forgets-period-dt": 1},      # dan
-    # cleo and eve: VARIANT_MESSAGES["force_sign"]; dan: his step fails, so his controller (no named cause)
-    (A4, "test_AdmittanceController"): {"not-attempted": 1, "force-sign": 2, "wrong": 1},
-    (A4, "test_admittance_tf"): {"not-attempted": 1, "wrong": 1},                 # finn's Z(s): no code of its own
-    (A4, "test_steady_force"): {"not-attempted": 1, "target-spring-alone": 1},    # finn: the target's spring alone
-    (A6, "test_constraints"): {"not-attempted": 1, "partial-credit": 1},          # dan: one label wrong
-    (A6, "test_hybrid_errors"): {"not-attempted": 1, "s-inverted": 2},            # cleo and eve
-    (A6, "test_stroke_controller"): {"not-attempted": 1, "force-sign": 1},        # finn: STROKE_MISTAKES["force_sign"]
-    (A6, "test_summary_table"): {"not-attempted": 1, "partial-credit": 1},        # dan: one label wrong
+    (A1, TASKS): {"not-attempted": 1, "partial-credit": 3},                   # cleo, eve: 5 of 7; dan: 6 of 7
+    (A1, PROPERTIES): {"not-attempted": 1, "partial-credit": 2},              # cleo, eve: 10 of 12
+    (A1, CHOICE): {"not-attempted": 1, "chose-b": 2, "chose-a": 1},           # cleo, eve: "(b)"; finn: "a"
+    (A5, "test_force_to_position"): {"not-attempted": 1, "force-error-sign": 2,   # cleo and eve: f - f_d
+                                     "derivative-over-1-ms": 1},                  # dan: / 0.001 instead of / dt
+    # cleo and eve: judged with their own (wrong) offset, no named cause; finn: x_com = x_e
+    (A5, "test_DirectForceLaw"): {"not-attempted": 1, "wrong": 2, "x-com-x-e-alone": 1},
+    (A5, "test_command_beyond_wall"): {"not-attempted": 1},
+    (A5, "test_exercise_4"): {"not-attempted": 1, "chose-e": 1},              # finn: 'return "e"'
 }
 
 
@@ -159,28 +193,30 @@ def test_diagnoses_are_the_checks_codes_counted(stats_class):
         assert "[diagnosis" not in row["example"] and not any(s in row["example"] for s in CLASS)
     assert found == DIAGNOSES
     example = next(r["example"] for r in stats_class["diagnoses"]
-                   if (r["cell"], r["diagnosis"]) == ("test_AdmittanceController", "force-sign"))
-    assert "the force has the wrong sign" in example
-    assert "force-sign=2" in stats_class["cells"][(A4, "test_AdmittanceController")]["diagnoses"]
+                   if (r["cell"], r["diagnosis"]) == ("test_force_to_position", "force-error-sign"))
+    assert "the force error has the wrong sign" in example
+    assert "force-error-sign=2" in stats_class["cells"][(A5, "test_force_to_position")]["diagnoses"]
     page = stats_class["page"]
-    assert page.count('alt="test_AdmittanceController: diagnoses"') == 1
-    assert "force-sign</td><td class=n>2 of 4</td>" in page
+    assert page.count('alt="test_force_to_position: diagnoses"') == 1
+    assert "force-error-sign</td><td class=n>2 of 4</td>" in page
 
 
 @pytest.mark.integration
 def test_lateness_and_penalty_per_assignment(stats_class):
-    """One late submission of 04, 30 h late, 2 started days at 10 % of 10 points: 2 points taken."""
+    """One late submission of 05, 30 h late: 2 started days at 10 % of 05's points taken."""
+    penalty = round(0.2 * sum(points_of(A5).values()), 3)
     page = stats_class["page"]
     sections = dict(re.findall(r"<section id='([^']+)'>(.*?)</section>", page, re.S))
-    assert "6 submissions; 1 late, 1 with a late penalty (2 points in all); 0 resubmitted; 0 manual grades; " \
-           "0 flagged." in sections[A4]
-    assert re.search(r"<td class=n>30\.0</td><td class=n>2</td>", sections[A4])
-    assert "6 submissions; 0 late, 0 with a late penalty (0 points in all)" in sections[A6]
+    assert f"6 submissions; 1 late, 1 with a late penalty ({penalty:g} points in all); 0 resubmitted; " \
+           "0 manual grades; 0 flagged." in sections[A5]
+    assert f"<td class=n>30.0</td><td class=n>{penalty:g}</td>" in sections[A5]
+    assert "6 submissions; 0 late, 0 with a late penalty (0 points in all)" in sections[A1]
     rows = stats_class["assignments"]
-    assert {k: rows[A4][k] for k in ("submissions", "late", "penalised", "penalty_points", "hours_late")} == \
-        {"submissions": "6", "late": "1", "penalised": "1", "penalty_points": "2.0", "hours_late": "30.0"}
-    assert (rows[A6]["late"], rows[A6]["hours_late"], rows[A6]["penalty_points"]) == ("0", "", "0")
-    assert all(rows[a][k] == "0" for a in (A4, A6) for k in ("resubmitted", "manual_grades", "flagged"))
+    assert {k: rows[A5][k] for k in ("submissions", "late", "penalised", "hours_late")} == \
+        {"submissions": "6", "late": "1", "penalised": "1", "hours_late": "30.0"}
+    assert float(rows[A5]["penalty_points"]) == pytest.approx(penalty)
+    assert (rows[A1]["late"], rows[A1]["hours_late"], rows[A1]["penalty_points"]) == ("0", "", "0")
+    assert all(rows[a][k] == "0" for a in (A1, A5) for k in ("resubmitted", "manual_grades", "flagged"))
 
 
 @pytest.mark.integration
@@ -190,10 +226,10 @@ def test_names_only_when_asked(stats_class):
     assert not any(student in page for student in CLASS)
     hashed = sorted(set(re.findall(r"s-[0-9a-f]{8}", page)))
     assert hashed and "s-" in page
-    run_stats(root, A4, "--names")
+    run_stats(root, A5, "--names")
     named = (root / "grading" / "reports" / "stats.html").read_text(encoding="utf-8")
     assert "finn_q7" in named and not re.search(r"s-[0-9a-f]{8}", named)
-    run_stats(root, A4, A6)
+    run_stats(root, A1, A5)
     again = (root / "grading" / "reports" / "stats.html").read_text(encoding="utf-8")
     assert sorted(set(re.findall(r"s-[0-9a-f]{8}", again))) == hashed
     assert not (root / "grading" / "feedback").exists() or not any(
@@ -202,11 +238,15 @@ def test_names_only_when_asked(stats_class):
 
 @pytest.mark.integration
 def test_the_hardest_cells_come_first(stats_class):
+    """The lowest mean share of its points first, then the most zeros (at most 10 cells; this class has 7)."""
     table = re.search(r"<table id='hardest'>(.*?)</table>", stats_class["page"], re.S).group(1)
     order = re.findall(r"<tr><td>([^<]+)</td><td>([^<]+)</td>", table)
-    shares = [float(stats_class["cells"][key]["mean_share"]) for key in order]
-    assert shares == sorted(shares) and len(order) == 10
-    assert order[0] in {(A4, "test_AdmittanceController"), (A6, "test_hybrid_errors")}
+
+    def hardness(key):
+        scores = list(expected_scores()[key].values())
+        return round(sum(scores) / len(scores) / points_of(key[0])[key[1]], 3), -scores.count(0.0), *key
+
+    assert order == sorted(expected_scores(), key=hardness)[:10]
 
 
 @pytest.mark.browser
@@ -228,7 +268,8 @@ def test_the_page_opens_from_disk_with_every_plot_drawn(stats_class, browser):
         width = page.evaluate("document.documentElement.scrollWidth")
     assert not errors, errors
     assert all(url.startswith("file:") or url.startswith("data:") for url in requests), requests
-    assert len(images) == 2 + 10 + sum(1 for key in DIAGNOSES) and all(done and w > 0 for _, done, w in images), images
+    assert len(images) == 2 + len(expected_scores()) + len(DIAGNOSES), images      # hours late, scores, diagnoses
+    assert all(done and w > 0 for _, done, w in images), images
     assert width <= 1366
 
 
@@ -256,7 +297,7 @@ def test_make_stats_runs_the_script():
         assert done.returncode == 0, done.stderr
         return [line.rstrip() for line in done.stdout.splitlines() if "instructor/stats.py" in line][-1]
 
-    assert script_line(f"A={A4} {A6}", "NAMES=1").endswith(f"instructor/stats.py {A4} {A6} --names")
+    assert script_line(f"A={A1} {A5}", "NAMES=1").endswith(f"instructor/stats.py {A1} {A5} --names")
     assert script_line().endswith("instructor/stats.py")
     assert script_line("NAMES=0").endswith("instructor/stats.py")
 

@@ -44,20 +44,22 @@ def _first_number(got):
 
 
 def offset_variants(got, expected, f_d, f, f_previous, K_p, K_v, dt):
-    """(value, message) of the usual wrong laws x_e at these inputs, for `exercise.expect`."""
+    """(value, message, diagnosis code) of the usual wrong laws x_e at these inputs, for `exercise.expect`."""
     e, e_previous = f_d - f, f_d - f_previous
     proportional, derivative = K_p * e, K_v * (e - e_previous) / dt
     said = f"returned {_first_number(got):.6g} m, expected {expected:.6g} m: "
-    return [(value, said + why) for value, why in [
+    return [(value, said + why, code) for value, why, code in [
         (-expected, "the force error has the wrong sign. It is f_e = f_d - f, positive while the robot "
-                    "presses less than desired, so x_e pushes it further in."),
+                    "presses less than desired, so x_e pushes it further in.", "force-error-sign"),
         (proportional - derivative, "the derivative has the wrong sign. The backward difference of the "
-                                    "error is (f_e - f_e_previous) / dt with f_e_previous = f_d - f_previous."),
+                                    "error is (f_e - f_e_previous) / dt with f_e_previous = f_d - f_previous.",
+         "derivative-sign"),
         (proportional, "the derivative term K_v (f_e - f_e_previous) / dt is missing (or next to nothing: "
-                       "the difference is divided by dt, not multiplied)."),
-        (derivative, "the proportional term K_p f_e is missing."),
+                       "the difference is divided by dt, not multiplied).", "derivative-missing"),
+        (derivative, "the proportional term K_p f_e is missing.", "proportional-missing"),
         (proportional + K_v * (e - e_previous) / 0.001, f"the derivative was divided by 0.001 s, not by "
-                                                       f"dt = {dt!r} s. Use the control period you are given."),
+                                                       f"dt = {dt!r} s. Use the control period you are given.",
+         "derivative-over-1-ms"),
     ]]
 
 
