@@ -129,7 +129,10 @@ def _draw_arm(traj, force_scale=0.01):
         rest = surface.get_xy()
     arm_line, = ax.plot([], [], "o-", lw=4, color="tab:blue", markersize=7)
     force_line, = ax.plot([], [], color="tab:red", lw=2.5)  # force_scale metres per newton
-    title = ax.set_title("")
+    # the caption stays the same in every frame (drawn once, with the background); only the readout above it
+    # is drawn again in each frame: its text is most of a frame's cost
+    ax.set_title(f"red: {getattr(traj, 'force_label', 'force on the surface')}, {_per_newton(force_scale)} per N")
+    readout = _readout_above_title(ax)
 
     def update(k):
         arm_line.set_data([0, elbow[k, 0], tip[k, 0]], [0, elbow[k, 1], tip[k, 1]])
@@ -138,12 +141,19 @@ def _draw_arm(traj, force_scale=0.01):
         if surface is not None:
             x0, z0 = rest
             surface.set_xy((x0 + deflection[k], z0) if p.environment == "wall" else (x0, z0 + deflection[k]))
-        title.set_text(f"t = {traj.t[k]:.2f} s   |F| = {np.linalg.norm(traj.F[k]):.1f} N\n"
-                       f"red: {getattr(traj, 'force_label', 'force on the surface')}, "
-                       f"{_per_newton(force_scale)} per N")
-        return arm_line, force_line, title
-    update.artists = (arm_line, force_line, title) + ((surface,) if surface is not None else ())
+        readout.set_text(f"t = {traj.t[k]:.2f} s   |F| = {np.linalg.norm(traj.F[k]):.1f} N")
+        return arm_line, force_line, readout
+    update.artists = (arm_line, force_line, readout) + ((surface,) if surface is not None else ())
     return fig, update
+
+
+def _readout_above_title(ax):
+    """An empty text one line above the axes' one-line title, centred, in the title's size (the title sits
+    `axes.titlepad` points above the axes, on its baseline)."""
+    size = ax.title.get_fontsize()
+    return ax.annotate("", (0.5, 1.0), xycoords="axes fraction", textcoords="offset points",
+                       xytext=(0, plt.rcParams["axes.titlepad"] + 1.2 * size), ha="center", va="baseline",
+                       fontsize=size)
 
 
 def _draw_leg(traj):

@@ -264,20 +264,21 @@ def test_every_figure_fits_the_output_area():
 # --- the animation of section 4 (issue 26.12) ----------------------------------------------------------
 def _arrow_ends(run, force_scale, fps):
     """Every frame's red arrow of course_lib.animate(run, fps, force_scale): (its two ends, the axes'
-    limits, the title)."""
+    limits, the title: the caption under each frame's readout)."""
     import matplotlib.pyplot as plt
 
     from course_lib import animation
 
     fig, update = animation._draw_arm(run, force_scale)
     ax = fig.axes[0]
-    ends, title = [], ""
+    ends = []
     for k in animation._frames(run, fps, 1.0):
-        _, force_line, text = update(k)
+        _, force_line, readout = update(k)
         xs, zs = force_line.get_data()
         ends.append(np.column_stack([xs, zs]))
-        title = text.get_text()
+        assert readout.get_text().startswith(f"t = {run.t[k]:.2f} s   |F| = ")
     limits = ax.get_xlim(), ax.get_ylim()
+    title = ax.get_title()
     plt.close(fig)
     return np.array(ends), limits, title
 

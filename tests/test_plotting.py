@@ -51,6 +51,28 @@ def test_animation_is_an_html_player_and_warns_nothing(run, request):
     assert html.count("<button") == 9 and "\u25b6" in html and "\u23f8" in html   # play, pause, ...: plain characters
 
 
+def test_the_arm_animation_reads_out_time_and_force_above_its_caption(wall_run):
+    """Each frame's readout (time, |F|) is one line above the caption that says what the red arrow is, both
+    inside the frame and apart; only the readout is drawn again per frame, the caption is background."""
+    from course_lib import animation
+
+    fig, update = animation._draw_arm(wall_run, 0.01)
+    ax = fig.axes[0]
+    k = len(wall_run.t) // 2
+    *_, readout = update(k)
+    assert readout in update.artists and ax.title not in update.artists
+    assert readout.get_text() == f"t = {wall_run.t[k]:.2f} s   |F| = {np.linalg.norm(wall_run.F[k]):.1f} N"
+    assert ax.get_title() == "red: force on the surface, 1 cm per N"
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    canvas = FigureCanvasAgg(fig)           # as the animation draws it
+    canvas.draw()
+    renderer = canvas.get_renderer()
+    top, below = readout.get_window_extent(renderer), ax.title.get_window_extent(renderer)
+    assert fig.bbox.x0 <= top.x0 and top.x1 <= fig.bbox.x1 and top.y1 <= fig.bbox.y1, (top, fig.bbox)
+    assert top.y0 >= below.y1 - 1, (top, below)                       # above the caption, not over it
+    assert top.y0 - below.y1 < 0.8 * ax.title.get_fontsize() * fig.dpi / 72     # one line above, no gap
+    assert abs((top.x0 + top.x1) / 2 - (below.x0 + below.x1) / 2) < 1        # both centred alike
 @pytest.mark.parametrize("mode", ["autograde", "validate"])
 def test_while_nbgrader_grades_the_animation_is_a_note_and_draws_nothing(wall_run, monkeypatch, mode):
     import matplotlib.pyplot as plt
