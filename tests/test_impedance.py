@@ -88,6 +88,10 @@ MESSAGE = {
     "constant damping": "ignores the B_d it is given",
     "diagonal B_d": "only the diagonal of K_d or B_d",
 }
+#: the diagnosis code each failure carries (what instructor/stats.py counts)
+CODE = {"flipped spring": "spring-sign", "no gravity": "no-gravity", "true plant": "real-arm-model",
+        "true plant's model": "real-arm-model", "diagonal K_d": "diagonal-only", "constant K_d": "ignores-k-d",
+        "constant damping": "ignores-b-d", "diagonal B_d": "diagonal-only"}
 
 
 def impedance_force(x, dx, x_r, B_d, K_d):
@@ -193,16 +197,18 @@ def test_controller_checks_accept_every_form_the_text_allows(name):
 @pytest.mark.parametrize("seed", [None, 0, 1, 2])
 def test_wrong_laws_fail_both_controller_checks_and_are_named(name, seed):
     for check in (chk.check_stiffness, chk.check_force_step):
-        with pytest.raises(AssertionError, match=MESSAGE[name]):
+        with pytest.raises(AssertionError, match=MESSAGE[name]) as failure:
             check(WRONG[name], rng=None if seed is None else rng(seed))
+        assert failure.value.diagnosis == CODE[name], str(failure.value)
 
 
 @pytest.mark.parametrize("name", list(WRONG_DYNAMICS))
 @pytest.mark.parametrize("seed", [None, 0, 1, 2])
 def test_wrong_damping_fails_only_the_dynamics(name, seed):
     chk.check_stiffness(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
-    with pytest.raises(AssertionError, match=MESSAGE[name]):
+    with pytest.raises(AssertionError, match=MESSAGE[name]) as failure:
         chk.check_force_step(WRONG_DYNAMICS[name], rng=None if seed is None else rng(seed))
+    assert failure.value.diagnosis == CODE[name], str(failure.value)
 
 
 OVER_DAMPED = law_with(force=lambda s, K, B, x_r: -8.0 * B @ s.dx - K @ (s.x - x_r))   # the right spring
@@ -241,8 +247,9 @@ def test_no_damping_fails_both_and_is_named_in_the_dynamics():
     """Right at rest, but without damping the arm never settles, so no stiffness can be measured either."""
     with pytest.raises(AssertionError, match="steady deflections"):
         chk.check_stiffness(NO_DAMPING)
-    with pytest.raises(AssertionError, match="leaves out the damping"):
+    with pytest.raises(AssertionError, match="leaves out the damping") as failure:
         chk.check_force_step(NO_DAMPING, rng=rng(1))
+    assert failure.value.diagnosis == "no-damping"
 
 
 def test_failures_state_the_inputs_that_failed():

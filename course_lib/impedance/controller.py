@@ -104,33 +104,33 @@ def _check_law(impedance_controller, K_d, B_d, x_r, law, refused, options, state
         shown = f"returned {rounded(tau, 4)} N·m, expected {rounded(expected, 4)} N·m"
         e = x - x_r
         J_true, g_true = true.jacobian(q), true.gravity_torques(q)
-        variants = [
-            (g + J.T @ (-B_d @ dx + K_d @ e), PULL_BACK),
-            (J.T @ F, "it left out the gravity torques: add model.gravity_torques(q)."),
+        variants = [   # (torques of a typical mistake, what it is, its diagnosis code for instructor/stats.py)
+            (g + J.T @ (-B_d @ dx + K_d @ e), PULL_BACK, "spring-sign"),
+            (J.T @ F, "it left out the gravity torques: add model.gravity_torques(q).", "no-gravity"),
             (J.T @ F - g, "it subtracts the gravity torques: add model.gravity_torques(q), the torques that hold "
-                          "the arm up."),
+                          "the arm up.", "gravity-subtracted"),
         ] + [(g_ + J_.T @ F, "it computes with the real arm's equations (course_lib's planar_* functions, a plant "
                              "of its own, ...), not with the internal model: use the `model` the controller is "
-                             "given, model.jacobian(q) and model.gravity_torques(q).")
+                             "given, model.jacobian(q) and model.gravity_torques(q).", "real-arm-model")
              for J_, g_ in ((J_true, g_true), (J, g_true), (J_true, g))]
         if moving:
             variants.append((g + J.T @ (-K_d @ e), "it leaves out the damping: the virtual force is "
-                             "-B_d ẋ - K_d (x - x_r), with ẋ = state.dx."))
-        for candidate, why in variants:
+                             "-B_d ẋ - K_d (x - x_r), with ẋ = state.dx.", "no-damping"))
+        for candidate, why, code in variants:
             if _close(tau, candidate):
-                exercise.fail(f"{where}: {shown}; {why}")
+                exercise.fail(f"{where}: {shown}; {why}", code=code)
         # the gains it is given must matter: the same state with doubled gains
         for name, K2, B2 in (("K_d", 2 * K_d, B_d), ("B_d", K_d, 2 * B_d))[:2 if moving else 1]:
             other, _, _ = _torques(_make(impedance_controller, K2, B2, x_r), q, dq, model)
             if _close(other, tau):
                 exercise.fail(f"{where}: {shown}; with {name} doubled it returns the same torques, so it ignores "
                               f"the {name} it is given: use the parameters of impedance_controller(K_d, B_d, x_r), "
-                              "not numbers of your own.")
+                              "not numbers of your own.", code=f"ignores-{name.lower().replace('_', '-')}")
         diagonal = (np.diag(np.diag(K_d)), np.diag(np.diag(B_d)))
         for K_, B_ in ((diagonal[0], B_d), (K_d, diagonal[1]), diagonal):
             if _close(tau, g + J.T @ law(x, dx, x_r, B_, K_)):
                 exercise.fail(f"{where}: {shown}; it uses only the diagonal of K_d or B_d: they are full matrices "
-                              "(the axes are coupled); multiply with @, K_d @ (state.x - x_r).")
+                              "(the axes are coupled); multiply with @, K_d @ (state.x - x_r).", code="diagonal-only")
         checks.check_array(f"{where}: torques (N·m)", tau, expected, rtol=1e-6, atol=1e-6, hint=LAW + ".")
 
 
