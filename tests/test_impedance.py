@@ -71,6 +71,7 @@ TRUE_ARM = imp.free_arm().true_model
 WRONG = {
     "flipped spring": law_with(force=lambda s, K, B, x_r: -B @ s.dx + K @ (s.x - x_r)),
     "no gravity": law_with(torques=lambda s, m, J, g, F: J.T @ F),
+    "gravity subtracted": law_with(torques=lambda s, m, J, g, F: J.T @ F - g),
     "true plant": law_with(torques=lambda s, m, J, g, F: cl.planar_gravity_torques(s.q) + keys_laws.planar_jacobian(s.q).T @ F),
     "true plant's model": law_with(torques=lambda s, m, J, g, F: TRUE_ARM.gravity_torques(s.q) + J.T @ F),
     "diagonal K_d": law_with(force=lambda s, K, B, x_r: -B @ s.dx - np.diag(np.diag(K)) @ (s.x - x_r)),
@@ -83,13 +84,15 @@ WRONG_DYNAMICS = {   # right at rest, wrong when the tip moves
 }
 MESSAGE = {
     "flipped spring": "pull the tip back towards x_r", "no gravity": "left out the gravity torques",
+    "gravity subtracted": "it subtracts the gravity torques",
     "true plant": "not with the internal model", "true plant's model": "not with the internal model",
     "diagonal K_d": "only the diagonal of K_d", "constant K_d": "ignores the K_d it is given",
     "constant damping": "ignores the B_d it is given",
     "diagonal B_d": "only the diagonal of K_d or B_d",
 }
 #: the diagnosis code each failure carries (what instructor/stats.py counts)
-CODE = {"flipped spring": "spring-sign", "no gravity": "no-gravity", "true plant": "real-arm-model",
+CODE = {"flipped spring": "spring-sign", "no gravity": "no-gravity", "gravity subtracted": "gravity-subtracted",
+        "true plant": "real-arm-model",
         "true plant's model": "real-arm-model", "diagonal K_d": "diagonal-only", "constant K_d": "ignores-k-d",
         "constant damping": "ignores-b-d", "diagonal B_d": "diagonal-only"}
 
