@@ -81,7 +81,21 @@ def cell_by_id(nb, grade_id: str):
 def output_text(nb, grade_id: str) -> str:
     """What a cell of an executed notebook shows: its errors and printed text."""
     return "\n".join(f"{o.get('ename', '')}: {o.get('evalue', '')}" + o.get("text", "")
-                     for o in cell_by_id(nb, grade_id).get("outputs", []))
+                     for o in merged_streams(cell_by_id(nb, grade_id).get("outputs", [])))
+
+
+def merged_streams(outputs) -> list[dict]:
+    """A cell's outputs with each run of stream outputs of one name (stdout, stderr) as one: a kernel may send
+    one print's text in two messages ("BLOCKED" and " solutions ..."), which a join with newlines would split."""
+    merged = []
+    for output in outputs:
+        last = merged[-1] if merged else None
+        if (output.get("output_type") == "stream" and last is not None and last.get("output_type") == "stream"
+                and last.get("name") == output.get("name")):
+            merged[-1] = dict(last, text=last.get("text", "") + output.get("text", ""))
+        else:
+            merged.append(output)
+    return merged
 
 
 def with_answers(release, answers: dict[str, str]):

@@ -37,7 +37,8 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from conftest import cell_by_id, copy_course, read, release_path, solution_path, solved, with_answers
+from conftest import (cell_by_id, copy_course, merged_streams, read, release_path, solution_path, solved,
+                      with_answers)
 from graded_class import prepared_course
 
 A1 = "01_interaction_control"
@@ -175,7 +176,7 @@ def tree_digest(folder: Path) -> dict:
 
 def printed(root: Path, student: str) -> str:
     nb = read(root / "grading" / "autograded" / student / A1 / f"{A1}.ipynb")
-    return "\n".join(o.get("text", "") for o in cell_by_id(nb, "classify_tasks").get("outputs", []))
+    return "\n".join(o.get("text", "") for o in merged_streams(cell_by_id(nb, "classify_tasks").get("outputs", [])))
 
 
 def leftover_daemons() -> list[str]:
