@@ -241,12 +241,13 @@ def test_the_hardest_cells_come_first(stats_class):
     """The lowest mean share of its points first, then the most zeros (at most 10 cells; this class has 7)."""
     table = re.search(r"<table id='hardest'>(.*?)</table>", stats_class["page"], re.S).group(1)
     order = re.findall(r"<tr><td>([^<]+)</td><td>([^<]+)</td>", table)
+    expected = expected_scores()
 
     def hardness(key):
-        scores = list(expected_scores()[key].values())
+        scores = list(expected[key].values())
         return round(sum(scores) / len(scores) / points_of(key[0])[key[1]], 3), -scores.count(0.0), *key
 
-    assert order == sorted(expected_scores(), key=hardness)[:10]
+    assert order == sorted(expected, key=hardness)[:10]
 
 
 @pytest.mark.browser
