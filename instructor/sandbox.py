@@ -6,6 +6,7 @@ nbgrader must stay able to write the gradebook) is started inside `bwrap`:
     bwrap --unshare-pid --unshare-net --unshare-ipc --unshare-uts --die-with-parent
           --ro-bind /usr /usr --ro-bind /etc /etc (symlinks /bin, /lib, ... as on the host)
           --ro-bind <python's prefix> --ro-bind <the virtual environment> --ro-bind <course_lib>
+          --tmpfs <debugpy's folder> --remount-ro <it> (an empty folder: see UNUSED_IN_GRADING)
           --dev /dev --proc /proc --tmpfs /tmp (size-limited)
           --tmpfs <the notebook's folder> (size-limited, writable; the files nbgrader put there
                                            bound into it read-only)
@@ -186,6 +187,25 @@ def environment_folders() -> list[Path]:
     return [f for f in folders if f.exists() and not str(f).startswith("/usr/")]
 
 
+#: Packages of the environment that a grading kernel never uses: ipykernel imports its debugger (debugpy) at
+#: start, about 0.1 s of every student's grading, for JupyterLab's debugger panel, which nobody opens there
+UNUSED_IN_GRADING = ("debugpy",)
+
+
+@functools.lru_cache(maxsize=None)
+def hidden_folders() -> tuple[Path, ...]:
+    """The folders of `UNUSED_IN_GRADING` found in the environment (found, not imported): the sandbox shows
+    each as an empty read-only folder, so ipykernel starts without its debugger."""
+    folders = []
+    for name in UNUSED_IN_GRADING:
+        spec = importlib.util.find_spec(name)
+        for location in (spec.submodule_search_locations or []) if spec else []:
+            path = Path(location).resolve()
+            if any(path == f or f in path.parents for f in environment_folders()):
+                folders.append(path)
+    return tuple(folders)
+
+
 def _system_args() -> list[str]:
     args = ["--ro-bind", "/usr", "/usr", "--ro-bind", "/etc", "/etc"]
     for top in ("/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32"):
@@ -226,6 +246,8 @@ def bwrap_command(kernel_cmd: list[str], cwd: str, private: str, uid: int, limit
     made.add("/tmp")
     for folder in environment_folders():
         args += _parents(str(folder), made) + ["--ro-bind", str(folder), str(folder)]
+    for folder in hidden_folders():
+        args += ["--tmpfs", str(folder), "--remount-ro", str(folder)]
     if cwd:
         args += _parents(cwd, made) + ["--perms", "1777", "--size", str(limits.workdir_size), "--tmpfs", cwd]
         for entry in sorted(os.listdir(cwd)):

@@ -422,7 +422,7 @@ def test_bwrap_command_binds_only_what_the_kernel_needs(tmp_path):
 
 def test_kernel_talks_ipc_and_leaves_nothing(tmp_path):
     """A sandboxed kernel started by jupyter_client over IPC: runs code, has no TCP to the host,
-    its private folder and processes are gone after shutdown."""
+    without the debugger ipykernel never uses there; its private folder and processes are gone after shutdown."""
     import asyncio
 
     if _sandbox_problem():
@@ -438,8 +438,10 @@ def test_kernel_talks_ipc_and_leaves_nothing(tmp_path):
         try:
             await kc.wait_for_ready(timeout=60)
             reply = await kc.execute_interactive(
-                "import os, socket\nprint(os.getuid(), sorted(os.listdir('/')), socket.gethostname())", timeout=60,
-                output_hook=lambda msg: out.append(msg["content"].get("text", "")))
+                "import json, os, socket, sys\nfrom ipykernel.debugger import _is_debugpy_available\n"
+                "print(json.dumps({'uid': os.getuid(), 'top': sorted(os.listdir('/')), 'host': socket.gethostname(),"
+                " 'debugger': _is_debugpy_available, 'debugpy': [m for m in sys.modules if m.startswith('debugpy.')]}))",
+                timeout=60, output_hook=lambda msg: out.append(msg["content"].get("text", "")))
             assert reply["content"]["status"] == "ok"
             info = json.loads(Path(km.connection_file).read_text())
             assert info["transport"] == "ipc" and info["ip"].startswith(private)
@@ -450,9 +452,10 @@ def test_kernel_talks_ipc_and_leaves_nothing(tmp_path):
 
     out = []
     private = asyncio.run(run())
-    text = "".join(out)
-    uid = int(text.split()[0])
-    assert uid >= 1_500_000_000 and "grading" in text, text
+    seen = json.loads("".join(out))
+    assert seen["uid"] >= 1_500_000_000 and seen["host"] == "grading", seen
+    # the debugger's package is an empty folder there: ipykernel started without it (none of it imported)
+    assert seen["debugger"] is False and seen["debugpy"] == [], seen
     assert not Path(private).exists()
 
 
