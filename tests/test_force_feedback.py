@@ -205,6 +205,30 @@ def test_elementwise_gain_matrices_are_named_on_every_draw():
         fails_with(hidden.check_pi_step, elementwise, rng=np.random.default_rng(seed), match="multiply with @")
 
 
+def _elementwise_gains(F_d, F_tip, integral, dt, K_p, K_i):
+    F_e = F_d - F_tip
+    integral = integral + F_e * dt
+    return F_d + np.diag(np.atleast_2d(K_p)) * F_e + np.diag(np.atleast_2d(K_i)) * integral, integral
+
+
+#: the diagnosis code each typical slip of the PI step carries, as instructor/stats.py counts a class's failures
+STEP_SLIPS = {
+    "force-error-sign": lambda *args: pi_force_step(*args, sign=-1.0),
+    "elementwise-gains": _elementwise_gains,
+    "integral-without-dt": lambda F_d, F_tip, integral, dt, K_p, K_i: pi_force_step(F_d, F_tip, integral, 1.0,
+                                                                                     K_p, K_i),
+    "not-two-arrays": lambda *args: pi_force_step(*args)[0],
+}
+
+
+@pytest.mark.parametrize("code", sorted(STEP_SLIPS))
+def test_each_slip_of_the_pi_step_carries_its_diagnosis_code_on_every_draw(code):
+    for seed in [None, *range(20)]:       # None: the self-check
+        with pytest.raises(AssertionError) as failure:
+            check("check_pi_step", STEP_SLIPS[code], rng=None if seed is None else np.random.default_rng(seed))
+        assert failure.value.diagnosis == code, (seed, str(failure.value))
+
+
 def test_gains_come_as_the_text_promises_plain_floats_and_matrices():
     seen = []
 
@@ -476,6 +500,13 @@ def test_controller_returning_nan_or_a_column_is_named_with_its_inputs():
         def __call__(self, state, model):
             return super().__call__(state, model).reshape(2, 1)
     fails_with(ff.check_pi_controller, Column, match=r"shape \(2, 1\).*np.ravel")
+    for wrong, code in ((NaN, "non-finite-torques"), (Column, "torques-not-shape-2")):   # as stats.py counts them
+        for run in (lambda: ff.check_pi_controller(wrong),
+                    lambda: hidden.check_pi_law(wrong, rng=np.random.default_rng(0)),
+                    lambda: hidden.check_pi_law(wrong, rng=np.random.default_rng(1))):
+            with pytest.raises(AssertionError) as failure:
+                run()
+            assert failure.value.diagnosis == code, str(failure.value)
 
 
 def test_an_unstable_controller_is_stopped_with_the_simulators_message():

@@ -41,11 +41,12 @@ def torques(controller, state, model, what, flatten=False):
             ": return a flat array (np.ravel), as joint_torques should" if tau.size == 2 else "")
         exercise.fail(f"{what} should return one torque per joint, an array of shape (2,); it returned "
                       f"{type(out).__name__}{shape} for the state t = {state.t:.4g} s, F = "
-                      f"{np.round(state.F, 4).tolist()} N ({tau if tau is None else tau.tolist()}).")
+                      f"{np.round(state.F, 4).tolist()} N ({tau if tau is None else tau.tolist()}).",
+                      code="torques-not-shape-2")
     if not np.all(np.isfinite(tau)):
         exercise.fail(f"{what} returned non-finite torques {tau.tolist()} for ordinary measurements "
                       f"(t = {state.t:.4g} s, F = {state.F.tolist()} N): check for a division by zero "
-                      f"or an uninitialised integral.")
+                      f"or an uninitialised integral.", code="non-finite-torques")
     return tau
 
 

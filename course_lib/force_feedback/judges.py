@@ -94,16 +94,20 @@ def judge_pi_step(pi_force_step, cases, law, refused):
         exercise.refuse(where, pi_force_step, refused, "Write the PI step yourself.")
         if not (isinstance(out, (tuple, list)) and len(out) == 2):
             exercise.fail(f"{where} should return two arrays, (F_command, new_integral); got "
-                          f"{type(out).__name__}. Hint: end with `return F_command, integral`.")
+                          f"{type(out).__name__}. Hint: end with `return F_command, integral`.", code="not-two-arrays")
         got_command, got_new = out
         flipped, flipped_new = law(F_d, 2 * F_d - F_tip, integral, dt, K_p, K_i)
         if checks.agrees(got_command, flipped) or (checks.agrees(got_new, flipped_new)
                                                    and not checks.agrees(got_new, new)):
             exercise.fail(f"{where}: the force error has the wrong sign. It is F_e = F_d - F_tip, positive when "
-                          f"the tip presses less than desired, so the command grows.")
+                          f"the tip presses less than desired, so the command grows.", code="force-error-sign")
         if np.ndim(K_p) and not checks.agrees(got_command, command) and checks.agrees(
                 got_command, F_d + np.diag(K_p) * (F_d - F_tip) + np.diag(K_i) * new):
-            exercise.fail(f"{where}: with gain matrices, multiply with @ (K_p @ F_e), not elementwise.")
+            exercise.fail(f"{where}: with gain matrices, multiply with @ (K_p @ F_e), not elementwise.",
+                          code="elementwise-gains")
+        if not checks.agrees(got_new, new) and checks.agrees(got_new, integral + (F_d - F_tip)):
+            exercise.fail(f"{where}, new_integral: it grew by F_e = F_d - F_tip, not by F_e * dt. Hint: add this "
+                          f"step's error times dt to the integral: integral + F_e * dt.", code="integral-without-dt")
         checks.check_array(f"{where}, new_integral", got_new, new, rtol=1e-6, atol=1e-9,
                            hint="add this step's error times dt to the integral: integral + F_e * dt.")
         if not checks.agrees(got_command, command_before):  # either order of update and use is fine
