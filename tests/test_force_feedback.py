@@ -52,9 +52,12 @@ class PIForceController:
         return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
 
 
-def fails_with(check, *args, match, **kwargs):
+def fails_with(check, *args, match, code=None, **kwargs):
+    """The failure's text; with `code`, also the diagnosis code it carries (instructor/stats.py counts by it)."""
     with pytest.raises(AssertionError, match=match) as failure:
         check(*args, **kwargs)
+    if code is not None:
+        assert failure.value.diagnosis == code, str(failure.value)
     return str(failure.value)
 
 
@@ -267,9 +270,22 @@ def test_integral_that_survives_reset_is_named():
 
         def reset(self):
             pass
-    fails_with(ff.check_pi_reset, KeptInInit, match="reset\\(\\) does not clear the integral")
-    fails_with(hidden.check_pi_reset, KeptInInit, rng=np.random.default_rng(), match="does not clear the integral")
+    fails_with(ff.check_pi_reset, KeptInInit, match="reset\\(\\) does not clear the integral",
+               code="reset-keeps-integral")
+    fails_with(hidden.check_pi_reset, KeptInInit, rng=np.random.default_rng(), match="does not clear the integral",
+               code="reset-keeps-integral")
     hidden.check_pi_controller(KeptInInit, rng=np.random.default_rng())  # the law and the steady force alone are fine
+
+
+def test_a_controller_without_reset_is_named():
+    class NoReset:
+        def __init__(self, F_d, K_p, K_i, dt=0.001):
+            self.inner = PIForceController(F_d, K_p, K_i, dt)
+
+        def __call__(self, state, model):
+            return self.inner(state, model)
+    for rng in (None, np.random.default_rng()):
+        fails_with(check, "check_pi_reset", NoReset, rng=rng, match=r"has no reset\(\) method", code="no-reset-method")
 
 
 def test_integral_at_module_level_is_named():
@@ -285,7 +301,8 @@ def test_integral_at_module_level_is_named():
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
     ff.check_pi_controller(ModuleLevel)  # one controller at a time cannot see it...
     for rng in (None, np.random.default_rng()):  # ...two controllers called in turn do
-        fails_with(check, "check_pi_reset", ModuleLevel, rng=rng, match="the integral is shared between controllers")
+        fails_with(check, "check_pi_reset", ModuleLevel, rng=rng, match="the integral is shared between controllers",
+                   code="integral-shared-between-controllers")
 
 
 def test_integral_shared_between_instances_is_named():
@@ -301,7 +318,8 @@ def test_integral_shared_between_instances_is_named():
             F_command = self.F_d + self.K_p * F_e + self.K_i * self.integral
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
     ff.check_pi_controller(Shared)
-    fails_with(hidden.check_pi_reset, Shared, rng=np.random.default_rng(), match="shared between controllers")
+    fails_with(hidden.check_pi_reset, Shared, rng=np.random.default_rng(), match="shared between controllers",
+               code="integral-shared-between-controllers")
 
 
 def test_part_c_grades_the_state_alone_so_a_slip_of_parts_a_and_b_costs_nothing_there():
@@ -348,7 +366,8 @@ def test_a_controller_without_state_or_output_earns_no_reset_point():
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
     for wrong in (Zero, GravityOnly, NoIntegral):
         for rng in (None, np.random.default_rng()):
-            message = fails_with(check, "check_pi_reset", wrong, rng=rng, match="its torques should change")
+            message = fails_with(check, "check_pi_reset", wrong, rng=rng, match="its torques should change",
+                                 code="keeps-no-integral")
             assert "F_d = [" in message and "K_i = 20" in message  # the inputs, to rerun the case
 
 

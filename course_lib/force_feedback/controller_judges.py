@@ -194,7 +194,7 @@ def judge_pi_reset(PIForceController, case, law):
     first = checks.call(PIForceController, F_d_a.copy(), K_p=K_p, K_i=K_i, dt=dt, name="PIForceController")
     if not callable(getattr(first, "reset", None)):
         exercise.fail("PIForceController has no reset() method. simulate() calls it before every run to start the "
-                      "integral from zero.")
+                      "integral from zero.", code="no-reset-method")
     second = new_controller(PIForceController, F_d_b, K_p, K_i, dt)
     checks.call(first.reset, name="reset")
     got = {"A": [], "B": []}
@@ -218,7 +218,7 @@ def judge_pi_reset(PIForceController, case, law):
                 f"called alone with the same measurements, {np.round(alone[name], 4).tolist()} N·m: {name} was "
                 f"steered by the other one's force errors too, so the integral is shared between controllers "
                 f"(kept at module or class level?). Keep it on the instance: self.integral = ... in reset(), and "
-                f"self.integral = self.integral + ... in __call__.")
+                f"self.integral = self.integral + ... in __call__.", code="integral-shared-between-controllers")
     table = law(q, np.array(measured_a), np.array(measured_b), F_d_a, F_d_b, K_p, K_i, dt, case.mass_scale)
     for name in ("A", "B"):
         fresh = [run_once(PIForceController, desired[name], K_p, K_i, dt, state, model) for state in states[name]]
@@ -232,7 +232,7 @@ def judge_pi_reset(PIForceController, case, law):
             f"the integral grows by F_e * dt: the PI law's change from the first call is J^T (K_p (F_e[k] - F_e[0]) "
             f"+ K_i (integral[k] - integral[0])) = {np.round(_steps(table[name]), 4).tolist()} N·m, yours "
             f"{np.round(_steps(alone[name]), 4).tolist()} N·m. Hint: the integral is state: keep it on self, grow it "
-            f"at every call and let the torques use it.")
+            f"at every call and let the torques use it.", code="keeps-no-integral")
     checks.call(first.reset, name="reset")
     again = np.array([torques(first, state, model, "your controller", flatten=True) for state in states["A"]])
     if not checks.agrees(again, got["A"], rtol=1e-6, atol=1e-8):
@@ -240,7 +240,7 @@ def judge_pi_reset(PIForceController, case, law):
             f"After reset(), controller A (F_d = {numbers(F_d_a)} N, {setting}) gave torques "
             f"{np.round(again, 4).tolist()} N·m for the same measurements, not {np.round(got['A'], 4).tolist()} as "
             f"the first time: reset() does not clear the integral, so a second simulation starts wound up with the "
-            f"error of the first. Set the integral back to zero in reset().")
+            f"error of the first. Set the integral back to zero in reset().", code="reset-keeps-integral")
 
 
 def run_once(PIForceController, F_d, K_p, K_i, dt, state, model):
