@@ -52,8 +52,9 @@ class PIForceController:
         return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
 
 
-def fails_with(check, *args, match, code=None, **kwargs):
-    """The failure's text; with `code`, also the diagnosis code it carries (instructor/stats.py counts by it)."""
+def fails_with(check, *args, match=None, code=None, **kwargs):
+    """The failure's text, which `match` must match; with `code`, also the diagnosis code it carries (what
+    instructor/stats.py counts)."""
     with pytest.raises(AssertionError, match=match) as failure:
         check(*args, **kwargs)
     if code is not None:
@@ -64,6 +65,28 @@ def fails_with(check, *args, match, code=None, **kwargs):
 def check(name, answer, rng=None):
     """The self-check `ff.<name>(answer)` without `rng`, the hidden test `hidden.<name>(answer, rng=rng)` with it."""
     return getattr(ff, name)(answer) if rng is None else getattr(hidden, name)(answer, rng=rng)
+
+
+# --- typical slips of the PI step, and the diagnosis code each carries (what instructor/stats.py counts) ---------
+def flipped_step(*args):
+    """F_e = F_tip - F_d: positive feedback."""
+    return pi_force_step(*args, sign=-1.0)
+
+
+def elementwise_step(F_d, F_tip, integral, dt, K_p, K_i):
+    """Gain matrices multiplied elementwise (their diagonals), not with @."""
+    F_e = F_d - F_tip
+    integral = integral + F_e * dt
+    return F_d + np.diag(np.atleast_2d(K_p)) * F_e + np.diag(np.atleast_2d(K_i)) * integral, integral
+
+
+def step_without_dt(F_d, F_tip, integral, dt, K_p, K_i):
+    """The integral grown by F_e, not by F_e * dt."""
+    return pi_force_step(F_d, F_tip, integral, 1.0, K_p, K_i)
+
+
+STEP_SLIPS = {"force-error-sign": flipped_step, "elementwise-gains": elementwise_step,
+              "integral-without-dt": step_without_dt, "not-two-arrays": lambda *args: pi_force_step(*args)[0]}
 
 
 # --- the scene ---------------------------------------------------------------------------------
@@ -188,48 +211,26 @@ def test_lesson_numbers_only_pass_the_visible_check():
 
 
 def test_sign_error_in_the_force_error_is_named():
-    flipped = lambda *args: pi_force_step(*args, sign=-1.0)
-    fails_with(hidden.check_pi_step, flipped, rng=np.random.default_rng(), match="the force error has the wrong sign")
+    fails_with(hidden.check_pi_step, flipped_step, rng=np.random.default_rng(),
+               match="the force error has the wrong sign")
 
     class Flipped(PIForceController):
         def __call__(self, state, model):
-            F_command, self.integral = flipped(self.F_d, state.F, self.integral, self.dt, self.K_p, self.K_i)
+            F_command, self.integral = flipped_step(self.F_d, state.F, self.integral, self.dt, self.K_p, self.K_i)
             return joint_torques(model.jacobian(state.q), F_command, model.gravity_torques(state.q))
     fails_with(ff.check_pi_controller, Flipped, match=r"wrong way round.*check the sign of F_e")
 
 
 def test_elementwise_gain_matrices_are_named_on_every_draw():
-    def elementwise(F_d, F_tip, integral, dt, K_p, K_i):
-        F_e = F_d - F_tip
-        integral = integral + F_e * dt
-        return F_d + np.diag(np.atleast_2d(K_p)) * F_e + np.diag(np.atleast_2d(K_i)) * integral, integral
-    fails_with(ff.check_pi_step, elementwise, match="multiply with @")  # the self-check has matrices too
+    fails_with(ff.check_pi_step, elementwise_step, match="multiply with @")  # the self-check has matrices too
     for seed in range(20):
-        fails_with(hidden.check_pi_step, elementwise, rng=np.random.default_rng(seed), match="multiply with @")
-
-
-def _elementwise_gains(F_d, F_tip, integral, dt, K_p, K_i):
-    F_e = F_d - F_tip
-    integral = integral + F_e * dt
-    return F_d + np.diag(np.atleast_2d(K_p)) * F_e + np.diag(np.atleast_2d(K_i)) * integral, integral
-
-
-#: the diagnosis code each typical slip of the PI step carries, as instructor/stats.py counts a class's failures
-STEP_SLIPS = {
-    "force-error-sign": lambda *args: pi_force_step(*args, sign=-1.0),
-    "elementwise-gains": _elementwise_gains,
-    "integral-without-dt": lambda F_d, F_tip, integral, dt, K_p, K_i: pi_force_step(F_d, F_tip, integral, 1.0,
-                                                                                     K_p, K_i),
-    "not-two-arrays": lambda *args: pi_force_step(*args)[0],
-}
+        fails_with(hidden.check_pi_step, elementwise_step, rng=np.random.default_rng(seed), match="multiply with @")
 
 
 @pytest.mark.parametrize("code", sorted(STEP_SLIPS))
 def test_each_slip_of_the_pi_step_carries_its_diagnosis_code_on_every_draw(code):
-    for seed in [None, *range(20)]:       # None: the self-check
-        with pytest.raises(AssertionError) as failure:
-            check("check_pi_step", STEP_SLIPS[code], rng=None if seed is None else np.random.default_rng(seed))
-        assert failure.value.diagnosis == code, (seed, str(failure.value))
+    for rng in [None, *map(np.random.default_rng, range(20))]:       # None: the self-check
+        fails_with(check, "check_pi_step", STEP_SLIPS[code], rng=rng, code=code)
 
 
 def test_gains_come_as_the_text_promises_plain_floats_and_matrices():
@@ -326,9 +327,6 @@ def test_part_c_grades_the_state_alone_so_a_slip_of_parts_a_and_b_costs_nothing_
     """Issue 25.5: a pi_force_step that grows the integral by F_e (no dt), and other slips of the law
     (a doubled K_i, J instead of J^T, a law that reads the integral twice), lose their points in parts (a)
     and (b) and keep part (c)'s, over many draws: part (c) grades only the integral's state."""
-    def step_without_dt(F_d, F_tip, integral, dt, K_p, K_i):
-        return pi_force_step(F_d, F_tip, integral, 1.0, K_p, K_i)
-
     def wrong_law(step=pi_force_step, scale=1.0, transpose=True, twice=False):
         class Wrong(PIForceController):
             def __call__(self, state, model):
@@ -519,13 +517,11 @@ def test_controller_returning_nan_or_a_column_is_named_with_its_inputs():
         def __call__(self, state, model):
             return super().__call__(state, model).reshape(2, 1)
     fails_with(ff.check_pi_controller, Column, match=r"shape \(2, 1\).*np.ravel")
-    for wrong, code in ((NaN, "non-finite-torques"), (Column, "torques-not-shape-2")):   # as stats.py counts them
-        for run in (lambda: ff.check_pi_controller(wrong),
-                    lambda: hidden.check_pi_law(wrong, rng=np.random.default_rng(0)),
-                    lambda: hidden.check_pi_law(wrong, rng=np.random.default_rng(1))):
-            with pytest.raises(AssertionError) as failure:
-                run()
-            assert failure.value.diagnosis == code, str(failure.value)
+    for wrong, match, code in ((NaN, "non-finite torques", "non-finite-torques"),
+                               (Column, r"shape \(2, 1\)", "torques-not-shape-2")):
+        fails_with(ff.check_pi_controller, wrong, match=match, code=code)
+        for seed in (0, 1):
+            fails_with(hidden.check_pi_law, wrong, rng=np.random.default_rng(seed), match=match, code=code)
 
 
 def test_an_unstable_controller_is_stopped_with_the_simulators_message():

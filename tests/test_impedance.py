@@ -92,9 +92,8 @@ MESSAGE = {
 }
 #: the diagnosis code each failure carries (what instructor/stats.py counts)
 CODE = {"flipped spring": "spring-sign", "no gravity": "no-gravity", "gravity subtracted": "gravity-subtracted",
-        "true plant": "real-arm-model",
-        "true plant's model": "real-arm-model", "diagonal K_d": "diagonal-only", "constant K_d": "ignores-k-d",
-        "constant damping": "ignores-b-d", "diagonal B_d": "diagonal-only"}
+        "true plant": "real-arm-model", "true plant's model": "real-arm-model", "diagonal K_d": "diagonal-only",
+        "constant K_d": "ignores-k-d", "constant damping": "ignores-b-d", "diagonal B_d": "diagonal-only"}
 
 
 def impedance_force(x, dx, x_r, B_d, K_d):
